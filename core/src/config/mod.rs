@@ -1,0 +1,33 @@
+//! The typed schema of `config/`. Each file maps to one struct; each struct validates its own ranges.
+//!
+//! Unknown keys are rejected (`deny_unknown_fields`), because a misspelt key silently falling back to a
+//! default is the kind of error that costs a field day.
+
+mod camera;
+mod check;
+mod error;
+mod load;
+mod navigation;
+mod perception;
+mod robot;
+mod sensors;
+mod sim;
+mod surfaces;
+mod trainer;
+mod world;
+
+pub use camera::{CameraConfig, CameraMount};
+pub use check::Check;
+pub use error::ConfigError;
+pub use load::{load_toml, parse_toml, ConfigSet, Validate};
+pub use navigation::NavigationConfig;
+pub use perception::PerceptionConfig;
+pub use robot::{Footprint, RobotConfig};
+pub use sensors::{ImuConfig, LidarConfig, LidarOdometryConfig, SensorsConfig, WheelOdometryConfig};
+pub use sim::SimConfig;
+pub use surfaces::{SurfaceConfig, SurfacesConfig};
+pub use trainer::TrainerConfig;
+pub use world::{Bounds, GoalConfig, ObstacleConfig, RegionConfig, StartConfig, StartJitter, WorldConfig};
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,133 @@
+//! Every shipped config file loads; a broken one is reported with file, key, value and range.
+
+use super::*;
+use std::path::{Path, PathBuf};
+
+fn config_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../config")
+}
+
+/// A scratch copy of the shipped config folder, with `file` rewritten by `edit`.
+fn broken_copy(file: &str, edit: impl Fn(String) -> String) -> tempfile::TempDir {
+    let tmp = tempfile::tempdir().expect("temp dir");
+    for entry in std::fs::read_dir(config_dir()).expect("config dir") {
+        let path = entry.expect("entry").path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            let name = path.file_name().expect("file name");
+            std::fs::copy(&path, tmp.path().join(name)).expect("copy");
+        }
+    }
+    let target = tmp.path().join(file);
+    let text = std::fs::read_to_string(&target).expect("read");
+    std::fs::write(&target, edit(text)).expect("write");
+    tmp
+}
+
+#[test]
+fn every_shipped_config_file_loads() {
+    let set = ConfigSet::load(&config_dir()).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(set.perception.patch_size, 50);
+    assert_eq!((set.camera.width, set.camera.height), (640, 480));
+    assert_eq!(set.navigation.s_num, 15);
+    assert!((set.robot.v_max - 0.6).abs() < 1e-12);
+    let mut worlds = vec![config_dir().join("worlds/training.toml")];
+    for i in 1..=5 {
+        worlds.push(config_dir().join(format!("scenarios/scenario-{i}.toml")));
+    }
+    for w in worlds {
+        let world = WorldConfig::load(&w, &set.surfaces).unwrap_or_else(|e| panic!("{e}"));
+        if w.to_string_lossy().contains("scenario") {
+            assert!(world.goal.is_some(), "{} has no goal", w.display());
+        }
+    }
+}
+
+#[test]
+fn the_papers_parameters_are_configured() {
+    let set = ConfigSet::load(&config_dir()).unwrap_or_else(|e| panic!("{e}"));
+    let n = &set.navigation;
+    assert_eq!(
+        (n.alpha, n.beta, n.gamma, n.delta, n.dt),
+        (2.4, 3.2, 0.1, 50.0, 0.1)
+    );
+    assert_eq!(set.perception.xi, 0.8);
+}
+
+#[test]
+fn out_of_range_value_names_file_key_value_and_range() {
+    let tmp = broken_copy("robot.toml", |t| t.replace("v_max = 0.6", "v_max = -1.5"));
+    let err = ConfigSet::load(tmp.path()).expect_err("a negative speed limit must be refused");
+    let msg = err.to_string();
+    assert!(msg.contains("robot.toml"), "{msg}");
+    assert!(msg.contains("`v_max`"), "{msg}");
+    assert!(msg.contains("-1.5"), "{msg}");
+    assert!(msg.contains("(0, 5]"), "{msg}");
+}
+
+#[test]
+fn nan_is_refused() {
+    let tmp = broken_copy("navigation.toml", |t| t.replace("alpha = 2.4", "alpha = nan"));
+    let msg = ConfigSet::load(tmp.path()).expect_err("NaN").to_string();
+    assert!(
+        msg.contains("navigation.toml") && msg.contains("`alpha`") && msg.contains("NaN"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn misspelt_key_is_refused_with_its_name() {
+    let tmp = broken_copy("camera.toml", |t| t.replace("fx = 460.0", "fxx = 460.0"));
+    let msg = ConfigSet::load(tmp.path()).expect_err("unknown key").to_string();
+    assert!(msg.contains("camera.toml") && msg.contains("fxx"), "{msg}");
+}
+
+#[test]
+fn wrong_type_is_a_parse_error_not_a_panic() {
+    let tmp = broken_copy("perception.toml", |t| {
+        t.replace("patch_size = 50", "patch_size = \"fifty\"")
+    });
+    let msg = ConfigSet::load(tmp.path())
+        .expect_err("string for an integer")
+        .to_string();
+    assert!(
+        msg.contains("perception.toml") && msg.contains("patch_size"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn nested_key_is_named_with_its_path() {
+    let tmp = broken_copy("surfaces.toml", |t| {
+        t.replacen("traction = 1.0", "traction = 3.0", 1)
+    });
+    let msg = ConfigSet::load(tmp.path())
+        .expect_err("traction above 1")
+        .to_string();
+    assert!(
+        msg.contains("`surface[0].traction`") && msg.contains("(0, 1]"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn world_with_unknown_surface_is_refused() {
+    let set = ConfigSet::load(&config_dir()).unwrap_or_else(|e| panic!("{e}"));
+    let text = std::fs::read_to_string(config_dir().join("scenarios/scenario-2.toml")).expect("read");
+    let tmp = tempfile::tempdir().expect("tmp");
+    let file = tmp.path().join("scenario-2.toml");
+    std::fs::write(&file, text.replace("surface = \"rocks\"", "surface = \"lava\"")).expect("write");
+    let msg = WorldConfig::load(&file, &set.surfaces)
+        .expect_err("unknown surface")
+        .to_string();
+    assert!(
+        msg.contains("scenario-2.toml") && msg.contains("region[1].surface") && msg.contains("lava"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn missing_file_names_the_file() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let msg = ConfigSet::load(tmp.path()).expect_err("empty folder").to_string();
+    assert!(msg.contains("robot.toml") && msg.contains("cannot read"), "{msg}");
+}

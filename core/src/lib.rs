@@ -1,0 +1,13 @@
+//! Foundations shared by the simulator, the robot and the trainer.
+//!
+//! - [`config`]: the typed schema of every TOML file in `config/`, validated on load so that a bad value
+//!   is reported with its file, key, value and allowed range instead of surfacing later as odd behaviour.
+//! - [`geometry`]: poses, exact unicycle arcs, the pinhole camera model and planar shapes. The simulator
+//!   renders with the same camera model the robot uses to project trajectories, so they cannot disagree.
+//! - [`sensors`]: the sensor messages a robot (real or simulated) produces.
+//! - [`draw`]: small raster helpers for the pictures the commands write.
+
+pub mod config;
+pub mod draw;
+pub mod geometry;
+pub mod sensors;

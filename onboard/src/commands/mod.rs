@@ -1,0 +1,43 @@
+//! One module per command.
+
+pub mod check_config;
+#[cfg(feature = "sim")]
+pub mod sim_bench;
+#[cfg(feature = "sim")]
+pub mod sim_preview;
+
+use std::path::{Path, PathBuf};
+
+/// The worlds a config folder ships: the training world, then scenarios 1–5.
+pub fn shipped_worlds(config_dir: &Path) -> Vec<PathBuf> {
+    let mut v = vec![config_dir.join("worlds/training.toml")];
+    v.extend((1..=5).map(|i| config_dir.join(format!("scenarios/scenario-{i}.toml"))));
+    v
+}
+
+/// Thread CPU time in seconds: what "CPU time on one core" means, independent of other load.
+pub fn thread_cpu_seconds() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes into the timespec we own; CLOCK_THREAD_CPUTIME_ID is always valid on Linux.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    if rc != 0 {
+        return 0.0;
+    }
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
+pub fn median(values: &mut [f64]) -> f64 {
+    if values.is_empty() {
+        return f64::NAN;
+    }
+    values.sort_by(f64::total_cmp);
+    let n = values.len();
+    if n % 2 == 1 {
+        values[n / 2]
+    } else {
+        (values[n / 2 - 1] + values[n / 2]) / 2.0
+    }
+}

@@ -1,0 +1,29 @@
+//! `terrapn-onboard`: the robot process.
+
+use clap::Parser;
+use terrapn_onboard::cli::{Cli, Command};
+use terrapn_onboard::commands;
+
+fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    let result = match cli.command {
+        #[cfg(feature = "sim")]
+        Command::SimPreview(args) => commands::sim_preview::run(&cli.config_dir, args),
+        #[cfg(feature = "sim")]
+        Command::SimBench(args) => commands::sim_bench::run(&cli.config_dir, args),
+        Command::CheckConfig => commands::check_config::run(&cli.config_dir),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,16 @@
+use std::path::PathBuf;
+use terrapn_core::config::ConfigError;
+
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    #[error("texture {path}: {source}")]
+    Texture {
+        path: PathBuf,
+        #[source]
+        source: image::ImageError,
+    },
+    #[error("texture folder {dir}: {reason}")]
+    TextureFolder { dir: PathBuf, reason: String },
+}
