@@ -17,3 +17,44 @@ pub fn run(config_dir: &Path) -> anyhow::Result<()> {
     println!("{}: all config files valid", config_dir.display());
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn every_shipped_file_including_zenoh_sessions_is_valid() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config");
+        super::run(&dir).unwrap_or_else(|e| panic!("{e:#}"));
+    }
+
+    #[test]
+    fn a_broken_zenoh_file_is_an_error_naming_it() {
+        let src = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config");
+        let tmp = tempfile::tempdir().expect("tmp");
+        let copy = |rel: &str| {
+            let to = tmp.path().join(rel);
+            std::fs::create_dir_all(to.parent().expect("parent")).expect("mkdir");
+            std::fs::copy(src.join(rel), to).expect("copy");
+        };
+        for f in [
+            "robot.toml",
+            "camera.toml",
+            "sensors.toml",
+            "surfaces.toml",
+            "navigation.toml",
+            "perception.toml",
+            "trainer.toml",
+            "sim.toml",
+            "worlds/training.toml",
+            "zenoh/trainer.json5",
+        ] {
+            copy(f);
+        }
+        for i in 1..=5 {
+            copy(&format!("scenarios/scenario-{i}.toml"));
+        }
+        std::fs::write(tmp.path().join("zenoh/robot.json5"), "{ mode: \"clinet\" }").expect("write");
+        // Textures are resolved relative to the config folder; this check does not render.
+        let err = super::run(tmp.path()).expect_err("a misspelt mode must be refused");
+        assert!(format!("{err:#}").contains("robot.json5"), "{err:#}");
+    }
+}
