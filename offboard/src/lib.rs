@@ -1,5 +1,8 @@
 //! The trainer: link → store (SQLite) → trainer (burn) → weights → link.
 
+pub mod serve;
+pub mod store;
+
 use std::path::Path;
 use terrapn_core::config::ConfigSet;
 
@@ -10,6 +13,18 @@ pub fn check_config(config_dir: &Path) -> anyhow::Result<()> {
     zenoh::Config::from_file(&file).map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
     println!("{}: trainer config valid", config_dir.display());
     Ok(())
+}
+
+/// A Zenoh config from a json5 file with an optional endpoint override at `key`.
+pub fn zenoh_config(file: &Path, key: &str, endpoint: Option<&str>) -> anyhow::Result<zenoh::Config> {
+    let mut config =
+        zenoh::Config::from_file(file).map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
+    if let Some(ep) = endpoint {
+        config
+            .insert_json5(key, &format!("[\"{ep}\"]"))
+            .map_err(|e| anyhow::anyhow!("{key} = {ep}: {e}"))?;
+    }
+    Ok(config)
 }
 
 #[cfg(test)]

@@ -1,7 +1,13 @@
 //! `terrapn-trainer`: the operator-workstation trainer.
 
+use anyhow::Context;
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
+use std::time::Duration;
+use terrapn_core::config::ConfigSet;
+use terrapn_offboard::serve::{self, ServeOptions};
+use terrapn_offboard::store::Store;
+use terrapn_protocol::{TrustedKeys, WeightsSigner, PROTOCOL_VERSION};
 
 #[derive(Debug, Parser)]
 #[command(
@@ -10,7 +16,7 @@ use std::path::PathBuf;
     about = "TerraPN trainer: sample store, online training, signed weights"
 )]
 struct Cli {
-    /// Folder with trainer.toml, perception.toml, zenoh/trainer.json5, ...
+    /// Folder with trainer.toml, link.toml, zenoh/trainer.json5, ...
     #[arg(long, global = true, default_value = "config")]
     config_dir: PathBuf,
     #[command(subcommand)]
@@ -19,20 +25,184 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Run the trainer's side of the link: store and ack samples, serve the latest weights.
+    Serve {
+        /// Zenoh endpoint to listen on (overrides zenoh/trainer.json5), e.g. tcp/127.0.0.1:7447.
+        #[arg(long)]
+        listen: Option<String>,
+        #[arg(long, default_value = "out/store.sqlite")]
+        store: PathBuf,
+        /// Zenoh session file (default <config-dir>/zenoh/trainer.json5; trainer-secure.json5 turns on TLS).
+        #[arg(long)]
+        zenoh_config: Option<PathBuf>,
+        /// Claim another protocol version (for testing how peers refuse each other).
+        #[arg(long, hide = true, default_value_t = PROTOCOL_VERSION)]
+        protocol_version: u16,
+    },
+    /// Per-robot figures of a store: count, min_seq, max_seq, missing, duplicates.
+    Stats {
+        #[arg(long)]
+        store: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Publish a signed weights file (.tpn) to a robot through a running trainer.
+    Publish {
+        #[arg(long)]
+        weights: PathBuf,
+        /// The trainer's endpoint (default: from zenoh/trainer.json5's listen endpoint).
+        #[arg(long)]
+        connect: Option<String>,
+        #[arg(long)]
+        robot_id: Option<String>,
+        /// Zenoh session file of the publishing client (default <config-dir>/zenoh/robot.json5).
+        #[arg(long)]
+        zenoh_config: Option<PathBuf>,
+    },
+    /// Generate a signing key; prints its public key for the robots' link.toml.
+    Keygen {
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Print the public key of the configured signing key.
+    PublicKey,
     /// Load and validate every config file the trainer reads.
     CheckConfig,
 }
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
-    let result = match cli.command {
-        Command::CheckConfig => terrapn_offboard::check_config(&cli.config_dir),
-    };
-    match result {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
+        )
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .init();
+    match run(cli) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
             std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
+    tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .context("tokio runtime")
+}
+
+fn run(cli: Cli) -> anyhow::Result<()> {
+    let dir = &cli.config_dir;
+    match cli.command {
+        Command::Serve {
+            listen,
+            store,
+            zenoh_config,
+            protocol_version,
+        } => {
+            let config = ConfigSet::load(dir)?;
+            let trusted = TrustedKeys::from_hex(&config.link.trusted_keys)?;
+            let opts = ServeOptions {
+                zenoh_config: zenoh_config.unwrap_or_else(|| dir.join("zenoh/trainer.json5")),
+                listen,
+                store,
+                trusted,
+                protocol_version,
+                heartbeat_period: Duration::from_secs_f64(config.link.heartbeat_period_s),
+            };
+            let rt = runtime()?;
+            rt.block_on(async {
+                let (tx, rx) = tokio::sync::watch::channel(false);
+                tokio::spawn(async move {
+                    wait_for_stop_signal().await;
+                    let _ = tx.send(true);
+                });
+                serve::run(opts, rx).await
+            })
+        }
+        Command::Stats { store, json } => {
+            if !store.exists() {
+                anyhow::bail!("{}: no such store", store.display());
+            }
+            let stats = Store::open(&store)?.stats()?;
+            if json {
+                let map: serde_json::Map<String, serde_json::Value> = stats
+                    .iter()
+                    .map(|(id, s)| (id.clone(), serde_json::to_value(s).unwrap_or_default()))
+                    .collect();
+                println!("{}", serde_json::Value::Object(map));
+            } else {
+                for (id, s) in stats {
+                    println!(
+                        "{id}: {} samples, seq {}..={}, {} missing, {} duplicates, contiguous {}",
+                        s.count, s.min_seq, s.max_seq, s.missing, s.duplicates, s.contiguous
+                    );
+                }
+            }
+            Ok(())
+        }
+        Command::Publish {
+            weights,
+            connect,
+            robot_id,
+            zenoh_config,
+        } => {
+            let config = ConfigSet::load(dir)?;
+            let bytes = std::fs::read(&weights).with_context(|| format!("reading {}", weights.display()))?;
+            let robot = robot_id.unwrap_or(config.link.robot_id);
+            let connect = connect.or_else(|| listen_endpoint(&dir.join("zenoh/trainer.json5")));
+            let file = zenoh_config.unwrap_or_else(|| dir.join("zenoh/robot.json5"));
+            runtime()?.block_on(serve::publish(&file, connect.as_deref(), &robot, bytes))?;
+            println!("published {} to {robot}", weights.display());
+            Ok(())
+        }
+        Command::Keygen { out } => {
+            let signer = WeightsSigner::generate();
+            if out.exists() {
+                anyhow::bail!("{} exists: refusing to overwrite a key", out.display());
+            }
+            std::fs::write(
+                &out,
+                format!(
+                    "# TerraPN weights signing key. Keep it secret.\n{}\n",
+                    signer.secret_hex()
+                ),
+            )
+            .with_context(|| format!("writing {}", out.display()))?;
+            println!("{}", signer.public_hex());
+            Ok(())
+        }
+        Command::PublicKey => {
+            let config = ConfigSet::load(dir)?;
+            let signer = WeightsSigner::from_file(&dir.join(&config.link.signing_key))?;
+            println!("{}", signer.public_hex());
+            Ok(())
+        }
+        Command::CheckConfig => terrapn_offboard::check_config(dir),
+    }
+}
+
+/// The first listen endpoint of a trainer session file, to connect a publisher to.
+fn listen_endpoint(file: &std::path::Path) -> Option<String> {
+    let config = zenoh::Config::from_file(file).ok()?;
+    let v = config.get_json("listen/endpoints").ok()?;
+    let eps: Vec<String> = serde_json::from_str(&v).ok()?;
+    eps.into_iter().next()
+}
+
+async fn wait_for_stop_signal() {
+    use tokio::signal::unix::{signal, SignalKind};
+    match signal(SignalKind::terminate()) {
+        Ok(mut term) => {
+            tokio::select! { _ = tokio::signal::ctrl_c() => {}, _ = term.recv() => {} }
+        }
+        Err(_) => {
+            let _ = tokio::signal::ctrl_c().await;
         }
     }
 }

@@ -25,8 +25,58 @@ pub enum Command {
     /// Measure the simulator: camera render time per frame and CPU time for 6 simulated minutes.
     #[cfg(feature = "sim")]
     SimBench(SimBenchArgs),
+    /// Drive the simulated robot in a world and stream labelled samples to the trainer.
+    #[cfg(feature = "sim")]
+    Collect(CollectArgs),
+    /// Time encoding/decoding and push hostile inputs (≥ 1 000 000 by default) through the decoders.
+    BenchProtocol(BenchProtocolArgs),
     /// Load and validate every file of the config folder, worlds and scenarios included.
     CheckConfig,
+}
+
+#[derive(Debug, Args)]
+pub struct BenchProtocolArgs {
+    #[arg(long, default_value_t = 1_000_000)]
+    pub inputs: u64,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct CollectArgs {
+    #[arg(long, default_value = "config/worlds/training.toml")]
+    pub world: PathBuf,
+    /// Simulated minutes to collect.
+    #[arg(long, default_value_t = 6.0)]
+    pub minutes: f64,
+    /// The trainer's endpoint (overrides zenoh/robot.json5), e.g. tcp/127.0.0.1:7447.
+    #[arg(long)]
+    pub connect: Option<String>,
+    /// Overrides link.toml's robot_id.
+    #[arg(long)]
+    pub robot_id: Option<String>,
+    /// Zenoh session file (default <config-dir>/zenoh/robot.json5; robot-secure.json5 turns on TLS).
+    #[arg(long)]
+    pub zenoh_config: Option<PathBuf>,
+    /// Spool folder (default out/spool-<robot-id>). Reusing it resumes the seq numbering.
+    #[arg(long)]
+    pub spool: Option<PathBuf>,
+    /// Where the last good weights persist (default <spool>/weights.tpn).
+    #[arg(long)]
+    pub weights_file: Option<PathBuf>,
+    /// Pace the simulation to the wall clock (default: as fast as it runs).
+    #[arg(long)]
+    pub realtime: bool,
+    /// At the end, wait at most this long (s) for the trainer to ack every sample.
+    #[arg(long, default_value_t = 30.0)]
+    pub drain_timeout: f64,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Claim another protocol version (for testing how peers refuse each other).
+    #[arg(long, hide = true, default_value_t = terrapn_protocol::PROTOCOL_VERSION)]
+    pub protocol_version: u16,
 }
 
 #[derive(Debug, Args)]

@@ -4,4 +4,7 @@
 //! with `--no-default-features` it has no simulator and expects a real robot's sensor streams.
 
 pub mod cli;
+#[cfg(feature = "sim")]
+pub mod collect;
 pub mod commands;
+pub mod link;

@@ -11,12 +11,16 @@ fn main() -> std::process::ExitCode {
             tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
         )
         .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .init();
     let result = match cli.command {
         #[cfg(feature = "sim")]
         Command::SimPreview(args) => commands::sim_preview::run(&cli.config_dir, args),
         #[cfg(feature = "sim")]
         Command::SimBench(args) => commands::sim_bench::run(&cli.config_dir, args),
+        #[cfg(feature = "sim")]
+        Command::Collect(args) => commands::collect::run(&cli.config_dir, args),
+        Command::BenchProtocol(args) => commands::bench_protocol::run(args),
         Command::CheckConfig => commands::check_config::run(&cli.config_dir),
     };
     match result {

@@ -70,9 +70,9 @@ impl SurfaceLook {
         let mut tiles = Vec::with_capacity(files.len());
         for f in &files {
             let img = image::open(f)
-                .map_err(|source| SimError::Texture {
+                .map_err(|error| SimError::Texture {
                     path: f.clone(),
-                    source,
+                    error,
                 })?
                 .to_rgb8();
             if img.width() < 8

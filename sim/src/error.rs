@@ -5,12 +5,8 @@ use terrapn_core::config::ConfigError;
 pub enum SimError {
     #[error(transparent)]
     Config(#[from] ConfigError),
-    #[error("texture {path}: {source}")]
-    Texture {
-        path: PathBuf,
-        #[source]
-        source: image::ImageError,
-    },
+    #[error("texture {path}: {error}")]
+    Texture { path: PathBuf, error: image::ImageError },
     #[error("texture folder {dir}: {reason}")]
     TextureFolder { dir: PathBuf, reason: String },
 }

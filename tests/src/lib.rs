@@ -1,1 +1,4 @@
-//! placeholder
+//! Harness for end-to-end tests: a fault-injecting TCP proxy and helpers that run the real binaries.
+
+pub mod harness;
+pub mod proxy;

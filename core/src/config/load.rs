@@ -1,6 +1,6 @@
 use super::{
-    CameraConfig, Check, ConfigError, NavigationConfig, PerceptionConfig, RobotConfig, SensorsConfig,
-    SimConfig, SurfacesConfig, TrainerConfig,
+    CameraConfig, Check, ConfigError, LinkConfig, NavigationConfig, PerceptionConfig, RobotConfig,
+    SensorsConfig, SimConfig, SurfacesConfig, TrainerConfig,
 };
 use serde::de::DeserializeOwned;
 use std::path::{Path, PathBuf};
@@ -22,9 +22,9 @@ pub fn parse_toml<T: DeserializeOwned + Validate>(text: &str, file: &Path) -> Re
 
 /// Read, parse and validate one TOML file.
 pub fn load_toml<T: DeserializeOwned + Validate>(file: &Path) -> Result<T, ConfigError> {
-    let text = std::fs::read_to_string(file).map_err(|source| ConfigError::Io {
+    let text = std::fs::read_to_string(file).map_err(|error| ConfigError::Io {
         file: file.to_path_buf(),
-        source,
+        error,
     })?;
     parse_toml(&text, file)
 }
@@ -42,6 +42,7 @@ pub struct ConfigSet {
     pub perception: PerceptionConfig,
     pub trainer: TrainerConfig,
     pub sim: SimConfig,
+    pub link: LinkConfig,
 }
 
 impl ConfigSet {
@@ -56,6 +57,7 @@ impl ConfigSet {
             perception: load_toml(&dir.join("perception.toml"))?,
             trainer: load_toml(&dir.join("trainer.toml"))?,
             sim: load_toml(&dir.join("sim.toml"))?,
+            link: load_toml(&dir.join("link.toml"))?,
         };
         set.check_consistency()?;
         Ok(set)

@@ -37,6 +37,7 @@ mod tests {
         };
         for f in [
             "robot.toml",
+            "link.toml",
             "camera.toml",
             "sensors.toml",
             "surfaces.toml",

@@ -1,6 +1,9 @@
 //! One module per command.
 
+pub mod bench_protocol;
 pub mod check_config;
+#[cfg(feature = "sim")]
+pub mod collect;
 #[cfg(feature = "sim")]
 pub mod sim_bench;
 #[cfg(feature = "sim")]

@@ -1,0 +1,238 @@
+//! `terrapn-trainer serve`: the trainer's side of the link.
+//!
+//! A Zenoh router that robots connect to. It stores every incoming sample batch and acks the highest
+//! contiguous seq; keeps the latest good weights and answers queries for them, so a robot that starts
+//! late or reconnects catches up; and publishes heartbeats. Training (issue 5) plugs in here.
+
+use crate::store::Store;
+use anyhow::Context;
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+use terrapn_protocol::wire::{encode_with_version, Message};
+use terrapn_protocol::{
+    check_weights, decode_as, keys, DecodeError, Heartbeat, SampleAck, SampleBatch, Side, SignedWeights,
+    TrustedKeys,
+};
+
+pub struct ServeOptions {
+    pub zenoh_config: PathBuf,
+    pub listen: Option<String>,
+    pub store: PathBuf,
+    /// Weights this trainer will hand out as "latest" must verify against these keys.
+    pub trusted: TrustedKeys,
+    pub protocol_version: u16,
+    pub heartbeat_period: Duration,
+}
+
+/// Latest good weights, as the exact bytes robots receive.
+#[derive(Default)]
+struct Latest {
+    version: u64,
+    bytes: Vec<u8>,
+}
+
+struct Shared {
+    opts: ServeOptions,
+    store: Mutex<Store>,
+    latest: Mutex<Latest>,
+    robots: Mutex<BTreeSet<String>>,
+    errors: Mutex<BTreeMap<String, u64>>,
+    last_version_report: Mutex<BTreeMap<String, Instant>>,
+}
+
+impl Shared {
+    fn encode<T: Message>(&self, msg: &T) -> Option<Vec<u8>> {
+        encode_with_version(msg, self.opts.protocol_version)
+            .map_err(|e| tracing::error!("{e}"))
+            .ok()
+    }
+
+    fn report(&self, from: &str, what: &str, e: &DecodeError) {
+        if let Ok(mut m) = self.errors.lock() {
+            *m.entry(e.label().to_string()).or_default() += 1;
+        }
+        if let DecodeError::WrongVersion { .. } = e {
+            let mut last = match self.last_version_report.lock() {
+                Ok(l) => l,
+                Err(_) => return,
+            };
+            if last.get(from).is_none_or(|t| t.elapsed().as_secs() >= 10) {
+                last.insert(from.to_string(), Instant::now());
+                tracing::error!("refusing {what} from robot `{from}`: {e}");
+            }
+        } else {
+            tracing::warn!("dropping a bad {what} from `{from}`: {e}");
+        }
+    }
+}
+
+pub async fn run(opts: ServeOptions, stop: tokio::sync::watch::Receiver<bool>) -> anyhow::Result<()> {
+    let store = Store::open(&opts.store)?;
+    let config = crate::zenoh_config(&opts.zenoh_config, "listen/endpoints", opts.listen.as_deref())?;
+    let session = zenoh::open(config)
+        .await
+        .map_err(|e| anyhow::anyhow!("opening the Zenoh router: {e}"))?;
+    let locators = session.info().locators().await;
+    tracing::info!(store = %opts.store.display(), "trainer listening on {:?}", locators.iter().map(|l| l.to_string()).collect::<Vec<_>>());
+    let shared = Arc::new(Shared {
+        opts,
+        store: Mutex::new(store),
+        latest: Mutex::new(Latest::default()),
+        robots: Mutex::new(BTreeSet::new()),
+        errors: Mutex::new(BTreeMap::new()),
+        last_version_report: Mutex::new(BTreeMap::new()),
+    });
+
+    let samples = session
+        .declare_subscriber(keys::ALL_SAMPLES)
+        .await
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let weights_in = session
+        .declare_subscriber(keys::ALL_WEIGHTS)
+        .await
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let heartbeats_in = session
+        .declare_subscriber(keys::ALL_ROBOT_HEARTBEATS)
+        .await
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let queryable = session
+        .declare_queryable(keys::ALL_WEIGHTS)
+        .await
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+
+    let mut stop = stop;
+    let mut heartbeat = tokio::time::interval(shared.opts.heartbeat_period);
+    let mut progress = tokio::time::interval(Duration::from_secs(5));
+    let started = Instant::now();
+    loop {
+        tokio::select! {
+            _ = stop.changed() => break,
+            Ok(sample) = samples.recv_async() => {
+                let from = keys::robot_of(sample.key_expr().as_str()).unwrap_or("?").to_string();
+                let bytes = sample.payload().to_bytes().into_owned();
+                match decode_as::<SampleBatch>(&bytes, shared.opts.protocol_version) {
+                    Ok((_, batch)) if batch.robot_id == from => {
+                        let sh = shared.clone();
+                        let stored = tokio::task::spawn_blocking(move || sh.store.lock().map_err(|_| anyhow::anyhow!("store lock")).and_then(|mut s| Ok(s.insert_batch(&batch)?))).await;
+                        match stored {
+                            Ok(Ok(contiguous)) => {
+                                if let Ok(mut r) = shared.robots.lock() { r.insert(from.clone()); }
+                                let ack = SampleAck { robot_id: from.clone(), contiguous_seq: contiguous };
+                                if let Some(b) = shared.encode(&ack) {
+                                    let _ = session.put(keys::ack(&from), b).await;
+                                }
+                            }
+                            Ok(Err(e)) => tracing::error!("storing samples from `{from}`: {e:#}"),
+                            Err(e) => tracing::error!("store task: {e}"),
+                        }
+                    }
+                    Ok(_) => tracing::warn!("sample batch on `{from}`'s key claims another robot id: dropped"),
+                    Err(e) => shared.report(&from, "samples", &e),
+                }
+            }
+            Ok(sample) = weights_in.recv_async() => {
+                let bytes = sample.payload().to_bytes().into_owned();
+                offer_latest(&shared, bytes);
+            }
+            Ok(sample) = heartbeats_in.recv_async() => {
+                let from = keys::robot_of(sample.key_expr().as_str()).unwrap_or("?").to_string();
+                // A robot on another protocol version is still heartbeated, so it learns why it is refused.
+                if from != "?" {
+                    if let Ok(mut r) = shared.robots.lock() { r.insert(from.clone()); }
+                }
+                if let Err(e) = decode_as::<Heartbeat>(&sample.payload().to_bytes(), shared.opts.protocol_version) {
+                    shared.report(&from, "heartbeat", &e);
+                }
+            }
+            Ok(query) = queryable.recv_async() => {
+                let latest = shared.latest.lock().map(|l| (l.version, l.bytes.clone())).unwrap_or_default();
+                if latest.0 > 0 {
+                    let key = query.key_expr().clone();
+                    let _ = query.reply(key, latest.1).await;
+                }
+            }
+            _ = heartbeat.tick() => {
+                let version = shared.latest.lock().map_or(0, |l| l.version);
+                let robots: Vec<String> = shared.robots.lock().map(|r| r.iter().cloned().collect()).unwrap_or_default();
+                for robot in robots {
+                    let hb = Heartbeat { side: Side::Trainer, id: "trainer".into(), uptime_s: started.elapsed().as_secs_f64(), weights_version: version };
+                    if let Some(b) = shared.encode(&hb) {
+                        let _ = session.put(keys::trainer_heartbeat(&robot), b).await;
+                    }
+                }
+            }
+            _ = progress.tick() => {
+                let sh = shared.clone();
+                let line = tokio::task::spawn_blocking(move || {
+                    let stats = sh.store.lock().ok().and_then(|s| s.stats().ok()).unwrap_or_default();
+                    let total: u64 = stats.iter().map(|(_, r)| r.count).sum();
+                    let per: Vec<String> = stats.iter().map(|(id, r)| format!("{id}: {} (contiguous {})", r.count, r.contiguous)).collect();
+                    let version = sh.latest.lock().map_or(0, |l| l.version);
+                    format!("stored {total} samples [{}]; latest weights v{version}", per.join(", "))
+                }).await.unwrap_or_default();
+                tracing::info!("{line}");
+            }
+        }
+    }
+    tracing::info!("trainer stopping");
+    let _ = tokio::time::timeout(Duration::from_secs(3), session.close()).await;
+    Ok(())
+}
+
+/// Keep `bytes` as the latest weights if they verify and are newer. Whatever was published still
+/// reached the robots live: they check for themselves.
+fn offer_latest(shared: &Shared, bytes: Vec<u8>) {
+    let verdict = decode_as::<SignedWeights>(&bytes, shared.opts.protocol_version)
+        .map_err(|e| e.to_string())
+        .and_then(|(_, signed)| shared.opts.trusted.verify(&signed).map_err(|e| e.to_string()))
+        .and_then(|body| check_weights(&body, 0).map(|_| body).map_err(|e| e.to_string()));
+    match verdict {
+        Ok(body) => {
+            if let Ok(mut l) = shared.latest.lock() {
+                if body.version > l.version {
+                    tracing::info!(version = body.version, "latest weights");
+                    *l = Latest {
+                        version: body.version,
+                        bytes,
+                    };
+                }
+            }
+        }
+        Err(e) => tracing::warn!("published weights are not kept as latest: {e}"),
+    }
+}
+
+/// Publish a weights file to a robot through a running trainer (a Zenoh client session).
+pub async fn publish(
+    zenoh_file: &std::path::Path,
+    connect: Option<&str>,
+    robot: &str,
+    bytes: Vec<u8>,
+) -> anyhow::Result<()> {
+    keys::validate_robot_id(robot)?;
+    let mut config = crate::zenoh_config(zenoh_file, "connect/endpoints", connect)?;
+    config
+        .insert_json5("mode", "\"client\"")
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    config
+        .insert_json5("listen/endpoints", "[]")
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let session = zenoh::open(config)
+        .await
+        .map_err(|e| anyhow::anyhow!("connecting to the trainer: {e}"))?;
+    let publisher = session
+        .declare_publisher(keys::weights(robot))
+        .congestion_control(zenoh::qos::CongestionControl::Block)
+        .await
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    publisher
+        .put(bytes)
+        .await
+        .map_err(|e| anyhow::anyhow!("publishing: {e}"))
+        .context("weights")?;
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    let _ = tokio::time::timeout(Duration::from_secs(3), session.close()).await;
+    Ok(())
+}

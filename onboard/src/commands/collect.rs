@@ -1,0 +1,103 @@
+use crate::cli::CollectArgs;
+use crate::collect::{self, CollectOptions};
+use crate::link::spool::Spool;
+use crate::link::{Link, LinkOptions};
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+use terrapn_core::config::{ConfigSet, WorldConfig};
+use terrapn_protocol::TrustedKeys;
+
+pub fn run(config_dir: &Path, args: CollectArgs) -> anyhow::Result<()> {
+    let mut config = ConfigSet::load(config_dir)?;
+    if let Some(id) = &args.robot_id {
+        config.link.robot_id = id.clone();
+    }
+    terrapn_protocol::keys::validate_robot_id(&config.link.robot_id)?;
+    let world = WorldConfig::load(&args.world, &config.surfaces)?;
+    let spool_dir = args
+        .spool
+        .clone()
+        .unwrap_or_else(|| format!("out/spool-{}", config.link.robot_id).into());
+    let spool = Spool::open(
+        &spool_dir,
+        config.link.spool_max_samples,
+        config.link.spool_max_bytes,
+    )?;
+    let (resumed, pending) = (spool.written(), spool.pending());
+    if resumed > 0 {
+        tracing::info!(
+            last_seq = resumed,
+            pending,
+            "resuming spool {}",
+            spool_dir.display()
+        );
+    }
+    let l = &config.link;
+    let link = Link::start(
+        LinkOptions {
+            robot_id: l.robot_id.clone(),
+            zenoh_config: args
+                .zenoh_config
+                .clone()
+                .unwrap_or_else(|| config_dir.join("zenoh/robot.json5")),
+            connect: args.connect.clone(),
+            trusted: TrustedKeys::from_hex(&l.trusted_keys)?,
+            weights_file: args
+                .weights_file
+                .clone()
+                .unwrap_or_else(|| spool_dir.join("weights.tpn")),
+            batch_max: l.batch_max as usize,
+            window: u64::from(l.batch_max) * u64::from(l.send_queue_batches),
+            resend_after: Duration::from_secs_f64(l.resend_after_s),
+            heartbeat_period: Duration::from_secs_f64(l.heartbeat_period_s),
+            telemetry_period: Duration::from_secs_f64(1.0 / l.telemetry_hz),
+            weights_query_period: Duration::from_secs_f64(l.weights_query_period_s),
+            protocol_version: args.protocol_version,
+        },
+        spool,
+    )?;
+    let stop = Arc::new(AtomicBool::new(false));
+    link.stop_on_signal(stop.clone());
+    let summary = collect::run(
+        &config,
+        &world,
+        &link,
+        &CollectOptions {
+            minutes: args.minutes,
+            realtime: args.realtime,
+            seed: args.seed,
+        },
+        &stop,
+    )?;
+    let unacked = link.drain(Duration::from_secs_f64(args.drain_timeout));
+    let (acked, dropped, written) = link
+        .spool
+        .lock()
+        .map_or((0, 0, 0), |s| (s.acked(), s.dropped(), s.written()));
+    let stats = link.stats.clone();
+    tracing::info!(unacked, "collection over: {unacked} samples remain unacked");
+    link.shutdown();
+    let mut out = serde_json::to_value(&summary)?;
+    if let Some(map) = out.as_object_mut() {
+        map.insert("interrupted".into(), stop.load(Ordering::Relaxed).into());
+        map.insert("last_seq".into(), written.into());
+        map.insert("acked_seq".into(), acked.into());
+        map.insert("unacked".into(), unacked.into());
+        map.insert("dropped".into(), dropped.into());
+        map.insert("weights_applied".into(), serde_json::to_value(stats.applied())?);
+        map.insert(
+            "weights_latency_ms".into(),
+            serde_json::to_value(stats.latencies_ms())?,
+        );
+        map.insert("weights_rejected".into(), serde_json::to_value(stats.rejected())?);
+        map.insert(
+            "decode_errors".into(),
+            serde_json::to_value(stats.decode_errors())?,
+        );
+        map.insert("trainer_heartbeats".into(), stats.trainer_heartbeats().into());
+    }
+    println!("{out}");
+    Ok(())
+}

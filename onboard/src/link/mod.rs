@@ -1,0 +1,352 @@
+//! The robot's side of the link: samples out through the spool, weights in, telemetry and heartbeats.
+//!
+//! Everything here runs on its own tokio runtime. The control loop only ever touches the spool (a
+//! short lock and a local disk write) and reads the current weights through [`WeightsSlot`]: it never
+//! waits on the network.
+
+pub mod spool;
+mod stats;
+mod weights;
+
+pub use stats::LinkStats;
+pub use weights::{ActiveWeights, WeightsSlot};
+
+use anyhow::Context;
+use spool::Spool;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+use terrapn_protocol::wire::{encode_with_version, Message};
+use terrapn_protocol::{
+    decode_as, keys, DecodeError, Heartbeat, SampleAck, SampleBatch, Side, Telemetry, TrustedKeys,
+};
+
+/// What the link needs to start.
+pub struct LinkOptions {
+    pub robot_id: String,
+    /// The robot's Zenoh session file (`config/zenoh/robot.json5`).
+    pub zenoh_config: PathBuf,
+    /// Overrides the file's `connect/endpoints`.
+    pub connect: Option<String>,
+    pub trusted: TrustedKeys,
+    /// Where the last good weights are kept across restarts.
+    pub weights_file: PathBuf,
+    pub batch_max: usize,
+    /// At most this many samples sent but not yet acked: keeps the network queue short, so acks and
+    /// weights queries are not stuck behind a backlog, and a stall means loss, not congestion.
+    pub window: u64,
+    pub resend_after: Duration,
+    pub heartbeat_period: Duration,
+    pub telemetry_period: Duration,
+    pub weights_query_period: Duration,
+    /// The protocol version this side claims (tests of version refusal change it).
+    pub protocol_version: u16,
+}
+
+pub struct Link {
+    runtime: tokio::runtime::Runtime,
+    /// Set once the Zenoh session is open. Opening happens in the background: a robot whose trainer
+    /// is unreachable (or refuses it) still drives, spooling its samples.
+    session: Arc<tokio::sync::OnceCell<zenoh::Session>>,
+    pub spool: Arc<Mutex<Spool>>,
+    pub weights: Arc<WeightsSlot>,
+    pub stats: Arc<LinkStats>,
+    pub telemetry: Arc<Mutex<Option<Telemetry>>>,
+}
+
+/// Open a Zenoh session from a json5 file, with optional endpoint overrides.
+pub fn zenoh_config(file: &Path, key: &str, endpoint: Option<&str>) -> anyhow::Result<zenoh::Config> {
+    let mut config =
+        zenoh::Config::from_file(file).map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
+    if let Some(ep) = endpoint {
+        config
+            .insert_json5(key, &format!("[\"{ep}\"]"))
+            .map_err(|e| anyhow::anyhow!("{key} = {ep}: {e}"))?;
+    }
+    Ok(config)
+}
+
+impl Link {
+    pub fn start(opts: LinkOptions, spool: Spool) -> anyhow::Result<Link> {
+        keys::validate_robot_id(&opts.robot_id)?;
+        let runtime = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(2)
+            .thread_name("terrapn-link")
+            .enable_all()
+            .build()
+            .context("starting the link runtime")?;
+        let config = zenoh_config(&opts.zenoh_config, "connect/endpoints", opts.connect.as_deref())?;
+        let stats = Arc::new(LinkStats::default());
+        let weights = Arc::new(WeightsSlot::default());
+        let link = Link {
+            spool: Arc::new(Mutex::new(spool)),
+            weights: weights.clone(),
+            stats: stats.clone(),
+            telemetry: Arc::new(Mutex::new(None)),
+            session: Arc::new(tokio::sync::OnceCell::new()),
+            runtime,
+        };
+        let opts = Arc::new(opts);
+        weights::load_persisted(
+            &opts.weights_file,
+            opts.protocol_version,
+            &opts.trusted,
+            &weights,
+            &stats,
+        );
+        let (cell, spool, telemetry) = (link.session.clone(), link.spool.clone(), link.telemetry.clone());
+        link.runtime.spawn(async move {
+            let session = match zenoh::open(config).await {
+                Ok(s) => s,
+                Err(e) => {
+                    tracing::error!("cannot open the Zenoh session: {e}; samples stay in the spool");
+                    return;
+                }
+            };
+            let _ = cell.set(session.clone());
+            if let Err(e) = wire_up(&session, &opts, &spool, &weights, &stats).await {
+                tracing::error!("link setup: {e:#}");
+                return;
+            }
+            tokio::spawn(sender(session.clone(), opts.clone(), spool, stats));
+            tokio::spawn(heartbeats(session.clone(), opts.clone(), weights));
+            tokio::spawn(telemetry_task(session, opts, telemetry));
+        });
+        Ok(link)
+    }
+
+    /// Set `flag` on SIGINT or SIGTERM, so the run can stop, drain and report.
+    pub fn stop_on_signal(&self, flag: Arc<std::sync::atomic::AtomicBool>) {
+        self.runtime.spawn(async move {
+            use tokio::signal::unix::{signal, SignalKind};
+            let Ok(mut term) = signal(SignalKind::terminate()) else {
+                return;
+            };
+            let Ok(mut int) = signal(SignalKind::interrupt()) else {
+                return;
+            };
+            tokio::select! { _ = term.recv() => {}, _ = int.recv() => {} }
+            tracing::info!("stop requested: finishing the cycle, then draining the spool");
+            flag.store(true, std::sync::atomic::Ordering::Relaxed);
+        });
+    }
+
+    /// Whether a trainer (router) is connected right now.
+    pub fn connected(&self) -> bool {
+        match self.session.get() {
+            Some(s) => self
+                .runtime
+                .block_on(async { s.info().routers_zid().await.next().is_some() }),
+            None => false,
+        }
+    }
+
+    /// Wait until every sample is acked, for at most `timeout`. Returns how many remain unacked.
+    pub fn drain(&self, timeout: Duration) -> u64 {
+        let deadline = Instant::now() + timeout;
+        loop {
+            let pending = self.spool.lock().map_or(0, |s| s.pending());
+            if pending == 0 || Instant::now() >= deadline {
+                return pending;
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+
+    /// Close the session (bounded: a lossy link can make a close hang) and stop the runtime.
+    pub fn shutdown(self) {
+        if let Ok(mut s) = self.spool.lock() {
+            if let Err(e) = s.sync() {
+                tracing::error!("spool: {e}");
+            }
+        }
+        if let Some(session) = self.session.get().cloned() {
+            let _ = self
+                .runtime
+                .block_on(async { tokio::time::timeout(Duration::from_secs(3), session.close()).await });
+        }
+        self.runtime.shutdown_timeout(Duration::from_secs(2));
+    }
+}
+
+/// Acks into the spool, trainer heartbeats into the stats, weights into the slot.
+async fn wire_up(
+    session: &zenoh::Session,
+    opts: &Arc<LinkOptions>,
+    spool: &Arc<Mutex<Spool>>,
+    weights: &Arc<WeightsSlot>,
+    stats: &Arc<LinkStats>,
+) -> anyhow::Result<()> {
+    let (sp, st) = (spool.clone(), stats.clone());
+    let robot = opts.robot_id.clone();
+    let version = opts.protocol_version;
+    let mut sub = session
+        .declare_subscriber(keys::ack(&opts.robot_id))
+        .callback(
+            move |sample| match decode_as::<SampleAck>(&sample.payload().to_bytes(), version) {
+                Ok((_, ack)) if ack.robot_id == robot => {
+                    if let Ok(mut s) = sp.lock() {
+                        if let Err(e) = s.ack(ack.contiguous_seq) {
+                            tracing::error!("spool: {e}");
+                        }
+                        st.set_acked(s.acked());
+                    }
+                }
+                Ok(_) => st.count_decode_error("ack_for_other_robot"),
+                Err(e) => report_decode_error(&st, "ack", &e),
+            },
+        )
+        .await
+        .map_err(|e| anyhow::anyhow!("subscribing to acks: {e}"))?;
+    sub.set_background(true);
+    let st = stats.clone();
+    let mut sub = session
+        .declare_subscriber(keys::trainer_heartbeat(&opts.robot_id))
+        .callback(
+            move |sample| match decode_as::<Heartbeat>(&sample.payload().to_bytes(), version) {
+                Ok(_) => st.trainer_seen(),
+                Err(e) => report_decode_error(&st, "trainer heartbeat", &e),
+            },
+        )
+        .await
+        .map_err(|e| anyhow::anyhow!("subscribing to trainer heartbeats: {e}"))?;
+    sub.set_background(true);
+    weights::spawn(session, opts, weights.clone(), stats.clone()).await
+}
+
+/// Log a decode failure; a peer on another protocol version gets one clear error per 10 s.
+pub(crate) fn report_decode_error(stats: &LinkStats, what: &str, e: &DecodeError) {
+    stats.count_decode_error(e.label());
+    match e {
+        DecodeError::WrongVersion { .. } => {
+            if stats.should_report_version_mismatch() {
+                tracing::error!("refusing {what} from the trainer: {e}");
+            }
+        }
+        _ => tracing::warn!("dropping a bad {what}: {e}"),
+    }
+}
+
+fn encode_for<T: Message>(opts: &LinkOptions, msg: &T) -> Option<Vec<u8>> {
+    encode_with_version(msg, opts.protocol_version)
+        .map_err(|e| tracing::error!("{e}"))
+        .ok()
+}
+
+/// Sends unacked samples in order; goes back to the last ack when acks stall (reconnects, losses,
+/// trainer restarts). Pauses while no trainer is connected.
+async fn sender(
+    session: zenoh::Session,
+    opts: Arc<LinkOptions>,
+    spool: Arc<Mutex<Spool>>,
+    stats: Arc<LinkStats>,
+) {
+    let publisher = match session
+        .declare_publisher(keys::samples(&opts.robot_id))
+        .congestion_control(zenoh::qos::CongestionControl::Block)
+        .await
+    {
+        Ok(p) => p,
+        Err(e) => {
+            tracing::error!("declaring the samples publisher: {e}");
+            return;
+        }
+    };
+    let mut last_sent = 0u64;
+    let mut last_acked = 0u64;
+    let mut last_progress = Instant::now();
+    loop {
+        let connected = session.info().routers_zid().await.next().is_some();
+        if !connected {
+            tokio::time::sleep(Duration::from_millis(100)).await;
+            last_progress = Instant::now();
+            last_sent = last_acked;
+            continue;
+        }
+        let (batch, acked) = {
+            let Ok(mut s) = spool.lock() else { return };
+            let acked = s.acked();
+            last_sent = last_sent.max(acked);
+            let room = (acked + opts.window)
+                .saturating_sub(last_sent)
+                .min(opts.batch_max as u64) as usize;
+            let samples = s.read_after(last_sent, room).unwrap_or_else(|e| {
+                tracing::error!("{e}");
+                Vec::new()
+            });
+            (
+                SampleBatch {
+                    robot_id: opts.robot_id.clone(),
+                    floor_seq: s.floor(),
+                    samples,
+                },
+                acked,
+            )
+        };
+        if acked > last_acked {
+            last_acked = acked;
+            last_progress = Instant::now();
+        }
+        if batch.samples.is_empty() {
+            if last_sent > last_acked && last_progress.elapsed() > opts.resend_after {
+                tracing::info!(from = last_acked + 1, "no ack progress: resending");
+                last_sent = last_acked;
+                last_progress = Instant::now();
+            }
+            tokio::time::sleep(Duration::from_millis(10)).await;
+            continue;
+        }
+        let last = batch.samples.last().map_or(last_sent, |s| s.seq);
+        if let Some(bytes) = encode_for(&opts, &batch) {
+            match publisher.put(bytes).await {
+                Ok(()) => {
+                    stats.add_sent(batch.samples.len() as u64);
+                    last_sent = last;
+                }
+                Err(e) => {
+                    tracing::warn!("sending samples: {e}");
+                    tokio::time::sleep(Duration::from_millis(100)).await;
+                }
+            }
+        }
+        if last_sent > last_acked && last_progress.elapsed() > opts.resend_after {
+            tracing::info!(from = last_acked + 1, "no ack progress: resending");
+            last_sent = last_acked;
+            last_progress = Instant::now();
+        }
+    }
+}
+
+async fn heartbeats(session: zenoh::Session, opts: Arc<LinkOptions>, weights: Arc<WeightsSlot>) {
+    let start = Instant::now();
+    let key = keys::robot_heartbeat(&opts.robot_id);
+    let mut tick = tokio::time::interval(opts.heartbeat_period);
+    loop {
+        tick.tick().await;
+        let hb = Heartbeat {
+            side: Side::Robot,
+            id: opts.robot_id.clone(),
+            uptime_s: start.elapsed().as_secs_f64(),
+            weights_version: weights.version(),
+        };
+        if let Some(bytes) = encode_for(&opts, &hb) {
+            let _ = session.put(&key, bytes).await;
+        }
+    }
+}
+
+async fn telemetry_task(
+    session: zenoh::Session,
+    opts: Arc<LinkOptions>,
+    slot: Arc<Mutex<Option<Telemetry>>>,
+) {
+    let key = keys::telemetry(&opts.robot_id);
+    let mut tick = tokio::time::interval(opts.telemetry_period);
+    loop {
+        tick.tick().await;
+        let latest = slot.lock().ok().and_then(|mut t| t.take());
+        if let Some(bytes) = latest.and_then(|t| encode_for(&opts, &t)) {
+            let _ = session.put(&key, bytes).await;
+        }
+    }
+}

@@ -1,0 +1,248 @@
+//! The messages. Field order and types are part of the protocol: change them only with
+//! [`crate::PROTOCOL_VERSION`].
+
+use crate::keys::validate_robot_id;
+use crate::wire::{Kind, Message};
+use serde::{Deserialize, Serialize};
+
+/// The cost network's architecture id: weights for any other architecture are refused.
+pub const COST_NET_ARCHITECTURE: &str = "terrapn-costnet-v1";
+
+/// One labelled training sample: what the robot saw, how it was moving, and what it then felt.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Sample {
+    /// Assigned when the sample is written to the robot's spool; starts at 1 and never repeats.
+    pub seq: u64,
+    /// Robot clock at the camera frame (s).
+    pub t: f64,
+    /// Patch side n (px).
+    pub patch_size: u16,
+    /// n×n RGB pixels, row-major.
+    #[serde(with = "serde_bytes")]
+    pub patch_rgb: Vec<u8>,
+    /// The last n/2 (v, ω) pairs, oldest first: the 2×n/2 velocity input.
+    pub velocities: Vec<[f32; 2]>,
+    /// λ = [σ_PC1, σ_PC2, d_error, θ_error].
+    pub label: [f32; 4],
+    /// Ground-truth surface name: diagnostics and evaluation only, never a training input.
+    pub surface: Option<String>,
+}
+
+impl Sample {
+    pub fn validate(&self) -> Result<(), String> {
+        let n = usize::from(self.patch_size);
+        if !(8..=512).contains(&n) {
+            return Err(format!("patch size {n} outside [8, 512]"));
+        }
+        if self.patch_rgb.len() != n * n * 3 {
+            return Err(format!(
+                "seq {}: patch has {} bytes, expected {}",
+                self.seq,
+                self.patch_rgb.len(),
+                n * n * 3
+            ));
+        }
+        if self.velocities.len() != n / 2 {
+            return Err(format!(
+                "seq {}: {} velocity pairs, expected {}",
+                self.seq,
+                self.velocities.len(),
+                n / 2
+            ));
+        }
+        if !self.t.is_finite()
+            || self
+                .label
+                .iter()
+                .chain(self.velocities.iter().flatten())
+                .any(|x| !x.is_finite())
+        {
+            return Err(format!("seq {}: non-finite time, label or velocity", self.seq));
+        }
+        if self.seq == 0 {
+            return Err("seq 0 is reserved".into());
+        }
+        Ok(())
+    }
+}
+
+/// Samples travel in batches: fewer, larger messages keep up with thousands of samples per second.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SampleBatch {
+    pub robot_id: String,
+    /// Every seq below this has been acked or dropped by the robot's full spool: the trainer may
+    /// stop waiting for it.
+    pub floor_seq: u64,
+    pub samples: Vec<Sample>,
+}
+
+impl Message for SampleBatch {
+    const KIND: Kind = Kind::SampleBatch;
+    fn validate(&self) -> Result<(), String> {
+        validate_robot_id(&self.robot_id).map_err(|e| e.to_string())?;
+        if self.samples.len() > 1024 {
+            return Err(format!(
+                "{} samples in one batch (at most 1024)",
+                self.samples.len()
+            ));
+        }
+        self.samples.iter().try_for_each(Sample::validate)
+    }
+}
+
+/// Trainer → robot: every seq up to and including `contiguous_seq` is stored (0: none yet).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SampleAck {
+    pub robot_id: String,
+    pub contiguous_seq: u64,
+}
+
+impl Message for SampleAck {
+    const KIND: Kind = Kind::SampleAck;
+    fn validate(&self) -> Result<(), String> {
+        validate_robot_id(&self.robot_id).map_err(|e| e.to_string())
+    }
+}
+
+/// Training progress that produced a set of weights.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct TrainingMetrics {
+    pub step: u64,
+    pub train_loss: f32,
+    pub val_loss: f32,
+    pub samples: u64,
+}
+
+/// Maps c = sqrt(λ̃ᵀWλ̃) into [0, π/2]: c' = π/2 · clamp((c − c_low)/(c_high − c_low), 0, 1).
+/// Calibrated once on training data and shipped with the weights: never normalised per frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CostCalibration {
+    pub c_low: f32,
+    pub c_high: f32,
+}
+
+/// One tensor: name, shape, little-endian f32 values.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NamedTensor {
+    pub name: String,
+    pub shape: Vec<u32>,
+    #[serde(with = "serde_bytes")]
+    pub data: Vec<u8>,
+}
+
+impl NamedTensor {
+    pub fn from_values(name: &str, shape: &[u32], values: &[f32]) -> Self {
+        Self {
+            name: name.into(),
+            shape: shape.to_vec(),
+            data: values.iter().flat_map(|v| v.to_le_bytes()).collect(),
+        }
+    }
+
+    /// The values, if the byte length agrees with the shape.
+    pub fn values(&self) -> Result<Vec<f32>, String> {
+        let count = self
+            .shape
+            .iter()
+            .try_fold(1u64, |acc, &d| acc.checked_mul(u64::from(d)));
+        match count {
+            Some(c) if c.checked_mul(4) == Some(self.data.len() as u64) => Ok(self
+                .data
+                .chunks_exact(4)
+                .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+                .collect()),
+            _ => Err(format!(
+                "tensor {}: {} bytes do not fit shape {:?}",
+                self.name,
+                self.data.len(),
+                self.shape
+            )),
+        }
+    }
+}
+
+/// Everything needed to reproduce a prediction. Hashed and signed as its exact CBOR bytes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WeightsBody {
+    pub architecture: String,
+    pub version: u64,
+    pub created_unix_ms: u64,
+    pub metrics: TrainingMetrics,
+    /// Per-component robust scale of λ: the network regresses λ / scale.
+    pub label_scale: [f32; 4],
+    /// Diagonal of W in c = sqrt(λ̃ᵀWλ̃).
+    pub cost_weights: [f32; 4],
+    pub calibration: CostCalibration,
+    pub tensors: Vec<NamedTensor>,
+}
+
+/// Weights as they travel and as they are stored in `.tpn` files: the body's bytes, their SHA-256,
+/// and an ed25519 signature of that hash by the trainer's key.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SignedWeights {
+    #[serde(with = "serde_bytes")]
+    pub body: Vec<u8>,
+    #[serde(with = "serde_bytes")]
+    pub sha256: Vec<u8>,
+    #[serde(with = "serde_bytes")]
+    pub public_key: Vec<u8>,
+    #[serde(with = "serde_bytes")]
+    pub signature: Vec<u8>,
+}
+
+impl Message for SignedWeights {
+    const KIND: Kind = Kind::Weights;
+}
+
+/// Per-cycle timings of the robot's control loop (ms).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct CycleTimings {
+    pub perception_ms: f32,
+    pub planning_ms: f32,
+    pub total_ms: f32,
+    /// Cycles that started more than one period late, since start.
+    pub late_cycles: u64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Telemetry {
+    pub robot_id: String,
+    pub t: f64,
+    /// x, y, θ in the odometry frame.
+    pub pose: [f64; 3],
+    pub v: f64,
+    pub omega: f64,
+    /// Cost of the ground under the robot, in [0, π/2] (0 without a model).
+    pub surface_cost: f32,
+    pub model_version: u64,
+    pub cycle: CycleTimings,
+    pub spool_pending: u64,
+    pub spool_dropped: u64,
+}
+
+impl Message for Telemetry {
+    const KIND: Kind = Kind::Telemetry;
+    fn validate(&self) -> Result<(), String> {
+        validate_robot_id(&self.robot_id).map_err(|e| e.to_string())
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Side {
+    Robot,
+    Trainer,
+}
+
+/// Liveliness: each side publishes one every second or so.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Heartbeat {
+    pub side: Side,
+    pub id: String,
+    pub uptime_s: f64,
+    /// Latest weights version the sender has (trainer: published; robot: applied).
+    pub weights_version: u64,
+}
+
+impl Message for Heartbeat {
+    const KIND: Kind = Kind::Heartbeat;
+}

@@ -1,0 +1,209 @@
+//! Hand-broken payloads give typed errors; arbitrary bytes never panic; weights checks catch tampering.
+
+use crate::examples::{sample_batch, weights_body};
+use crate::wire::{encode_with_version, HEADER_LEN};
+use crate::*;
+use proptest::prelude::*;
+
+fn batch_bytes() -> Vec<u8> {
+    encode(&sample_batch("husky1", 1, 3, 50)).expect("encode")
+}
+
+#[test]
+fn round_trip_preserves_every_field() {
+    let batch = sample_batch("husky1", 7, 4, 50);
+    let bytes = encode(&batch).expect("encode");
+    let (header, back) = decode::<SampleBatch>(&bytes).expect("decode");
+    assert_eq!(back, batch);
+    assert_eq!(header.kind, Kind::SampleBatch);
+    assert_eq!(header.version, PROTOCOL_VERSION);
+}
+
+#[test]
+fn truncated_payloads_are_malformed_not_panics() {
+    let bytes = batch_bytes();
+    for cut in [
+        0,
+        3,
+        HEADER_LEN - 1,
+        HEADER_LEN,
+        HEADER_LEN + 1,
+        bytes.len() / 2,
+        bytes.len() - 1,
+    ] {
+        let err = decode::<SampleBatch>(&bytes[..cut]).expect_err("truncated");
+        assert!(
+            matches!(err, DecodeError::TooShort { .. } | DecodeError::Malformed { .. }),
+            "cut {cut}: {err:?}"
+        );
+    }
+}
+
+#[test]
+fn bad_magic_wrong_version_and_wrong_kind_are_named() {
+    let mut bytes = batch_bytes();
+    bytes[0] = b'X';
+    assert_eq!(decode::<SampleBatch>(&bytes), Err(DecodeError::BadMagic));
+    let other = encode_with_version(&sample_batch("husky1", 1, 1, 50), PROTOCOL_VERSION + 1).expect("encode");
+    let err = decode::<SampleBatch>(&other).expect_err("version");
+    assert_eq!(
+        err,
+        DecodeError::WrongVersion {
+            got: PROTOCOL_VERSION + 1,
+            ours: PROTOCOL_VERSION
+        }
+    );
+    assert!(err.to_string().contains("protocol version"), "{err}");
+    let ack = encode(&SampleAck {
+        robot_id: "husky1".into(),
+        contiguous_seq: 3,
+    })
+    .expect("encode");
+    assert!(matches!(
+        decode::<SampleBatch>(&ack),
+        Err(DecodeError::WrongKind { .. })
+    ));
+    let mut unknown = batch_bytes();
+    unknown[6] = 99;
+    assert_eq!(decode::<SampleBatch>(&unknown), Err(DecodeError::UnknownKind(99)));
+}
+
+#[test]
+fn oversize_payload_is_refused_before_decoding() {
+    let mut bytes = encode(&SampleAck {
+        robot_id: "husky1".into(),
+        contiguous_seq: 3,
+    })
+    .expect("encode");
+    bytes.resize(Kind::SampleAck.max_len() + 1, 0);
+    assert!(matches!(
+        decode::<SampleAck>(&bytes),
+        Err(DecodeError::Oversize { .. })
+    ));
+}
+
+#[test]
+fn trailing_bytes_are_refused() {
+    let mut bytes = encode(&SampleAck {
+        robot_id: "husky1".into(),
+        contiguous_seq: 3,
+    })
+    .expect("encode");
+    bytes.push(0);
+    assert!(matches!(
+        decode::<SampleAck>(&bytes),
+        Err(DecodeError::TrailingBytes { .. })
+    ));
+}
+
+#[test]
+fn inconsistent_sample_is_invalid() {
+    let mut batch = sample_batch("husky1", 1, 1, 50);
+    batch.samples[0].patch_rgb.pop();
+    let err = decode::<SampleBatch>(&encode(&batch).expect("encode")).expect_err("short patch");
+    assert!(matches!(err, DecodeError::Invalid { .. }), "{err:?}");
+    let mut batch = sample_batch("husky1", 1, 1, 50);
+    batch.samples[0].label[2] = f32::NAN;
+    assert!(matches!(
+        decode::<SampleBatch>(&encode(&batch).expect("encode")),
+        Err(DecodeError::Invalid { .. })
+    ));
+    let mut batch = sample_batch("husky1", 1, 1, 50);
+    batch.robot_id = "a/*".into();
+    assert!(matches!(
+        decode::<SampleBatch>(&encode(&batch).expect("encode")),
+        Err(DecodeError::Invalid { .. })
+    ));
+}
+
+#[test]
+fn hostile_length_prefix_does_not_allocate_unbounded() {
+    // A CBOR byte string claiming 2^62 bytes, with none following.
+    let mut bytes = batch_bytes()[..HEADER_LEN].to_vec();
+    bytes.extend_from_slice(&[0x5b, 0x40, 0, 0, 0, 0, 0, 0, 0]);
+    assert!(decode::<SampleBatch>(&bytes).is_err());
+    // Deep nesting hits ciborium's recursion limit instead of the stack.
+    let mut deep = batch_bytes()[..HEADER_LEN].to_vec();
+    deep.extend(std::iter::repeat_n(0x81u8, 100_000));
+    assert!(decode::<SampleBatch>(&deep).is_err());
+}
+
+fn signed(version: u64, signer: &WeightsSigner) -> SignedWeights {
+    signer.sign(&weights_body(version, 1000)).expect("sign")
+}
+
+#[test]
+fn good_weights_verify_and_pass_the_checks() {
+    let signer = WeightsSigner::generate();
+    let trusted = TrustedKeys::from_hex(&[signer.public_hex()]).expect("key");
+    let w = signed(3, &signer);
+    let bytes = encode(&w).expect("encode");
+    let (_, back) = decode::<SignedWeights>(&bytes).expect("decode");
+    let body = trusted.verify(&back).expect("verify");
+    assert_eq!(body, weights_body(3, 1000));
+    check_weights(&body, 2).expect("newer, finite, right architecture");
+}
+
+#[test]
+fn tampered_weights_are_rejected_with_their_reason() {
+    let signer = WeightsSigner::generate();
+    let trusted = TrustedKeys::from_hex(&[signer.public_hex()]).expect("key");
+    let stranger = WeightsSigner::generate();
+    assert!(matches!(
+        trusted.verify(&signed(3, &stranger)),
+        Err(WeightsRejection::UntrustedKey(_))
+    ));
+
+    let mut wrong_hash = signed(3, &signer);
+    wrong_hash.body[10] ^= 1;
+    assert_eq!(trusted.verify(&wrong_hash), Err(WeightsRejection::HashMismatch));
+
+    let mut forged = signed(3, &signer);
+    forged.signature[0] ^= 1;
+    assert_eq!(trusted.verify(&forged), Err(WeightsRejection::BadSignature));
+
+    let mut nan = weights_body(4, 100);
+    nan.tensors[1] = NamedTensor::from_values("b", &[2], &[0.0, f32::NAN]);
+    let body = trusted
+        .verify(&signer.sign(&nan).expect("sign"))
+        .expect("authentic");
+    assert_eq!(
+        check_weights(&body, 1),
+        Err(WeightsRejection::NonFinite("b".into()))
+    );
+
+    let mut other = weights_body(5, 100);
+    other.architecture = "resnet50".into();
+    assert!(matches!(
+        check_weights(&other, 1),
+        Err(WeightsRejection::ArchitectureMismatch { .. })
+    ));
+    assert!(matches!(
+        check_weights(&weights_body(2, 100), 2),
+        Err(WeightsRejection::NotNewer { .. })
+    ));
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(2000))]
+
+    #[test]
+    fn arbitrary_bytes_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..2048)) {
+        let _ = decode::<SampleBatch>(&bytes);
+        let _ = decode::<SignedWeights>(&bytes);
+        let _ = decode::<SampleAck>(&bytes);
+        let _ = decode::<Telemetry>(&bytes);
+        let _ = decode::<Heartbeat>(&bytes);
+    }
+
+    #[test]
+    fn mutated_valid_payloads_never_panic(flips in proptest::collection::vec((any::<usize>(), any::<u8>()), 1..8), cut in any::<usize>()) {
+        let mut bytes = batch_bytes();
+        for (at, v) in flips {
+            let i = HEADER_LEN + at % (bytes.len() - HEADER_LEN);
+            bytes[i] = v;
+        }
+        let keep = HEADER_LEN + cut % (bytes.len() - HEADER_LEN + 1);
+        let _ = decode::<SampleBatch>(&bytes[..keep]);
+    }
+}

@@ -1,0 +1,163 @@
+//! Link benchmark: the real robot link and the real trainer, in one process over loopback TCP.
+//!
+//! - Sample throughput: N samples of 50×50 patches appended as fast as possible; the time until the
+//!   trainer has stored and acked all of them.
+//! - Weights latency: K signed weights of the real model size published one by one; the time from
+//!   `put` to the robot having verified and swapped them in.
+//!
+//!     cargo run --release -p terrapn-tests --bin link-bench -- [--samples N] [--weights K] [--params P]
+
+use std::time::{Duration, Instant};
+use terrapn_offboard::serve::{self, ServeOptions};
+use terrapn_onboard::link::spool::Spool;
+use terrapn_onboard::link::{Link, LinkOptions};
+use terrapn_protocol::examples::{sample_batch, weights_body};
+use terrapn_protocol::{encode, keys, TrustedKeys, WeightsSigner, PROTOCOL_VERSION};
+
+fn arg(name: &str, default: u64) -> u64 {
+    let args: Vec<String> = std::env::args().collect();
+    args.iter()
+        .position(|a| a == name)
+        .and_then(|i| args.get(i + 1))
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() {
+        f64::NAN
+    } else {
+        v[v.len() / 2]
+    }
+}
+
+fn main() -> anyhow::Result<()> {
+    let samples = arg("--samples", 20_000);
+    let weights = arg("--weights", 30);
+    let params = arg("--params", 100_000) as usize;
+    let root = terrapn_tests::harness::repo_root();
+    let tmp = tempfile::tempdir()?;
+    let port = terrapn_tests::harness::free_port();
+    let signer = WeightsSigner::from_file(&root.join("config/keys/dev-trainer.key"))?;
+    let trusted = TrustedKeys::from_hex(&[signer.public_hex()])?;
+
+    let trainer_rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()?;
+    let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
+    let opts = ServeOptions {
+        zenoh_config: root.join("config/zenoh/trainer.json5"),
+        listen: Some(format!("tcp/127.0.0.1:{port}")),
+        store: tmp.path().join("store.sqlite"),
+        trusted: trusted.clone(),
+        protocol_version: PROTOCOL_VERSION,
+        heartbeat_period: Duration::from_secs(1),
+    };
+    let trainer = trainer_rt.spawn(serve::run(opts, stop_rx));
+    std::thread::sleep(Duration::from_millis(500));
+
+    let spool = Spool::open(&tmp.path().join("spool"), 10_000_000, 1 << 34)?;
+    let link = Link::start(
+        LinkOptions {
+            robot_id: "bench".into(),
+            zenoh_config: root.join("config/zenoh/robot.json5"),
+            connect: Some(format!("tcp/127.0.0.1:{port}")),
+            trusted,
+            weights_file: tmp.path().join("weights.tpn"),
+            batch_max: 64,
+            window: 512,
+            resend_after: Duration::from_secs(2),
+            heartbeat_period: Duration::from_secs(1),
+            telemetry_period: Duration::from_millis(500),
+            weights_query_period: Duration::from_secs(3600),
+            protocol_version: PROTOCOL_VERSION,
+        },
+        spool,
+    )?;
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while !link.connected() && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+
+    // Throughput.
+    let template = sample_batch("bench", 1, 1, 50).samples.remove(0);
+    let t0 = Instant::now();
+    for _ in 0..samples {
+        link.spool
+            .lock()
+            .map_err(|_| anyhow::anyhow!("spool lock"))?
+            .append(template.clone())?;
+    }
+    let appended = t0.elapsed().as_secs_f64();
+    let unacked = link.drain(Duration::from_secs(300));
+    let total = t0.elapsed().as_secs_f64();
+    let throughput = samples as f64 / total;
+
+    // Weights latency at the model's size.
+    let client_rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(1)
+        .enable_all()
+        .build()?;
+    let mut latencies = Vec::new();
+    let mut bytes_len = 0;
+    client_rt.block_on(async {
+        let mut config = terrapn_offboard::zenoh_config(
+            &root.join("config/zenoh/robot.json5"),
+            "connect/endpoints",
+            Some(&format!("tcp/127.0.0.1:{port}")),
+        )?;
+        config
+            .insert_json5("mode", "\"client\"")
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        let session = zenoh::open(config).await.map_err(|e| anyhow::anyhow!("{e}"))?;
+        let publisher = session
+            .declare_publisher(keys::weights("bench"))
+            .congestion_control(zenoh::qos::CongestionControl::Block)
+            .await
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        tokio::time::sleep(Duration::from_millis(500)).await;
+        for v in 1..=weights {
+            let signed = signer
+                .sign(&weights_body(v, params))
+                .map_err(|e| anyhow::anyhow!(e))?;
+            let bytes = encode(&signed)?;
+            bytes_len = bytes.len();
+            let t = Instant::now();
+            publisher.put(bytes).await.map_err(|e| anyhow::anyhow!("{e}"))?;
+            while link.weights.version() < v && t.elapsed() < Duration::from_secs(5) {
+                tokio::time::sleep(Duration::from_micros(200)).await;
+            }
+            if link.weights.version() >= v {
+                latencies.push(t.elapsed().as_secs_f64() * 1e3);
+            }
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+        let _ = tokio::time::timeout(Duration::from_secs(3), session.close()).await;
+        anyhow::Ok(())
+    })?;
+    let delivered = latencies.len();
+    let weights_median = median(&mut latencies);
+    let weights_max = latencies.last().copied().unwrap_or(f64::NAN);
+
+    let _ = stop_tx.send(true);
+    let _ = trainer_rt.block_on(trainer);
+    link.shutdown();
+    println!(
+        "{}",
+        serde_json::json!({
+            "samples": samples,
+            "samples_unacked": unacked,
+            "append_s": (appended * 1000.0).round() / 1000.0,
+            "throughput_samples_per_s": throughput.round(),
+            "weights_published": weights,
+            "weights_delivered": delivered,
+            "weights_bytes": bytes_len,
+            "weights_params": params,
+            "weights_latency_ms_median": (weights_median * 100.0).round() / 100.0,
+            "weights_latency_ms_max": (weights_max * 100.0).round() / 100.0,
+        })
+    );
+    Ok(())
+}

@@ -1,0 +1,250 @@
+//! Running the real binaries: ports, processes, logs and their JSON summaries.
+
+use std::net::{SocketAddr, TcpListener};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::{Mutex, MutexGuard};
+use std::time::{Duration, Instant};
+
+/// End-to-end tests share the machine's two cores: run them one at a time so timing-sensitive
+/// assertions (the control loop's rate) are not disturbed by another test's robot.
+pub fn serial() -> MutexGuard<'static, ()> {
+    static LOCK: Mutex<()> = Mutex::new(());
+    LOCK.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// The repository root (the tests run with the config folder from there).
+pub fn repo_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// A built binary of the workspace, next to this test executable (`target/<profile>/`).
+pub fn bin(name: &str) -> PathBuf {
+    let exe = std::env::current_exe().expect("current exe");
+    let dir = exe.parent().and_then(Path::parent).expect("target dir");
+    let path = dir.join(name);
+    assert!(
+        path.exists(),
+        "{} is not built: run the tests with `cargo test --release --workspace`",
+        path.display()
+    );
+    path
+}
+
+/// A port that was free a moment ago.
+pub fn free_port() -> u16 {
+    TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map(|a| a.port())
+        .expect("free port")
+}
+
+pub fn addr(port: u16) -> SocketAddr {
+    SocketAddr::from(([127, 0, 0, 1], port))
+}
+
+/// A running binary whose stdout and stderr go to files.
+pub struct Proc {
+    pub child: Child,
+    pub stdout: PathBuf,
+    pub stderr: PathBuf,
+}
+
+impl Proc {
+    pub fn spawn(bin_name: &str, args: &[&str], logs: &Path, tag: &str) -> Proc {
+        let stdout = logs.join(format!("{tag}.out"));
+        let stderr = logs.join(format!("{tag}.err"));
+        let child = Command::new(bin(bin_name))
+            .args(args)
+            .current_dir(repo_root())
+            .env("RUST_LOG", "info")
+            .stdout(std::fs::File::create(&stdout).expect("stdout file"))
+            .stderr(std::fs::File::create(&stderr).expect("stderr file"))
+            .stdin(Stdio::null())
+            .spawn()
+            .expect("spawn");
+        Proc {
+            child,
+            stdout,
+            stderr,
+        }
+    }
+
+    pub fn kill(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+
+    /// Send SIGTERM (a graceful stop).
+    pub fn terminate(&mut self) {
+        let _ = Command::new("kill")
+            .args(["-TERM", &self.child.id().to_string()])
+            .status();
+    }
+
+    /// Wait for exit; kill and fail after `timeout`.
+    pub fn wait(&mut self, timeout: Duration) -> std::process::ExitStatus {
+        let deadline = Instant::now() + timeout;
+        loop {
+            if let Ok(Some(status)) = self.child.try_wait() {
+                return status;
+            }
+            if Instant::now() > deadline {
+                self.kill();
+                panic!(
+                    "process did not finish within {timeout:?}; stderr:\n{}",
+                    self.log_tail()
+                );
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+
+    pub fn log(&self) -> String {
+        std::fs::read_to_string(&self.stderr).unwrap_or_default()
+    }
+
+    pub fn log_tail(&self) -> String {
+        let log = self.log();
+        let lines: Vec<&str> = log.lines().collect();
+        lines[lines.len().saturating_sub(40)..].join("\n")
+    }
+
+    /// The last stdout line, parsed as JSON.
+    pub fn summary(&self) -> serde_json::Value {
+        let out = std::fs::read_to_string(&self.stdout).unwrap_or_default();
+        let line = out.lines().rev().find(|l| l.starts_with('{')).unwrap_or("");
+        serde_json::from_str(line)
+            .unwrap_or_else(|e| panic!("no JSON summary ({e}) in {out:?}; stderr:\n{}", self.log_tail()))
+    }
+
+    /// Wait until the log contains `needle`.
+    pub fn wait_for_log(&self, needle: &str, timeout: Duration) -> bool {
+        let deadline = Instant::now() + timeout;
+        while Instant::now() < deadline {
+            if self.log().contains(needle) {
+                return true;
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        false
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        if let Ok(None) = self.child.try_wait() {
+            self.kill();
+        }
+    }
+}
+
+/// Start `terrapn-trainer serve` and wait until it listens.
+pub fn start_trainer(port: u16, store: &Path, logs: &Path, tag: &str, extra: &[&str]) -> Proc {
+    let listen = format!("tcp/127.0.0.1:{port}");
+    let store = store.display().to_string();
+    let mut args = vec!["serve", "--listen", &listen, "--store", &store];
+    args.extend_from_slice(extra);
+    let p = Proc::spawn("terrapn-trainer", &args, logs, tag);
+    assert!(
+        p.wait_for_log("trainer listening", Duration::from_secs(20)),
+        "trainer did not start:\n{}",
+        p.log_tail()
+    );
+    p
+}
+
+/// `terrapn-trainer stats --json` for one robot.
+pub fn store_stats(store: &Path, robot: &str) -> serde_json::Value {
+    let out = Command::new(bin("terrapn-trainer"))
+        .args(["stats", "--json", "--store", &store.display().to_string()])
+        .current_dir(repo_root())
+        .output()
+        .expect("stats");
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("stats output: {e}: {}", String::from_utf8_lossy(&out.stderr)));
+    v.get(robot).cloned().unwrap_or(serde_json::Value::Null)
+}
+
+/// Publish a weights file through the trainer at `port`.
+pub fn publish(port: u16, file: &Path, robot: &str) {
+    let status = Command::new(bin("terrapn-trainer"))
+        .args([
+            "publish",
+            "--weights",
+            &file.display().to_string(),
+            "--connect",
+            &format!("tcp/127.0.0.1:{port}"),
+            "--robot-id",
+            robot,
+        ])
+        .current_dir(repo_root())
+        .env("RUST_LOG", "warn")
+        .status()
+        .expect("publish");
+    assert!(status.success(), "publish failed");
+}
+
+/// Signed weights files made with the development key (and tampered variants).
+pub mod weights {
+    use std::path::{Path, PathBuf};
+    use terrapn_protocol::examples::weights_body;
+    use terrapn_protocol::{encode, NamedTensor, SignedWeights, WeightsBody, WeightsSigner};
+
+    pub fn dev_signer() -> WeightsSigner {
+        WeightsSigner::from_file(&super::repo_root().join("config/keys/dev-trainer.key")).expect("dev key")
+    }
+
+    fn write(dir: &Path, name: &str, w: &SignedWeights) -> PathBuf {
+        let path = dir.join(name);
+        std::fs::write(&path, encode(w).expect("encode")).expect("write");
+        path
+    }
+
+    pub fn body(version: u64) -> WeightsBody {
+        weights_body(version, 20_000)
+    }
+
+    pub fn good(dir: &Path, version: u64) -> PathBuf {
+        write(
+            dir,
+            &format!("good-v{version}.tpn"),
+            &dev_signer().sign(&body(version)).expect("sign"),
+        )
+    }
+
+    pub fn unknown_key(dir: &Path, version: u64) -> PathBuf {
+        write(
+            dir,
+            &format!("stranger-v{version}.tpn"),
+            &WeightsSigner::generate().sign(&body(version)).expect("sign"),
+        )
+    }
+
+    pub fn wrong_hash(dir: &Path, version: u64) -> PathBuf {
+        let mut w = dev_signer().sign(&body(version)).expect("sign");
+        let last = w.body.len() - 1;
+        w.body[last] ^= 0x01;
+        write(dir, &format!("badhash-v{version}.tpn"), &w)
+    }
+
+    pub fn nan(dir: &Path, version: u64) -> PathBuf {
+        let mut b = body(version);
+        b.tensors[0] = NamedTensor::from_values("a", &[3], &[0.0, f32::NAN, 1.0]);
+        write(
+            dir,
+            &format!("nan-v{version}.tpn"),
+            &dev_signer().sign(&b).expect("sign"),
+        )
+    }
+
+    pub fn other_architecture(dir: &Path, version: u64) -> PathBuf {
+        let mut b = body(version);
+        b.architecture = "some-other-net".into();
+        write(
+            dir,
+            &format!("arch-v{version}.tpn"),
+            &dev_signer().sign(&b).expect("sign"),
+        )
+    }
+}

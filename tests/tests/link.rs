@@ -1,0 +1,351 @@
+//! The link under an emulated network: both real binaries on localhost, through the fault proxy.
+
+use std::time::Duration;
+use terrapn_tests::harness::{
+    self, addr, free_port, publish, serial, start_trainer, store_stats, weights, Proc,
+};
+use terrapn_tests::proxy::Proxy;
+
+const ROBOT: &str = "husky1";
+
+fn sleep(s: f64) {
+    std::thread::sleep(Duration::from_secs_f64(s));
+}
+
+fn collect(args: &[&str], logs: &std::path::Path, tag: &str) -> Proc {
+    let mut all = vec!["collect"];
+    all.extend_from_slice(args);
+    Proc::spawn("terrapn-onboard", &all, logs, tag)
+}
+
+fn assert_exactly_once(store: &std::path::Path, last_seq: u64) {
+    let s = store_stats(store, ROBOT);
+    assert_eq!(s["count"], last_seq, "every seq stored once: {s}");
+    assert_eq!(s["min_seq"], 1, "{s}");
+    assert_eq!(s["max_seq"], last_seq, "{s}");
+    assert_eq!(s["missing"], 0, "{s}");
+    assert_eq!(s["duplicates"], 0, "{s}");
+}
+
+#[test]
+fn every_sample_arrives_exactly_once_through_an_outage_and_restarts_of_both_sides() {
+    let _g = serial();
+    let tmp = tempfile::tempdir().expect("tmp");
+    let logs = tmp.path();
+    let store = tmp.path().join("store.sqlite");
+    let spool = tmp.path().join("spool").display().to_string();
+    let port = free_port();
+    let mut trainer = start_trainer(port, &store, logs, "trainer1", &[]);
+    let proxy = Proxy::start(addr(port)).expect("proxy");
+    proxy.set_latency(100);
+    proxy.set_bandwidth(2_000_000);
+    let ep = proxy.endpoint();
+    let mut robot = collect(
+        &[
+            "--minutes",
+            "10",
+            "--connect",
+            &ep,
+            "--spool",
+            &spool,
+            "--drain-timeout",
+            "60",
+        ],
+        logs,
+        "robot1",
+    );
+    sleep(3.0);
+    proxy.cut();
+    sleep(1.0);
+    // Published while the robot is cut off: it must arrive after the reconnect.
+    publish(port, &weights::good(tmp.path(), 1), ROBOT);
+    sleep(9.0);
+    assert!(
+        !robot.log().contains("applied new weights"),
+        "weights cannot arrive during the outage"
+    );
+    proxy.restore();
+    assert!(
+        robot.wait_for_log("applied new weights version=1", Duration::from_secs(20)),
+        "weights did not arrive after the reconnect:\n{}",
+        robot.log_tail()
+    );
+    sleep(1.0);
+    robot.kill(); // SIGKILL mid-run
+    trainer.kill();
+    sleep(1.0);
+    let _trainer = start_trainer(port, &store, logs, "trainer2", &[]);
+    let mut robot = collect(
+        &[
+            "--minutes",
+            "0.3",
+            "--connect",
+            &ep,
+            "--spool",
+            &spool,
+            "--drain-timeout",
+            "60",
+        ],
+        logs,
+        "robot2",
+    );
+    robot.wait(Duration::from_secs(120));
+    let summary = robot.summary();
+    assert_eq!(summary["unacked"], 0, "{summary}");
+    assert!(
+        robot.log().contains("loaded last good weights v1"),
+        "last good weights persist across a restart"
+    );
+    let last = summary["last_seq"].as_u64().expect("last_seq");
+    assert!(last > 300, "both runs together wrote {last} samples");
+    assert_exactly_once(&store, last);
+}
+
+#[test]
+fn the_control_loop_keeps_its_rate_while_the_link_is_down() {
+    let _g = serial();
+    let tmp = tempfile::tempdir().expect("tmp");
+    let store = tmp.path().join("store.sqlite");
+    let port = free_port();
+    let _trainer = start_trainer(port, &store, tmp.path(), "trainer", &[]);
+    let proxy = Proxy::start(addr(port)).expect("proxy");
+    proxy.set_latency(100);
+    let spool = tmp.path().join("spool").display().to_string();
+    let mut robot = collect(
+        &[
+            "--realtime",
+            "--minutes",
+            "0.4",
+            "--connect",
+            &proxy.endpoint(),
+            "--spool",
+            &spool,
+            "--drain-timeout",
+            "30",
+        ],
+        tmp.path(),
+        "robot",
+    );
+    sleep(4.0);
+    proxy.cut();
+    sleep(10.0);
+    proxy.restore();
+    robot.wait(Duration::from_secs(90));
+    let s = robot.summary();
+    assert_eq!(s["cycles"], 240, "{s}");
+    assert!(
+        s["late_cycles"].as_u64().expect("late") <= 2,
+        "cycles ran late during the outage: {s}"
+    );
+    assert!(
+        s["max_cycle_ms"].as_f64().expect("max") < 100.0,
+        "a cycle took a whole period: {s}"
+    );
+    assert_eq!(s["unacked"], 0, "{s}");
+    assert_exactly_once(&store, s["last_seq"].as_u64().expect("last_seq"));
+}
+
+#[test]
+fn bad_weights_are_rejected_and_the_robot_keeps_driving_on_its_model() {
+    let _g = serial();
+    let tmp = tempfile::tempdir().expect("tmp");
+    let dir = tmp.path();
+    let port = free_port();
+    let _trainer = start_trainer(port, &dir.join("store.sqlite"), dir, "trainer", &[]);
+    let ep = format!("tcp/127.0.0.1:{port}");
+    let spool = dir.join("spool").display().to_string();
+    let mut robot = collect(
+        &[
+            "--realtime",
+            "--minutes",
+            "0.3",
+            "--connect",
+            &ep,
+            "--spool",
+            &spool,
+            "--drain-timeout",
+            "10",
+        ],
+        dir,
+        "robot",
+    );
+    sleep(2.0);
+    publish(port, &weights::good(dir, 1), ROBOT);
+    assert!(
+        robot.wait_for_log("applied new weights version=1", Duration::from_secs(10)),
+        "{}",
+        robot.log_tail()
+    );
+    publish(port, &weights::unknown_key(dir, 2), ROBOT);
+    publish(port, &weights::wrong_hash(dir, 3), ROBOT);
+    publish(port, &weights::nan(dir, 4), ROBOT);
+    publish(port, &weights::other_architecture(dir, 5), ROBOT);
+    sleep(1.0);
+    publish(port, &weights::good(dir, 6), ROBOT);
+    robot.wait(Duration::from_secs(60));
+    let s = robot.summary();
+    assert_eq!(s["weights_applied"], serde_json::json!([1, 6]), "{s}");
+    let rejected = &s["weights_rejected"];
+    for reason in [
+        "untrusted_key",
+        "hash_mismatch",
+        "non_finite",
+        "architecture_mismatch",
+    ] {
+        assert_eq!(rejected[reason], 1, "{reason} in {rejected}");
+    }
+    assert_eq!(s["model_versions_seen"], serde_json::json!([1, 6]), "{s}");
+    assert_eq!(s["cycles"], 180, "the loop kept running: {s}");
+    assert!(s["samples_written"].as_u64().expect("written") > 100, "{s}");
+    // A robot that starts late gets the latest good weights by asking.
+    let late_spool = dir.join("late-spool").display().to_string();
+    let mut late = collect(
+        &[
+            "--minutes",
+            "0.05",
+            "--realtime",
+            "--connect",
+            &ep,
+            "--spool",
+            &late_spool,
+            "--drain-timeout",
+            "5",
+        ],
+        dir,
+        "late",
+    );
+    late.wait(Duration::from_secs(30));
+    assert_eq!(
+        late.summary()["weights_applied"],
+        serde_json::json!([6]),
+        "{}",
+        late.log_tail()
+    );
+}
+
+#[test]
+fn peers_on_different_protocol_versions_refuse_each_other_clearly() {
+    let _g = serial();
+    let tmp = tempfile::tempdir().expect("tmp");
+    let store = tmp.path().join("store.sqlite");
+    let port = free_port();
+    let trainer = start_trainer(port, &store, tmp.path(), "trainer", &[]);
+    let ep = format!("tcp/127.0.0.1:{port}");
+    let spool = tmp.path().join("spool").display().to_string();
+    let mut robot = collect(
+        &[
+            "--minutes",
+            "0.2",
+            "--realtime",
+            "--connect",
+            &ep,
+            "--spool",
+            &spool,
+            "--drain-timeout",
+            "2",
+            "--protocol-version",
+            "2",
+        ],
+        tmp.path(),
+        "robot",
+    );
+    robot.wait(Duration::from_secs(40));
+    let s = robot.summary();
+    assert_eq!(s["acked_seq"], 0, "nothing may be accepted across versions: {s}");
+    assert!(s["unacked"].as_u64().expect("unacked") > 0);
+    assert!(
+        trainer
+            .log()
+            .contains("from robot `husky1`: peer speaks protocol version 2, this side speaks 1"),
+        "{}",
+        trainer.log_tail()
+    );
+    assert!(
+        robot
+            .log()
+            .contains("peer speaks protocol version 1, this side speaks 2"),
+        "{}",
+        robot.log_tail()
+    );
+    assert_eq!(store_stats(&store, ROBOT), serde_json::Value::Null);
+}
+
+#[test]
+fn tls_with_user_password_authentication_carries_samples_and_refuses_a_wrong_password() {
+    let _g = serial();
+    let tmp = tempfile::tempdir().expect("tmp");
+    let store = tmp.path().join("store.sqlite");
+    let port = free_port();
+    let listen = format!("tls/localhost:{port}");
+    let trainer = Proc::spawn(
+        "terrapn-trainer",
+        &[
+            "serve",
+            "--zenoh-config",
+            "config/zenoh/trainer-secure.json5",
+            "--listen",
+            &listen,
+            "--store",
+            &store.display().to_string(),
+        ],
+        tmp.path(),
+        "trainer",
+    );
+    assert!(
+        trainer.wait_for_log("trainer listening", Duration::from_secs(20)),
+        "{}",
+        trainer.log_tail()
+    );
+    let spool = tmp.path().join("spool").display().to_string();
+    let mut robot = collect(
+        &[
+            "--zenoh-config",
+            "config/zenoh/robot-secure.json5",
+            "--connect",
+            &listen,
+            "--minutes",
+            "0.1",
+            "--spool",
+            &spool,
+            "--drain-timeout",
+            "20",
+        ],
+        tmp.path(),
+        "robot",
+    );
+    robot.wait(Duration::from_secs(60));
+    let s = robot.summary();
+    assert_eq!(s["unacked"], 0, "{s}\n{}", robot.log_tail());
+    assert_exactly_once(&store, s["last_seq"].as_u64().expect("last_seq"));
+
+    let wrong = tmp.path().join("robot-wrong-password.json5");
+    let text =
+        std::fs::read_to_string(harness::repo_root().join("config/zenoh/robot-secure.json5")).expect("read");
+    std::fs::write(&wrong, text.replace("dev-password", "not-the-password")).expect("write");
+    let spool2 = tmp.path().join("spool2").display().to_string();
+    let mut intruder = collect(
+        &[
+            "--zenoh-config",
+            &wrong.display().to_string(),
+            "--connect",
+            &listen,
+            "--minutes",
+            "0.05",
+            "--spool",
+            &spool2,
+            "--drain-timeout",
+            "3",
+            "--robot-id",
+            "intruder",
+        ],
+        tmp.path(),
+        "intruder",
+    );
+    intruder.wait(Duration::from_secs(40));
+    assert_eq!(
+        intruder.summary()["acked_seq"],
+        0,
+        "a wrong password must not get samples in"
+    );
+    assert_eq!(store_stats(&store, "intruder"), serde_json::Value::Null);
+}
