@@ -59,6 +59,13 @@ enum Command {
         #[arg(long)]
         zenoh_config: Option<PathBuf>,
     },
+    /// Load a local samples file written by `terrapn-onboard collect --samples-file` into a store.
+    Import {
+        #[arg(long)]
+        file: PathBuf,
+        #[arg(long)]
+        store: PathBuf,
+    },
     /// Generate a signing key; prints its public key for the robots' link.toml.
     Keygen {
         #[arg(long)]
@@ -159,6 +166,35 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             let file = zenoh_config.unwrap_or_else(|| dir.join("zenoh/robot.json5"));
             runtime()?.block_on(serve::publish(&file, connect.as_deref(), &robot, bytes))?;
             println!("published {} to {robot}", weights.display());
+            Ok(())
+        }
+        Command::Import { file, store } => {
+            let bytes = std::fs::read(&file).with_context(|| format!("reading {}", file.display()))?;
+            let mut store = Store::open(&store)?;
+            let (mut stored, mut bad, mut at) = (0u64, 0u64, 0usize);
+            while at + 4 <= bytes.len() {
+                let len =
+                    u32::from_le_bytes([bytes[at], bytes[at + 1], bytes[at + 2], bytes[at + 3]]) as usize;
+                let Some(msg) = bytes.get(at + 4..at + 4 + len) else {
+                    eprintln!("{}: truncated record at byte {at}: stopping", file.display());
+                    break;
+                };
+                match terrapn_protocol::decode::<terrapn_protocol::SampleBatch>(msg) {
+                    Ok((_, batch)) => {
+                        store.insert_batch(&batch)?;
+                        stored += batch.samples.len() as u64;
+                    }
+                    Err(e) => {
+                        bad += 1;
+                        eprintln!("{}: record at byte {at}: {e}", file.display());
+                    }
+                }
+                at += 4 + len;
+            }
+            println!(
+                "imported {stored} samples ({bad} bad records) from {}",
+                file.display()
+            );
             Ok(())
         }
         Command::Keygen { out } => {

@@ -30,8 +30,25 @@ pub enum Command {
     Collect(CollectArgs),
     /// Time encoding/decoding and push hostile inputs (≥ 1 000 000 by default) through the decoders.
     BenchProtocol(BenchProtocolArgs),
+    /// Compute the self-supervised labels on a real recording (BorealTC IMU CSV, or a CARMEN log).
+    Labels(LabelsArgs),
     /// Load and validate every file of the config folder, worlds and scenarios included.
     CheckConfig,
+}
+
+#[derive(Debug, Args)]
+pub struct LabelsArgs {
+    /// IMU CSV: `time,wx,wy,wz,ax,ay,az` at 100 Hz (σ_PC1, σ_PC2 per window).
+    #[arg(long, conflicts_with = "carmen")]
+    pub imu_csv: Option<PathBuf>,
+    /// Wheel speeds `time,curL,curR,velL,velR`, to judge which windows were moving.
+    #[arg(long, requires = "imu_csv")]
+    pub wheel_csv: Option<PathBuf>,
+    /// A CARMEN log (plain or .gz) with raw odometry and scan-matched poses (d_error, θ_error).
+    #[arg(long)]
+    pub carmen: Option<PathBuf>,
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Debug, Args)]
@@ -74,6 +91,16 @@ pub struct CollectArgs {
     pub drain_timeout: f64,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Seconds per maneuver (rectangle, serpentine, random; slow then fast) before the next.
+    #[arg(long, default_value_t = 30.0)]
+    pub maneuver_s: f64,
+    /// Also append every labelled sample to this local file (length-prefixed wire messages), for
+    /// offline training: `terrapn-trainer import --file FILE --store STORE`.
+    #[arg(long)]
+    pub samples_file: Option<PathBuf>,
+    /// Write the (v, ω) coverage heat map here (PNG).
+    #[arg(long)]
+    pub coverage_png: Option<PathBuf>,
     /// Claim another protocol version (for testing how peers refuse each other).
     #[arg(long, hide = true, default_value_t = terrapn_protocol::PROTOCOL_VERSION)]
     pub protocol_version: u16,

@@ -7,4 +7,6 @@ pub mod cli;
 #[cfg(feature = "sim")]
 pub mod collect;
 pub mod commands;
+pub mod labels;
 pub mod link;
+pub mod navigation;

@@ -21,6 +21,7 @@ fn main() -> std::process::ExitCode {
         #[cfg(feature = "sim")]
         Command::Collect(args) => commands::collect::run(&cli.config_dir, args),
         Command::BenchProtocol(args) => commands::bench_protocol::run(args),
+        Command::Labels(args) => commands::labels::run(&cli.config_dir, args),
         Command::CheckConfig => commands::check_config::run(&cli.config_dir),
     };
     match result {

@@ -19,6 +19,7 @@ fn collect(args: &[&str], logs: &std::path::Path, tag: &str) -> Proc {
 }
 
 fn assert_exactly_once(store: &std::path::Path, last_seq: u64) {
+    assert!(last_seq > 0, "the robot labelled no sample");
     let s = store_stats(store, ROBOT);
     assert_eq!(s["count"], last_seq, "every seq stored once: {s}");
     assert_eq!(s["min_seq"], 1, "{s}");
@@ -196,7 +197,7 @@ fn bad_weights_are_rejected_and_the_robot_keeps_driving_on_its_model() {
     }
     assert_eq!(s["model_versions_seen"], serde_json::json!([1, 6]), "{s}");
     assert_eq!(s["cycles"], 180, "the loop kept running: {s}");
-    assert!(s["samples_written"].as_u64().expect("written") > 100, "{s}");
+    assert!(s["samples_written"].as_u64().expect("written") > 10, "{s}");
     // A robot that starts late gets the latest good weights by asking.
     let late_spool = dir.join("late-spool").display().to_string();
     let mut late = collect(
@@ -304,7 +305,7 @@ fn tls_with_user_password_authentication_carries_samples_and_refuses_a_wrong_pas
             "--connect",
             &listen,
             "--minutes",
-            "0.1",
+            "0.5",
             "--spool",
             &spool,
             "--drain-timeout",
@@ -330,7 +331,7 @@ fn tls_with_user_password_authentication_carries_samples_and_refuses_a_wrong_pas
             "--connect",
             &listen,
             "--minutes",
-            "0.05",
+            "0.5",
             "--spool",
             &spool2,
             "--drain-timeout",

@@ -1,6 +1,6 @@
 use super::{
-    CameraConfig, Check, ConfigError, LinkConfig, NavigationConfig, PerceptionConfig, RobotConfig,
-    SensorsConfig, SimConfig, SurfacesConfig, TrainerConfig,
+    CameraConfig, Check, ConfigError, LabelsConfig, LinkConfig, NavigationConfig, PerceptionConfig,
+    RobotConfig, SensorsConfig, SimConfig, SurfacesConfig, TrainerConfig,
 };
 use serde::de::DeserializeOwned;
 use std::path::{Path, PathBuf};
@@ -43,6 +43,7 @@ pub struct ConfigSet {
     pub trainer: TrainerConfig,
     pub sim: SimConfig,
     pub link: LinkConfig,
+    pub labels: LabelsConfig,
 }
 
 impl ConfigSet {
@@ -58,6 +59,7 @@ impl ConfigSet {
             trainer: load_toml(&dir.join("trainer.toml"))?,
             sim: load_toml(&dir.join("sim.toml"))?,
             link: load_toml(&dir.join("link.toml"))?,
+            labels: load_toml(&dir.join("labels.toml"))?,
         };
         set.check_consistency()?;
         Ok(set)

@@ -6,6 +6,7 @@
 mod camera;
 mod check;
 mod error;
+mod labels;
 mod link;
 mod load;
 mod navigation;
@@ -20,6 +21,7 @@ mod world;
 pub use camera::{CameraConfig, CameraMount};
 pub use check::Check;
 pub use error::ConfigError;
+pub use labels::{LabelsConfig, StationaryPolicy};
 pub use link::LinkConfig;
 pub use load::{load_toml, parse_toml, ConfigSet, Validate};
 pub use navigation::NavigationConfig;

@@ -38,6 +38,7 @@ mod tests {
         for f in [
             "robot.toml",
             "link.toml",
+            "labels.toml",
             "camera.toml",
             "sensors.toml",
             "surfaces.toml",

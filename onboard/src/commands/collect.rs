@@ -66,11 +66,21 @@ pub fn run(config_dir: &Path, args: CollectArgs) -> anyhow::Result<()> {
         &link,
         &CollectOptions {
             minutes: args.minutes,
+            maneuver_s: args.maneuver_s,
+            samples_file: args.samples_file.clone(),
             realtime: args.realtime,
             seed: args.seed,
         },
         &stop,
     )?;
+    if let Some(cov) = &summary.coverage {
+        eprintln!("{}", cov.table());
+        if let Some(path) = &args.coverage_png {
+            cov.picture()
+                .save(path)
+                .map_err(|e| anyhow::anyhow!("writing {}: {e}", path.display()))?;
+        }
+    }
     let unacked = link.drain(Duration::from_secs_f64(args.drain_timeout));
     let (acked, dropped, written) = link
         .spool

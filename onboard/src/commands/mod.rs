@@ -4,6 +4,7 @@ pub mod bench_protocol;
 pub mod check_config;
 #[cfg(feature = "sim")]
 pub mod collect;
+pub mod labels;
 #[cfg(feature = "sim")]
 pub mod sim_bench;
 #[cfg(feature = "sim")]

@@ -1,19 +1,27 @@
 //! The data-collection run: drive the simulated robot, cut a labelled sample from every camera frame,
 //! and hand it to the spool. The link sends it on; this loop never waits for the network.
 
+pub mod maneuvers;
+
+use crate::labels::aligner::{Aligner, AlignerStats, PatchCandidate};
 use crate::link::Link;
+use crate::navigation::dwa::DwaParams;
+use maneuvers::{Coverage, Driver};
 use std::collections::VecDeque;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use terrapn_core::config::{ConfigSet, WorldConfig};
-use terrapn_core::geometry::{normalize_angle, Pose2};
-use terrapn_core::sensors::{ImuSample, LaserScan, LidarOdometry, WheelOdometry};
+use terrapn_core::sensors::{LaserScan, WheelOdometry};
 use terrapn_protocol::{CycleTimings, Sample, Telemetry};
 use terrapn_sim::{SensorEvent, SimOptions, Simulator};
 
 pub struct CollectOptions {
     pub minutes: f64,
+    /// Append labelled samples here too (see [`write_local`]).
+    pub samples_file: Option<std::path::PathBuf>,
+    /// Seconds per maneuver before the next one starts.
+    pub maneuver_s: f64,
     pub realtime: bool,
     pub seed: u64,
 }
@@ -31,89 +39,13 @@ pub struct CollectSummary {
     /// Samples lost because the spool stayed busy for more than 256 cycles (should stay 0).
     pub samples_lost_busy_spool: u64,
     pub model_versions_seen: Vec<u64>,
-}
-
-/// Interim labels from the raw sensor streams, until the PCA labeller of the labels issue replaces
-/// them: [vertical-acceleration variance, roll/pitch-rate variance, Δd_lidar − Δd_odom, Δθ_lidar − Δθ_odom]
-/// over the last second.
-fn interim_label(
-    imu: &VecDeque<ImuSample>,
-    odom: &VecDeque<WheelOdometry>,
-    lidar: &VecDeque<LidarOdometry>,
-) -> [f32; 4] {
-    let var = |f: &dyn Fn(&ImuSample) -> f64| {
-        let n = imu.len().max(1) as f64;
-        let m = imu.iter().map(f).sum::<f64>() / n;
-        imu.iter().map(|s| (f(s) - m).powi(2)).sum::<f64>() / n
-    };
-    let vz = var(&|s| s.accel[2]);
-    let vg = var(&|s| s.gyro[0]) + var(&|s| s.gyro[1]);
-    let delta = |a: Pose2, b: Pose2| (a.distance_to(b.x, b.y), normalize_angle(b.theta - a.theta));
-    let (dd, dt) = match (odom.front(), odom.back(), lidar.front(), lidar.back()) {
-        (Some(o0), Some(o1), Some(l0), Some(l1)) => {
-            let (d_odom, t_odom) = delta(o0.pose, o1.pose);
-            let (d_lidar, t_lidar) = delta(l0.pose, l1.pose);
-            (d_lidar - d_odom, t_lidar - t_odom)
-        }
-        _ => (0.0, 0.0),
-    };
-    [vz as f32, vg as f32, dd as f32, dt as f32]
-}
-
-/// A wandering policy that covers speeds and stays clear of obstacles and of the world's edge.
-struct Wander {
-    rng: rand::rngs::StdRng,
-    segment: (f64, f64),
-    until: f64,
-}
-
-impl Wander {
-    fn command(
-        &mut self,
-        t: f64,
-        pose: &Pose2,
-        scan: Option<&LaserScan>,
-        world: &WorldConfig,
-        v_max: f64,
-        w_max: f64,
-    ) -> (f64, f64) {
-        use rand::Rng;
-        if let Some(scan) = scan {
-            let blocked = |lo: f64, hi: f64| {
-                scan.ranges.iter().enumerate().any(|(i, &r)| {
-                    let a = scan.angle_min + i as f64 * scan.angle_increment;
-                    a > lo && a < hi && f64::from(r) < 1.3
-                })
-            };
-            if blocked(-0.8, 0.8) {
-                let turn = if blocked(0.0, 1.6) { -1.0 } else { 1.0 };
-                return (0.0, turn * w_max * 0.6);
-            }
-        }
-        let b = world.bounds;
-        let margin = 2.5;
-        if pose.x < b.min_x + margin
-            || pose.x > b.max_x - margin
-            || pose.y < b.min_y + margin
-            || pose.y > b.max_y - margin
-        {
-            let to_centre = ((b.min_y + b.max_y) / 2.0 - pose.y).atan2((b.min_x + b.max_x) / 2.0 - pose.x);
-            let err = normalize_angle(to_centre - pose.theta);
-            let v = if err.abs() < 0.6 { 0.25 } else { 0.0 };
-            return (v, (1.5 * err).clamp(-w_max, w_max));
-        }
-        if t >= self.until {
-            let fast = self.rng.gen_bool(0.5);
-            let (vs, ws) = if fast {
-                (v_max, w_max)
-            } else {
-                (v_max / 2.0, w_max / 2.0)
-            };
-            self.segment = (self.rng.gen_range(0.0..=vs), self.rng.gen_range(-ws..=ws));
-            self.until = t + self.rng.gen_range(1.5..4.0);
-        }
-        self.segment
-    }
+    /// Cycles in which DWA steered around an obstacle instead of the maneuver.
+    pub avoiding_cycles: u64,
+    /// Fraction of the 6 × 7 (v, ω) grid commanded at least 5 times, and the grid itself.
+    pub coverage_fraction: f64,
+    pub coverage: Option<Coverage>,
+    /// Patches labelled, and those discarded (ground never reached, standing still, queue full).
+    pub labels: AlignerStats,
 }
 
 /// Samples waiting for a busy spool; beyond this the oldest is lost (and counted).
@@ -128,6 +60,21 @@ fn flush(spool: &mut crate::link::spool::Spool, queue: &mut VecDeque<Sample>, su
     }
 }
 
+/// Append one sample to a local file as a length-prefixed (u32 LE) wire `SampleBatch` of one: the same
+/// bytes the link would send, so the trainer decodes them with the same checks.
+pub fn write_local(file: &mut std::fs::File, robot_id: &str, sample: &Sample) -> anyhow::Result<()> {
+    use std::io::Write;
+    let batch = terrapn_protocol::SampleBatch {
+        robot_id: robot_id.into(),
+        floor_seq: 1,
+        samples: vec![sample.clone()],
+    };
+    let bytes = terrapn_protocol::encode(&batch)?;
+    file.write_all(&(bytes.len() as u32).to_le_bytes())?;
+    file.write_all(&bytes)?;
+    Ok(())
+}
+
 pub fn run(
     config: &ConfigSet,
     world: &WorldConfig,
@@ -135,7 +82,6 @@ pub fn run(
     opts: &CollectOptions,
     stop: &Arc<AtomicBool>,
 ) -> anyhow::Result<CollectSummary> {
-    use rand::SeedableRng;
     let mut sim = Simulator::new(
         config,
         world,
@@ -149,17 +95,24 @@ pub fn run(
     let camera = sim.camera_model().clone();
     let (u0, v0) = camera.center_bottom_patch(n);
     let period = 1.0 / config.navigation.control_rate_hz;
-    let imu_window = (config.sensors.imu.rate_hz as usize).max(1);
-    let mut imu: VecDeque<ImuSample> = VecDeque::with_capacity(imu_window + 1);
-    let mut odom: VecDeque<WheelOdometry> = VecDeque::new();
-    let mut lidar: VecDeque<LidarOdometry> = VecDeque::new();
+    let mut aligner = Aligner::new(&config.labels, config.sensors.imu.rate_hz);
+    let mut latest: Option<WheelOdometry> = None;
+    // The ground at the patch centre, in the robot frame.
+    let patch_ground = camera
+        .pixel_to_ground(
+            f64::from(u0) + f64::from(n) / 2.0,
+            f64::from(v0) + f64::from(n) / 2.0,
+        )
+        .ok_or_else(|| anyhow::anyhow!("the centre-bottom patch sees no ground: check camera.toml"))?;
     let mut velocities: VecDeque<[f32; 2]> = VecDeque::with_capacity(n as usize / 2 + 1);
     let mut scan: Option<LaserScan> = None;
-    let mut wander = Wander {
-        rng: rand::rngs::StdRng::seed_from_u64(opts.seed ^ 0xC011),
-        segment: (0.0, 0.0),
-        until: 0.0,
-    };
+    let mut driver = Driver::new(
+        DwaParams::new(&config.robot, &config.navigation),
+        world.bounds,
+        opts.maneuver_s,
+        opts.seed ^ 0xC011,
+    );
+    let mut coverage = Coverage::new(6, 7, config.robot.v_max, config.robot.omega_max);
     let mut events = Vec::new();
     let mut summary = CollectSummary {
         robot_id: config.link.robot_id.clone(),
@@ -169,6 +122,16 @@ pub fn run(
     let wall_start = Instant::now();
     let mut late = 0;
     let mut hand_over: VecDeque<Sample> = VecDeque::new();
+    let mut local = match &opts.samples_file {
+        Some(p) => Some(
+            std::fs::OpenOptions::new()
+                .create(true)
+                .append(true)
+                .open(p)
+                .map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?,
+        ),
+        None => None,
+    };
     while sim.time() < total && !stop.load(Ordering::Relaxed) {
         let cycle_start = Instant::now();
         if opts.realtime {
@@ -187,52 +150,51 @@ pub fn run(
         let mut frame = None;
         for e in events.drain(..) {
             match e {
-                SensorEvent::Imu(s) => {
-                    imu.push_back(s);
-                    if imu.len() > imu_window {
-                        imu.pop_front();
-                    }
-                }
+                SensorEvent::Imu(s) => aligner.push_imu(s),
                 SensorEvent::WheelOdometry(o) => {
-                    odom.push_back(o);
-                    while odom.front().is_some_and(|f| o.t - f.t > 1.0) {
-                        odom.pop_front();
-                    }
+                    latest = Some(o);
+                    aligner.push_odom(o);
                 }
-                SensorEvent::LidarOdometry(l) => {
-                    lidar.push_back(l);
-                    while lidar.front().is_some_and(|f| l.t - f.t > 1.0) {
-                        lidar.pop_front();
-                    }
-                }
+                SensorEvent::LidarOdometry(l) => aligner.push_lidar(l),
                 SensorEvent::Scan(s) => scan = Some(s),
                 SensorEvent::Camera(f) => frame = Some(f),
             }
         }
-        let latest = odom.back().copied();
         if let Some(o) = latest {
             velocities.push_back([o.v as f32, o.omega as f32]);
             if velocities.len() > n as usize / 2 {
                 velocities.pop_front();
             }
         }
-        if let (Some(frame), true) = (frame, velocities.len() == n as usize / 2) {
+        if let (Some(frame), Some(o)) = (frame, latest.filter(|_| velocities.len() == n as usize / 2)) {
             let patch = image::imageops::crop_imm(&frame.image, u0, v0, n, n).to_image();
             let truth = sim.truth().pose;
-            let surface = camera
-                .pixel_to_ground(f64::from(u0 + n / 2), f64::from(v0 + n / 2))
-                .map(|(x, y)| truth.transform_point(x, y))
-                .map(|(x, y)| sim.world().surface_name(sim.world().surface_at(x, y)).to_string());
-            let sample = Sample {
-                seq: 0,
+            let (gx, gy) = truth.transform_point(patch_ground.0, patch_ground.1);
+            let surface = Some(
+                sim.world()
+                    .surface_name(sim.world().surface_at(gx, gy))
+                    .to_string(),
+            );
+            let odom_pose = aligner.odom_pose_at(frame.t).unwrap_or(o.pose);
+            aligner.add_patch(PatchCandidate {
                 t: frame.t,
-                patch_size: n as u16,
                 patch_rgb: patch.into_raw(),
                 velocities: velocities.iter().copied().collect(),
-                label: interim_label(&imu, &odom, &lidar),
+                ground: odom_pose.transform_point(patch_ground.0, patch_ground.1),
                 surface,
-            };
-            hand_over.push_back(sample);
+            });
+        }
+        for labelled in aligner.poll(sim.time()) {
+            let c = labelled.candidate;
+            hand_over.push_back(Sample {
+                seq: 0,
+                t: c.t,
+                patch_size: n as u16,
+                patch_rgb: c.patch_rgb,
+                velocities: c.velocities,
+                label: labelled.label,
+                surface: c.surface,
+            });
             if hand_over.len() > HAND_OVER_MAX {
                 hand_over.pop_front();
                 summary.samples_lost_busy_spool += 1;
@@ -241,17 +203,32 @@ pub fn run(
         // Never wait for the spool: the link may hold it for a compaction's fsync. Samples queue here
         // (bounded) until the next cycle finds it free.
         if let Ok(mut spool) = link.spool.try_lock() {
+            if let Some(file) = local.as_mut() {
+                let written = spool.written();
+                for (k, sample) in hand_over.iter().enumerate() {
+                    let seq = written + 1 + k as u64;
+                    if let Err(e) = write_local(
+                        file,
+                        &config.link.robot_id,
+                        &Sample {
+                            seq,
+                            ..sample.clone()
+                        },
+                    ) {
+                        tracing::error!("local samples file: {e:#}");
+                    }
+                }
+            }
             flush(&mut spool, &mut hand_over, &mut summary);
         }
         let pose = latest.map_or(sim.truth().pose, |o| o.pose);
-        let (v, w) = wander.command(
-            sim.time(),
-            &pose,
-            scan.as_ref(),
-            world,
-            config.robot.v_max,
-            config.robot.omega_max,
-        );
+        let points: Vec<(f64, f64)> = scan.as_ref().map(|s| s.points().collect()).unwrap_or_default();
+        let current = latest.map_or((0.0, 0.0), |o| (o.v, o.omega));
+        let (v, w, mode) = driver.command(sim.time(), &pose, current, &points);
+        if matches!(mode, maneuvers::Mode::Avoiding) {
+            summary.avoiding_cycles += 1;
+        }
+        coverage.add(v, w);
         sim.set_command(v, w);
         let cycle_ms = cycle_start.elapsed().as_secs_f64() * 1e3;
         summary.max_cycle_ms = summary.max_cycle_ms.max(cycle_ms);
@@ -290,6 +267,9 @@ pub fn run(
         flush(&mut spool, &mut hand_over, &mut summary);
     }
     summary.sim_seconds = sim.time();
+    summary.labels = aligner.stats;
+    summary.coverage_fraction = coverage.fraction_covered(5);
+    summary.coverage = Some(coverage);
     summary.late_cycles = late;
     Ok(summary)
 }

@@ -1,0 +1,34 @@
+use super::{Check, ConfigError, Validate};
+use serde::Deserialize;
+
+/// What to do with label windows taken while standing still or turning in place.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum StationaryPolicy {
+    Skip,
+    Flag,
+}
+
+/// `labels.toml`: windows and alignment of the self-supervised labels.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LabelsConfig {
+    pub imu_window: u32,
+    pub odometry_window_s: f64,
+    pub min_moving_speed: f64,
+    pub stationary: StationaryPolicy,
+    pub crossing_radius: f64,
+    pub crossing_timeout_s: f64,
+    pub max_pending: u32,
+}
+
+impl Validate for LabelsConfig {
+    fn validate(&self, c: &Check) -> Result<(), ConfigError> {
+        c.int_range("imu_window", self.imu_window.into(), 8, 100_000)?;
+        c.range_open_low("odometry_window_s", self.odometry_window_s, 0.0, 60.0)?;
+        c.range("min_moving_speed", self.min_moving_speed, 0.0, 5.0)?;
+        c.range_open_low("crossing_radius", self.crossing_radius, 0.0, 5.0)?;
+        c.range_open_low("crossing_timeout_s", self.crossing_timeout_s, 0.0, 600.0)?;
+        c.int_range("max_pending", self.max_pending.into(), 1, 100_000)
+    }
+}

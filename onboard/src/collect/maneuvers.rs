@@ -1,0 +1,286 @@
+//! Autonomous data-collection maneuvers, per the paper: rectangles, serpentines and random motion,
+//! each in a slow range ([0, v_max/2] × [−ω_max/2, ω_max/2]) and a fast one ([0, v_max] × [−ω_max, ω_max]).
+//! Near an obstacle the driver hands over to DWA until the maneuver's own path is free again; near the
+//! world's edge it turns back toward the middle.
+
+use crate::navigation::dwa::{self, DwaParams};
+use rand::{Rng, SeedableRng};
+use std::f64::consts::{FRAC_PI_2, TAU};
+use terrapn_core::config::Bounds;
+use terrapn_core::geometry::{normalize_angle, Pose2};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum Kind {
+    Rectangle,
+    Serpentine,
+    Random,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum Range {
+    Slow,
+    Fast,
+}
+
+/// What the driver is doing this cycle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum Mode {
+    Maneuver(Kind, Range),
+    Avoiding,
+    ReturningInside,
+}
+
+/// The six maneuvers in turn, `duration` seconds each, then again with new random parameters.
+pub struct Driver {
+    rng: rand::rngs::StdRng,
+    v_max: f64,
+    omega_max: f64,
+    duration: f64,
+    started: f64,
+    index: usize,
+    /// Current leg: (v, ω, ends at).
+    leg: (f64, f64, f64),
+    rectangle_turning: bool,
+    serpentine: (f64, f64, f64),
+    dwa: DwaParams,
+    bounds: Bounds,
+    margin: f64,
+}
+
+const PROGRAM: [(Kind, Range); 6] = [
+    (Kind::Rectangle, Range::Slow),
+    (Kind::Serpentine, Range::Slow),
+    (Kind::Random, Range::Slow),
+    (Kind::Rectangle, Range::Fast),
+    (Kind::Serpentine, Range::Fast),
+    (Kind::Random, Range::Fast),
+];
+
+impl Driver {
+    pub fn new(dwa: DwaParams, bounds: Bounds, duration: f64, seed: u64) -> Self {
+        Self {
+            rng: rand::rngs::StdRng::seed_from_u64(seed),
+            v_max: dwa.v_max,
+            omega_max: dwa.omega_max,
+            duration,
+            started: 0.0,
+            index: 0,
+            leg: (0.0, 0.0, 0.0),
+            rectangle_turning: false,
+            serpentine: (0.0, 0.0, 0.0),
+            dwa,
+            bounds,
+            margin: 2.5,
+        }
+    }
+
+    fn limits(&self, range: Range) -> (f64, f64) {
+        match range {
+            Range::Slow => (self.v_max / 2.0, self.omega_max / 2.0),
+            Range::Fast => (self.v_max, self.omega_max),
+        }
+    }
+
+    /// What the current maneuver asks for at time `t`.
+    fn maneuver(&mut self, t: f64) -> (f64, f64, Mode) {
+        if t - self.started >= self.duration {
+            self.index = (self.index + 1) % PROGRAM.len();
+            self.started = t;
+            self.leg.2 = t;
+            self.rectangle_turning = false;
+        }
+        let (kind, range) = PROGRAM[self.index];
+        let (vr, wr) = self.limits(range);
+        let mode = Mode::Maneuver(kind, range);
+        match kind {
+            Kind::Rectangle => {
+                if t >= self.leg.2 {
+                    self.rectangle_turning = !self.rectangle_turning;
+                    if self.rectangle_turning {
+                        // A 90° corner: anything from turning in place to a wide arc.
+                        let w = wr
+                            * self.rng.gen_range(0.4..=1.0)
+                            * if self.rng.gen_bool(0.5) { 1.0 } else { -1.0 };
+                        self.leg = (vr * self.rng.gen_range(0.0..0.6), w, t + FRAC_PI_2 / w.abs());
+                    } else {
+                        let v = vr * self.rng.gen_range(0.3..=1.0);
+                        self.leg = (v, 0.0, t + self.rng.gen_range(2.0..4.0_f64.max(8.0 * v)).min(8.0));
+                    }
+                }
+                (self.leg.0, self.leg.1, mode)
+            }
+            Kind::Serpentine => {
+                if t >= self.leg.2 {
+                    self.serpentine = (
+                        vr * self.rng.gen_range(0.3..=1.0),
+                        wr * self.rng.gen_range(0.5..=1.0),
+                        self.rng.gen_range(4.0..8.0),
+                    );
+                    self.leg.2 = t + self.serpentine.2 * 2.0;
+                }
+                let (v, amp, period) = self.serpentine;
+                (v, amp * (TAU * (t - self.started) / period).sin(), mode)
+            }
+            Kind::Random => {
+                if t >= self.leg.2 {
+                    self.leg = (
+                        self.rng.gen_range(0.0..=vr),
+                        self.rng.gen_range(-wr..=wr),
+                        t + self.rng.gen_range(1.5..4.0),
+                    );
+                }
+                (self.leg.0, self.leg.1, mode)
+            }
+        }
+    }
+
+    /// The command for this cycle, from the odometry pose, the current velocity and the scan points
+    /// (robot frame).
+    pub fn command(
+        &mut self,
+        t: f64,
+        pose: &Pose2,
+        current: (f64, f64),
+        points: &[(f64, f64)],
+    ) -> (f64, f64, Mode) {
+        let (mut v, mut w, mut mode) = self.maneuver(t);
+        let b = self.bounds;
+        let m = self.margin;
+        let outside =
+            pose.x < b.min_x + m || pose.x > b.max_x - m || pose.y < b.min_y + m || pose.y > b.max_y - m;
+        if outside {
+            let to_centre = ((b.min_y + b.max_y) / 2.0 - pose.y).atan2((b.min_x + b.max_x) / 2.0 - pose.x);
+            let err = normalize_angle(to_centre - pose.theta);
+            v = if err.abs() < 0.5 { 0.3 } else { 0.05 };
+            w = (1.5 * err).clamp(-self.omega_max, self.omega_max);
+            mode = Mode::ReturningInside;
+        }
+        // Hand over to DWA when the wanted path would come close to an obstacle.
+        let wanted = dwa::rollout(v, w, self.dwa.s_num, self.dwa.dt);
+        if !points.is_empty() && dwa::trajectory_clearance(&wanted, points, &self.dwa) < 0.3 {
+            let goal_direction = wanted.last().map_or(0.0, |p| p.y.atan2(p.x.max(1e-3)));
+            return match dwa::plan(current.0, current.1, goal_direction, points, &self.dwa) {
+                Some(c) => (c.v, c.omega, Mode::Avoiding),
+                None => (0.0, self.omega_max * 0.5, Mode::Avoiding),
+            };
+        }
+        (v, w, mode)
+    }
+}
+
+/// Counts of commanded (v, ω) over a grid: the coverage of the velocity space.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Coverage {
+    pub v_bins: usize,
+    pub omega_bins: usize,
+    pub v_max: f64,
+    pub omega_max: f64,
+    /// `counts[i][j]`: v bin i (slow to fast), ω bin j (right to left).
+    pub counts: Vec<Vec<u64>>,
+}
+
+impl Coverage {
+    pub fn new(v_bins: usize, omega_bins: usize, v_max: f64, omega_max: f64) -> Self {
+        Self {
+            v_bins,
+            omega_bins,
+            v_max,
+            omega_max,
+            counts: vec![vec![0; omega_bins]; v_bins],
+        }
+    }
+
+    pub fn add(&mut self, v: f64, w: f64) {
+        let i = ((v / self.v_max) * self.v_bins as f64)
+            .floor()
+            .clamp(0.0, self.v_bins as f64 - 1.0) as usize;
+        let j = ((w + self.omega_max) / (2.0 * self.omega_max) * self.omega_bins as f64)
+            .floor()
+            .clamp(0.0, self.omega_bins as f64 - 1.0) as usize;
+        self.counts[i][j] += 1;
+    }
+
+    /// Fraction of grid cells visited at least `min` times.
+    pub fn fraction_covered(&self, min: u64) -> f64 {
+        let covered = self.counts.iter().flatten().filter(|&&c| c >= min).count();
+        covered as f64 / (self.v_bins * self.omega_bins) as f64
+    }
+
+    /// A text table, fast rows on top.
+    pub fn table(&self) -> String {
+        let mut s = format!("(v, ω) coverage: rows v bins of {:.2} m/s (fast on top), columns ω from −{:.1} to +{:.1} rad/s\n", self.v_max / self.v_bins as f64, self.omega_max, self.omega_max);
+        for (i, row) in self.counts.iter().enumerate().rev() {
+            let lo = self.v_max * i as f64 / self.v_bins as f64;
+            s += &format!("v≥{lo:4.2} |");
+            for c in row {
+                s += &format!("{c:6}");
+            }
+            s += "\n";
+        }
+        s
+    }
+
+    /// A heat map of the grid.
+    pub fn picture(&self) -> image::RgbImage {
+        use terrapn_core::draw;
+        let cell = 48i64;
+        let (left, top) = (70i64, 30i64);
+        let w = left + cell * self.omega_bins as i64 + 20;
+        let h = top + cell * self.v_bins as i64 + 40;
+        let mut img = image::RgbImage::from_pixel(w as u32, h as u32, image::Rgb([255, 255, 255]));
+        let max = self.counts.iter().flatten().copied().max().unwrap_or(1).max(1) as f64;
+        for (i, row) in self.counts.iter().enumerate() {
+            for (j, &c) in row.iter().enumerate() {
+                let x = left + j as i64 * cell;
+                let y = top + (self.v_bins - 1 - i) as i64 * cell;
+                let color = if c == 0 {
+                    image::Rgb([230, 230, 230])
+                } else {
+                    draw::ramp((c as f64).ln_1p() / max.ln_1p())
+                };
+                draw::filled_rect(&mut img, x, y, cell - 2, cell - 2, color);
+                draw::text(
+                    &mut img,
+                    x + 4,
+                    y + cell / 2 - 4,
+                    &format!("{c}"),
+                    image::Rgb([0, 0, 0]),
+                    1,
+                );
+            }
+        }
+        draw::text(
+            &mut img,
+            4,
+            8,
+            "commanded (v, w) during collection",
+            image::Rgb([0, 0, 0]),
+            1,
+        );
+        draw::text(
+            &mut img,
+            left,
+            h - 24,
+            &format!("w: -{:.1} .. +{:.1} rad/s", self.omega_max, self.omega_max),
+            image::Rgb([0, 0, 0]),
+            1,
+        );
+        draw::text(
+            &mut img,
+            4,
+            top,
+            &format!("v {:.1}", self.v_max),
+            image::Rgb([0, 0, 0]),
+            1,
+        );
+        draw::text(
+            &mut img,
+            4,
+            top + cell * self.v_bins as i64 - 12,
+            "v 0",
+            image::Rgb([0, 0, 0]),
+            1,
+        );
+        img
+    }
+}

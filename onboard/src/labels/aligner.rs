@@ -1,0 +1,221 @@
+//! Label alignment: a centre-bottom patch shows ground about a metre ahead, so its label must come from
+//! the moment the robot drives over that ground, not from the moment it saw it.
+//!
+//! Each patch's ground point is fixed in the odometry frame when the frame is taken. The aligner
+//! watches the odometry for the robot's closest approach to it; once the robot has passed within
+//! `crossing_radius` and moved on, the IMU window and the odometry interval centred on that moment give
+//! the label. Patches whose ground is never reached (the robot turned away) are discarded after
+//! `crossing_timeout_s`, counted.
+
+use super::odometry_error::odometry_error;
+use super::pca::principal_variances;
+use std::collections::VecDeque;
+use terrapn_core::config::{LabelsConfig, StationaryPolicy};
+use terrapn_core::geometry::Pose2;
+use terrapn_core::sensors::{ImuSample, LidarOdometry, WheelOdometry};
+
+/// A patch waiting for its label.
+#[derive(Debug, Clone)]
+pub struct PatchCandidate {
+    pub t: f64,
+    pub patch_rgb: Vec<u8>,
+    pub velocities: Vec<[f32; 2]>,
+    /// The ground the patch shows, in the odometry frame.
+    pub ground: (f64, f64),
+    /// Ground-truth surface of that ground (diagnostics only).
+    pub surface: Option<String>,
+}
+
+#[derive(Debug, Clone)]
+pub struct LabelledPatch {
+    pub candidate: PatchCandidate,
+    /// When the robot drove over the patch's ground.
+    pub crossed_at: f64,
+    pub label: [f32; 4],
+    /// Taken while (nearly) standing still or turning in place (kept only with `stationary = "flag"`).
+    pub stationary: bool,
+}
+
+#[derive(Debug, Default, Clone, Copy, serde::Serialize)]
+pub struct AlignerStats {
+    pub emitted: u64,
+    pub never_crossed: u64,
+    pub stationary_skipped: u64,
+    pub dropped_full: u64,
+}
+
+struct Pending {
+    candidate: PatchCandidate,
+    /// (distance, time) of the closest approach so far.
+    best: Option<(f64, f64)>,
+    checked_until: f64,
+    crossed: Option<f64>,
+}
+
+pub struct Aligner {
+    cfg: LabelsConfig,
+    imu_rate: f64,
+    imu: VecDeque<ImuSample>,
+    odom: VecDeque<WheelOdometry>,
+    lidar: VecDeque<LidarOdometry>,
+    pending: VecDeque<Pending>,
+    pub stats: AlignerStats,
+}
+
+impl Aligner {
+    pub fn new(cfg: &LabelsConfig, imu_rate: f64) -> Self {
+        Self {
+            cfg: cfg.clone(),
+            imu_rate,
+            imu: VecDeque::new(),
+            odom: VecDeque::new(),
+            lidar: VecDeque::new(),
+            pending: VecDeque::new(),
+            stats: AlignerStats::default(),
+        }
+    }
+
+    fn half_imu_span(&self) -> f64 {
+        f64::from(self.cfg.imu_window) / self.imu_rate / 2.0
+    }
+
+    /// How long readings must be kept: a patch may wait `crossing_timeout_s`, then needs its windows.
+    fn retention(&self) -> f64 {
+        self.cfg.crossing_timeout_s + 2.0 * self.half_imu_span().max(self.cfg.odometry_window_s) + 1.0
+    }
+
+    pub fn push_imu(&mut self, s: ImuSample) {
+        self.imu.push_back(s);
+        let keep = self.retention();
+        while self.imu.front().is_some_and(|f| s.t - f.t > keep) {
+            self.imu.pop_front();
+        }
+    }
+
+    pub fn push_odom(&mut self, o: WheelOdometry) {
+        self.odom.push_back(o);
+        let keep = self.retention();
+        while self.odom.front().is_some_and(|f| o.t - f.t > keep) {
+            self.odom.pop_front();
+        }
+    }
+
+    pub fn push_lidar(&mut self, l: LidarOdometry) {
+        self.lidar.push_back(l);
+        let keep = self.retention();
+        while self.lidar.front().is_some_and(|f| l.t - f.t > keep) {
+            self.lidar.pop_front();
+        }
+    }
+
+    /// The wheel-odometry pose nearest to `t`.
+    pub fn odom_pose_at(&self, t: f64) -> Option<Pose2> {
+        nearest(&self.odom, t, |o| o.t).map(|o| o.pose)
+    }
+
+    pub fn add_patch(&mut self, candidate: PatchCandidate) {
+        if self.pending.len() >= self.cfg.max_pending as usize {
+            self.pending.pop_front();
+            self.stats.dropped_full += 1;
+        }
+        let t = candidate.t;
+        self.pending.push_back(Pending {
+            candidate,
+            best: None,
+            checked_until: t,
+            crossed: None,
+        });
+    }
+
+    /// Labels whose ground has been crossed and whose windows are complete at time `now`.
+    pub fn poll(&mut self, now: f64) -> Vec<LabelledPatch> {
+        let radius = self.cfg.crossing_radius;
+        for p in self.pending.iter_mut().filter(|p| p.crossed.is_none()) {
+            let (gx, gy) = p.candidate.ground;
+            let since = p.checked_until;
+            for o in self.odom.iter().filter(|o| o.t > since) {
+                let d = o.pose.distance_to(gx, gy);
+                if p.best.is_none_or(|(bd, _)| d < bd) {
+                    p.best = Some((d, o.t));
+                }
+                if let Some((bd, bt)) = p.best {
+                    if bd < radius && d > bd + 0.05 {
+                        p.crossed = Some(bt);
+                        break;
+                    }
+                }
+                p.checked_until = o.t;
+            }
+        }
+        let wait = self.half_imu_span().max(self.cfg.odometry_window_s / 2.0);
+        let mut out = Vec::new();
+        let mut keep = VecDeque::with_capacity(self.pending.len());
+        while let Some(p) = self.pending.pop_front() {
+            match p.crossed {
+                Some(tc) if now >= tc + wait => {
+                    if let Some(l) = self.label_at(tc) {
+                        let (label, stationary) = l;
+                        if stationary && self.cfg.stationary == StationaryPolicy::Skip {
+                            self.stats.stationary_skipped += 1;
+                        } else {
+                            self.stats.emitted += 1;
+                            out.push(LabelledPatch {
+                                candidate: p.candidate,
+                                crossed_at: tc,
+                                label,
+                                stationary,
+                            });
+                        }
+                    }
+                }
+                None if now - p.candidate.t > self.cfg.crossing_timeout_s => self.stats.never_crossed += 1,
+                _ => keep.push_back(p),
+            }
+        }
+        self.pending = keep;
+        out
+    }
+
+    /// λ for the windows centred on `tc`, and whether the robot was (nearly) standing still.
+    fn label_at(&self, tc: f64) -> Option<([f32; 4], bool)> {
+        let i = self.imu.iter().position(|s| s.t >= tc)?;
+        let half = self.cfg.imu_window as usize / 2;
+        let start = i.checked_sub(half)?;
+        let end = start + self.cfg.imu_window as usize;
+        if end > self.imu.len() {
+            return None;
+        }
+        let window: Vec<[f64; 6]> = self
+            .imu
+            .range(start..end)
+            .map(|s| {
+                [
+                    s.accel[0], s.accel[1], s.accel[2], s.gyro[0], s.gyro[1], s.gyro[2],
+                ]
+            })
+            .collect();
+        let (pc1, pc2) = principal_variances(&window);
+        let h = self.cfg.odometry_window_s / 2.0;
+        let o0 = nearest(&self.odom, tc - h, |o| o.t)?;
+        let o1 = nearest(&self.odom, tc + h, |o| o.t)?;
+        let l0 = nearest(&self.lidar, tc - h, |l| l.t)?;
+        let l1 = nearest(&self.lidar, tc + h, |l| l.t)?;
+        let (de, te) = odometry_error((l0.pose, l1.pose), (o0.pose, o1.pose));
+        let speeds: Vec<f64> = self
+            .odom
+            .iter()
+            .filter(|o| o.t >= tc - h && o.t <= tc + h)
+            .map(|o| o.v.abs())
+            .collect();
+        let mean_speed = speeds.iter().sum::<f64>() / speeds.len().max(1) as f64;
+        Some((
+            [pc1 as f32, pc2 as f32, de as f32, te as f32],
+            mean_speed < self.cfg.min_moving_speed,
+        ))
+    }
+}
+
+fn nearest<T>(buf: &VecDeque<T>, t: f64, time: impl Fn(&T) -> f64) -> Option<&T> {
+    buf.iter()
+        .min_by(|a, b| (time(a) - t).abs().total_cmp(&(time(b) - t).abs()))
+}

@@ -1,0 +1,20 @@
+//! Self-supervised labels: the robot labels what it saw with what it then felt.
+//!
+//! λ = [σ_PC1, σ_PC2, d_error, θ_error]:
+//! - [`pca`]: variances of a 6-D IMU window along its first two principal components;
+//! - [`odometry_error`]: lidar-odometry motion minus wheel-odometry motion over an interval;
+//! - [`aligner`]: which window belongs to which camera patch (the ground the patch shows is reached a
+//!   moment later, so the label is taken when the robot drives over it, not when it saw it);
+//! - [`borealtc`], [`carmen`]: the same computations on real recordings.
+
+pub mod aligner;
+pub mod borealtc;
+pub mod carmen;
+pub mod odometry_error;
+pub mod pca;
+
+#[derive(Debug, thiserror::Error)]
+pub enum LabelError {
+    #[error("{file}: {reason}")]
+    Input { file: String, reason: String },
+}
