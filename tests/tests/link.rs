@@ -350,3 +350,41 @@ fn tls_with_user_password_authentication_carries_samples_and_refuses_a_wrong_pas
     );
     assert_eq!(store_stats(&store, "intruder"), serde_json::Value::Null);
 }
+
+#[test]
+fn sigterm_stops_the_run_drains_the_spool_and_reports() {
+    let _g = serial();
+    let tmp = tempfile::tempdir().expect("tmp");
+    let store = tmp.path().join("store.sqlite");
+    let port = free_port();
+    let _trainer = start_trainer(port, &store, tmp.path(), "trainer", &[]);
+    let ep = format!("tcp/127.0.0.1:{port}");
+    let spool = tmp.path().join("spool").display().to_string();
+    let mut robot = collect(
+        &[
+            "--realtime",
+            "--minutes",
+            "5",
+            "--connect",
+            &ep,
+            "--spool",
+            &spool,
+        ],
+        tmp.path(),
+        "robot",
+    );
+    sleep(15.0);
+    robot.terminate();
+    let status = robot.wait(Duration::from_secs(40));
+    assert!(status.success(), "{}", robot.log_tail());
+    let s = robot.summary();
+    assert_eq!(s["interrupted"], true, "{s}");
+    assert!(s["cycles"].as_u64().expect("cycles") < 250, "stopped early: {s}");
+    assert_eq!(s["unacked"], 0, "{s}");
+    assert!(
+        robot.log().contains("0 samples remain unacked"),
+        "{}",
+        robot.log_tail()
+    );
+    assert_exactly_once(&store, s["last_seq"].as_u64().expect("last_seq"));
+}

@@ -189,22 +189,34 @@ impl Spool {
     pub fn read_after(&mut self, after: u64, max: usize) -> Result<Vec<Sample>, SpoolError> {
         let start = self.index.partition_point(|e| e.seq <= after);
         let mut out = Vec::new();
-        for e in self.index.iter().skip(start).take(max) {
-            let mut buf = vec![0u8; e.len as usize];
-            self.log
-                .read_exact_at(&mut buf, e.offset)
-                .map_err(|err| SpoolError::Io {
-                    path: self.dir.clone(),
-                    error: err,
-                })?;
+        let entries: Vec<Entry> = self.index.iter().skip(start).take(max).copied().collect();
+        for e in entries {
+            let buf = self.read_record(&e)?;
             match parse_record(&buf)
                 .and_then(|_| ciborium::from_reader::<Sample, _>(&buf[RECORD_HEADER..]).ok())
             {
                 Some(s) => out.push(s),
-                None => self.corrupt_skipped += 1,
+                None => {
+                    // Only disk corruption gets here: the record passed its CRC when it was indexed.
+                    self.corrupt_skipped += 1;
+                    tracing::error!(seq = e.seq, "spool: record no longer readable; it cannot be sent");
+                }
             }
         }
         Ok(out)
+    }
+
+    fn read_record(&self, e: &Entry) -> Result<Vec<u8>, SpoolError> {
+        let mut buf = vec![0u8; e.len as usize];
+        self.log
+            .read_exact_at(&mut buf, e.offset)
+            .map_err(|err| self.io_err(err))?;
+        Ok(buf)
+    }
+
+    /// Records that could not be read back (disk corruption).
+    pub fn corrupt_skipped(&self) -> u64 {
+        self.corrupt_skipped
     }
 
     /// Rewrite the log with only the retained records.
@@ -214,13 +226,7 @@ impl Spool {
         let mut new_index = VecDeque::with_capacity(self.index.len());
         let mut offset = 0u64;
         for e in &self.index {
-            let mut buf = vec![0u8; e.len as usize];
-            self.log
-                .read_exact_at(&mut buf, e.offset)
-                .map_err(|err| SpoolError::Io {
-                    path: self.dir.clone(),
-                    error: err,
-                })?;
+            let buf = self.read_record(e)?;
             tmp.write_all(&buf).map_err(|err| SpoolError::Io {
                 path: tmp_path.clone(),
                 error: err,
