@@ -32,6 +32,13 @@ pub enum Command {
     BenchProtocol(BenchProtocolArgs),
     /// Compute the self-supervised labels on a real recording (BorealTC IMU CSV, or a CARMEN log).
     Labels(LabelsArgs),
+    /// Time the cost network's inference (work in progress: untrained weights).
+    BenchCostnet {
+        #[arg(long, default_value_t = 30)]
+        runs: usize,
+        #[arg(long)]
+        json: bool,
+    },
     /// Load and validate every file of the config folder, worlds and scenarios included.
     CheckConfig,
 }

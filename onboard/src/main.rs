@@ -22,6 +22,7 @@ fn main() -> std::process::ExitCode {
         Command::Collect(args) => commands::collect::run(&cli.config_dir, args),
         Command::BenchProtocol(args) => commands::bench_protocol::run(args),
         Command::Labels(args) => commands::labels::run(&cli.config_dir, args),
+        Command::BenchCostnet { runs, json } => commands::bench_costnet::run(json, runs),
         Command::CheckConfig => commands::check_config::run(&cli.config_dir),
     };
     match result {

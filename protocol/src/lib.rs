@@ -6,6 +6,7 @@
 //! - [`signing`]: SHA-256 + ed25519 for weights the robot will execute.
 //! - [`keys`]: the Zenoh key expressions, in one place.
 
+pub mod costnet;
 pub mod examples;
 pub mod keys;
 pub mod messages;

@@ -1,5 +1,6 @@
 //! One module per command.
 
+pub mod bench_costnet;
 pub mod bench_protocol;
 pub mod check_config;
 #[cfg(feature = "sim")]
