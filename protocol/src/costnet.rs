@@ -7,9 +7,12 @@
 //! The image features are computed once per patch and the head is cheap, so the same patch can be
 //! scored at other velocities ([`CostNet::head`]).
 //!
-//! Sizing (multiply-adds × 2 per 3×50×50 patch, channels 8 → 16 → 16): stem 0.27 M, block 1 at 25×25
-//! 1.44 M, down 0.39 M, blocks 2–3 at 13×13 3.11 M, down 0.23 M, block 4 at 7×7 0.45 M: ≈ 5.9 MFLOP,
-//! versus ≈ 23 MFLOP for 16/32 channels. Timings are for the trainer issue to measure.
+//! Sizing (multiply-adds × 2 per 3×50×50 patch): stem 3→8 stride 2 (25×25) 0.27 M, down 8→16 (13×13)
+//! 0.39 M, blocks 1–3 at 16×13×13 4.67 M, down (7×7) 0.23 M, block 4 at 16×7×7 0.45 M: ≈ 6 MFLOP.
+//! Measured with `terrapn-onboard bench-costnet` on the project's 2-core Xeon (medians of 30): 130
+//! patches 42.8 ms, 60 patches 18.2 ms, head alone 0.05 ms. Keeping block 1 at 25×25 (8 channels, same
+//! FLOPs) took 68.6 / 33.6 ms: at these widths the cost follows the pixels a conv sweeps, not its FLOPs;
+//! 16/32 channels with block 1 at 25×25 (≈ 23 MFLOP) took 128.8 / 44.2 ms.
 
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::{BatchNorm, BatchNormConfig, Dropout, DropoutConfig, Linear, LinearConfig, PaddingConfig2d};
@@ -100,7 +103,7 @@ impl CostNet {
         let (c1, c2) = (8, 16);
         Self {
             stem: Down::new(3, c1, dev),
-            block1: ResidualBlock::new(c1, dev),
+            block1: ResidualBlock::new(c2, dev),
             down1: Down::new(c1, c2, dev),
             block2: ResidualBlock::new(c2, dev),
             block3: ResidualBlock::new(c2, dev),
@@ -119,8 +122,10 @@ impl CostNet {
 
     /// Patches [B, 3, 50, 50] (RGB in [0, 1]) → image features [B, 64]. Run once per patch.
     pub fn image_features(&self, patches: Tensor<4>) -> Tensor<2> {
-        let x = self.block1.forward(self.stem.forward(patches));
-        let x = self.block3.forward(self.block2.forward(self.down1.forward(x)));
+        let x = self
+            .block1
+            .forward(self.down1.forward(self.stem.forward(patches)));
+        let x = self.block3.forward(self.block2.forward(x));
         let x = self.block4.forward(self.down2.forward(x));
         let [b, c, _, _] = x.dims();
         let pooled = x.mean_dim(3).mean_dim(2).reshape([b, c]);
