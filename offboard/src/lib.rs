@@ -9,23 +9,12 @@ use terrapn_core::config::ConfigSet;
 /// Validate the config folder and the trainer's Zenoh session file.
 pub fn check_config(config_dir: &Path) -> anyhow::Result<()> {
     ConfigSet::load(config_dir)?;
-    let file = config_dir.join("zenoh/trainer.json5");
-    zenoh::Config::from_file(&file).map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
+    zenoh_config(&config_dir.join("zenoh/trainer.json5"), "listen/endpoints", None)?;
     println!("{}: trainer config valid", config_dir.display());
     Ok(())
 }
 
-/// A Zenoh config from a json5 file with an optional endpoint override at `key`.
-pub fn zenoh_config(file: &Path, key: &str, endpoint: Option<&str>) -> anyhow::Result<zenoh::Config> {
-    let mut config =
-        zenoh::Config::from_file(file).map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
-    if let Some(ep) = endpoint {
-        config
-            .insert_json5(key, &format!("[\"{ep}\"]"))
-            .map_err(|e| anyhow::anyhow!("{key} = {ep}: {e}"))?;
-    }
-    Ok(config)
-}
+pub use terrapn_protocol::session::zenoh_config;
 
 #[cfg(test)]
 mod tests {

@@ -10,6 +10,8 @@ pub mod costnet;
 pub mod examples;
 pub mod keys;
 pub mod messages;
+#[cfg(feature = "zenoh")]
+pub mod session;
 pub mod signing;
 pub mod wire;
 

@@ -10,9 +10,7 @@ pub fn run(config_dir: &Path) -> anyhow::Result<()> {
     }
     for name in ["robot.json5", "trainer.json5"] {
         let file = config_dir.join("zenoh").join(name);
-        zenoh::Config::from_file(&file)
-            .map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))
-            .context("zenoh config")?;
+        terrapn_protocol::session::zenoh_config(&file, "connect/endpoints", None).context("zenoh config")?;
     }
     println!("{}: all config files valid", config_dir.display());
     Ok(())

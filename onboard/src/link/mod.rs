@@ -13,7 +13,7 @@ pub use weights::{ActiveWeights, WeightsSlot};
 
 use anyhow::Context;
 use spool::Spool;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use terrapn_protocol::wire::{encode_with_version, Message};
@@ -54,17 +54,7 @@ pub struct Link {
     pub telemetry: Arc<Mutex<Option<Telemetry>>>,
 }
 
-/// Open a Zenoh session from a json5 file, with optional endpoint overrides.
-pub fn zenoh_config(file: &Path, key: &str, endpoint: Option<&str>) -> anyhow::Result<zenoh::Config> {
-    let mut config =
-        zenoh::Config::from_file(file).map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
-    if let Some(ep) = endpoint {
-        config
-            .insert_json5(key, &format!("[\"{ep}\"]"))
-            .map_err(|e| anyhow::anyhow!("{key} = {ep}: {e}"))?;
-    }
-    Ok(config)
-}
+pub use terrapn_protocol::session::zenoh_config;
 
 impl Link {
     pub fn start(opts: LinkOptions, spool: Spool) -> anyhow::Result<Link> {
