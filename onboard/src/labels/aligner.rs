@@ -133,7 +133,8 @@ impl Aligner {
         for p in self.pending.iter_mut().filter(|p| p.crossed.is_none()) {
             let (gx, gy) = p.candidate.ground;
             let since = p.checked_until;
-            for o in self.odom.iter().filter(|o| o.t > since) {
+            let first_new = self.odom.partition_point(|o| o.t <= since);
+            for o in self.odom.range(first_new..) {
                 let d = o.pose.distance_to(gx, gy);
                 if p.best.is_none_or(|(bd, _)| d < bd) {
                     p.best = Some((d, o.t));
@@ -178,7 +179,10 @@ impl Aligner {
 
     /// λ for the windows centred on `tc`, and whether the robot was (nearly) standing still.
     fn label_at(&self, tc: f64) -> Option<([f32; 4], bool)> {
-        let i = self.imu.iter().position(|s| s.t >= tc)?;
+        let i = self.imu.partition_point(|s| s.t < tc);
+        if i == self.imu.len() {
+            return None;
+        }
         let half = self.cfg.imu_window as usize / 2;
         let start = i.checked_sub(half)?;
         let end = start + self.cfg.imu_window as usize;
@@ -201,12 +205,11 @@ impl Aligner {
         let l0 = nearest(&self.lidar, tc - h, |l| l.t)?;
         let l1 = nearest(&self.lidar, tc + h, |l| l.t)?;
         let (de, te) = odometry_error((l0.pose, l1.pose), (o0.pose, o1.pose));
-        let speeds: Vec<f64> = self
-            .odom
-            .iter()
-            .filter(|o| o.t >= tc - h && o.t <= tc + h)
-            .map(|o| o.v.abs())
-            .collect();
+        let (lo, hi) = (
+            self.odom.partition_point(|o| o.t < tc - h),
+            self.odom.partition_point(|o| o.t <= tc + h),
+        );
+        let speeds: Vec<f64> = self.odom.range(lo..hi).map(|o| o.v.abs()).collect();
         let mean_speed = speeds.iter().sum::<f64>() / speeds.len().max(1) as f64;
         Some((
             [pc1 as f32, pc2 as f32, de as f32, te as f32],
@@ -215,7 +218,13 @@ impl Aligner {
     }
 }
 
+/// The reading nearest to `t` in a time-ordered buffer (binary search: this runs every cycle).
 fn nearest<T>(buf: &VecDeque<T>, t: f64, time: impl Fn(&T) -> f64) -> Option<&T> {
-    buf.iter()
-        .min_by(|a, b| (time(a) - t).abs().total_cmp(&(time(b) - t).abs()))
+    let i = buf.partition_point(|x| time(x) < t);
+    let after = buf.get(i);
+    let before = i.checked_sub(1).and_then(|j| buf.get(j));
+    match (before, after) {
+        (Some(b), Some(a)) => Some(if t - time(b) <= time(a) - t { b } else { a }),
+        (b, a) => b.or(a),
+    }
 }
