@@ -9,6 +9,7 @@
 
 use std::time::{Duration, Instant};
 use terrapn_offboard::serve::{self, ServeOptions};
+use terrapn_onboard::commands::median;
 use terrapn_onboard::link::spool::Spool;
 use terrapn_onboard::link::{Link, LinkOptions};
 use terrapn_protocol::examples::{sample_batch, weights_body};
@@ -21,15 +22,6 @@ fn arg(name: &str, default: u64) -> u64 {
         .and_then(|i| args.get(i + 1))
         .and_then(|v| v.parse().ok())
         .unwrap_or(default)
-}
-
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    if v.is_empty() {
-        f64::NAN
-    } else {
-        v[v.len() / 2]
-    }
 }
 
 fn main() -> anyhow::Result<()> {
@@ -139,7 +131,7 @@ fn main() -> anyhow::Result<()> {
     })?;
     let delivered = latencies.len();
     let weights_median = median(&mut latencies);
-    let weights_max = latencies.last().copied().unwrap_or(f64::NAN);
+    let weights_max = latencies.iter().copied().fold(f64::NAN, f64::max);
 
     let _ = stop_tx.send(true);
     let _ = trainer_rt.block_on(trainer);
