@@ -1,7 +1,9 @@
 //! The trainer: link → store (SQLite) → trainer (burn) → weights → link.
 
+pub mod commands;
 pub mod serve;
 pub mod store;
+pub mod training;
 
 use std::path::Path;
 use terrapn_core::config::ConfigSet;

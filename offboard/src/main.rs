@@ -5,8 +5,10 @@ use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::time::Duration;
 use terrapn_core::config::ConfigSet;
+use terrapn_offboard::commands;
 use terrapn_offboard::serve::{self, ServeOptions};
 use terrapn_offboard::store::Store;
+use terrapn_offboard::training::online::OnlineOptions;
 use terrapn_protocol::{TrustedKeys, WeightsSigner, PROTOCOL_VERSION};
 
 #[derive(Debug, Parser)]
@@ -38,6 +40,40 @@ enum Command {
         /// Claim another protocol version (for testing how peers refuse each other).
         #[arg(long, hide = true, default_value_t = PROTOCOL_VERSION)]
         protocol_version: u16,
+        /// Only store and relay: no online training.
+        #[arg(long)]
+        no_train: bool,
+        /// Checkpoint folder (default: <store>.checkpoint next to the store). Resumed from on start.
+        #[arg(long)]
+        checkpoint: Option<PathBuf>,
+    },
+    /// Train offline from a store and write signed weights.
+    Train {
+        #[arg(long)]
+        store: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        /// Optimiser steps.
+        #[arg(long, default_value_t = 1500)]
+        steps: u64,
+        /// Resume from / write to this checkpoint folder.
+        #[arg(long)]
+        checkpoint: Option<PathBuf>,
+        /// Print a JSON summary (steps, losses, timings) on stdout.
+        #[arg(long)]
+        json: bool,
+    },
+    /// How well weights predict a store's held-out samples (mae, spearman_roughness, per speed bin).
+    Eval {
+        #[arg(long)]
+        store: PathBuf,
+        #[arg(long)]
+        weights: PathBuf,
+        /// Evaluate every sample, not only the validation split.
+        #[arg(long)]
+        all: bool,
+        #[arg(long)]
+        json: bool,
     },
     /// Per-robot figures of a store: count, min_seq, max_seq, missing, duplicates.
     Stats {
@@ -111,9 +147,23 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             store,
             zenoh_config,
             protocol_version,
+            no_train,
+            checkpoint,
         } => {
             let config = ConfigSet::load(dir)?;
             let trusted = TrustedKeys::from_hex(&config.link.trusted_keys)?;
+            let training = if no_train {
+                None
+            } else {
+                Some(OnlineOptions {
+                    checkpoint_dir: checkpoint.unwrap_or_else(|| default_checkpoint(&store)),
+                    store: store.clone(),
+                    config: config.trainer.clone(),
+                    velocity_scale: commands::velocity_scale(&config),
+                    signer: WeightsSigner::from_file(&dir.join(&config.link.signing_key))?,
+                    protocol_version,
+                })
+            };
             let opts = ServeOptions {
                 zenoh_config: zenoh_config.unwrap_or_else(|| dir.join("zenoh/trainer.json5")),
                 listen,
@@ -121,6 +171,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 trusted,
                 protocol_version,
                 heartbeat_period: Duration::from_secs_f64(config.link.heartbeat_period_s),
+                training,
             };
             let rt = runtime()?;
             rt.block_on(async {
@@ -132,6 +183,19 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 serve::run(opts, rx).await
             })
         }
+        Command::Train {
+            store,
+            out,
+            steps,
+            checkpoint,
+            json,
+        } => commands::train(dir, &store, &out, steps, checkpoint.as_deref(), json),
+        Command::Eval {
+            store,
+            weights,
+            all,
+            json,
+        } => commands::eval(dir, &store, &weights, all, json),
         Command::Stats { store, json } => {
             if !store.exists() {
                 anyhow::bail!("{}: no such store", store.display());
@@ -221,6 +285,12 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::CheckConfig => terrapn_offboard::check_config(dir),
     }
+}
+
+fn default_checkpoint(store: &std::path::Path) -> PathBuf {
+    let mut name = store.file_name().unwrap_or_default().to_os_string();
+    name.push(".checkpoint");
+    store.with_file_name(name)
 }
 
 /// The first listen endpoint of a trainer session file, to connect a publisher to.

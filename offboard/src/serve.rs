@@ -2,12 +2,15 @@
 //!
 //! A Zenoh router that robots connect to. It stores every incoming sample batch and acks the highest
 //! contiguous seq; keeps the latest good weights and answers queries for them, so a robot that starts
-//! late or reconnects catches up; and publishes heartbeats. Training (issue 5) plugs in here.
+//! late or reconnects catches up; and publishes heartbeats. With training on, a thread trains online
+//! ([`crate::training::online`]) and every weights version it signs goes out live to every robot.
 
 use crate::store::Store;
+use crate::training::online::{self, OnlineOptions, Progress};
 use anyhow::Context;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use terrapn_protocol::wire::{encode_with_version, Message};
@@ -24,6 +27,8 @@ pub struct ServeOptions {
     pub trusted: TrustedKeys,
     pub protocol_version: u16,
     pub heartbeat_period: Duration,
+    /// Online training; `None` only stores and relays.
+    pub training: Option<OnlineOptions>,
 }
 
 /// Latest good weights, as the exact bytes robots receive.
@@ -68,8 +73,20 @@ impl Shared {
     }
 }
 
-pub async fn run(opts: ServeOptions, stop: tokio::sync::watch::Receiver<bool>) -> anyhow::Result<()> {
+pub async fn run(mut opts: ServeOptions, stop: tokio::sync::watch::Receiver<bool>) -> anyhow::Result<()> {
     let store = Store::open(&opts.store)?;
+    let (weights_tx, mut weights_rx) = tokio::sync::mpsc::channel::<(u64, Vec<u8>)>(4);
+    let training_stop = Arc::new(AtomicBool::new(false));
+    let training_progress = Arc::new(Mutex::new(Progress::default()));
+    let trainer_thread = match opts.training.take() {
+        Some(training) => Some(online::spawn(
+            training,
+            weights_tx,
+            training_stop.clone(),
+            training_progress.clone(),
+        )?),
+        None => None,
+    };
     let config = crate::zenoh_config(&opts.zenoh_config, "listen/endpoints", opts.listen.as_deref())?;
     let session = zenoh::open(config)
         .await
@@ -132,6 +149,16 @@ pub async fn run(opts: ServeOptions, stop: tokio::sync::watch::Receiver<bool>) -
                     Err(e) => shared.report(&from, "samples", &e),
                 }
             }
+            Some((version, bytes)) = weights_rx.recv() => {
+                offer_latest(&shared, bytes.clone());
+                let robots: Vec<String> = shared.robots.lock().map(|r| r.iter().cloned().collect()).unwrap_or_default();
+                for robot in &robots {
+                    if let Err(e) = session.put(keys::weights(robot), bytes.clone()).await {
+                        tracing::warn!("publishing weights v{version} to `{robot}`: {e}");
+                    }
+                }
+                tracing::info!(version, robots = robots.len(), "published trained weights");
+            }
             Ok(sample) = weights_in.recv_async() => {
                 let bytes = sample.payload().to_bytes().into_owned();
                 offer_latest(&shared, bytes);
@@ -165,18 +192,32 @@ pub async fn run(opts: ServeOptions, stop: tokio::sync::watch::Receiver<bool>) -
             }
             _ = progress.tick() => {
                 let sh = shared.clone();
+                let training = training_progress.lock().map(|p| *p).unwrap_or_default();
+                let training_on = trainer_thread.is_some();
                 let line = tokio::task::spawn_blocking(move || {
                     let stats = sh.store.lock().ok().and_then(|s| s.stats().ok()).unwrap_or_default();
                     let total: u64 = stats.iter().map(|(_, r)| r.count).sum();
                     let per: Vec<String> = stats.iter().map(|(id, r)| format!("{id}: {} (contiguous {})", r.count, r.contiguous)).collect();
                     let version = sh.latest.lock().map_or(0, |l| l.version);
-                    format!("stored {total} samples [{}]; latest weights v{version}", per.join(", "))
+                    let train = match (training_on, training.started) {
+                        (false, _) => "training off".to_string(),
+                        (true, false) => format!("training waits (replay {}, {} bins)", training.replay, training.occupied_bins),
+                        (true, true) => format!(
+                            "step {} ({:.1}/s), train loss {:.4}, val loss {:.4}, replay {}, published v{}",
+                            training.step, training.steps_per_s, training.train_loss, training.val_loss, training.replay, training.version
+                        ),
+                    };
+                    format!("stored {total} samples [{}]; {train}; latest weights v{version}", per.join(", "))
                 }).await.unwrap_or_default();
                 tracing::info!("{line}");
             }
         }
     }
     tracing::info!("trainer stopping");
+    training_stop.store(true, Ordering::Relaxed);
+    if let Some(thread) = trainer_thread {
+        let _ = tokio::task::spawn_blocking(move || thread.join()).await;
+    }
     let _ = tokio::time::timeout(Duration::from_secs(3), session.close()).await;
     Ok(())
 }

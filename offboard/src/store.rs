@@ -39,6 +39,16 @@ pub struct StoredSample {
     pub sample: Sample,
 }
 
+/// What [`Store::read_since`] returns.
+#[derive(Debug, Default)]
+pub struct SamplesRead {
+    pub samples: Vec<(i64, StoredSample)>,
+    /// The last row looked at (pass it as the next `after_row`).
+    pub last_row: i64,
+    /// Rows that failed validation (skipped).
+    pub invalid: u64,
+}
+
 impl Store {
     pub fn open(path: &Path) -> Result<Self, StoreError> {
         let p = path.display().to_string();
@@ -239,6 +249,73 @@ impl Store {
             .collect()
     }
 
+    /// Up to `limit` samples stored after row `after_row`, oldest first, with their row ids. Rows
+    /// whose bytes do not decode to a valid sample are skipped and counted, never a panic.
+    pub fn read_since(&self, after_row: i64, limit: usize) -> Result<SamplesRead, StoreError> {
+        let mut stmt = self
+            .conn
+            .prepare_cached(
+                "SELECT rowid, robot_id, seq, t, patch_size, patch, velocities, label, surface
+                 FROM samples WHERE rowid > ?1 ORDER BY rowid LIMIT ?2",
+            )
+            .map_err(|e| self.err(e))?;
+        type Row = (
+            i64,
+            String,
+            i64,
+            f64,
+            i64,
+            Vec<u8>,
+            Vec<u8>,
+            Vec<u8>,
+            Option<String>,
+        );
+        let rows: Vec<Row> = stmt
+            .query_map(params![after_row, limit as i64], |r| {
+                Ok((
+                    r.get(0)?,
+                    r.get(1)?,
+                    r.get(2)?,
+                    r.get(3)?,
+                    r.get(4)?,
+                    r.get(5)?,
+                    r.get(6)?,
+                    r.get(7)?,
+                    r.get(8)?,
+                ))
+            })
+            .and_then(|rows| rows.collect())
+            .map_err(|e| self.err(e))?;
+        let mut out = SamplesRead::default();
+        for (row, robot_id, seq, t, n, patch, velocities, label, surface) in rows {
+            out.last_row = row;
+            let floats = |b: &[u8]| -> Vec<f32> {
+                b.chunks_exact(4)
+                    .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                    .collect()
+            };
+            let v = floats(&velocities);
+            let l = floats(&label);
+            let sample = Sample {
+                seq: seq.max(0) as u64,
+                t,
+                patch_size: u16::try_from(n).unwrap_or(0),
+                patch_rgb: patch,
+                velocities: v.chunks_exact(2).map(|c| [c[0], c[1]]).collect(),
+                label: match l[..] {
+                    [a, b, c, d] => [a, b, c, d],
+                    _ => [f32::NAN; 4],
+                },
+                surface,
+            };
+            match sample.validate() {
+                Ok(()) => out.samples.push((row, StoredSample { robot_id, sample })),
+                Err(_) => out.invalid += 1,
+            }
+        }
+        Ok(out)
+    }
+
     pub fn count(&self) -> Result<u64, StoreError> {
         self.conn
             .query_row("SELECT COUNT(*) FROM samples", [], |r| r.get::<_, i64>(0))
@@ -275,6 +352,25 @@ mod tests {
             (r1.count, r1.min_seq, r1.max_seq, r1.missing, r1.duplicates),
             (9, 1, 9, 0, 0)
         );
+    }
+
+    #[test]
+    fn samples_read_back_as_stored_in_row_order() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let mut store = Store::open(&dir.path().join("s.sqlite")).expect("open");
+        let sent = batch(1, 5);
+        store.insert_batch(&sent).expect("insert");
+        let first = store.read_since(0, 3).expect("read");
+        assert_eq!(first.samples.len(), 3);
+        let rest = store.read_since(first.last_row, 100).expect("read");
+        let got: Vec<Sample> = first
+            .samples
+            .into_iter()
+            .chain(rest.samples)
+            .map(|(_, s)| s.sample)
+            .collect();
+        assert_eq!(got, sent.samples);
+        assert_eq!(rest.invalid, 0);
     }
 
     #[test]

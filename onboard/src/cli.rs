@@ -41,6 +41,56 @@ pub enum Command {
     },
     /// Load and validate every file of the config folder, worlds and scenarios included.
     CheckConfig,
+    /// Drive a scenario to its goal (image → cost map → DWA → command at 10 Hz), streaming telemetry
+    /// and, with a trainer connected, labelled samples.
+    #[cfg(feature = "sim")]
+    Run(RunArgs),
+    /// Drive a scenario K times with one method and print the paper's metrics.
+    #[cfg(feature = "sim")]
+    Eval(EvalArgs),
+    /// Plan on every scan of a real CARMEN log toward a goal 3 m ahead: collisions, clearance, motion.
+    ReplayScans(ReplayScansArgs),
+    /// Perception + planning timings on ≥ 100 simulated frames from the scenarios.
+    #[cfg(feature = "sim")]
+    Bench(BenchArgs),
+    /// One camera frame → its surface cost map: a picture (costmap.png) and the per-patch costs.
+    Costmap(CostmapArgs),
+    /// One patch image (any size, resized to n×n) → λ (4 values) and its cost.
+    Predict(PredictArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct CostmapArgs {
+    #[arg(long)]
+    pub weights: PathBuf,
+    #[arg(long)]
+    pub image: PathBuf,
+    /// Velocity history (constant) the costs are evaluated at.
+    #[arg(long, default_value_t = 0.4)]
+    pub v: f64,
+    #[arg(long, default_value_t = 0.0)]
+    pub w: f64,
+    #[arg(long, default_value = "out/costmap")]
+    pub out: PathBuf,
+    /// The paper's uniform baseline instead of non-uniform sampling.
+    #[arg(long)]
+    pub uniform: bool,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct PredictArgs {
+    #[arg(long)]
+    pub weights: PathBuf,
+    #[arg(long)]
+    pub patch: PathBuf,
+    #[arg(long, default_value_t = 0.4)]
+    pub v: f64,
+    #[arg(long, default_value_t = 0.0)]
+    pub w: f64,
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Debug, Args)]
@@ -135,6 +185,84 @@ pub struct SimBenchArgs {
     #[arg(long, default_value_t = 6.0)]
     pub minutes: f64,
     /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    #[arg(long)]
+    pub scenario: PathBuf,
+    /// terrapn, dwa or oracle.
+    #[arg(long, default_value = "terrapn")]
+    pub method: String,
+    /// Weights file; without one the robot waits for the trainer's (or runs with a blank map).
+    #[arg(long)]
+    pub weights: Option<PathBuf>,
+    /// The trainer's endpoint, e.g. tcp/127.0.0.1:7447: telemetry, samples and live weights.
+    #[arg(long)]
+    pub connect: Option<String>,
+    #[arg(long)]
+    pub zenoh_config: Option<PathBuf>,
+    #[arg(long)]
+    pub robot_id: Option<String>,
+    #[arg(long)]
+    pub spool: Option<PathBuf>,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Simulated seconds before the run counts as failed.
+    #[arg(long, default_value_t = 120.0)]
+    pub time_limit: f64,
+    #[arg(long)]
+    pub realtime: bool,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct EvalArgs {
+    #[arg(long)]
+    pub scenario: PathBuf,
+    /// terrapn, dwa or oracle.
+    #[arg(long)]
+    pub method: String,
+    #[arg(long, default_value_t = 5)]
+    pub trials: usize,
+    #[arg(long)]
+    pub weights: Option<PathBuf>,
+    /// Trial i uses seed + i (noise streams and start jitter).
+    #[arg(long, default_value_t = 100)]
+    pub seed: u64,
+    #[arg(long, default_value_t = 120.0)]
+    pub time_limit: f64,
+    /// Run this many trials at once (default: the CPU count).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct ReplayScansArgs {
+    /// A CARMEN log (plain or .gz), e.g. fixtures/lidar-carmen/intel-corrected.log.gz.
+    #[arg(long)]
+    pub carmen: PathBuf,
+    /// Plan on every k-th scan only.
+    #[arg(long, default_value_t = 1)]
+    pub every: usize,
+    #[arg(long, default_value = "dwa")]
+    pub method: String,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    #[arg(long)]
+    pub weights: Option<PathBuf>,
+    /// Frames per scenario (5 scenarios).
+    #[arg(long, default_value_t = 24)]
+    pub frames_per_scenario: usize,
     #[arg(long)]
     pub json: bool,
 }

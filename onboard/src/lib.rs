@@ -7,6 +7,9 @@ pub mod cli;
 #[cfg(feature = "sim")]
 pub mod collect;
 pub mod commands;
+pub mod costmap;
+pub mod evaluation;
 pub mod labels;
 pub mod link;
 pub mod navigation;
+pub mod samples;

@@ -51,9 +51,28 @@ pub fn weights_body(version: u64, params: usize) -> WeightsBody {
             c_low: 0.1,
             c_high: 3.0,
         },
+        velocity_scale: [1.0, 1.0],
+        novelty: NoveltyParams {
+            radius: 0.0,
+            full_ratio: 2.0,
+        },
         tensors: vec![
             NamedTensor::from_values("a", &[a.len() as u32], &a),
             NamedTensor::from_values("b", &[b.len() as u32], &b),
         ],
+    }
+}
+
+/// A weights body that runs: a freshly initialised [`crate::costnet::CostNet`] (seeded) with a
+/// neutral label scale and calibration. What tests and benchmarks publish when they need weights the
+/// robot will actually load.
+pub fn costnet_body(version: u64, seed: u64) -> WeightsBody {
+    use burn::prelude::Device;
+    let device = Device::flex();
+    device.seed(seed);
+    let net = crate::costnet::CostNet::new(&device);
+    WeightsBody {
+        tensors: crate::costnet::tensors::export(&net).unwrap_or_default(),
+        ..weights_body(version, 1)
     }
 }

@@ -13,6 +13,7 @@ pub mod messages;
 #[cfg(feature = "zenoh")]
 pub mod session;
 pub mod signing;
+pub mod weights_file;
 pub mod wire;
 
 pub use messages::*;

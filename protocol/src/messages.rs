@@ -173,7 +173,21 @@ pub struct WeightsBody {
     /// Diagonal of W in c = sqrt(λ̃ᵀWλ̃).
     pub cost_weights: [f32; 4],
     pub calibration: CostCalibration,
+    /// The velocity input is (v / velocity_scale[0], ω / velocity_scale[1]).
+    pub velocity_scale: [f32; 2],
+    pub novelty: NoveltyParams,
+    /// The network's parameters, named by module path with a `net.` prefix, plus the novelty
+    /// model's `novelty.prototypes` [K, features].
     pub tensors: Vec<NamedTensor>,
+}
+
+/// Raises the cost of ground unlike anything trained on: with d the distance of a patch's image
+/// features to the nearest training prototype and r = d / radius, the cost is at least
+/// π/2 · clamp((r − 1) / (full_ratio − 1), 0, 1). radius 0 turns it off.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct NoveltyParams {
+    pub radius: f32,
+    pub full_ratio: f32,
 }
 
 /// Weights as they travel and as they are stored in `.tpn` files: the body's bytes, their SHA-256,

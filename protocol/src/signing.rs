@@ -177,10 +177,16 @@ pub fn check_weights(body: &WeightsBody, current_version: u64) -> Result<(), Wei
         .label_scale
         .iter()
         .chain(&body.cost_weights)
-        .chain([&body.calibration.c_low, &body.calibration.c_high]);
+        .chain(&body.velocity_scale)
+        .chain([
+            &body.calibration.c_low,
+            &body.calibration.c_high,
+            &body.novelty.radius,
+            &body.novelty.full_ratio,
+        ]);
     if scalars.into_iter().any(|x| !x.is_finite()) {
         return Err(WeightsRejection::NonFinite(
-            "label_scale / cost_weights / calibration".into(),
+            "label_scale / cost_weights / velocity_scale / calibration / novelty".into(),
         ));
     }
     for t in &body.tensors {

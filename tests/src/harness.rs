@@ -188,7 +188,7 @@ pub fn publish(port: u16, file: &Path, robot: &str) {
 /// Signed weights files made with the development key (and tampered variants).
 pub mod weights {
     use std::path::{Path, PathBuf};
-    use terrapn_protocol::examples::weights_body;
+    use terrapn_protocol::examples::costnet_body;
     use terrapn_protocol::{encode, NamedTensor, SignedWeights, WeightsBody, WeightsSigner};
 
     pub fn dev_signer() -> WeightsSigner {
@@ -202,7 +202,7 @@ pub mod weights {
     }
 
     pub fn body(version: u64) -> WeightsBody {
-        weights_body(version, 20_000)
+        costnet_body(version, version)
     }
 
     pub fn good(dir: &Path, version: u64) -> PathBuf {

@@ -11,12 +11,28 @@ pub struct PerceptionConfig {
     pub xi: f64,
     /// Largest GMM component count tried by BIC in the weak segmentation.
     pub max_gmm_components: u32,
+    /// The weak segmentation runs on a box-averaged image this many times smaller per axis.
+    pub segmentation_scale: u32,
+    /// Box blur radius (downscaled pixels) before Sobel, so texture does not split a surface.
+    pub segmentation_blur_radius: u32,
+    /// A watershed marker must cover at least this fraction of the (downscaled) image.
+    pub min_marker_fraction: f64,
+    /// Non-uniform (eq. 8) or uniform patch sampling for the robot's cost map.
+    pub non_uniform: bool,
 }
 
 impl Validate for PerceptionConfig {
     fn validate(&self, c: &Check) -> Result<(), ConfigError> {
         c.int_range("patch_size", self.patch_size.into(), 8, 512)?;
         c.range_open_low("xi", self.xi, 0.0, 1.0)?;
-        c.int_range("max_gmm_components", self.max_gmm_components.into(), 1, 16)
+        c.int_range("max_gmm_components", self.max_gmm_components.into(), 1, 16)?;
+        c.int_range("segmentation_scale", self.segmentation_scale.into(), 1, 16)?;
+        c.int_range(
+            "segmentation_blur_radius",
+            self.segmentation_blur_radius.into(),
+            0,
+            16,
+        )?;
+        c.range_open_low("min_marker_fraction", self.min_marker_fraction, 0.0, 0.5)
     }
 }

@@ -20,6 +20,24 @@ pub struct TrainerConfig {
     /// Steps between checkpoints.
     pub checkpoint_every_steps: u32,
     pub seed: u64,
+    /// Diagonal of W in c = sqrt(λ̃ᵀWλ̃), for [σ_PC1, σ_PC2, d_error, θ_error].
+    pub cost_weights: [f64; 4],
+    /// The label scale of each λ component is this percentile of |λ| on the training split.
+    pub label_scale_percentile: f64,
+    /// Calibration: raw costs at these percentiles of the training labels map to 0 and π/2.
+    pub calibration_percentiles: [f64; 2],
+    /// Novelty prototypes: k-means centres of the training data's image features.
+    pub novelty_prototypes: u32,
+    /// A patch further from every prototype than this percentile of the training distances is novel ...
+    pub novelty_radius_percentile: f64,
+    /// ... and costs π/2 at this multiple of that radius.
+    pub novelty_full_ratio: f64,
+    /// At most this many samples are kept in memory for replay (the newest win); 7.5 kB each.
+    pub max_replay_samples: u32,
+    /// Re-read new samples from the store every this many steps.
+    pub refresh_every_steps: u32,
+    /// Validation batches per evaluation (each of batch_size samples).
+    pub validation_batches: u32,
 }
 
 impl Validate for TrainerConfig {
@@ -47,6 +65,37 @@ impl Validate for TrainerConfig {
             self.checkpoint_every_steps.into(),
             1,
             1_000_000,
-        )
+        )?;
+        for (i, w) in self.cost_weights.iter().enumerate() {
+            c.range(&format!("cost_weights[{i}]"), *w, 0.0, 1000.0)?;
+        }
+        if self.cost_weights.iter().all(|w| *w == 0.0) {
+            return Err(c.fail("cost_weights", "all zero", "at least one weight > 0"));
+        }
+        c.range_open_low("label_scale_percentile", self.label_scale_percentile, 0.0, 100.0)?;
+        let [lo, hi] = self.calibration_percentiles;
+        c.range("calibration_percentiles[0]", lo, 0.0, 100.0)?;
+        c.range("calibration_percentiles[1]", hi, lo + 1.0, 100.0)?;
+        c.int_range("novelty_prototypes", self.novelty_prototypes.into(), 0, 1024)?;
+        c.range_open_low(
+            "novelty_radius_percentile",
+            self.novelty_radius_percentile,
+            0.0,
+            100.0,
+        )?;
+        c.range_open_low("novelty_full_ratio", self.novelty_full_ratio, 1.0, 100.0)?;
+        c.int_range(
+            "max_replay_samples",
+            self.max_replay_samples.into(),
+            100,
+            2_000_000,
+        )?;
+        c.int_range(
+            "refresh_every_steps",
+            self.refresh_every_steps.into(),
+            1,
+            1_000_000,
+        )?;
+        c.int_range("validation_batches", self.validation_batches.into(), 1, 10_000)
     }
 }

@@ -1,7 +1,8 @@
 //! Autonomous data-collection maneuvers, per the paper: rectangles, serpentines and random motion,
 //! each in a slow range ([0, v_max/2] × [−ω_max/2, ω_max/2]) and a fast one ([0, v_max] × [−ω_max, ω_max]).
 //! Near an obstacle the driver hands over to DWA until the maneuver's own path is free again; near the
-//! world's edge it turns back toward the middle.
+//! world's edge it turns back toward the middle. With waypoints (one per surface of the world) it
+//! drives to the next one every `maneuvers_per_stop` maneuvers, so every surface gets data.
 
 use crate::navigation::dwa::{self, DwaParams};
 use rand::{Rng, SeedableRng};
@@ -28,6 +29,8 @@ pub enum Mode {
     Maneuver(Kind, Range),
     Avoiding,
     ReturningInside,
+    /// Driving to the next surface's waypoint.
+    Transit,
 }
 
 /// The six maneuvers in turn, `duration` seconds each, then again with new random parameters.
@@ -45,6 +48,11 @@ pub struct Driver {
     dwa: DwaParams,
     bounds: Bounds,
     margin: f64,
+    waypoints: Vec<(f64, f64)>,
+    next_waypoint: usize,
+    maneuvers_per_stop: usize,
+    maneuvers_here: usize,
+    transit: Option<(f64, f64)>,
 }
 
 const PROGRAM: [(Kind, Range); 6] = [
@@ -71,7 +79,38 @@ impl Driver {
             dwa,
             bounds,
             margin: 2.5,
+            waypoints: Vec::new(),
+            next_waypoint: 0,
+            maneuvers_per_stop: 2,
+            maneuvers_here: 0,
+            transit: None,
         }
+    }
+
+    /// Tour `waypoints` in order (and again), `maneuvers_per_stop` maneuvers at each.
+    pub fn with_waypoints(mut self, waypoints: Vec<(f64, f64)>, maneuvers_per_stop: usize) -> Self {
+        self.waypoints = waypoints;
+        self.maneuvers_per_stop = maneuvers_per_stop.max(1);
+        self
+    }
+
+    /// Steer to the transit waypoint; `None` once there (within 1 m).
+    fn transit_command(&mut self, pose: &Pose2) -> Option<(f64, f64)> {
+        let (x, y) = self.transit?;
+        if pose.distance_to(x, y) < 1.0 {
+            self.transit = None;
+            return None;
+        }
+        let err = normalize_angle((y - pose.y).atan2(x - pose.x) - pose.theta);
+        let v = if err.abs() < 0.4 {
+            0.45 * self.v_max / 0.6
+        } else {
+            0.05
+        };
+        Some((
+            v.min(self.v_max),
+            (1.5 * err).clamp(-self.omega_max, self.omega_max),
+        ))
     }
 
     fn limits(&self, range: Range) -> (f64, f64) {
@@ -84,6 +123,12 @@ impl Driver {
     /// What the current maneuver asks for at time `t`.
     fn maneuver(&mut self, t: f64) -> (f64, f64, Mode) {
         if t - self.started >= self.duration {
+            self.maneuvers_here += 1;
+            if !self.waypoints.is_empty() && self.maneuvers_here >= self.maneuvers_per_stop {
+                self.maneuvers_here = 0;
+                self.transit = Some(self.waypoints[self.next_waypoint % self.waypoints.len()]);
+                self.next_waypoint += 1;
+            }
             self.index = (self.index + 1) % PROGRAM.len();
             self.started = t;
             self.leg.2 = t;
@@ -143,7 +188,15 @@ impl Driver {
         current: (f64, f64),
         points: &[(f64, f64)],
     ) -> (f64, f64, Mode) {
-        let (mut v, mut w, mut mode) = self.maneuver(t);
+        let (mut v, mut w, mut mode) = match self.transit_command(pose) {
+            Some((v, w)) => {
+                // The maneuver clock waits until the robot arrives.
+                self.started = t;
+                self.leg.2 = t;
+                (v, w, Mode::Transit)
+            }
+            None => self.maneuver(t),
+        };
         let b = self.bounds;
         let m = self.margin;
         let outside =

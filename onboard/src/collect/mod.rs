@@ -3,17 +3,17 @@
 
 pub mod maneuvers;
 
-use crate::labels::aligner::{Aligner, AlignerStats, PatchCandidate};
+use crate::labels::aligner::AlignerStats;
 use crate::link::Link;
 use crate::navigation::dwa::DwaParams;
+use crate::samples::SampleRecorder;
 use maneuvers::{Coverage, Driver};
-use std::collections::VecDeque;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use terrapn_core::config::{ConfigSet, WorldConfig};
 use terrapn_core::sensors::{LaserScan, WheelOdometry};
-use terrapn_protocol::{CycleTimings, Sample, Telemetry};
+use terrapn_protocol::{CycleTimings, Telemetry};
 use terrapn_sim::{SensorEvent, SimOptions, Simulator};
 
 pub struct CollectOptions {
@@ -48,31 +48,32 @@ pub struct CollectSummary {
     pub labels: AlignerStats,
 }
 
-/// Samples waiting for a busy spool; beyond this the oldest is lost (and counted).
-const HAND_OVER_MAX: usize = 256;
-
-fn flush(spool: &mut crate::link::spool::Spool, queue: &mut VecDeque<Sample>, summary: &mut CollectSummary) {
-    while let Some(sample) = queue.pop_front() {
-        match spool.append(sample) {
-            Ok(_) => summary.samples_written += 1,
-            Err(e) => tracing::error!("{e}"),
+/// One point on each surface of the world (a region's vertex mean; the start pose for the default
+/// surface), visited nearest-first from the start.
+pub fn surface_tour(world: &WorldConfig) -> Vec<(f64, f64)> {
+    let mut stops: Vec<(String, (f64, f64))> =
+        vec![(world.default_surface.clone(), (world.start.x, world.start.y))];
+    for r in &world.regions {
+        if stops.iter().any(|(s, _)| *s == r.surface) {
+            continue;
         }
+        let n = r.polygon.len().max(1) as f64;
+        let (sx, sy) = r.polygon.iter().fold((0.0, 0.0), |a, p| (a.0 + p[0], a.1 + p[1]));
+        stops.push((r.surface.clone(), (sx / n, sy / n)));
     }
-}
-
-/// Append one sample to a local file as a length-prefixed (u32 LE) wire `SampleBatch` of one: the same
-/// bytes the link would send, so the trainer decodes them with the same checks.
-pub fn write_local(file: &mut std::fs::File, robot_id: &str, sample: &Sample) -> anyhow::Result<()> {
-    use std::io::Write;
-    let batch = terrapn_protocol::SampleBatch {
-        robot_id: robot_id.into(),
-        floor_seq: 1,
-        samples: vec![sample.clone()],
-    };
-    let bytes = terrapn_protocol::encode(&batch)?;
-    file.write_all(&(bytes.len() as u32).to_le_bytes())?;
-    file.write_all(&bytes)?;
-    Ok(())
+    let mut tour = vec![stops.remove(0).1];
+    while !stops.is_empty() {
+        let last = tour[tour.len() - 1];
+        let (i, _) = stops
+            .iter()
+            .enumerate()
+            .map(|(i, (_, p))| (i, (p.0 - last.0).hypot(p.1 - last.1)))
+            .fold((0, f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a });
+        tour.push(stops.remove(i).1);
+    }
+    // Start with the surface after the start's own.
+    tour.rotate_left(1);
+    tour
 }
 
 pub fn run(
@@ -91,38 +92,8 @@ pub fn run(
             ..Default::default()
         },
     )?;
-    let n = config.perception.patch_size;
-    let camera = sim.camera_model().clone();
-    let (u0, v0) = camera.center_bottom_patch(n);
     let period = 1.0 / config.navigation.control_rate_hz;
-    let mut aligner = Aligner::new(&config.labels, config.sensors.imu.rate_hz);
-    let mut latest: Option<WheelOdometry> = None;
-    // The ground at the patch centre, in the robot frame.
-    let patch_ground = camera
-        .pixel_to_ground(
-            f64::from(u0) + f64::from(n) / 2.0,
-            f64::from(v0) + f64::from(n) / 2.0,
-        )
-        .ok_or_else(|| anyhow::anyhow!("the centre-bottom patch sees no ground: check camera.toml"))?;
-    let mut velocities: VecDeque<[f32; 2]> = VecDeque::with_capacity(n as usize / 2 + 1);
-    let mut scan: Option<LaserScan> = None;
-    let mut driver = Driver::new(
-        DwaParams::new(&config.robot, &config.navigation),
-        world.bounds,
-        opts.maneuver_s,
-        opts.seed ^ 0xC011,
-    );
-    let mut coverage = Coverage::new(6, 7, config.robot.v_max, config.robot.omega_max);
-    let mut events = Vec::new();
-    let mut summary = CollectSummary {
-        robot_id: config.link.robot_id.clone(),
-        ..Default::default()
-    };
-    let total = opts.minutes * 60.0;
-    let wall_start = Instant::now();
-    let mut late = 0;
-    let mut hand_over: VecDeque<Sample> = VecDeque::new();
-    let mut local = match &opts.samples_file {
+    let local = match &opts.samples_file {
         Some(p) => Some(
             std::fs::OpenOptions::new()
                 .create(true)
@@ -132,6 +103,25 @@ pub fn run(
         ),
         None => None,
     };
+    let mut recorder = SampleRecorder::new(config, sim.camera_model(), local)?;
+    let mut latest: Option<WheelOdometry> = None;
+    let mut scan: Option<LaserScan> = None;
+    let mut driver = Driver::new(
+        DwaParams::new(&config.robot, &config.navigation),
+        world.bounds,
+        opts.maneuver_s,
+        opts.seed ^ 0xC011,
+    )
+    .with_waypoints(surface_tour(world), 2);
+    let mut coverage = Coverage::new(6, 7, config.robot.v_max, config.robot.omega_max);
+    let mut events = Vec::new();
+    let mut summary = CollectSummary {
+        robot_id: config.link.robot_id.clone(),
+        ..Default::default()
+    };
+    let total = opts.minutes * 60.0;
+    let wall_start = Instant::now();
+    let mut late = 0;
     while sim.time() < total && !stop.load(Ordering::Relaxed) {
         let cycle_start = Instant::now();
         if opts.realtime {
@@ -150,77 +140,25 @@ pub fn run(
         let mut frame = None;
         for e in events.drain(..) {
             match e {
-                SensorEvent::Imu(s) => aligner.push_imu(s),
+                SensorEvent::Imu(s) => recorder.push_imu(s),
                 SensorEvent::WheelOdometry(o) => {
                     latest = Some(o);
-                    aligner.push_odom(o);
+                    recorder.push_odom(o);
                 }
-                SensorEvent::LidarOdometry(l) => aligner.push_lidar(l),
+                SensorEvent::LidarOdometry(l) => recorder.push_lidar(l),
                 SensorEvent::Scan(s) => scan = Some(s),
                 SensorEvent::Camera(f) => frame = Some(f),
             }
         }
-        if let Some(o) = latest {
-            velocities.push_back([o.v as f32, o.omega as f32]);
-            if velocities.len() > n as usize / 2 {
-                velocities.pop_front();
-            }
-        }
-        if let (Some(frame), Some(o)) = (frame, latest.filter(|_| velocities.len() == n as usize / 2)) {
-            let patch = image::imageops::crop_imm(&frame.image, u0, v0, n, n).to_image();
+        recorder.end_cycle_velocity();
+        if let Some(frame) = frame {
             let truth = sim.truth().pose;
-            let (gx, gy) = truth.transform_point(patch_ground.0, patch_ground.1);
-            let surface = Some(
-                sim.world()
-                    .surface_name(sim.world().surface_at(gx, gy))
-                    .to_string(),
-            );
-            let odom_pose = aligner.odom_pose_at(frame.t).unwrap_or(o.pose);
-            aligner.add_patch(PatchCandidate {
-                t: frame.t,
-                patch_rgb: patch.into_raw(),
-                velocities: velocities.iter().copied().collect(),
-                ground: odom_pose.transform_point(patch_ground.0, patch_ground.1),
-                surface,
-            });
+            let (gx, gy) = truth.transform_point(recorder.patch_ground.0, recorder.patch_ground.1);
+            let world = sim.world();
+            let surface = Some(world.surface_name(world.surface_at(gx, gy)).to_string());
+            recorder.add_frame(&frame, surface);
         }
-        for labelled in aligner.poll(sim.time()) {
-            let c = labelled.candidate;
-            hand_over.push_back(Sample {
-                seq: 0,
-                t: c.t,
-                patch_size: n as u16,
-                patch_rgb: c.patch_rgb,
-                velocities: c.velocities,
-                label: labelled.label,
-                surface: c.surface,
-            });
-            if hand_over.len() > HAND_OVER_MAX {
-                hand_over.pop_front();
-                summary.samples_lost_busy_spool += 1;
-            }
-        }
-        // Never wait for the spool: the link may hold it for a compaction's fsync. Samples queue here
-        // (bounded) until the next cycle finds it free.
-        if let Ok(mut spool) = link.spool.try_lock() {
-            if let Some(file) = local.as_mut() {
-                let written = spool.written();
-                for (k, sample) in hand_over.iter().enumerate() {
-                    let seq = written + 1 + k as u64;
-                    if let Err(e) = write_local(
-                        file,
-                        &config.link.robot_id,
-                        &Sample {
-                            seq,
-                            ..sample.clone()
-                        },
-                    ) {
-                        tracing::error!("local samples file: {e:#}");
-                    }
-                }
-            }
-            flush(&mut spool, &mut hand_over, &mut summary);
-        }
+        recorder.poll(sim.time(), link);
         let pose = latest.map_or(sim.truth().pose, |o| o.pose);
         let points: Vec<(f64, f64)> = scan.as_ref().map(|s| s.points().collect()).unwrap_or_default();
         let current = latest.map_or((0.0, 0.0), |o| (o.v, o.omega));
@@ -263,11 +201,11 @@ pub fn run(
             }
         }
     }
-    if let Ok(mut spool) = link.spool.lock() {
-        flush(&mut spool, &mut hand_over, &mut summary);
-    }
+    recorder.finish(link);
+    summary.samples_written = recorder.written;
+    summary.samples_lost_busy_spool = recorder.lost_busy_spool;
     summary.sim_seconds = sim.time();
-    summary.labels = aligner.stats;
+    summary.labels = recorder.stats();
     summary.coverage_fraction = coverage.fraction_covered(5);
     summary.coverage = Some(coverage);
     summary.late_cycles = late;

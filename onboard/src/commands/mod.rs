@@ -1,11 +1,17 @@
 //! One module per command.
 
+#[cfg(feature = "sim")]
+pub mod bench;
 pub mod bench_costnet;
 pub mod bench_protocol;
 pub mod check_config;
 #[cfg(feature = "sim")]
 pub mod collect;
+pub mod costmap;
+#[cfg(feature = "sim")]
+pub mod drive;
 pub mod labels;
+pub mod replay_scans;
 #[cfg(feature = "sim")]
 pub mod sim_bench;
 #[cfg(feature = "sim")]

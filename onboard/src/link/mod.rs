@@ -6,7 +6,7 @@
 
 pub mod spool;
 mod stats;
-mod weights;
+pub mod weights;
 
 pub use stats::LinkStats;
 pub use weights::{ActiveWeights, WeightsSlot};

@@ -4,13 +4,15 @@ use super::{report_decode_error, LinkOptions, LinkStats};
 use std::path::Path;
 use std::sync::{Arc, RwLock};
 use std::time::Duration;
+use terrapn_protocol::costnet::CostModel;
 use terrapn_protocol::wire::now_unix_ms;
 use terrapn_protocol::{check_weights, decode_as, keys, SignedWeights, TrustedKeys, WeightsBody};
 
-/// Weights that passed every check.
+/// Weights that passed every check, and the cost model built from them.
 #[derive(Debug)]
 pub struct ActiveWeights {
     pub body: WeightsBody,
+    pub model: Arc<CostModel>,
 }
 
 /// The current weights. The control loop clones the `Arc` once per frame, so a frame never mixes two
@@ -55,15 +57,27 @@ pub fn accept(
     let verdict = trusted
         .verify(&signed)
         .and_then(|body| check_weights(&body, current).map(|_| body));
+    let verdict = verdict.map(|body| {
+        let model = CostModel::from_body(&body);
+        (body, model)
+    });
     match verdict {
-        Ok(body) => {
+        Ok((body, Err(e))) => {
+            stats.count_rejected("model");
+            tracing::warn!("rejected weights v{}, keeping v{current}: {e}", body.version);
+            false
+        }
+        Ok((body, Ok(model))) => {
             let version = body.version;
             if let Some(path) = persist {
                 if let Err(e) = write_atomically(path, bytes) {
                     tracing::error!("cannot persist weights v{version} to {}: {e}", path.display());
                 }
             }
-            slot.set(ActiveWeights { body });
+            slot.set(ActiveWeights {
+                body,
+                model: Arc::new(model),
+            });
             let latency = now_unix_ms().saturating_sub(header.sent_unix_ms) as f64;
             stats.add_applied(version, latency);
             tracing::info!(version, latency_ms = latency, "applied new weights");

@@ -1,4 +1,6 @@
-//! Navigation: the dynamic window approach. Data collection uses it to get around obstacles; the
-//! TerraPN planner (surface costs, cost-scaled acceleration limits) builds on the same pieces.
+//! Cost map → DWA → command: the planner ([`dwa`]), the ground costs it reads from the camera's cost
+//! map ([`ground`]), and the sensor watchdog ([`watchdog`]).
 
 pub mod dwa;
+pub mod ground;
+pub mod watchdog;

@@ -5,14 +5,14 @@
 //! - Weights latency: K signed weights of the real model size published one by one; the time from
 //!   `put` to the robot having verified and swapped them in.
 //!
-//!     cargo run --release -p terrapn-tests --bin link-bench -- [--samples N] [--weights K] [--params P]
+//!     cargo run --release -p terrapn-tests --bin link-bench -- [--samples N] [--weights K]
 
 use std::time::{Duration, Instant};
 use terrapn_offboard::serve::{self, ServeOptions};
 use terrapn_onboard::commands::median;
 use terrapn_onboard::link::spool::Spool;
 use terrapn_onboard::link::{Link, LinkOptions};
-use terrapn_protocol::examples::{sample_batch, weights_body};
+use terrapn_protocol::examples::{costnet_body, sample_batch};
 use terrapn_protocol::{encode, keys, TrustedKeys, WeightsSigner, PROTOCOL_VERSION};
 
 fn arg(name: &str, default: u64) -> u64 {
@@ -27,7 +27,6 @@ fn arg(name: &str, default: u64) -> u64 {
 fn main() -> anyhow::Result<()> {
     let samples = arg("--samples", 20_000);
     let weights = arg("--weights", 30);
-    let params = arg("--params", 100_000) as usize;
     let root = terrapn_tests::harness::repo_root();
     let tmp = tempfile::tempdir()?;
     let port = terrapn_tests::harness::free_port();
@@ -46,6 +45,7 @@ fn main() -> anyhow::Result<()> {
         trusted: trusted.clone(),
         protocol_version: PROTOCOL_VERSION,
         heartbeat_period: Duration::from_secs(1),
+        training: None,
     };
     let trainer = trainer_rt.spawn(serve::run(opts, stop_rx));
     std::thread::sleep(Duration::from_millis(500));
@@ -111,9 +111,7 @@ fn main() -> anyhow::Result<()> {
             .map_err(|e| anyhow::anyhow!("{e}"))?;
         tokio::time::sleep(Duration::from_millis(500)).await;
         for v in 1..=weights {
-            let signed = signer
-                .sign(&weights_body(v, params))
-                .map_err(|e| anyhow::anyhow!(e))?;
+            let signed = signer.sign(&costnet_body(v, v)).map_err(|e| anyhow::anyhow!(e))?;
             let bytes = encode(&signed)?;
             bytes_len = bytes.len();
             let t = Instant::now();
@@ -146,7 +144,7 @@ fn main() -> anyhow::Result<()> {
             "weights_published": weights,
             "weights_delivered": delivered,
             "weights_bytes": bytes_len,
-            "weights_params": params,
+            "weights_bytes": costnet_body(1, 1).tensors.iter().map(|t| t.data.len()).sum::<usize>(),
             "weights_latency_ms_median": (weights_median * 100.0).round() / 100.0,
             "weights_latency_ms_max": (weights_max * 100.0).round() / 100.0,
         })

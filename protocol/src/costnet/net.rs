@@ -1,5 +1,4 @@
-//! The surface cost network (work in progress for the trainer issue: the architecture and its
-//! weights contract; training, calibration and the trainer loop are not built yet).
+//! The surface cost network's architecture.
 //!
 //! Two streams, as in the paper: an image stream (a strided conv, then 4 residual blocks with batch
 //! norm, downsampling between them, global average pooling and a linear layer with BN) and a velocity
@@ -169,6 +168,19 @@ mod tests {
         let net = CostNet::new(&dev);
         let (p, v) = inputs(&dev, 3);
         assert_eq!(net.forward(p, v).dims(), [3, 4]);
+    }
+
+    #[test]
+    fn weights_survive_as_named_tensors_with_identical_predictions() {
+        let dev = Device::flex();
+        dev.seed(5);
+        let net = CostNet::new(&dev);
+        let (p, v) = inputs(&dev, 2);
+        let before = net.forward(p.clone(), v.clone()).into_data();
+        let tensors = super::super::tensors::export(&net).expect("export");
+        dev.seed(77);
+        let loaded = super::super::tensors::import(CostNet::new(&dev), &tensors, &dev).expect("import");
+        assert_eq!(before, loaded.forward(p, v).into_data());
     }
 
     #[test]

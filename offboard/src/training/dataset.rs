@@ -1,0 +1,174 @@
+//! The replay dataset: samples read from the store, split into train and validation for good, with
+//! the velocity spread that decides when training may start.
+//!
+//! The split is a hash of (robot id, seq), so a sample stays on its side across restarts and a
+//! resumed run validates on the same samples. Memory is bounded by `max_replay_samples`: when full,
+//! the oldest samples leave replay (they stay in the store).
+
+use crate::store::{Store, StoreError};
+use std::collections::VecDeque;
+use terrapn_protocol::costnet::model::velocity_input;
+use terrapn_protocol::costnet::{PATCH, VELOCITIES};
+
+/// One sample ready for the network.
+#[derive(Debug, Clone)]
+pub struct Item {
+    /// n×n RGB bytes, n = [`PATCH`].
+    pub patch: Vec<u8>,
+    /// The 2 × n/2 velocity input, already scaled.
+    pub velocities: Vec<f32>,
+    pub label: [f32; 4],
+    /// The latest commanded (v, ω) of the history (unscaled): speed bins.
+    pub command: [f32; 2],
+    pub surface: Option<String>,
+}
+
+/// How the data stands against the start thresholds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Readiness {
+    pub samples: usize,
+    pub occupied_bins: usize,
+    pub ready: bool,
+}
+
+pub struct Dataset {
+    pub train: VecDeque<Item>,
+    pub val: VecDeque<Item>,
+    after_row: i64,
+    capacity: usize,
+    validation_fraction: f64,
+    velocity_scale: [f32; 2],
+    /// Samples of another patch size (skipped) and rows that failed validation.
+    pub skipped: u64,
+}
+
+/// splitmix64: a stable hash for the train/validation split.
+fn mix(mut x: u64) -> u64 {
+    x = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    x ^ (x >> 31)
+}
+
+pub fn is_validation(robot_id: &str, seq: u64, fraction: f64) -> bool {
+    let h = robot_id.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3)
+    });
+    (mix(h ^ seq) as f64 / u64::MAX as f64) < fraction
+}
+
+impl Dataset {
+    pub fn new(capacity: usize, validation_fraction: f64, velocity_scale: [f32; 2]) -> Self {
+        Self {
+            train: VecDeque::new(),
+            val: VecDeque::new(),
+            after_row: 0,
+            capacity,
+            validation_fraction,
+            velocity_scale,
+            skipped: 0,
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.train.len() + self.val.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Read whatever the store gained since the last refresh. Returns how many samples were added.
+    pub fn refresh(&mut self, store: &Store) -> Result<usize, StoreError> {
+        let mut added = 0;
+        loop {
+            let read = store.read_since(self.after_row, 2048)?;
+            self.skipped += read.invalid;
+            let done = read.samples.len() < 2048;
+            self.after_row = read.last_row.max(self.after_row);
+            for (_, stored) in read.samples {
+                let s = stored.sample;
+                if usize::from(s.patch_size) != PATCH || s.velocities.len() != VELOCITIES {
+                    self.skipped += 1;
+                    continue;
+                }
+                let command = s.velocities.last().copied().unwrap_or([0.0, 0.0]);
+                let item = Item {
+                    velocities: velocity_input(&s.velocities, self.velocity_scale),
+                    patch: s.patch_rgb,
+                    label: s.label,
+                    command,
+                    surface: s.surface,
+                };
+                if is_validation(&stored.robot_id, s.seq, self.validation_fraction) {
+                    self.val.push_back(item);
+                } else {
+                    self.train.push_back(item);
+                }
+                added += 1;
+            }
+            if done {
+                break;
+            }
+        }
+        let val_cap = ((self.capacity as f64 * self.validation_fraction).ceil() as usize).max(1);
+        let train_cap = self.capacity.saturating_sub(val_cap).max(1);
+        while self.train.len() > train_cap {
+            self.train.pop_front();
+        }
+        while self.val.len() > val_cap {
+            self.val.pop_front();
+        }
+        Ok(added)
+    }
+
+    /// Samples and occupied (v, ω) bins (each holding ≥ 5 samples) against the thresholds.
+    pub fn readiness(&self, min_samples: usize, min_bins: usize, bins_per_axis: usize) -> Readiness {
+        let occupied = occupied_bins(
+            self.train.iter().chain(&self.val).map(|i| i.command),
+            self.velocity_scale,
+            bins_per_axis,
+        );
+        let samples = self.len();
+        Readiness {
+            samples,
+            occupied_bins: occupied,
+            ready: samples >= min_samples && occupied >= min_bins && !self.val.is_empty(),
+        }
+    }
+}
+
+/// (v, ω) bins with at least 5 samples; v ∈ [0, v_max] and ω ∈ [−ω_max, ω_max] split evenly.
+pub fn occupied_bins(commands: impl Iterator<Item = [f32; 2]>, scale: [f32; 2], per_axis: usize) -> usize {
+    let per_axis = per_axis.max(1);
+    let mut counts = vec![0u32; per_axis * per_axis];
+    let bin = |x: f32| ((x.clamp(0.0, 0.9999) * per_axis as f32) as usize).min(per_axis - 1);
+    for [v, w] in commands {
+        let i = bin(v / scale[0].max(1e-6));
+        let j = bin((w / scale[1].max(1e-6) + 1.0) / 2.0);
+        counts[i * per_axis + j] += 1;
+    }
+    counts.iter().filter(|&&c| c >= 5).count()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_split_is_stable_and_near_its_fraction() {
+        let val = (1..=10_000).filter(|&s| is_validation("husky1", s, 0.15)).count();
+        assert!((1300..1700).contains(&val), "{val}");
+        assert_eq!(
+            is_validation("husky1", 42, 0.15),
+            is_validation("husky1", 42, 0.15)
+        );
+    }
+
+    #[test]
+    fn bins_count_only_well_filled_cells() {
+        let mut commands = vec![[0.1, 0.0]; 5];
+        commands.extend(vec![[0.55, 0.9]; 4]);
+        assert_eq!(occupied_bins(commands.into_iter(), [0.6, 1.0], 4), 1);
+    }
+}

@@ -1,0 +1,168 @@
+//! `terrapn-trainer eval`: how well a set of weights predicts the held-out samples of a store.
+//!
+//! - `mae`: mean |λ̂ − λ| per component, in the label's own units;
+//! - `spearman_roughness`: Spearman's ρ between each held-out sample's predicted cost (at its own
+//!   velocity history) and the ground-truth roughness of the surface it was recorded on;
+//! - `spearman_by_speed`: the same within bins of commanded speed, where the speed's own effect on
+//!   vibration no longer mixes in;
+//! - `surfaces`: per surface, the mean predicted cost and novelty distance, and `spearman_surface_means`
+//!   the rank agreement of those means with roughness.
+
+use super::dataset::is_validation;
+use super::metrics::spearman;
+use crate::store::{Store, StoreError};
+use serde::Serialize;
+use std::collections::{BTreeMap, HashMap};
+use terrapn_protocol::costnet::model::velocity_input;
+use terrapn_protocol::costnet::{CostModel, PATCH, VELOCITIES};
+
+#[derive(Debug, Serialize)]
+pub struct SpeedBin {
+    pub v_min: f64,
+    pub v_max: f64,
+    pub samples: usize,
+    pub spearman: Option<f64>,
+}
+
+#[derive(Debug, Serialize)]
+pub struct SurfaceFigures {
+    pub samples: usize,
+    pub roughness_gd: f64,
+    pub mean_cost: f64,
+    pub mean_novelty_distance: f64,
+}
+
+#[derive(Debug, Serialize)]
+pub struct EvalReport {
+    pub weights_version: u64,
+    pub held_out_samples: usize,
+    pub mae: [f64; 4],
+    pub spearman_roughness: Option<f64>,
+    pub spearman_by_speed: Vec<SpeedBin>,
+    pub spearman_surface_means: Option<f64>,
+    pub surfaces: BTreeMap<String, SurfaceFigures>,
+}
+
+pub struct EvalOptions<'a> {
+    pub validation_fraction: f64,
+    /// Roughness by surface name; samples of other surfaces are left out of the correlations.
+    pub roughness: &'a HashMap<String, f64>,
+    pub v_max: f64,
+    pub speed_bins: usize,
+    /// Evaluate every sample, not only the held-out split (for stores the trainer never saw).
+    pub all_samples: bool,
+}
+
+struct Prediction {
+    cost: f64,
+    roughness: Option<f64>,
+    surface: Option<String>,
+    v: f64,
+    novelty: f64,
+}
+
+pub fn evaluate(model: &CostModel, store: &Store, opts: &EvalOptions) -> Result<EvalReport, StoreError> {
+    let mut after = 0;
+    let mut abs_err = [0.0f64; 4];
+    let mut preds: Vec<Prediction> = Vec::new();
+    loop {
+        let read = store.read_since(after, 512)?;
+        let done = read.samples.len() < 512;
+        after = read.last_row.max(after);
+        let held: Vec<_> = read
+            .samples
+            .into_iter()
+            .map(|(_, s)| s)
+            .filter(|s| {
+                usize::from(s.sample.patch_size) == PATCH
+                    && s.sample.velocities.len() == VELOCITIES
+                    && (opts.all_samples
+                        || is_validation(&s.robot_id, s.sample.seq, opts.validation_fraction))
+            })
+            .collect();
+        if !held.is_empty() {
+            let patches: Vec<&[u8]> = held.iter().map(|s| s.sample.patch_rgb.as_slice()).collect();
+            let features = model.features(&patches);
+            let vel: Vec<f32> = held
+                .iter()
+                .flat_map(|s| velocity_input(&s.sample.velocities, model.velocity_scale))
+                .collect();
+            let scaled = model.scaled_lambda_each(&features, &vel);
+            for ((s, l), (floor, novelty)) in held
+                .iter()
+                .zip(scaled)
+                .zip(features.novelty_floor.iter().zip(&features.novelty_distance))
+            {
+                let lambda = model.cost.unscale(l);
+                for k in 0..4 {
+                    abs_err[k] += f64::from((lambda[k] - s.sample.label[k]).abs());
+                }
+                let surface = s.sample.surface.clone();
+                preds.push(Prediction {
+                    cost: f64::from(model.cost_of(l, *floor)),
+                    roughness: surface.as_ref().and_then(|n| opts.roughness.get(n).copied()),
+                    surface,
+                    v: f64::from(s.sample.velocities.last().map_or(0.0, |v| v[0])),
+                    novelty: f64::from(*novelty),
+                });
+            }
+        }
+        if done {
+            break;
+        }
+    }
+    let n = preds.len().max(1) as f64;
+    let rho = |subset: &[&Prediction]| {
+        let (c, r): (Vec<f64>, Vec<f64>) = subset
+            .iter()
+            .filter_map(|p| p.roughness.map(|r| (p.cost, r)))
+            .unzip();
+        spearman(&c, &r)
+    };
+    let all: Vec<&Prediction> = preds.iter().collect();
+    let bins = opts.speed_bins.max(1);
+    let spearman_by_speed = (0..bins)
+        .map(|b| {
+            let lo = opts.v_max * b as f64 / bins as f64;
+            let hi = opts.v_max * (b + 1) as f64 / bins as f64;
+            let last = b + 1 == bins;
+            let subset: Vec<&Prediction> = preds.iter().filter(|p| p.v >= lo && (p.v < hi || last)).collect();
+            SpeedBin {
+                v_min: lo,
+                v_max: hi,
+                samples: subset.len(),
+                spearman: rho(&subset),
+            }
+        })
+        .collect();
+    let mut surfaces: BTreeMap<String, SurfaceFigures> = BTreeMap::new();
+    for p in &preds {
+        let (Some(name), Some(r)) = (&p.surface, p.roughness) else {
+            continue;
+        };
+        let e = surfaces.entry(name.clone()).or_insert(SurfaceFigures {
+            samples: 0,
+            roughness_gd: r,
+            mean_cost: 0.0,
+            mean_novelty_distance: 0.0,
+        });
+        e.samples += 1;
+        e.mean_cost += p.cost;
+        e.mean_novelty_distance += p.novelty;
+    }
+    for f in surfaces.values_mut() {
+        f.mean_cost /= f.samples as f64;
+        f.mean_novelty_distance /= f.samples as f64;
+    }
+    let (means, rough): (Vec<f64>, Vec<f64>) =
+        surfaces.values().map(|f| (f.mean_cost, f.roughness_gd)).unzip();
+    Ok(EvalReport {
+        weights_version: model.version,
+        held_out_samples: preds.len(),
+        mae: abs_err.map(|e| e / n),
+        spearman_roughness: rho(&all),
+        spearman_by_speed,
+        spearman_surface_means: spearman(&means, &rough),
+        surfaces,
+    })
+}

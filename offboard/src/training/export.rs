@@ -1,0 +1,88 @@
+//! Trainer state → a [`WeightsBody`]: the network's tensors, its label scale, W, the calibration and
+//! the novelty prototypes, all fitted on the current replay data.
+
+use super::calibrate::{self, kmeans, nearest};
+use super::dataset::{Dataset, Item};
+use super::trainer::Trainer;
+use rand::seq::SliceRandom;
+use terrapn_core::config::TrainerConfig;
+use terrapn_protocol::costnet::model::NOVELTY_PROTOTYPES;
+use terrapn_protocol::costnet::{tensors, IMAGE_FEATURES};
+use terrapn_protocol::{NamedTensor, NoveltyParams, TrainingMetrics, WeightsBody, COST_NET_ARCHITECTURE};
+
+/// Items sampled for k-means and for the novelty radius.
+const NOVELTY_FIT_ITEMS: usize = 1500;
+const NOVELTY_RADIUS_ITEMS: usize = 600;
+
+pub fn cost_weights(config: &TrainerConfig) -> [f32; 4] {
+    config.cost_weights.map(|w| w as f32)
+}
+
+pub fn weights_body(
+    trainer: &mut Trainer,
+    data: &Dataset,
+    config: &TrainerConfig,
+    velocity_scale: [f32; 2],
+    version: u64,
+    metrics: TrainingMetrics,
+) -> Result<WeightsBody, String> {
+    let net = trainer.inference();
+    let mut tensors = tensors::export(&net).map_err(|e| e.to_string())?;
+    let cost_weights = cost_weights(config);
+    let calibration = calibrate::calibration(
+        data.train.iter(),
+        trainer.label_scale,
+        cost_weights,
+        config.calibration_percentiles,
+    );
+    let mut novelty = NoveltyParams {
+        radius: 0.0,
+        full_ratio: config.novelty_full_ratio as f32,
+    };
+    if config.novelty_prototypes > 0 && data.train.len() >= 2 * config.novelty_prototypes as usize {
+        let mut fit: Vec<&Item> = data.train.iter().collect();
+        fit.shuffle(trainer.rng());
+        fit.truncate(NOVELTY_FIT_ITEMS);
+        let fit_features = calibrate::features(&net, &fit);
+        let prototypes = kmeans(
+            &fit_features,
+            config.novelty_prototypes as usize,
+            8,
+            trainer.rng(),
+        );
+        // The radius comes from held-out samples: training points sit closer to their own centres.
+        let mut held: Vec<&Item> = if data.val.len() >= 50 {
+            data.val.iter().collect()
+        } else {
+            fit.clone()
+        };
+        held.shuffle(trainer.rng());
+        held.truncate(NOVELTY_RADIUS_ITEMS);
+        let distances: Vec<f32> = calibrate::features(&net, &held)
+            .iter()
+            .map(|f| nearest(&prototypes, f))
+            .collect();
+        let radius = calibrate::percentile(&distances, config.novelty_radius_percentile);
+        if radius > 0.0 && radius.is_finite() {
+            novelty.radius = radius;
+            let flat: Vec<f32> = prototypes.iter().flatten().copied().collect();
+            tensors.push(NamedTensor::from_values(
+                NOVELTY_PROTOTYPES,
+                &[prototypes.len() as u32, IMAGE_FEATURES as u32],
+                &flat,
+            ));
+        }
+    }
+    Ok(WeightsBody {
+        architecture: COST_NET_ARCHITECTURE.into(),
+        version,
+        created_unix_ms: terrapn_protocol::wire::now_unix_ms(),
+        metrics,
+        label_scale: trainer.label_scale,
+        cost_weights,
+        calibration,
+        velocity_scale,
+        novelty,
+        tensors,
+    })
+}

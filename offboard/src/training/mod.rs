@@ -1,0 +1,18 @@
+//! Training: store → replay dataset → burn trainer → calibrated, signed weights.
+//!
+//! - [`dataset`]: replay with a fixed train/validation split and the start thresholds;
+//! - [`trainer`]: the network, Adam, the L1 loss, checkpoint files;
+//! - [`calibrate`]: label scale, cost calibration, novelty prototypes;
+//! - [`export`]: trainer state → `WeightsBody`;
+//! - [`run`]: when to validate, publish, checkpoint (shared by `serve` and `train`);
+//! - [`online`]: the training thread inside `serve`;
+//! - [`metrics`] and [`eval`]: `terrapn-trainer eval`.
+
+pub mod calibrate;
+pub mod dataset;
+pub mod eval;
+pub mod export;
+pub mod metrics;
+pub mod online;
+pub mod run;
+pub mod trainer;

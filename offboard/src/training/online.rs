@@ -1,0 +1,157 @@
+//! Online training inside `terrapn-trainer serve`: a dedicated thread that waits for varied enough
+//! data, then trains on a shuffled replay of the store and hands signed weights to the link.
+//!
+//! The thread has its own SQLite connection (WAL lets it read while the link writes). Weights go to
+//! the async side through a bounded channel of 4: if the link falls behind, the thread skips that
+//! publication (the next one supersedes it) rather than wait.
+
+use super::run::{RunError, TrainingRun};
+use crate::store::Store;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+use terrapn_core::config::TrainerConfig;
+use terrapn_protocol::wire::encode_with_version;
+use terrapn_protocol::WeightsSigner;
+
+/// What the progress line shows.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Progress {
+    pub started: bool,
+    pub step: u64,
+    pub train_loss: f32,
+    pub val_loss: f32,
+    pub replay: usize,
+    pub occupied_bins: usize,
+    pub version: u64,
+    pub steps_per_s: f64,
+}
+
+pub struct OnlineOptions {
+    pub store: PathBuf,
+    pub checkpoint_dir: PathBuf,
+    pub config: TrainerConfig,
+    pub velocity_scale: [f32; 2],
+    pub signer: WeightsSigner,
+    pub protocol_version: u16,
+}
+
+/// Encoded weights messages, ready to put on the wire.
+pub type WeightsSender = tokio::sync::mpsc::Sender<(u64, Vec<u8>)>;
+
+pub fn spawn(
+    opts: OnlineOptions,
+    out: WeightsSender,
+    stop: Arc<AtomicBool>,
+    progress: Arc<Mutex<Progress>>,
+) -> std::io::Result<std::thread::JoinHandle<()>> {
+    std::thread::Builder::new().name("trainer".into()).spawn(move || {
+        if let Err(e) = run(opts, &out, &stop, &progress) {
+            tracing::error!("online training stopped: {e}");
+        }
+    })
+}
+
+fn run(
+    opts: OnlineOptions,
+    out: &WeightsSender,
+    stop: &AtomicBool,
+    progress: &Mutex<Progress>,
+) -> Result<(), RunError> {
+    let store = Store::open(&opts.store)?;
+    let mut run = TrainingRun::open(
+        opts.config.clone(),
+        opts.velocity_scale,
+        Some(&opts.checkpoint_dir),
+    )?;
+    if run.resumed() {
+        tracing::info!(
+            step = run.state.step,
+            version = run.state.version,
+            "resumed training from checkpoint {}",
+            opts.checkpoint_dir.display()
+        );
+    }
+    run.refresh(&store)?;
+    let mut announced_wait = false;
+    let rate_window = Instant::now();
+    let first_step = run.state.step;
+    while !stop.load(Ordering::Relaxed) {
+        let ready = run.readiness();
+        if !ready.ready && !run.started() {
+            if !announced_wait {
+                tracing::info!(
+                    "training waits for {} samples over {} (v, ω) bins (has {} over {})",
+                    opts.config.min_samples,
+                    opts.config.min_velocity_bins,
+                    ready.samples,
+                    ready.occupied_bins
+                );
+                announced_wait = true;
+            }
+            update(progress, &run, ready.occupied_bins, 0.0);
+            std::thread::sleep(Duration::from_millis(500));
+            run.refresh(&store)?;
+            continue;
+        }
+        if !run.started() {
+            tracing::info!(
+                samples = ready.samples,
+                bins = ready.occupied_bins,
+                "training starts"
+            );
+        }
+        let report = run.step();
+        if report
+            .step
+            .is_multiple_of(u64::from(opts.config.refresh_every_steps))
+        {
+            run.refresh(&store)?;
+        }
+        if report.publish_due {
+            match run.publish_body() {
+                Ok(body) => {
+                    let version = body.version;
+                    let msg = opts.signer.sign(&body).and_then(|signed| {
+                        encode_with_version(&signed, opts.protocol_version).map_err(|e| e.to_string())
+                    });
+                    match msg {
+                        Ok(bytes) => {
+                            if out.try_send((version, bytes)).is_err() {
+                                tracing::warn!(version, "link busy: weights publication skipped");
+                            }
+                        }
+                        Err(e) => tracing::error!("signing weights v{version}: {e}"),
+                    }
+                }
+                Err(e) => tracing::error!("{e}"),
+            }
+        }
+        if report.checkpoint_due {
+            if let Err(e) = run.checkpoint() {
+                tracing::error!("{e}");
+            }
+        }
+        let rate = (run.state.step - first_step) as f64 / rate_window.elapsed().as_secs_f64().max(1e-3);
+        update(progress, &run, ready.occupied_bins, rate);
+    }
+    run.checkpoint()?;
+    tracing::info!(step = run.state.step, "training checkpointed on stop");
+    Ok(())
+}
+
+fn update(progress: &Mutex<Progress>, run: &TrainingRun, bins: usize, steps_per_s: f64) {
+    if let Ok(mut p) = progress.lock() {
+        *p = Progress {
+            started: run.started(),
+            step: run.state.step,
+            train_loss: run.train_loss(),
+            val_loss: run.last_val_loss(),
+            replay: run.data.len(),
+            occupied_bins: bins,
+            version: run.state.version,
+            steps_per_s,
+        };
+    }
+}

@@ -1,0 +1,293 @@
+//! A training run: replay data, the trainer, and the bookkeeping that decides when to validate,
+//! publish and checkpoint. Shared by `serve` (online) and `train` (offline).
+
+use super::calibrate;
+use super::dataset::{Dataset, Item, Readiness};
+use super::export;
+use super::trainer::{Trainer, TrainerError};
+use crate::store::{Store, StoreError};
+use rand::seq::index;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+use terrapn_core::config::TrainerConfig;
+use terrapn_protocol::{TrainingMetrics, WeightsBody};
+
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    #[error(transparent)]
+    Store(#[from] StoreError),
+    #[error(transparent)]
+    Trainer(#[from] TrainerError),
+    #[error("checkpoint state {path}: {reason}")]
+    State { path: String, reason: String },
+    #[error("weights: {0}")]
+    Export(String),
+}
+
+/// One point of the training curve.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+pub struct CurvePoint {
+    pub step: u64,
+    /// Seconds of training since the run first started (summed over restarts).
+    pub train_s: f64,
+    pub train_loss: f32,
+    pub val_loss: f32,
+    pub samples: u64,
+    /// The weights version published at this point (0: none).
+    pub published: u64,
+}
+
+/// What survives a restart, beside the network and optimiser files.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct RunState {
+    pub step: u64,
+    pub version: u64,
+    pub best_val: Option<f32>,
+    pub label_scale: Option<[f32; 4]>,
+    pub train_s: f64,
+    pub curve: Vec<CurvePoint>,
+}
+
+/// Curve points kept (older ones are thinned to every other point when full).
+const MAX_CURVE_POINTS: usize = 4000;
+
+#[derive(Debug, Clone, Copy, Default)]
+pub struct StepReport {
+    pub step: u64,
+    pub train_loss: f32,
+    /// Set when this step ran a validation.
+    pub val_loss: Option<f32>,
+    /// Validation improved, or K steps passed since the last publication.
+    pub publish_due: bool,
+    pub checkpoint_due: bool,
+}
+
+pub struct TrainingRun {
+    pub config: TrainerConfig,
+    pub velocity_scale: [f32; 2],
+    pub data: Dataset,
+    trainer: Option<Trainer>,
+    pub state: RunState,
+    checkpoint_dir: Option<PathBuf>,
+    train_loss_ema: Option<f32>,
+    last_val: f32,
+    last_published_step: u64,
+    resumed: bool,
+    session_started: Instant,
+    session_base_s: f64,
+}
+
+impl TrainingRun {
+    /// A run that resumes from `checkpoint_dir` when it holds a checkpoint.
+    pub fn open(
+        config: TrainerConfig,
+        velocity_scale: [f32; 2],
+        checkpoint_dir: Option<&Path>,
+    ) -> Result<Self, RunError> {
+        let data = Dataset::new(
+            config.max_replay_samples as usize,
+            config.validation_fraction,
+            velocity_scale,
+        );
+        let mut run = Self {
+            data,
+            trainer: None,
+            state: RunState::default(),
+            checkpoint_dir: checkpoint_dir.map(Path::to_path_buf),
+            train_loss_ema: None,
+            last_val: f32::NAN,
+            last_published_step: 0,
+            resumed: false,
+            session_started: Instant::now(),
+            session_base_s: 0.0,
+            config,
+            velocity_scale,
+        };
+        if let Some(dir) = checkpoint_dir {
+            let state_file = dir.join("state.json");
+            if state_file.exists() {
+                let fail = |reason: String| RunError::State {
+                    path: state_file.display().to_string(),
+                    reason,
+                };
+                let text = std::fs::read_to_string(&state_file).map_err(|e| fail(e.to_string()))?;
+                let state: RunState = serde_json::from_str(&text).map_err(|e| fail(e.to_string()))?;
+                if let Some(scale) = state.label_scale {
+                    run.trainer = Some(Trainer::load(
+                        dir,
+                        run.config.seed ^ state.step,
+                        run.config.learning_rate,
+                        scale,
+                    )?);
+                }
+                run.last_published_step = state.step;
+                run.session_base_s = state.train_s;
+                run.last_val = state.best_val.unwrap_or(f32::NAN);
+                run.state = state;
+                run.resumed = true;
+            }
+        }
+        Ok(run)
+    }
+
+    /// Whether this run continued from a checkpoint.
+    pub fn resumed(&self) -> bool {
+        self.resumed
+    }
+
+    pub fn refresh(&mut self, store: &Store) -> Result<usize, RunError> {
+        Ok(self.data.refresh(store)?)
+    }
+
+    pub fn readiness(&self) -> Readiness {
+        self.data.readiness(
+            self.config.min_samples as usize,
+            self.config.min_velocity_bins as usize,
+            self.config.velocity_bins_per_axis as usize,
+        )
+    }
+
+    pub fn started(&self) -> bool {
+        self.trainer.is_some()
+    }
+
+    pub fn last_val_loss(&self) -> f32 {
+        self.last_val
+    }
+
+    pub fn train_loss(&self) -> f32 {
+        self.train_loss_ema.unwrap_or(f32::NAN)
+    }
+
+    /// Create the trainer (fixing the label scale) if it does not exist yet.
+    fn ensure_trainer(&mut self) {
+        if self.trainer.is_none() {
+            let scale = calibrate::label_scale(self.data.train.iter(), self.config.label_scale_percentile);
+            self.state.label_scale = Some(scale);
+            self.trainer = Some(Trainer::new(self.config.seed, self.config.learning_rate, scale));
+        }
+    }
+
+    fn validation_every(&self) -> u64 {
+        u64::from((self.config.publish_every_steps / 4).max(1))
+    }
+
+    /// One step on a shuffled batch of the replay. Call only when [`Self::readiness`] is ready.
+    pub fn step(&mut self) -> StepReport {
+        let batch = self.config.batch_size as usize;
+        let train_len = self.data.train.len();
+        if train_len == 0 {
+            return StepReport::default();
+        }
+        self.ensure_trainer();
+        let Some(trainer) = self.trainer.as_mut() else {
+            return StepReport::default();
+        };
+        let picks = index::sample(trainer.rng(), train_len, batch.min(train_len));
+        let items: Vec<&Item> = picks.iter().map(|i| &self.data.train[i]).collect();
+        let loss = trainer.step(&items);
+        self.state.step += 1;
+        self.train_loss_ema = Some(match self.train_loss_ema {
+            Some(e) if loss.is_finite() => 0.95 * e + 0.05 * loss,
+            _ => loss,
+        });
+        let step = self.state.step;
+        let mut report = StepReport {
+            step,
+            train_loss: loss,
+            ..Default::default()
+        };
+        if step.is_multiple_of(self.validation_every()) {
+            let val = self.validation_loss();
+            self.last_val = val;
+            report.val_loss = Some(val);
+            let improved = self.state.best_val.is_none_or(|b| val < 0.99 * b);
+            if improved {
+                self.state.best_val = Some(val);
+            }
+            let k = u64::from(self.config.publish_every_steps);
+            report.publish_due = improved || step - self.last_published_step >= k;
+            self.push_curve(0);
+        }
+        report.checkpoint_due = step.is_multiple_of(u64::from(self.config.checkpoint_every_steps));
+        report
+    }
+
+    /// Validation loss over up to `validation_batches` batches of the validation split.
+    pub fn validation_loss(&self) -> f32 {
+        let Some(trainer) = &self.trainer else {
+            return f32::NAN;
+        };
+        let n = (self.config.validation_batches * self.config.batch_size) as usize;
+        let items: Vec<&Item> = self.data.val.iter().rev().take(n).collect();
+        trainer.loss(&items, self.config.batch_size as usize)
+    }
+
+    fn train_seconds(&self) -> f64 {
+        self.session_base_s + self.session_started.elapsed().as_secs_f64()
+    }
+
+    fn push_curve(&mut self, published: u64) {
+        let point = CurvePoint {
+            step: self.state.step,
+            train_s: self.train_seconds(),
+            train_loss: self.train_loss(),
+            val_loss: self.last_val,
+            samples: self.data.len() as u64,
+            published,
+        };
+        let curve = &mut self.state.curve;
+        if curve.len() >= MAX_CURVE_POINTS {
+            let mut i = 0;
+            curve.retain(|p| {
+                i += 1;
+                i % 2 == 0 || p.published > 0
+            });
+        }
+        match curve.last_mut() {
+            Some(last) if last.step == point.step => *last = CurvePoint { published, ..point },
+            _ => curve.push(point),
+        }
+    }
+
+    /// The next weights version, fitted on the current data. Marks the curve.
+    pub fn publish_body(&mut self) -> Result<WeightsBody, RunError> {
+        let metrics = TrainingMetrics {
+            step: self.state.step,
+            train_loss: self.train_loss(),
+            val_loss: self.last_val,
+            samples: self.data.len() as u64,
+        };
+        let version = self.state.version + 1;
+        let (config, velocity_scale) = (self.config.clone(), self.velocity_scale);
+        let Some(trainer) = self.trainer.as_mut() else {
+            return Err(RunError::Export("no trainer yet: nothing to publish".into()));
+        };
+        let body = export::weights_body(trainer, &self.data, &config, velocity_scale, version, metrics)
+            .map_err(RunError::Export)?;
+        self.state.version = version;
+        self.last_published_step = self.state.step;
+        self.push_curve(version);
+        Ok(body)
+    }
+
+    /// Write the checkpoint (network, optimiser, then state.json last).
+    pub fn checkpoint(&mut self) -> Result<(), RunError> {
+        let (Some(dir), Some(trainer)) = (&self.checkpoint_dir, &self.trainer) else {
+            return Ok(());
+        };
+        trainer.save(dir)?;
+        self.state.train_s = self.train_seconds();
+        let file = dir.join("state.json");
+        let tmp = dir.join("state.json.tmp");
+        let fail = |reason: String| RunError::State {
+            path: file.display().to_string(),
+            reason,
+        };
+        let text = serde_json::to_string(&self.state).map_err(|e| fail(e.to_string()))?;
+        std::fs::write(&tmp, text).map_err(|e| fail(e.to_string()))?;
+        std::fs::rename(&tmp, &file).map_err(|e| fail(e.to_string()))?;
+        Ok(())
+    }
+}

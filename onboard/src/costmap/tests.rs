@@ -1,0 +1,168 @@
+//! Layout properties on a real-photo image: two textures meeting at a straight boundary.
+
+use super::sampling::{self, Grid, PatchBox};
+use super::weak_seg::WeakSegParams;
+use super::{CostMapper, Sampling};
+use image::RgbImage;
+use std::path::Path;
+
+fn texture(name: &str) -> RgbImage {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../assets/textures/{name}/{name}_00.png"));
+    image::open(&path)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        .to_rgb8()
+}
+
+/// 640×480: `left` texture for x < boundary, `right` beyond (tiled).
+pub(crate) fn two_textures(left: &str, right: &str, boundary: u32) -> RgbImage {
+    let (a, b) = (texture(left), texture(right));
+    RgbImage::from_fn(640, 480, |x, y| {
+        let t = if x < boundary { &a } else { &b };
+        *t.get_pixel(x % t.width(), y % t.height())
+    })
+}
+
+fn mapper() -> CostMapper {
+    CostMapper {
+        n: 50,
+        xi: 0.8,
+        seg: WeakSegParams {
+            max_components: 5,
+            scale: 8,
+            min_marker_fraction: 0.01,
+            blur_radius: 3,
+        },
+    }
+}
+
+fn coverage(grid: &Grid, boxes: &[PatchBox]) -> Vec<u32> {
+    let (w, h) = (grid.cols * grid.n, grid.rows * grid.n);
+    let mut cover = vec![0u32; (w * h) as usize];
+    for b in boxes {
+        for y in b.y..b.y + b.size {
+            for x in b.x..b.x + b.size {
+                if x < w && y < h {
+                    cover[(y * w + x) as usize] += 1;
+                } else {
+                    cover[0] += 1000; // a box outside the frame fails the test below
+                }
+            }
+        }
+    }
+    cover
+}
+
+#[test]
+fn patches_concentrate_on_the_boundary_and_cover_every_pixel_once() {
+    for (left, right) in [("asphalt", "grass"), ("concrete", "leaves")] {
+        let img = two_textures(left, right, 325);
+        let layout = mapper().layout(&img, Sampling::NonUniform);
+        let uniform = sampling::uniform(&layout.grid);
+        assert!(
+            layout.boxes.len() < uniform.len(),
+            "{left}/{right}: {} patches, uniform {}",
+            layout.boxes.len(),
+            uniform.len()
+        );
+        assert!(coverage(&layout.grid, &layout.boxes).iter().all(|&c| c == 1));
+        // Boundary at x = 325 (resized 330): small patches near it, large ones far from it.
+        let boundary = 325.0 / layout.grid.sx;
+        let distance = |b: &PatchBox| {
+            let (x0, x1) = (f64::from(b.x), f64::from(b.x + b.size));
+            if boundary >= x0 && boundary < x1 {
+                0.0
+            } else {
+                (boundary - x0).abs().min((boundary - x1).abs())
+            }
+        };
+        let mean_size = |near: bool| {
+            let sizes: Vec<f64> = layout
+                .boxes
+                .iter()
+                .filter(|b| (distance(b) < 60.0) == near)
+                .map(|b| f64::from(b.size))
+                .collect();
+            sizes.iter().sum::<f64>() / sizes.len().max(1) as f64
+        };
+        let (near, far) = (mean_size(true), mean_size(false));
+        assert!(
+            near < far,
+            "{left}/{right}: mean patch size near the boundary {near}, far {far}"
+        );
+        let crossing = layout.boxes.iter().filter(|b| distance(b) == 0.0);
+        assert!(
+            crossing.clone().all(|b| b.size <= 100),
+            "large patch across the boundary"
+        );
+    }
+}
+
+#[test]
+fn uniform_sampling_covers_every_pixel_once() {
+    let img = two_textures("asphalt", "grass", 325);
+    let layout = mapper().layout(&img, Sampling::Uniform);
+    assert_eq!(layout.boxes.len(), 130);
+    assert!(coverage(&layout.grid, &layout.boxes).iter().all(|&c| c == 1));
+}
+
+#[test]
+#[ignore = "writes a picture of the segmentation to /tmp for a person to look at"]
+fn sweep_segmentation_params() {
+    for (l, r) in [
+        ("asphalt", "grass"),
+        ("concrete", "leaves"),
+        ("tiles", "grass"),
+        ("gravel", "asphalt"),
+        ("mud", "grass"),
+    ] {
+        let img = two_textures(l, r, 325);
+        for scale in [4usize, 8] {
+            for radius in [1usize, 2, 3, 4] {
+                let m = CostMapper {
+                    n: 50,
+                    xi: 0.8,
+                    seg: WeakSegParams {
+                        max_components: 5,
+                        scale,
+                        min_marker_fraction: 0.01,
+                        blur_radius: radius,
+                    },
+                };
+                let t = std::time::Instant::now();
+                let layout = m.layout(&img, Sampling::NonUniform);
+                let ms = t.elapsed().as_secs_f64() * 1e3;
+                eprintln!(
+                    "{l}/{r} scale {scale} r {radius}: regions {} boxes {} {ms:.2} ms",
+                    layout.segmentation.map_or(0, |s| s.regions),
+                    layout.boxes.len()
+                );
+            }
+        }
+    }
+}
+
+#[test]
+#[ignore = "writes a picture of the segmentation to /tmp for a person to look at"]
+fn dump_segmentation() {
+    let img = two_textures("concrete", "leaves", 325);
+    let layout = mapper().layout(&img, Sampling::NonUniform);
+    let seg = layout.segmentation.expect("seg");
+    eprintln!(
+        "regions {} thresholds {:?} boxes {}",
+        seg.regions,
+        seg.thresholds,
+        layout.boxes.len()
+    );
+    let pic = RgbImage::from_fn(seg.width as u32, seg.height as u32, |x, y| {
+        let l = seg.labels[y as usize * seg.width + x as usize] as u32;
+        image::Rgb([(l * 67 % 256) as u8, (l * 151 % 256) as u8, (l * 29 % 256) as u8])
+    });
+    pic.save("/tmp/seg.png").expect("save");
+    let (grey, w, h) = super::weak_seg::debug_gradient(&img, 4, 2);
+    let max = grey.iter().copied().fold(0.0f32, f32::max);
+    let g = image::GrayImage::from_fn(w as u32, h as u32, |x, y| {
+        image::Luma([(grey[y as usize * w + x as usize] / max * 255.0) as u8])
+    });
+    g.save("/tmp/grad.png").expect("save");
+    img.save("/tmp/two.png").expect("save");
+}

@@ -1,0 +1,312 @@
+//! Weak segmentation (the paper's section IV-C): Sobel on the grey image → histogram → a Gaussian
+//! mixture whose k is chosen by BIC → the component means as thresholds → watershed → region labels.
+//!
+//! It runs at 1/4 resolution (box-averaged): the regions only decide patch sizes, and averaging
+//! removes the fine texture of grass or gravel that would otherwise split one surface into many
+//! regions. The pixels above the highest threshold (the mixture's "edge" component) are the ridges;
+//! markers are the connected areas below it that cover at least `min_marker_fraction` of the image,
+//! and everything else is flooded from them in threshold order. With k = 1 there is no edge class and
+//! the frame is one region.
+
+use super::gmm;
+use image::RgbImage;
+use std::collections::VecDeque;
+
+/// Labels per low-resolution pixel, 0..regions.
+#[derive(Debug, Clone)]
+pub struct Segmentation {
+    pub width: usize,
+    pub height: usize,
+    /// Original image pixels per label pixel (each axis).
+    pub scale: usize,
+    pub labels: Vec<u16>,
+    pub regions: usize,
+    /// The thresholds (means of the chosen mixture), ascending.
+    pub thresholds: Vec<f64>,
+}
+
+impl Segmentation {
+    /// The label at original-image pixel (u, v).
+    pub fn label_at(&self, u: usize, v: usize) -> u16 {
+        let x = (u / self.scale).min(self.width - 1);
+        let y = (v / self.scale).min(self.height - 1);
+        self.labels[y * self.width + x]
+    }
+
+    /// Fraction of a rectangle (original pixels, half-open) covered by its most common region.
+    pub fn dominant_fraction(&self, x0: f64, y0: f64, x1: f64, y1: f64) -> f64 {
+        let s = self.scale as f64;
+        let (lx0, ly0) = ((x0 / s).round() as usize, (y0 / s).round() as usize);
+        let lx1 = ((x1 / s).round() as usize).clamp(lx0 + 1, self.width.max(lx0 + 1));
+        let ly1 = ((y1 / s).round() as usize).clamp(ly0 + 1, self.height.max(ly0 + 1));
+        let mut counts = vec![0u32; self.regions.max(1)];
+        let mut total = 0u32;
+        for y in ly0..ly1.min(self.height) {
+            for x in lx0..lx1.min(self.width) {
+                let l = usize::from(self.labels[y * self.width + x]);
+                if let Some(c) = counts.get_mut(l) {
+                    *c += 1;
+                }
+                total += 1;
+            }
+        }
+        if total == 0 {
+            return 0.0;
+        }
+        f64::from(counts.iter().copied().max().unwrap_or(0)) / f64::from(total)
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+pub struct WeakSegParams {
+    pub max_components: usize,
+    pub scale: usize,
+    pub min_marker_fraction: f64,
+    /// Box blur radius (downscaled pixels) before Sobel: wide enough to average texture away.
+    pub blur_radius: usize,
+}
+
+/// Grey (luma) image at 1/scale, box-averaged.
+fn grey_downsampled(image: &RgbImage, scale: usize) -> (Vec<f32>, usize, usize) {
+    let (w, h) = (image.width() as usize / scale, image.height() as usize / scale);
+    let raw = image.as_raw();
+    let stride = image.width() as usize * 3;
+    let mut out = vec![0.0f32; w * h];
+    let norm = 1.0 / (scale * scale) as f32;
+    for y in 0..h {
+        for x in 0..w {
+            let mut acc = 0u32;
+            for dy in 0..scale {
+                let row = (y * scale + dy) * stride;
+                for dx in 0..scale {
+                    let i = row + (x * scale + dx) * 3;
+                    // Integer luma: 0.299 R + 0.587 G + 0.114 B, ×256.
+                    acc += 77 * u32::from(raw[i]) + 150 * u32::from(raw[i + 1]) + 29 * u32::from(raw[i + 2]);
+                }
+            }
+            out[y * w + x] = acc as f32 * norm / 256.0;
+        }
+    }
+    (out, w, h)
+}
+
+/// Separable box blur of radius `r` (edges clamped): a (2r+1)² mean.
+fn blur(src: &[f32], w: usize, h: usize, r: usize) -> Vec<f32> {
+    let r = r as i64;
+    let norm = 1.0 / (2 * r + 1) as f32;
+    let mut tmp = vec![0.0f32; src.len()];
+    for y in 0..h {
+        let row = &src[y * w..(y + 1) * w];
+        for x in 0..w as i64 {
+            let acc: f32 = (-r..=r)
+                .map(|d| row[(x + d).clamp(0, w as i64 - 1) as usize])
+                .sum();
+            tmp[y * w + x as usize] = acc * norm;
+        }
+    }
+    let mut out = vec![0.0f32; src.len()];
+    for y in 0..h as i64 {
+        for x in 0..w {
+            let acc: f32 = (-r..=r)
+                .map(|d| tmp[(y + d).clamp(0, h as i64 - 1) as usize * w + x])
+                .sum();
+            out[y as usize * w + x] = acc * norm;
+        }
+    }
+    out
+}
+
+/// Sobel gradient magnitude (edges clamped).
+pub fn sobel(src: &[f32], w: usize, h: usize) -> Vec<f32> {
+    let at =
+        |x: i64, y: i64| src[(y.clamp(0, h as i64 - 1) as usize) * w + x.clamp(0, w as i64 - 1) as usize];
+    let mut out = vec![0.0f32; src.len()];
+    for y in 0..h as i64 {
+        for x in 0..w as i64 {
+            let gx = at(x + 1, y - 1) + 2.0 * at(x + 1, y) + at(x + 1, y + 1)
+                - at(x - 1, y - 1)
+                - 2.0 * at(x - 1, y)
+                - at(x - 1, y + 1);
+            let gy = at(x - 1, y + 1) + 2.0 * at(x, y + 1) + at(x + 1, y + 1)
+                - at(x - 1, y - 1)
+                - 2.0 * at(x, y - 1)
+                - at(x + 1, y - 1);
+            out[(y as usize) * w + x as usize] = (gx * gx + gy * gy).sqrt();
+        }
+    }
+    out
+}
+
+const UNLABELLED: u16 = u16::MAX;
+/// Bins of the gradient histogram the mixture is fitted to.
+const HISTOGRAM_BINS: usize = 48;
+
+/// Meyer's flooding on quantised levels: markers keep their labels, every other pixel takes the label
+/// of the first marker whose flood reaches it, lowest level first.
+fn watershed(levels: &[u8], w: usize, h: usize, ridge: u8, min_marker: usize) -> (Vec<u16>, usize) {
+    let n = levels.len();
+    let mut labels = vec![UNLABELLED; n];
+    let mut regions = 0usize;
+    let mut component = Vec::new();
+    let mut stack = Vec::new();
+    let mut seen = vec![false; n];
+    let neighbours = |i: usize| {
+        let (x, y) = (i % w, i / w);
+        [
+            (x > 0).then(|| i - 1),
+            (x + 1 < w).then(|| i + 1),
+            (y > 0).then(|| i - w),
+            (y + 1 < h).then(|| i + w),
+        ]
+    };
+    for start in 0..n {
+        if seen[start] || levels[start] >= ridge {
+            continue;
+        }
+        component.clear();
+        stack.push(start);
+        seen[start] = true;
+        while let Some(i) = stack.pop() {
+            component.push(i);
+            for j in neighbours(i).into_iter().flatten() {
+                if !seen[j] && levels[j] < ridge {
+                    seen[j] = true;
+                    stack.push(j);
+                }
+            }
+        }
+        if component.len() >= min_marker && regions < usize::from(UNLABELLED) - 1 {
+            for &i in &component {
+                labels[i] = regions as u16;
+            }
+            regions += 1;
+        }
+    }
+    if regions == 0 {
+        return (vec![0; n], 1);
+    }
+    let max_level = usize::from(levels.iter().copied().max().unwrap_or(0));
+    let mut queues: Vec<VecDeque<usize>> = vec![VecDeque::new(); max_level + 1];
+    let mut queued = vec![false; n];
+    for i in 0..n {
+        if labels[i] != UNLABELLED {
+            for j in neighbours(i).into_iter().flatten() {
+                if labels[j] == UNLABELLED && !queued[j] {
+                    queued[j] = true;
+                    queues[usize::from(levels[j])].push_back(j);
+                }
+            }
+        }
+    }
+    let mut level = 0;
+    while level <= max_level {
+        let Some(i) = queues[level].pop_front() else {
+            level += 1;
+            continue;
+        };
+        // Take the label of a labelled neighbour.
+        let label = neighbours(i)
+            .into_iter()
+            .flatten()
+            .map(|j| labels[j])
+            .find(|&l| l != UNLABELLED)
+            .unwrap_or(0);
+        labels[i] = label;
+        for j in neighbours(i).into_iter().flatten() {
+            if labels[j] == UNLABELLED && !queued[j] {
+                queued[j] = true;
+                // Never flood back to a lower level than the current one.
+                let l = usize::from(levels[j]).max(level);
+                queues[l].push_back(j);
+            }
+        }
+    }
+    (labels, regions)
+}
+
+#[cfg(test)]
+pub(crate) fn debug_gradient(image: &RgbImage, scale: usize, r: usize) -> (Vec<f32>, usize, usize) {
+    let (grey, w, h) = grey_downsampled(image, scale);
+    (sobel(&blur(&grey, w, h, r), w, h), w, h)
+}
+
+pub fn segment(image: &RgbImage, p: &WeakSegParams) -> Segmentation {
+    let scale = p.scale.max(1);
+    let (grey, w, h) = grey_downsampled(image, scale);
+    if w == 0 || h == 0 {
+        return Segmentation {
+            width: 1,
+            height: 1,
+            scale,
+            labels: vec![0],
+            regions: 1,
+            thresholds: Vec::new(),
+        };
+    }
+    let grad = sobel(&blur(&grey, w, h, p.blur_radius), w, h);
+    let (x, weights, width) = gmm::histogram(&grad, HISTOGRAM_BINS);
+    let thresholds = gmm::best_by_bic(&x, &weights, p.max_components, width * width / 12.0)
+        .map(|m| m.means())
+        .unwrap_or_default();
+    let levels: Vec<u8> = grad
+        .iter()
+        .map(|&g| thresholds.iter().filter(|&&t| f64::from(g) > t).count() as u8)
+        .collect();
+    let min_marker = ((w * h) as f64 * p.min_marker_fraction).ceil() as usize;
+    if thresholds.len() < 2 {
+        return Segmentation {
+            width: w,
+            height: h,
+            scale,
+            labels: vec![0; w * h],
+            regions: 1,
+            thresholds,
+        };
+    }
+    let ridge = thresholds.len() as u8;
+    let (labels, regions) = watershed(&levels, w, h, ridge, min_marker.max(1));
+    Segmentation {
+        width: w,
+        height: h,
+        scale,
+        labels,
+        regions,
+        thresholds,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn watershed_splits_two_basins_at_the_ridge() {
+        // Levels: 0 on both sides, a ridge of 2 in column 5.
+        let (w, h) = (11, 4);
+        let levels: Vec<u8> = (0..w * h).map(|i| if i % w == 5 { 2 } else { 0 }).collect();
+        let (labels, regions) = watershed(&levels, w, h, 2, 3);
+        assert_eq!(regions, 2);
+        assert_ne!(labels[0], labels[w - 1]);
+        assert!(labels.iter().all(|&l| l != UNLABELLED));
+        for y in 0..h {
+            assert!((0..5).all(|x| labels[y * w + x] == labels[0]));
+            assert!((6..w).all(|x| labels[y * w + x] == labels[w - 1]));
+        }
+    }
+
+    #[test]
+    fn a_uniform_image_is_one_region() {
+        let img = RgbImage::from_pixel(640, 480, image::Rgb([120, 110, 100]));
+        let seg = segment(
+            &img,
+            &WeakSegParams {
+                max_components: 5,
+                scale: 4,
+                min_marker_fraction: 0.01,
+                blur_radius: 2,
+            },
+        );
+        assert_eq!(seg.regions, 1);
+        assert!((seg.dominant_fraction(0.0, 0.0, 200.0, 200.0) - 1.0).abs() < 1e-12);
+    }
+}

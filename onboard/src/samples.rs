@@ -1,0 +1,181 @@
+//! Labels → samples: cut the centre-bottom patch of every frame, let the aligner label it once the
+//! robot has driven over its ground, and hand labelled samples to the link's spool.
+//!
+//! Shared by data collection and by navigation runs that keep learning. It never waits for the
+//! spool: when the link holds it (a compaction's fsync), samples wait in a queue of
+//! [`HAND_OVER_MAX`]; beyond that the oldest is lost and counted.
+
+use crate::labels::aligner::{Aligner, AlignerStats, PatchCandidate};
+use crate::link::spool::Spool;
+use crate::link::Link;
+use std::collections::VecDeque;
+use terrapn_core::config::ConfigSet;
+use terrapn_core::geometry::CameraModel;
+use terrapn_core::sensors::{CameraFrame, ImuSample, LidarOdometry, WheelOdometry};
+use terrapn_protocol::Sample;
+
+/// Samples waiting for a busy spool; beyond this the oldest is lost (and counted).
+pub const HAND_OVER_MAX: usize = 256;
+
+pub struct SampleRecorder {
+    aligner: Aligner,
+    n: u32,
+    corner: (u32, u32),
+    /// The ground at the patch centre, in the robot frame.
+    pub patch_ground: (f64, f64),
+    velocities: VecDeque<[f32; 2]>,
+    latest_odom: Option<WheelOdometry>,
+    hand_over: VecDeque<Sample>,
+    robot_id: String,
+    local: Option<std::fs::File>,
+    pub written: u64,
+    pub lost_busy_spool: u64,
+}
+
+impl SampleRecorder {
+    pub fn new(
+        config: &ConfigSet,
+        camera: &CameraModel,
+        local: Option<std::fs::File>,
+    ) -> anyhow::Result<Self> {
+        let n = config.perception.patch_size;
+        let (u0, v0) = camera.center_bottom_patch(n);
+        let patch_ground = camera
+            .pixel_to_ground(
+                f64::from(u0) + f64::from(n) / 2.0,
+                f64::from(v0) + f64::from(n) / 2.0,
+            )
+            .ok_or_else(|| anyhow::anyhow!("the centre-bottom patch sees no ground: check camera.toml"))?;
+        Ok(Self {
+            aligner: Aligner::new(&config.labels, config.sensors.imu.rate_hz),
+            n,
+            corner: (u0, v0),
+            patch_ground,
+            velocities: VecDeque::with_capacity(n as usize / 2 + 1),
+            latest_odom: None,
+            hand_over: VecDeque::new(),
+            robot_id: config.link.robot_id.clone(),
+            local,
+            written: 0,
+            lost_busy_spool: 0,
+        })
+    }
+
+    pub fn push_imu(&mut self, s: ImuSample) {
+        self.aligner.push_imu(s);
+    }
+    pub fn push_odom(&mut self, o: WheelOdometry) {
+        self.latest_odom = Some(o);
+        self.aligner.push_odom(o);
+    }
+    pub fn push_lidar(&mut self, l: LidarOdometry) {
+        self.aligner.push_lidar(l);
+    }
+
+    /// Once per control cycle: the latest odometry's (v, ω) joins the velocity history.
+    pub fn end_cycle_velocity(&mut self) {
+        if let Some(o) = self.latest_odom {
+            self.velocities.push_back([o.v as f32, o.omega as f32]);
+            if self.velocities.len() > self.n as usize / 2 {
+                self.velocities.pop_front();
+            }
+        }
+    }
+
+    /// The last n/2 (v, ω) pairs, oldest first.
+    pub fn velocities(&self) -> Vec<[f32; 2]> {
+        self.velocities.iter().copied().collect()
+    }
+
+    /// Offer a frame's centre-bottom patch; `surface` is the ground truth name (diagnostics only).
+    pub fn add_frame(&mut self, frame: &CameraFrame, surface: Option<String>) {
+        let Some(o) = self.latest_odom else { return };
+        if self.velocities.len() < self.n as usize / 2 {
+            return;
+        }
+        let (u0, v0) = self.corner;
+        let patch = image::imageops::crop_imm(&frame.image, u0, v0, self.n, self.n).to_image();
+        let odom_pose = self.aligner.odom_pose_at(frame.t).unwrap_or(o.pose);
+        self.aligner.add_patch(PatchCandidate {
+            t: frame.t,
+            patch_rgb: patch.into_raw(),
+            velocities: self.velocities(),
+            ground: odom_pose.transform_point(self.patch_ground.0, self.patch_ground.1),
+            surface,
+        });
+    }
+
+    /// Label what can be labelled by `now`, and hand it to the spool if it is free.
+    pub fn poll(&mut self, now: f64, link: &Link) {
+        for labelled in self.aligner.poll(now) {
+            let c = labelled.candidate;
+            self.hand_over.push_back(Sample {
+                seq: 0,
+                t: c.t,
+                patch_size: self.n as u16,
+                patch_rgb: c.patch_rgb,
+                velocities: c.velocities,
+                label: labelled.label,
+                surface: c.surface,
+            });
+            if self.hand_over.len() > HAND_OVER_MAX {
+                self.hand_over.pop_front();
+                self.lost_busy_spool += 1;
+            }
+        }
+        if let Ok(mut spool) = link.spool.try_lock() {
+            self.flush(&mut spool);
+        }
+    }
+
+    /// Write everything queued (blocking on the spool: for the end of a run).
+    pub fn finish(&mut self, link: &Link) {
+        if let Ok(mut spool) = link.spool.lock() {
+            self.flush(&mut spool);
+        }
+    }
+
+    fn flush(&mut self, spool: &mut Spool) {
+        if let Some(file) = self.local.as_mut() {
+            let written = spool.written();
+            for (k, sample) in self.hand_over.iter().enumerate() {
+                let seq = written + 1 + k as u64;
+                if let Err(e) = write_local(
+                    file,
+                    &self.robot_id,
+                    &Sample {
+                        seq,
+                        ..sample.clone()
+                    },
+                ) {
+                    tracing::error!("local samples file: {e:#}");
+                }
+            }
+        }
+        while let Some(sample) = self.hand_over.pop_front() {
+            match spool.append(sample) {
+                Ok(_) => self.written += 1,
+                Err(e) => tracing::error!("{e}"),
+            }
+        }
+    }
+
+    pub fn stats(&self) -> AlignerStats {
+        self.aligner.stats
+    }
+}
+
+/// Append one sample to a local file as a length-prefixed (u32 LE) wire `SampleBatch` of one: the same
+/// bytes the link would send, so the trainer decodes them with the same checks.
+pub fn write_local(file: &mut std::fs::File, robot_id: &str, sample: &Sample) -> anyhow::Result<()> {
+    use std::io::Write;
+    let batch = terrapn_protocol::SampleBatch {
+        robot_id: robot_id.into(),
+        floor_seq: 1,
+        samples: vec![sample.clone()],
+    };
+    let bytes = terrapn_protocol::encode(&batch)?;
+    file.write_all(&(bytes.len() as u32).to_le_bytes())?;
+    file.write_all(&bytes)?;
+    Ok(())
+}

@@ -1,0 +1,300 @@
+//! A [`CostNet`] with everything its weights ship (label scale, cost weights W, calibration, velocity
+//! scale, novelty prototypes): patch + velocity history → λ and a calibrated cost in [0, π/2].
+//!
+//! The image stream runs once per patch ([`CostModel::features`]); the head is cheap, so the same
+//! features can be scored at any velocity ([`CostModel::costs`]).
+
+use super::net::{CostNet, IMAGE_FEATURES, PATCH, VELOCITIES};
+use super::tensors::{self, TensorError};
+use crate::{CostCalibration, NoveltyParams, WeightsBody, COST_NET_ARCHITECTURE};
+use burn::prelude::*;
+use std::f32::consts::FRAC_PI_2;
+
+/// Name of the novelty prototypes [K, IMAGE_FEATURES] in [`WeightsBody::tensors`].
+pub const NOVELTY_PROTOTYPES: &str = "novelty.prototypes";
+
+#[derive(Debug, thiserror::Error)]
+pub enum CostModelError {
+    #[error("weights are for architecture `{got}`, this build runs `{expected}`")]
+    Architecture { got: String, expected: String },
+    #[error(transparent)]
+    Tensors(#[from] TensorError),
+    #[error("weights: {0}")]
+    Invalid(String),
+}
+
+/// Everything about a cost except the network: how its output λ̃ becomes a cost.
+///
+/// The network regresses λ̃_k = asinh(λ_k / s_k), s the per-component robust scale shipped as
+/// `label_scale`. IMU variance spans three orders of magnitude between concrete and leaves; asinh is
+/// linear near 0 (and keeps the sign of the odometry errors) and logarithmic beyond, so smooth
+/// surfaces are not all squashed to zero. This transform is part of the architecture contract.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CostFunction {
+    pub label_scale: [f32; 4],
+    pub cost_weights: [f32; 4],
+    pub calibration: CostCalibration,
+}
+
+impl CostFunction {
+    /// c = sqrt(λ̃ᵀWλ̃) for a network output λ̃ (already divided by the label scale).
+    pub fn raw(&self, scaled: [f32; 4]) -> f32 {
+        scaled
+            .iter()
+            .zip(self.cost_weights)
+            .map(|(l, w)| w * l * l)
+            .sum::<f32>()
+            .sqrt()
+    }
+
+    /// The calibrated cost in [0, π/2]: never normalised per frame.
+    pub fn calibrated(&self, raw: f32) -> f32 {
+        let CostCalibration { c_low, c_high } = self.calibration;
+        let span = (c_high - c_low).max(1e-6);
+        FRAC_PI_2 * ((raw - c_low) / span).clamp(0.0, 1.0)
+    }
+
+    /// λ from the network's λ̃.
+    pub fn unscale(&self, scaled: [f32; 4]) -> [f32; 4] {
+        std::array::from_fn(|i| scaled[i].sinh() * self.label_scale[i])
+    }
+
+    /// λ̃ from a label λ: what the network is trained to output.
+    pub fn scale(&self, label: [f32; 4]) -> [f32; 4] {
+        scale_label(label, self.label_scale)
+    }
+}
+
+/// λ̃_k = asinh(λ_k / s_k).
+pub fn scale_label(label: [f32; 4], label_scale: [f32; 4]) -> [f32; 4] {
+    std::array::from_fn(|k| (label[k] / label_scale[k].max(1e-9)).asinh())
+}
+
+/// Prototypes of the training data's image features and how far from them is still familiar.
+#[derive(Debug, Clone)]
+pub struct Novelty {
+    pub prototypes: Vec<[f32; IMAGE_FEATURES]>,
+    pub params: NoveltyParams,
+}
+
+impl Novelty {
+    /// Distance to the nearest prototype.
+    pub fn distance(&self, feature: &[f32]) -> f32 {
+        self.prototypes
+            .iter()
+            .map(|p| p.iter().zip(feature).map(|(a, b)| (a - b) * (a - b)).sum::<f32>())
+            .fold(f32::INFINITY, f32::min)
+            .sqrt()
+    }
+
+    /// The least cost a patch this far from the training data gets, in [0, π/2].
+    pub fn cost_floor(&self, distance: f32) -> f32 {
+        let NoveltyParams { radius, full_ratio } = self.params;
+        if radius <= 0.0 {
+            return 0.0;
+        }
+        let ratio = distance / radius;
+        FRAC_PI_2 * ((ratio - 1.0) / (full_ratio - 1.0).max(1e-3)).clamp(0.0, 1.0)
+    }
+}
+
+/// Image features of a batch of patches, with each patch's novelty floor.
+#[derive(Debug, Clone)]
+pub struct ImageFeatures {
+    tensor: Tensor<2>,
+    count: usize,
+    /// Distance of each patch to the nearest training prototype (0 without novelty).
+    pub novelty_distance: Vec<f32>,
+    /// Least cost of each patch from novelty alone.
+    pub novelty_floor: Vec<f32>,
+}
+
+impl ImageFeatures {
+    pub fn len(&self) -> usize {
+        self.count
+    }
+    pub fn is_empty(&self) -> bool {
+        self.count == 0
+    }
+    /// The raw feature values, row-major [len, IMAGE_FEATURES].
+    pub fn values(&self) -> Vec<f32> {
+        self.tensor
+            .clone()
+            .into_data()
+            .try_to_vec::<f32>()
+            .unwrap_or_default()
+    }
+}
+
+/// A ready-to-run cost model.
+pub struct CostModel {
+    net: CostNet,
+    device: Device,
+    pub version: u64,
+    pub cost: CostFunction,
+    pub velocity_scale: [f32; 2],
+    pub novelty: Option<Novelty>,
+}
+
+impl std::fmt::Debug for CostModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("CostModel")
+            .field("version", &self.version)
+            .field("cost", &self.cost)
+            .finish_non_exhaustive()
+    }
+}
+
+/// n×n RGB patches (row-major HWC bytes, n = [`PATCH`]) → the network's [B, 3, n, n] input in [0, 1].
+pub fn patch_input(patches: &[&[u8]]) -> Vec<f32> {
+    let plane = PATCH * PATCH;
+    let mut out = vec![0.0f32; patches.len() * 3 * plane];
+    for (b, patch) in patches.iter().enumerate() {
+        let base = b * 3 * plane;
+        for (i, px) in patch.chunks_exact(3).take(plane).enumerate() {
+            for c in 0..3 {
+                out[base + c * plane + i] = f32::from(px[c]) / 255.0;
+            }
+        }
+    }
+    out
+}
+
+/// The last [`VELOCITIES`] (v, ω) pairs (oldest first; left-padded with the oldest known pair when
+/// shorter) → the 2 × n/2 velocity input, row 0 v / scale_v, row 1 ω / scale_ω.
+pub fn velocity_input(history: &[[f32; 2]], scale: [f32; 2]) -> Vec<f32> {
+    let tail = &history[history.len().saturating_sub(VELOCITIES)..];
+    let pad = tail.first().copied().unwrap_or([0.0, 0.0]);
+    let padded: Vec<[f32; 2]> = std::iter::repeat_n(pad, VELOCITIES - tail.len())
+        .chain(tail.iter().copied())
+        .collect();
+    let mut out = Vec::with_capacity(2 * VELOCITIES);
+    out.extend(padded.iter().map(|p| p[0] / scale[0].max(1e-6)));
+    out.extend(padded.iter().map(|p| p[1] / scale[1].max(1e-6)));
+    out
+}
+
+impl CostModel {
+    /// Build from verified weights; any mismatch with this build's architecture is an error.
+    pub fn from_body(body: &WeightsBody) -> Result<Self, CostModelError> {
+        if body.architecture != COST_NET_ARCHITECTURE {
+            return Err(CostModelError::Architecture {
+                got: body.architecture.clone(),
+                expected: COST_NET_ARCHITECTURE.into(),
+            });
+        }
+        if body.velocity_scale.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
+            return Err(CostModelError::Invalid(format!(
+                "velocity_scale {:?} must be positive",
+                body.velocity_scale
+            )));
+        }
+        let device = Device::flex();
+        let net = tensors::import(CostNet::new(&device), &body.tensors, &device)?;
+        let novelty = match body.tensors.iter().find(|t| t.name == NOVELTY_PROTOTYPES) {
+            Some(t) if body.novelty.radius > 0.0 => {
+                let values = t.values().map_err(CostModelError::Invalid)?;
+                if t.shape.len() != 2 || t.shape[1] as usize != IMAGE_FEATURES || values.is_empty() {
+                    return Err(CostModelError::Invalid(format!(
+                        "{NOVELTY_PROTOTYPES} has shape {:?}, needs [K > 0, {IMAGE_FEATURES}]",
+                        t.shape
+                    )));
+                }
+                let prototypes = values
+                    .chunks_exact(IMAGE_FEATURES)
+                    .map(|c| std::array::from_fn(|i| c[i]))
+                    .collect();
+                Some(Novelty {
+                    prototypes,
+                    params: body.novelty,
+                })
+            }
+            _ => None,
+        };
+        Ok(Self {
+            net,
+            device,
+            version: body.version,
+            cost: CostFunction {
+                label_scale: body.label_scale,
+                cost_weights: body.cost_weights,
+                calibration: body.calibration,
+            },
+            velocity_scale: body.velocity_scale,
+            novelty,
+        })
+    }
+
+    /// Run the image stream once over `patches` (each n×n RGB, n = [`PATCH`]).
+    pub fn features(&self, patches: &[&[u8]]) -> ImageFeatures {
+        let count = patches.len();
+        if count == 0 {
+            return ImageFeatures {
+                tensor: Tensor::<2>::zeros([0, IMAGE_FEATURES], &self.device),
+                count,
+                novelty_distance: Vec::new(),
+                novelty_floor: Vec::new(),
+            };
+        }
+        let input = Tensor::<4>::from_data(
+            TensorData::new(patch_input(patches), [count, 3, PATCH, PATCH]),
+            &self.device,
+        );
+        let tensor = self.net.image_features(input);
+        let (novelty_distance, novelty_floor) = match &self.novelty {
+            Some(novelty) => {
+                let values = tensor.clone().into_data().try_to_vec::<f32>().unwrap_or_default();
+                values
+                    .chunks_exact(IMAGE_FEATURES)
+                    .map(|f| {
+                        let d = novelty.distance(f);
+                        (d, novelty.cost_floor(d))
+                    })
+                    .unzip()
+            }
+            None => (vec![0.0; count], vec![0.0; count]),
+        };
+        ImageFeatures {
+            tensor,
+            count,
+            novelty_distance,
+            novelty_floor,
+        }
+    }
+
+    /// λ̃ (network output, divided by the label scale) for every patch, all at one velocity history.
+    pub fn scaled_lambda(&self, features: &ImageFeatures, history: &[[f32; 2]]) -> Vec<[f32; 4]> {
+        let v = velocity_input(history, self.velocity_scale);
+        let all: Vec<f32> = std::iter::repeat_n(v, features.count).flatten().collect();
+        self.scaled_lambda_each(features, &all)
+    }
+
+    /// λ̃ for every patch, each with its own velocity input (row-major [len, 2·n/2], as
+    /// [`velocity_input`] makes them). Wrong lengths give an empty result.
+    pub fn scaled_lambda_each(&self, features: &ImageFeatures, velocity_inputs: &[f32]) -> Vec<[f32; 4]> {
+        if features.is_empty() || velocity_inputs.len() != features.count * 2 * VELOCITIES {
+            return Vec::new();
+        }
+        let velocities = Tensor::<2>::from_data(
+            TensorData::new(velocity_inputs.to_vec(), [features.count, 2 * VELOCITIES]),
+            &self.device,
+        );
+        let out = self.net.head(features.tensor.clone(), velocities);
+        let values = out.into_data().try_to_vec::<f32>().unwrap_or_default();
+        values.chunks_exact(4).map(|c| [c[0], c[1], c[2], c[3]]).collect()
+    }
+
+    /// Calibrated cost with the novelty floor, from λ̃ and the patch's floor.
+    pub fn cost_of(&self, scaled: [f32; 4], novelty_floor: f32) -> f32 {
+        self.cost.calibrated(self.cost.raw(scaled)).max(novelty_floor)
+    }
+
+    /// Calibrated cost in [0, π/2] of every patch at one velocity history, novelty floor included.
+    pub fn costs(&self, features: &ImageFeatures, history: &[[f32; 2]]) -> Vec<f32> {
+        self.scaled_lambda(features, history)
+            .into_iter()
+            .zip(&features.novelty_floor)
+            .map(|(l, floor)| self.cost_of(l, *floor))
+            .collect()
+    }
+}
