@@ -41,6 +41,10 @@ pub enum Command {
     },
     /// Load and validate every file of the config folder, worlds and scenarios included.
     CheckConfig,
+    /// The main job: trainer + simulated robot over Zenoh, online training, scenarios 1–5 with
+    /// TerraPN, DWA and the oracle, and a report folder.
+    #[cfg(feature = "sim")]
+    Demo(DemoArgs),
     /// Drive a scenario to its goal (image → cost map → DWA → command at 10 Hz), streaming telemetry
     /// and, with a trainer connected, labelled samples.
     #[cfg(feature = "sim")]
@@ -53,6 +57,9 @@ pub enum Command {
     /// Perception + planning timings on ≥ 100 simulated frames from the scenarios.
     #[cfg(feature = "sim")]
     Bench(BenchArgs),
+    /// Median predicted cost of every surface (trained or not) on simulated views of it.
+    #[cfg(feature = "sim")]
+    SurfaceCosts(SurfaceCostsArgs),
     /// One camera frame → its surface cost map: a picture (costmap.png) and the per-patch costs.
     Costmap(CostmapArgs),
     /// One patch image (any size, resized to n×n) → λ (4 values) and its cost.
@@ -215,6 +222,9 @@ pub struct RunArgs {
     pub time_limit: f64,
     #[arg(long)]
     pub realtime: bool,
+    /// Draw the trajectory over the map here (PNG).
+    #[arg(long)]
+    pub picture: Option<PathBuf>,
     #[arg(long)]
     pub json: bool,
 }
@@ -265,4 +275,49 @@ pub struct BenchArgs {
     pub frames_per_scenario: usize,
     #[arg(long)]
     pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct SurfaceCostsArgs {
+    #[arg(long)]
+    pub weights: PathBuf,
+    /// Views (patches) per surface.
+    #[arg(long, default_value_t = 16)]
+    pub views: usize,
+    /// Constant speed of the velocity history the patches are scored at.
+    #[arg(long, default_value_t = 0.4)]
+    pub v: f64,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    /// Report folder (report.md, results.json, pictures, weights.tpn, store.sqlite).
+    #[arg(long, default_value = "out/demo")]
+    pub out: PathBuf,
+    /// 2 trials per scenario and method, a shorter collection and training: ≤ 5 minutes.
+    #[arg(long)]
+    pub quick: bool,
+    /// Trials per scenario and method (default 5, or 2 with --quick).
+    #[arg(long)]
+    pub trials: Option<usize>,
+    /// Scenarios to drive, e.g. `1,3` (default 1–5).
+    #[arg(long)]
+    pub scenarios: Option<String>,
+    /// Simulated minutes of collection (default 6, or 4 with --quick).
+    #[arg(long)]
+    pub collect_minutes: Option<f64>,
+    /// Wall seconds of training after the collection ends (default 150, or 45 with --quick).
+    #[arg(long)]
+    pub train_after_s: Option<f64>,
+    /// Where the robot connects (default: straight to the trainer; a proxy's endpoint in tests).
+    #[arg(long)]
+    pub connect: Option<String>,
+    /// The trainer's listen port on 127.0.0.1 (default: a free one).
+    #[arg(long)]
+    pub trainer_port: Option<u16>,
+    /// Simulated seconds before a trial counts as failed.
+    #[arg(long, default_value_t = 90.0)]
+    pub time_limit: f64,
 }

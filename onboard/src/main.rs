@@ -25,12 +25,16 @@ fn main() -> std::process::ExitCode {
         Command::BenchCostnet { runs, json } => commands::bench_costnet::run(json, runs),
         Command::CheckConfig => commands::check_config::run(&cli.config_dir),
         #[cfg(feature = "sim")]
+        Command::Demo(args) => commands::demo::run(&cli.config_dir, args),
+        #[cfg(feature = "sim")]
         Command::Run(args) => commands::drive::run(&cli.config_dir, args),
         #[cfg(feature = "sim")]
         Command::Eval(args) => commands::drive::eval(&cli.config_dir, args),
         Command::ReplayScans(args) => commands::replay_scans::run(&cli.config_dir, args),
         #[cfg(feature = "sim")]
         Command::Bench(args) => commands::bench::run(&cli.config_dir, args),
+        #[cfg(feature = "sim")]
+        Command::SurfaceCosts(args) => commands::surface_costs::run(&cli.config_dir, args),
         Command::Costmap(args) => commands::costmap::costmap(&cli.config_dir, args),
         Command::Predict(args) => commands::costmap::predict(&cli.config_dir, args),
     };

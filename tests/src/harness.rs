@@ -140,7 +140,15 @@ impl Drop for Proc {
 }
 
 /// Start `terrapn-trainer serve` and wait until it listens.
+/// A trainer that only stores and relays (`--no-train`): the link tests publish their own weights.
 pub fn start_trainer(port: u16, store: &Path, logs: &Path, tag: &str, extra: &[&str]) -> Proc {
+    let mut args = vec!["--no-train"];
+    args.extend_from_slice(extra);
+    start_training_trainer(port, store, logs, tag, &args)
+}
+
+/// A trainer with online training on (its default).
+pub fn start_training_trainer(port: u16, store: &Path, logs: &Path, tag: &str, extra: &[&str]) -> Proc {
     let listen = format!("tcp/127.0.0.1:{port}");
     let store = store.display().to_string();
     let mut args = vec!["serve", "--listen", &listen, "--store", &store];
@@ -247,4 +255,76 @@ pub mod weights {
             &dev_signer().sign(&b).expect("sign"),
         )
     }
+}
+
+/// A copy of the shipped config folder with `edits` (file, from, to) applied; paths inside stay valid
+/// because the copy keeps the folder's layout and the textures are referenced relative to it.
+pub fn config_copy(edits: &[(&str, &str, &str)]) -> tempfile::TempDir {
+    let tmp = tempfile::tempdir().expect("tmp");
+    copy_dir(&repo_root().join("config"), tmp.path());
+    // Textures are named relative to the config folder: point the copy at the repository's.
+    let surfaces = tmp.path().join("surfaces.toml");
+    let text = std::fs::read_to_string(&surfaces).expect("surfaces.toml");
+    let assets = format!("\"{}/assets/", repo_root().display());
+    std::fs::write(&surfaces, text.replace("\"../assets/", &assets)).expect("write");
+    for (file, from, to) in edits {
+        let path = tmp.path().join(file);
+        let text = std::fs::read_to_string(&path).expect("config file");
+        assert!(text.contains(from), "{file} has no `{from}`");
+        std::fs::write(&path, text.replace(from, to)).expect("write");
+    }
+    tmp
+}
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).expect("mkdir");
+    for entry in std::fs::read_dir(from).expect("read_dir").flatten() {
+        let target = to.join(entry.file_name());
+        if entry.path().is_dir() {
+            copy_dir(&entry.path(), &target);
+        } else {
+            std::fs::copy(entry.path(), &target).expect("copy");
+        }
+    }
+}
+
+/// Collect `minutes` simulated minutes in the training world into a local samples file, then
+/// import it into `store`. No trainer needed.
+pub fn collected_store(config_dir: &Path, minutes: f64, dir: &Path) -> PathBuf {
+    let samples = dir.join("samples.bin");
+    let store = dir.join("store.sqlite");
+    let status = Command::new(bin("terrapn-onboard"))
+        .args([
+            "--config-dir",
+            &config_dir.display().to_string(),
+            "collect",
+            "--minutes",
+            &minutes.to_string(),
+        ])
+        .args([
+            "--samples-file",
+            &samples.display().to_string(),
+            "--spool",
+            &dir.join("spool").display().to_string(),
+        ])
+        .args(["--connect", "tcp/127.0.0.1:1", "--drain-timeout", "0"])
+        .current_dir(repo_root())
+        .env("RUST_LOG", "warn")
+        .stdout(std::process::Stdio::null())
+        .status()
+        .expect("collect");
+    assert!(status.success(), "collect failed");
+    let status = Command::new(bin("terrapn-trainer"))
+        .args([
+            "import",
+            "--file",
+            &samples.display().to_string(),
+            "--store",
+            &store.display().to_string(),
+        ])
+        .current_dir(repo_root())
+        .status()
+        .expect("import");
+    assert!(status.success(), "import failed");
+    store
 }

@@ -29,6 +29,8 @@ pub struct NavigationConfig {
     pub velocity_conditioned_cost: bool,
     /// Smallest τ = cos C̄ (0 would let costly ground pin a stopped robot for good).
     pub tau_min: f64,
+    /// Within this distance of the goal δ fades to 0 (m; 0 turns the fade off).
+    pub goal_fade_m: f64,
     /// Extra clearance kept around the footprint (m).
     pub safety_margin: f64,
     /// A sensor older than this many control periods makes the watchdog stop the robot.
@@ -49,6 +51,7 @@ impl Validate for NavigationConfig {
         c.range("out_of_image_cost", self.out_of_image_cost, 0.0, FRAC_PI_2)?;
         c.range("safety_margin", self.safety_margin, 0.0, 2.0)?;
         c.range("tau_min", self.tau_min, 0.0, 1.0)?;
+        c.range("goal_fade_m", self.goal_fade_m, 0.0, 100.0)?;
         c.range("stale_after_periods", self.stale_after_periods, 1.0, 100.0)
     }
 }

@@ -46,7 +46,10 @@ fn every_shipped_config_file_loads() {
 fn the_papers_parameters_are_configured() {
     let set = ConfigSet::load(&config_dir()).unwrap_or_else(|e| panic!("{e}"));
     let n = &set.navigation;
-    assert_eq!((n.alpha, n.beta, n.gamma, n.delta, n.s_num), (2.4, 3.2, 0.1, 50.0, 15));
+    assert_eq!(
+        (n.alpha, n.beta, n.gamma, n.delta, n.s_num),
+        (2.4, 3.2, 0.1, 50.0, 15)
+    );
     assert_eq!(set.perception.xi, 0.8);
 }
 
@@ -57,7 +60,10 @@ fn trajectories_reach_the_ground_the_camera_sees() {
     let set = ConfigSet::load(&config_dir()).unwrap_or_else(|e| panic!("{e}"));
     let camera = crate::geometry::CameraModel::from_config(&set.camera);
     let (nearest, _) = camera
-        .pixel_to_ground(f64::from(set.camera.width) / 2.0, f64::from(set.camera.height) - 1.0)
+        .pixel_to_ground(
+            f64::from(set.camera.width) / 2.0,
+            f64::from(set.camera.height) - 1.0,
+        )
         .expect("the bottom row sees ground");
     let horizon = set.robot.v_max * set.navigation.dt * f64::from(set.navigation.s_num);
     assert!(

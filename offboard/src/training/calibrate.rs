@@ -80,13 +80,14 @@ fn squared_distance(a: &[f32; IMAGE_FEATURES], b: &[f32; IMAGE_FEATURES]) -> f32
     a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum()
 }
 
-/// Nearest-prototype distance of a feature.
-pub fn nearest(prototypes: &[[f32; IMAGE_FEATURES]], f: &[f32; IMAGE_FEATURES]) -> f32 {
-    prototypes
+/// The nearest prototype of a feature and the distance to it.
+pub fn nearest(prototypes: &[[f32; IMAGE_FEATURES]], f: &[f32; IMAGE_FEATURES]) -> (usize, f32) {
+    let (k, d2) = prototypes
         .iter()
-        .map(|p| squared_distance(p, f))
-        .fold(f32::INFINITY, f32::min)
-        .sqrt()
+        .enumerate()
+        .map(|(k, p)| (k, squared_distance(p, f)))
+        .fold((0, f32::INFINITY), |a, b| if b.1 < a.1 { b } else { a });
+    (k, d2.sqrt())
 }
 
 /// k-means (Lloyd, k-means++-style farthest seeding from a random start), `iterations` rounds.

@@ -6,7 +6,7 @@ use super::dataset::{Dataset, Item};
 use super::trainer::Trainer;
 use rand::seq::SliceRandom;
 use terrapn_core::config::TrainerConfig;
-use terrapn_protocol::costnet::model::NOVELTY_PROTOTYPES;
+use terrapn_protocol::costnet::model::{NOVELTY_PROTOTYPES, NOVELTY_RADII};
 use terrapn_protocol::costnet::{tensors, IMAGE_FEATURES};
 use terrapn_protocol::{NamedTensor, NoveltyParams, TrainingMetrics, WeightsBody, COST_NET_ARCHITECTURE};
 
@@ -58,18 +58,40 @@ pub fn weights_body(
         };
         held.shuffle(trainer.rng());
         held.truncate(NOVELTY_RADIUS_ITEMS);
-        let distances: Vec<f32> = calibrate::features(&net, &held)
+        let nearest_of: Vec<(usize, f32)> = calibrate::features(&net, &held)
             .iter()
             .map(|f| nearest(&prototypes, f))
             .collect();
+        let distances: Vec<f32> = nearest_of.iter().map(|(_, d)| *d).collect();
         let radius = calibrate::percentile(&distances, config.novelty_radius_percentile);
         if radius > 0.0 && radius.is_finite() {
             novelty.radius = radius;
+            // Each prototype's radius from the held-out points nearest to it (the global radius
+            // where fewer than 8 are).
+            let radii: Vec<f32> = (0..prototypes.len())
+                .map(|k| {
+                    let mine: Vec<f32> = nearest_of
+                        .iter()
+                        .filter(|(i, _)| *i == k)
+                        .map(|(_, d)| *d)
+                        .collect();
+                    if mine.len() >= 8 {
+                        calibrate::percentile(&mine, config.novelty_radius_percentile).max(0.25 * radius)
+                    } else {
+                        radius
+                    }
+                })
+                .collect();
             let flat: Vec<f32> = prototypes.iter().flatten().copied().collect();
             tensors.push(NamedTensor::from_values(
                 NOVELTY_PROTOTYPES,
                 &[prototypes.len() as u32, IMAGE_FEATURES as u32],
                 &flat,
+            ));
+            tensors.push(NamedTensor::from_values(
+                NOVELTY_RADII,
+                &[radii.len() as u32],
+                &radii,
             ));
         }
     }

@@ -36,6 +36,9 @@ pub struct CurvePoint {
     pub samples: u64,
     /// The weights version published at this point (0: none).
     pub published: u64,
+    /// Wall clock (Unix ms), to line the curve up with when versions reached a robot.
+    #[serde(default)]
+    pub unix_ms: u64,
 }
 
 /// What survives a restart, beside the network and optimiser files.
@@ -236,6 +239,7 @@ impl TrainingRun {
             val_loss: self.last_val,
             samples: self.data.len() as u64,
             published,
+            unix_ms: terrapn_protocol::wire::now_unix_ms(),
         };
         let curve = &mut self.state.curve;
         if curve.len() >= MAX_CURVE_POINTS {
@@ -289,5 +293,137 @@ impl TrainingRun {
         std::fs::write(&tmp, text).map_err(|e| fail(e.to_string()))?;
         std::fs::rename(&tmp, &file).map_err(|e| fail(e.to_string()))?;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use terrapn_protocol::{Sample, SampleBatch};
+
+    /// A small simulated dataset: 50×50 crops of three real ground photos, with labels that grow
+    /// with the surface's roughness and the speed (plus noise), as the IMU's do.
+    fn simulated_store(path: &Path) -> Store {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/textures");
+        let surfaces = [("concrete", 0.05f32), ("tiles", 0.6), ("leaves", 3.0)];
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut store = Store::open(path).expect("store");
+        let mut samples = Vec::new();
+        for (k, (name, base)) in surfaces.iter().enumerate() {
+            let img = image::open(root.join(format!("{name}/{name}_00.png")))
+                .expect("texture")
+                .to_rgb8();
+            for i in 0..120u64 {
+                let (x, y) = (
+                    rng.gen_range(0..img.width() - 50),
+                    rng.gen_range(0..img.height() - 50),
+                );
+                let patch = image::imageops::crop_imm(&img, x, y, 50, 50)
+                    .to_image()
+                    .into_raw();
+                let v: f32 = rng.gen_range(0.05..0.6);
+                let noise: f32 = rng.gen_range(0.8..1.25);
+                samples.push(Sample {
+                    seq: k as u64 * 1000 + i + 1,
+                    t: i as f64 * 0.1,
+                    patch_size: 50,
+                    patch_rgb: patch,
+                    velocities: vec![[v, rng.gen_range(-0.5..0.5)]; 25],
+                    label: [
+                        base * (0.3 + v) * noise,
+                        base * 0.1 * noise,
+                        0.002 * (k as f32 + 1.0),
+                        0.01,
+                    ],
+                    surface: Some(name.to_string()),
+                });
+            }
+        }
+        for chunk in samples.chunks(100) {
+            store
+                .insert_batch(&SampleBatch {
+                    robot_id: "sim".into(),
+                    floor_seq: 1,
+                    samples: chunk.to_vec(),
+                })
+                .expect("insert");
+        }
+        store
+    }
+
+    fn config() -> TrainerConfig {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config");
+        let mut c = terrapn_core::config::ConfigSet::load(&dir)
+            .expect("config")
+            .trainer;
+        c.batch_size = 24;
+        c.min_samples = 100;
+        c.min_velocity_bins = 2;
+        c.publish_every_steps = 20;
+        c.validation_fraction = 0.2;
+        c.seed = 11;
+        c
+    }
+
+    #[test]
+    fn training_on_a_small_simulated_dataset_lowers_the_validation_loss() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let store = simulated_store(&dir.path().join("s.sqlite"));
+        let mut run = TrainingRun::open(config(), [0.6, 1.0], None).expect("run");
+        run.refresh(&store).expect("refresh");
+        assert!(run.readiness().ready, "{:?}", run.readiness());
+        run.step();
+        let before = run.validation_loss();
+        for _ in 0..80 {
+            run.step();
+        }
+        let after = run.validation_loss();
+        assert!(after < 0.8 * before, "validation loss {before} → {after}");
+        // The published weights rank the surfaces as their labels do.
+        let body = run.publish_body().expect("body");
+        let model = terrapn_protocol::costnet::CostModel::from_body(&body).expect("model");
+        let cost = |name: &str| {
+            let items: Vec<&Item> = run
+                .data
+                .val
+                .iter()
+                .filter(|i| i.surface.as_deref() == Some(name))
+                .collect();
+            let patches: Vec<&[u8]> = items.iter().map(|i| i.patch.as_slice()).collect();
+            let f = model.features(&patches);
+            let c = model.costs(&f, &[[0.3, 0.0]; 25]);
+            c.iter().sum::<f32>() / c.len().max(1) as f32
+        };
+        assert!(
+            cost("concrete") < cost("leaves"),
+            "concrete {} leaves {}",
+            cost("concrete"),
+            cost("leaves")
+        );
+    }
+
+    #[test]
+    fn a_run_resumes_from_its_checkpoint() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let store = simulated_store(&dir.path().join("s.sqlite"));
+        let ckpt = dir.path().join("ckpt");
+        let mut run = TrainingRun::open(config(), [0.6, 1.0], Some(&ckpt)).expect("run");
+        run.refresh(&store).expect("refresh");
+        for _ in 0..20 {
+            run.step();
+        }
+        let body = run.publish_body().expect("body");
+        run.checkpoint().expect("checkpoint");
+        let val = run.validation_loss();
+        drop(run);
+        let mut resumed = TrainingRun::open(config(), [0.6, 1.0], Some(&ckpt)).expect("resume");
+        assert!(resumed.resumed());
+        assert_eq!((resumed.state.step, resumed.state.version), (20, body.version));
+        resumed.refresh(&store).expect("refresh");
+        // Same network, same validation split: the same loss.
+        assert!((resumed.validation_loss() - val).abs() < 1e-5);
+        resumed.step();
+        assert_eq!(resumed.publish_body().expect("body").version, body.version + 1);
     }
 }

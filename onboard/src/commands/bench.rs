@@ -8,7 +8,7 @@
 use super::median;
 use crate::cli::BenchArgs;
 use crate::costmap::{weak_seg, CostMapper, Sampling};
-use crate::navigation::dwa::{plan_with, DwaParams, Method};
+use crate::navigation::dwa::{plan_with, DwaParams, Goal, Method};
 use crate::navigation::ground::CameraGround;
 use std::path::Path;
 use std::sync::Arc;
@@ -21,7 +21,7 @@ use terrapn_sim::{SensorEvent, SimOptions, Simulator};
 struct Frame {
     image: image::RgbImage,
     points: Vec<(f64, f64)>,
-    goal_direction: f64,
+    goal: Goal,
     v: f64,
     omega: f64,
 }
@@ -59,9 +59,12 @@ fn frames(config: &ConfigSet, per_scenario: usize) -> anyhow::Result<Vec<Frame>>
             out.push(Frame {
                 image: sim.render_camera(),
                 points: scan.as_ref().map(|s| s.points().collect()).unwrap_or_default(),
-                goal_direction: normalize_angle(
-                    (goal.1 - truth.pose.y).atan2(goal.0 - truth.pose.x) - truth.pose.theta,
-                ),
+                goal: Goal {
+                    direction: normalize_angle(
+                        (goal.1 - truth.pose.y).atan2(goal.0 - truth.pose.x) - truth.pose.theta,
+                    ),
+                    distance: truth.pose.distance_to(goal.0, goal.1),
+                },
                 v: truth.v,
                 omega: truth.omega,
             });
@@ -117,7 +120,7 @@ pub fn run(config_dir: &Path, args: BenchArgs) -> anyhow::Result<()> {
                 Method::Terrapn,
                 f.v,
                 f.omega,
-                f.goal_direction,
+                f.goal,
                 &f.points,
                 &ground,
                 out_of_image,
@@ -132,7 +135,7 @@ pub fn run(config_dir: &Path, args: BenchArgs) -> anyhow::Result<()> {
                 Method::Terrapn,
                 f.v,
                 f.omega,
-                f.goal_direction,
+                f.goal,
                 &f.points,
                 &ground,
                 out_of_image,

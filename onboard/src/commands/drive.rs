@@ -2,7 +2,7 @@
 
 use super::collect::{start_link, LinkPaths};
 use crate::cli::{EvalArgs, RunArgs};
-use crate::evaluation::metrics::{summarise, Summary, TrialMetrics};
+use crate::evaluation::metrics::{summarise, PathPoint, Summary, TrialMetrics};
 use crate::evaluation::trial::{run_trial, EvalMethod, FixedModel, ModelSource, Trial, TrialOptions};
 use anyhow::Context;
 use std::path::Path;
@@ -70,6 +70,15 @@ pub fn run(config_dir: &Path, args: RunArgs) -> anyhow::Result<()> {
         }
         None => run_trial(&config, &world, &FixedModel(fixed), None, &opts)?,
     };
+    if let Some(path) = &args.picture {
+        let pic = crate::evaluation::pictures::trajectories(
+            &config,
+            &world,
+            &[(method.name().to_string(), trial.path.clone())],
+        )?;
+        pic.save(path)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
     report_run(&trial, args.json)
 }
 
@@ -111,6 +120,19 @@ pub fn trials(
     plan: &TrialPlan,
     progress: &(dyn Fn(usize, &TrialMetrics) + Sync),
 ) -> anyhow::Result<Vec<TrialMetrics>> {
+    Ok(trials_with_paths(config, world, plan, progress)?
+        .into_iter()
+        .map(|(m, _)| m)
+        .collect())
+}
+
+/// [`trials`], keeping each trial's true path (for pictures).
+pub fn trials_with_paths(
+    config: &ConfigSet,
+    world: &WorldConfig,
+    plan: &TrialPlan,
+    progress: &(dyn Fn(usize, &TrialMetrics) + Sync),
+) -> anyhow::Result<Vec<(TrialMetrics, Vec<PathPoint>)>> {
     let TrialPlan {
         method,
         ref model,
@@ -120,7 +142,8 @@ pub fn trials(
         threads,
     } = *plan;
     let next = std::sync::atomic::AtomicUsize::new(0);
-    let results: std::sync::Mutex<Vec<Option<anyhow::Result<TrialMetrics>>>> =
+    type Outcome = anyhow::Result<(TrialMetrics, Vec<PathPoint>)>;
+    let results: std::sync::Mutex<Vec<Option<Outcome>>> =
         std::sync::Mutex::new((0..count).map(|_| None).collect());
     std::thread::scope(|s| {
         for _ in 0..threads.clamp(1, count.max(1)) {
@@ -140,9 +163,9 @@ pub fn trials(
                         frame_every: 0,
                         keep_frames: 0,
                     };
-                    let r =
-                        run_trial(config, world, &source as &dyn ModelSource, None, &opts).map(|t| t.metrics);
-                    if let Ok(m) = &r {
+                    let r = run_trial(config, world, &source as &dyn ModelSource, None, &opts)
+                        .map(|t| (t.metrics, t.path));
+                    if let Ok((m, _)) = &r {
                         progress(i, m);
                     }
                     if let Ok(mut all) = results.lock() {

@@ -9,6 +9,8 @@ pub mod check_config;
 pub mod collect;
 pub mod costmap;
 #[cfg(feature = "sim")]
+pub mod demo;
+#[cfg(feature = "sim")]
 pub mod drive;
 pub mod labels;
 pub mod replay_scans;
@@ -16,6 +18,8 @@ pub mod replay_scans;
 pub mod sim_bench;
 #[cfg(feature = "sim")]
 pub mod sim_preview;
+#[cfg(feature = "sim")]
+pub mod surface_costs;
 
 use std::path::{Path, PathBuf};
 

@@ -4,12 +4,14 @@
 
 use crate::cli::ReplayScansArgs;
 use crate::labels::carmen::read_log;
-use crate::navigation::dwa::{plan_with, rollout, trajectory_clearance, DwaParams, FlatGround, Method};
+use crate::navigation::dwa::{plan_with, rollout, trajectory_clearance, DwaParams, FlatGround, Goal, Method};
 use std::path::Path;
 use terrapn_core::config::ConfigSet;
 
 /// CARMEN FLASER: ranges over 180° from −90°, one per reading; longer ranges are "no return".
 const NO_RETURN_M: f32 = 40.0;
+/// The goal: this far straight ahead of every scan.
+const GOAL_AHEAD_M: f64 = 3.0;
 
 pub fn scan_points(ranges: &[f32]) -> Vec<(f64, f64)> {
     let n = ranges.len().max(1);
@@ -57,7 +59,19 @@ pub fn replay(config: &ConfigSet, path: &Path, every: usize, method: Method) -> 
     for scan in scans.iter().step_by(every.max(1)) {
         let points = scan_points(&scan.ranges);
         report.scans += 1;
-        match plan_with(method, v, w, 0.0, &points, &FlatGround, 0.0, &params) {
+        match plan_with(
+            method,
+            v,
+            w,
+            Goal {
+                direction: 0.0,
+                distance: GOAL_AHEAD_M,
+            },
+            &points,
+            &FlatGround,
+            0.0,
+            &params,
+        ) {
             Some(c) => {
                 let traj = rollout(c.v, c.omega, params.s_num, params.dt);
                 let clearance = trajectory_clearance(&traj, &points, &footprint_only);

@@ -5,4 +5,7 @@ pub mod metrics;
 #[cfg(feature = "sim")]
 pub mod oracle;
 #[cfg(feature = "sim")]
+pub mod pictures;
+pub mod report;
+#[cfg(feature = "sim")]
 pub mod trial;

@@ -9,7 +9,7 @@ use super::metrics::{PathPoint, TrialMetrics, TrialRecorder};
 use super::oracle::{self, OracleGround};
 use crate::costmap::{picture, CostMap, CostMapper, Sampling};
 use crate::link::Link;
-use crate::navigation::dwa::{plan_with, DwaParams, FlatGround, Method};
+use crate::navigation::dwa::{plan_with, DwaParams, FlatGround, Goal, Method};
 use crate::navigation::ground::CameraGround;
 use crate::navigation::watchdog::{Sensor, Watchdog};
 use crate::samples::SampleRecorder;
@@ -165,7 +165,8 @@ pub fn run_trial(
     };
     let ticks = (period / sim.physics_dt()).round().max(1.0) as usize;
     let (mut stuck_for, mut stuck) = (0.0, false);
-    let stop_radius = (goal.tolerance * 0.5).min(0.3);
+    // Stop a little inside the tolerance: odometry drifts, and success is judged on the true pose.
+    let stop_radius = goal.tolerance * 0.75;
     let wall_start = Instant::now();
     let mut last_stale: Vec<Sensor> = Vec::new();
     while sim.time() < opts.time_limit_s {
@@ -280,7 +281,10 @@ pub fn run_trial(
         let perception_ms = t_perception.elapsed().as_secs_f64() * 1e3;
         let t_planning = Instant::now();
         let points: Vec<(f64, f64)> = scan.as_ref().map(|s| s.points().collect()).unwrap_or_default();
-        let goal_direction = normalize_angle((gy - o.pose.y).atan2(gx - o.pose.x) - o.pose.theta);
+        let goal_direction = Goal {
+            direction: normalize_angle((gy - o.pose.y).atan2(gx - o.pose.x) - o.pose.theta),
+            distance: o.pose.distance_to(gx, gy),
+        };
         let choice = match (opts.method, &map) {
             (EvalMethod::Oracle, _) => {
                 let ground = OracleGround {
@@ -325,6 +329,17 @@ pub fn run_trial(
             (EvalMethod::Terrapn, None) => None,
         };
         let (v, w) = choice.map_or((0.0, 0.0), |c| (c.v, c.omega));
+        if let Some(c) = &choice {
+            tracing::trace!(
+                t = now,
+                v_meas = o.v,
+                tau = c.tau,
+                v = c.v,
+                omega = c.omega,
+                sur = c.sur,
+                "plan"
+            );
+        }
         sim.set_command(v, w);
         let planning_ms = t_planning.elapsed().as_secs_f64() * 1e3;
         trial.perception_ms.push(perception_ms);

@@ -5,9 +5,10 @@
 //! Normalisation, so the paper's weights mean the same at any speed: `head` is 1 − |heading error|/π of
 //! the trajectory's end point toward the goal direction, `dist` is the clearance along the trajectory
 //! divided by `max_clearance` (capped at 1), `vel` is v / v_max, and `sur` is the mean surface cost of
-//! the trajectory's s_num + 1 points divided by π/2 (the cost map summed along the trajectory, over its
-//! largest possible sum). All four lie in [0, 1]. Points the camera cannot see cost
-//! `out_of_image_cost`, not zero.
+//! s_num + 1 points divided by π/2 (the cost map summed along the trajectory, over its largest
+//! possible sum). The points lie on the candidate's arc over a fixed length ([`ground_arc`]): the
+//! paper sums along the time-sampled trajectory, which lets a stopped robot escape every cost. All four
+//! lie in [0, 1]. Points the camera cannot see cost `out_of_image_cost`, not zero.
 
 use std::f64::consts::FRAC_PI_2;
 use terrapn_core::config::{NavigationConfig, RobotConfig};
@@ -40,6 +41,27 @@ pub struct DwaParams {
     pub velocity_conditioned: bool,
     /// Smallest τ: at τ = 0 a robot standing on costly ground could never start again.
     pub tau_min: f64,
+    /// Within this distance of the goal δ fades linearly to 0: the robot must end on the goal's
+    /// ground whatever it costs.
+    pub goal_fade_m: f64,
+}
+
+/// Where the goal is, in the robot frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Goal {
+    /// Bearing (rad).
+    pub direction: f64,
+    /// Distance (m); `f64::INFINITY` for a direction only.
+    pub distance: f64,
+}
+
+impl Goal {
+    pub fn toward(direction: f64) -> Self {
+        Self {
+            direction,
+            distance: f64::INFINITY,
+        }
+    }
 }
 
 /// Which planner: TerraPN (G2, τ-scaled window) or plain DWA (G1, δ = 0, fixed limits).
@@ -99,6 +121,7 @@ impl DwaParams {
             delta: nav.delta,
             velocity_conditioned: nav.velocity_conditioned_cost,
             tau_min: nav.tau_min,
+            goal_fade_m: nav.goal_fade_m,
         }
     }
 }
@@ -111,6 +134,17 @@ fn mean_cost(traj: &[Pose2], from: usize, v: f64, ground: &dyn GroundCost, out_o
         .map(|p| ground.cost(p.x, p.y, v).unwrap_or(out_of_image))
         .sum();
     sum / part.len().max(1) as f64
+}
+
+/// The ground a candidate is judged on: its own arc (curvature ω / v) over a fixed length, the
+/// distance the full-speed trajectory covers. Judging the time-sampled trajectory instead would let a
+/// slow or stopped candidate avoid costly ground by not moving, and the robot would stall wherever
+/// every way forward costs something. Below half of v_max the curvature is taken at v_max / 2, so
+/// slowing down is no cheaper way to turn toward good ground than turning.
+pub fn ground_arc(v: f64, omega: f64, p: &DwaParams) -> Vec<Pose2> {
+    let v_floor = 0.5 * p.v_max;
+    let curvature = omega / v.max(v_floor);
+    rollout(p.v_max, curvature * p.v_max, p.s_num, p.dt)
 }
 
 /// τ = cos(C̄), C̄ the mean cost over the second half of the current trajectory; in [tau_min, 1].
@@ -196,7 +230,16 @@ pub struct Choice {
 /// Best collision-free (v, ω) toward `goal_direction` (radians in the robot frame) with plain DWA;
 /// `None` when every sample collides (the caller should stop).
 pub fn plan(v: f64, omega: f64, goal_direction: f64, points: &[(f64, f64)], p: &DwaParams) -> Option<Choice> {
-    plan_with(Method::Dwa, v, omega, goal_direction, points, &FlatGround, 0.0, p)
+    plan_with(
+        Method::Dwa,
+        v,
+        omega,
+        Goal::toward(goal_direction),
+        points,
+        &FlatGround,
+        0.0,
+        p,
+    )
 }
 
 /// Algorithm 1 for `method`. V_s is the limits, V_a the candidates whose footprint stays clear of
@@ -207,7 +250,7 @@ pub fn plan_with(
     method: Method,
     v: f64,
     omega: f64,
-    goal_direction: f64,
+    goal: Goal,
     points: &[(f64, f64)],
     ground: &dyn GroundCost,
     out_of_image: f64,
@@ -217,17 +260,7 @@ pub fn plan_with(
         Method::Terrapn => tau(v, omega, ground, out_of_image, p),
         Method::Dwa => 1.0,
     };
-    plan_in_window(
-        method,
-        v,
-        omega,
-        tau,
-        goal_direction,
-        points,
-        ground,
-        out_of_image,
-        p,
-    )
+    plan_in_window(method, v, omega, tau, goal, points, ground, out_of_image, p)
 }
 
 /// [`plan_with`] at a given τ (the window is what the lemma's comparison holds fixed).
@@ -237,15 +270,20 @@ pub fn plan_in_window(
     v: f64,
     omega: f64,
     tau: f64,
-    goal_direction: f64,
+    goal: Goal,
     points: &[(f64, f64)],
     ground: &dyn GroundCost,
     out_of_image: f64,
     p: &DwaParams,
 ) -> Option<Choice> {
     let ((v_lo, v_hi), (w_lo, w_hi)) = dynamic_window_scaled(v, omega, tau, p);
+    let fade = if p.goal_fade_m > 0.0 {
+        (goal.distance / p.goal_fade_m).clamp(0.0, 1.0)
+    } else {
+        1.0
+    };
     let delta = match method {
-        Method::Terrapn => p.delta,
+        Method::Terrapn => p.delta * fade,
         Method::Dwa => 0.0,
     };
     let mut best: Option<Choice> = None;
@@ -257,12 +295,12 @@ pub fn plan_in_window(
                 continue;
             }
             let end = traj.last().copied().unwrap_or_default();
-            let heading_error = normalize_angle(goal_direction - end.theta).abs();
+            let heading_error = normalize_angle(goal.direction - end.theta).abs();
             let head = 1.0 - heading_error / std::f64::consts::PI;
             let dist = (clearance / p.max_clearance).min(1.0);
             let vel = cv / p.v_max;
             let speed_for_cost = if p.velocity_conditioned { cv } else { v };
-            let sur = mean_cost(&traj, 0, speed_for_cost, ground, out_of_image) / FRAC_PI_2;
+            let sur = mean_cost(&ground_arc(cv, cw, p), 0, speed_for_cost, ground, out_of_image) / FRAC_PI_2;
             let score = p.alpha * head + p.beta * dist + p.gamma * vel - delta * sur;
             if best.is_none_or(|b| score > b.score) {
                 best = Some(Choice {
@@ -305,6 +343,7 @@ mod tests {
             delta: 50.0,
             velocity_conditioned: false,
             tau_min: 0.1,
+            goal_fade_m: 2.0,
         }
     }
 
@@ -472,8 +511,18 @@ mod tests {
             let (v, w) = (rng.gen_range(0.0..0.6), rng.gen_range(-0.8..0.8));
             let goal = rng.gen_range(-1.5..1.5);
             let t = tau(v, w, &ground, 1.0, &p);
-            let a = plan_in_window(Method::Terrapn, v, w, t, goal, &scan, &ground, 1.0, &p);
-            let b = plan_in_window(Method::Dwa, v, w, t, goal, &scan, &ground, 1.0, &p);
+            let a = plan_in_window(
+                Method::Terrapn,
+                v,
+                w,
+                t,
+                Goal::toward(goal),
+                &scan,
+                &ground,
+                1.0,
+                &p,
+            );
+            let b = plan_in_window(Method::Dwa, v, w, t, Goal::toward(goal), &scan, &ground, 1.0, &p);
             match (a, b) {
                 (Some(a), Some(b)) => assert!(a.sur <= b.sur + 1e-12, "case {case}: {a:?} vs {b:?}"),
                 (None, None) => {}
@@ -494,7 +543,16 @@ mod tests {
                 right: 1.2,
             };
             for method in [Method::Terrapn, Method::Dwa] {
-                if let Some(c) = plan_with(method, v, w, rng.gen_range(-1.5..1.5), &scan, &ground, 1.0, &p) {
+                if let Some(c) = plan_with(
+                    method,
+                    v,
+                    w,
+                    Goal::toward(rng.gen_range(-1.5..1.5)),
+                    &scan,
+                    &ground,
+                    1.0,
+                    &p,
+                ) {
                     let traj = rollout(c.v, c.omega, p.s_num, p.dt);
                     assert!(trajectory_clearance(&traj, &scan, &p) > 0.0);
                 }
@@ -509,9 +567,20 @@ mod tests {
             left: 1.4,
             right: 0.1,
         };
-        let c = plan_with(Method::Terrapn, 0.4, 0.0, 0.0, &[], &ground, 1.0, &p).expect("free space");
+        let c = plan_with(
+            Method::Terrapn,
+            0.4,
+            0.0,
+            Goal::toward(0.0),
+            &[],
+            &ground,
+            1.0,
+            &p,
+        )
+        .expect("free space");
         assert!(c.omega < 0.0, "{c:?}");
-        let d = plan_with(Method::Dwa, 0.4, 0.0, 0.0, &[], &ground, 1.0, &p).expect("free space");
+        let d =
+            plan_with(Method::Dwa, 0.4, 0.0, Goal::toward(0.0), &[], &ground, 1.0, &p).expect("free space");
         assert!(d.omega.abs() < 1e-9 && d.tau == 1.0, "{d:?}");
     }
 }

@@ -12,6 +12,8 @@ use std::f32::consts::FRAC_PI_2;
 
 /// Name of the novelty prototypes [K, IMAGE_FEATURES] in [`WeightsBody::tensors`].
 pub const NOVELTY_PROTOTYPES: &str = "novelty.prototypes";
+/// Each prototype's own familiarity radius [K] (optional; the global radius otherwise).
+pub const NOVELTY_RADII: &str = "novelty.radii";
 
 #[derive(Debug, thiserror::Error)]
 pub enum CostModelError {
@@ -74,26 +76,37 @@ pub fn scale_label(label: [f32; 4], label_scale: [f32; 4]) -> [f32; 4] {
 #[derive(Debug, Clone)]
 pub struct Novelty {
     pub prototypes: Vec<[f32; IMAGE_FEATURES]>,
+    /// Per-prototype radius: a wide cluster (leaves) tolerates more spread than a tight one.
+    pub radii: Vec<f32>,
     pub params: NoveltyParams,
 }
 
 impl Novelty {
-    /// Distance to the nearest prototype.
-    pub fn distance(&self, feature: &[f32]) -> f32 {
+    /// Distance to the nearest prototype, in units of that prototype's radius (the novelty ratio):
+    /// ≤ 1 is familiar.
+    pub fn ratio(&self, feature: &[f32]) -> f32 {
         self.prototypes
             .iter()
-            .map(|p| p.iter().zip(feature).map(|(a, b)| (a - b) * (a - b)).sum::<f32>())
+            .enumerate()
+            .map(|(k, p)| {
+                let d = p
+                    .iter()
+                    .zip(feature)
+                    .map(|(a, b)| (a - b) * (a - b))
+                    .sum::<f32>()
+                    .sqrt();
+                let r = self.radii.get(k).copied().unwrap_or(self.params.radius);
+                d / r.max(1e-6)
+            })
             .fold(f32::INFINITY, f32::min)
-            .sqrt()
     }
 
-    /// The least cost a patch this far from the training data gets, in [0, π/2].
-    pub fn cost_floor(&self, distance: f32) -> f32 {
+    /// The least cost a patch at this novelty ratio gets, in [0, π/2].
+    pub fn cost_floor(&self, ratio: f32) -> f32 {
         let NoveltyParams { radius, full_ratio } = self.params;
         if radius <= 0.0 {
             return 0.0;
         }
-        let ratio = distance / radius;
         FRAC_PI_2 * ((ratio - 1.0) / (full_ratio - 1.0).max(1e-3)).clamp(0.0, 1.0)
     }
 }
@@ -103,7 +116,8 @@ impl Novelty {
 pub struct ImageFeatures {
     tensor: Tensor<2>,
     count: usize,
-    /// Distance of each patch to the nearest training prototype (0 without novelty).
+    /// Each patch's novelty ratio: distance to the nearest training prototype over that
+    /// prototype's radius (0 without novelty).
     pub novelty_distance: Vec<f32>,
     /// Least cost of each patch from novelty alone.
     pub novelty_floor: Vec<f32>,
@@ -200,12 +214,28 @@ impl CostModel {
                         t.shape
                     )));
                 }
-                let prototypes = values
+                let prototypes: Vec<[f32; IMAGE_FEATURES]> = values
                     .chunks_exact(IMAGE_FEATURES)
                     .map(|c| std::array::from_fn(|i| c[i]))
                     .collect();
+                let radii = match body.tensors.iter().find(|t| t.name == NOVELTY_RADII) {
+                    Some(r) => {
+                        let radii = r.values().map_err(CostModelError::Invalid)?;
+                        if radii.len() != prototypes.len()
+                            || radii.iter().any(|x| !x.is_finite() || *x <= 0.0)
+                        {
+                            return Err(CostModelError::Invalid(format!(
+                                "{NOVELTY_RADII}: {} positive radii needed, one per prototype",
+                                prototypes.len()
+                            )));
+                        }
+                        radii
+                    }
+                    None => vec![body.novelty.radius; prototypes.len()],
+                };
                 Some(Novelty {
                     prototypes,
+                    radii,
                     params: body.novelty,
                 })
             }
@@ -247,8 +277,8 @@ impl CostModel {
                 values
                     .chunks_exact(IMAGE_FEATURES)
                     .map(|f| {
-                        let d = novelty.distance(f);
-                        (d, novelty.cost_floor(d))
+                        let r = novelty.ratio(f);
+                        (r, novelty.cost_floor(r))
                     })
                     .unzip()
             }
