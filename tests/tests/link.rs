@@ -232,6 +232,7 @@ fn peers_on_different_protocol_versions_refuse_each_other_clearly() {
     let trainer = start_trainer(port, &store, tmp.path(), "trainer", &[]);
     let ep = format!("tcp/127.0.0.1:{port}");
     let spool = tmp.path().join("spool").display().to_string();
+    let other_version = (terrapn_protocol::PROTOCOL_VERSION + 1).to_string();
     let mut robot = collect(
         &[
             "--minutes",
@@ -244,7 +245,7 @@ fn peers_on_different_protocol_versions_refuse_each_other_clearly() {
             "--drain-timeout",
             "2",
             "--protocol-version",
-            "2",
+            &other_version,
         ],
         tmp.path(),
         "robot",
@@ -253,17 +254,18 @@ fn peers_on_different_protocol_versions_refuse_each_other_clearly() {
     let s = robot.summary();
     assert_eq!(s["acked_seq"], 0, "nothing may be accepted across versions: {s}");
     assert!(s["unacked"].as_u64().expect("unacked") > 0);
+    let ours = terrapn_protocol::PROTOCOL_VERSION;
     assert!(
-        trainer
-            .log()
-            .contains("from robot `husky1`: peer speaks protocol version 2, this side speaks 1"),
+        trainer.log().contains(&format!(
+            "from robot `husky1`: peer speaks protocol version {other_version}, this side speaks {ours}"
+        )),
         "{}",
         trainer.log_tail()
     );
     assert!(
-        robot
-            .log()
-            .contains("peer speaks protocol version 1, this side speaks 2"),
+        robot.log().contains(&format!(
+            "peer speaks protocol version {ours}, this side speaks {other_version}"
+        )),
         "{}",
         robot.log_tail()
     );

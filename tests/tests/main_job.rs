@@ -19,9 +19,9 @@ fn the_main_job_learns_over_a_faulty_link_and_reaches_scenario_1s_goal() {
             "--scenarios",
             "1",
             "--trials",
-            "2",
+            "3",
             "--train-after-s",
-            "30",
+            "60",
         ])
         .args([
             "--trainer-port",

@@ -99,6 +99,11 @@ pub struct Trial {
     pub watchdog_stops: Vec<(Sensor, u64)>,
     pub model_versions: Vec<u64>,
     pub samples_written: u64,
+    /// Camera frames that arrived, and those turned into a cost map (TerraPN: every one).
+    pub frames_received: u64,
+    pub frames_mapped: u64,
+    /// Frames whose map was built with a model other than the one taken at the frame's start.
+    pub frames_mixed: u64,
 }
 
 /// Seconds the robot must be stuck in a row before the trial counts it as stuck.
@@ -162,6 +167,9 @@ pub fn run_trial(
         watchdog_stops: Vec::new(),
         model_versions: Vec::new(),
         samples_written: 0,
+        frames_received: 0,
+        frames_mapped: 0,
+        frames_mixed: 0,
     };
     let ticks = (period / sim.physics_dt()).round().max(1.0) as usize;
     let (mut stuck_for, mut stuck) = (0.0, false);
@@ -215,6 +223,7 @@ pub fn run_trial(
                 }
                 SensorEvent::Camera(f) => {
                     watchdog.saw(Sensor::Camera, f.t);
+                    trial.frames_received += 1;
                     frame = Some(f);
                 }
             }
@@ -275,7 +284,12 @@ pub fn run_trial(
         if let Some(f) = &frame {
             // Plain DWA and the oracle do not look at the camera's cost map: only TerraPN pays for it.
             if opts.method == EvalMethod::Terrapn || opts.frame_every > 0 {
-                map = Some(mapper.build(&f.image, sampling, model.clone(), &hist));
+                let m = mapper.build(&f.image, sampling, model.clone(), &hist);
+                trial.frames_mapped += 1;
+                if m.model_version() != model.as_ref().map_or(0, |m| m.version) {
+                    trial.frames_mixed += 1;
+                }
+                map = Some(m);
             }
         }
         let perception_ms = t_perception.elapsed().as_secs_f64() * 1e3;
@@ -432,5 +446,83 @@ fn publish_telemetry(
             spool_pending: pending,
             spool_dropped: dropped,
         });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+    use std::sync::RwLock;
+
+    /// Weights swapped from another thread as fast as it can, like a link under load.
+    struct Swapping {
+        current: RwLock<Option<Arc<CostModel>>>,
+        swaps: AtomicUsize,
+    }
+
+    impl ModelSource for Swapping {
+        fn current(&self) -> Option<Arc<CostModel>> {
+            self.current.read().ok().and_then(|g| g.clone())
+        }
+    }
+
+    #[test]
+    fn a_hot_swap_under_load_loses_no_frame_and_mixes_no_models() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config");
+        let config = ConfigSet::load(&dir).expect("config");
+        let world =
+            WorldConfig::load(&dir.join("scenarios/scenario-1.toml"), &config.surfaces).expect("world");
+        let models: Vec<Arc<CostModel>> = (1..=6)
+            .map(|v| {
+                Arc::new(
+                    CostModel::from_body(&terrapn_protocol::examples::costnet_body(v, v)).expect("model"),
+                )
+            })
+            .collect();
+        let source = Swapping {
+            current: RwLock::new(Some(models[0].clone())),
+            swaps: AtomicUsize::new(0),
+        };
+        let done = AtomicBool::new(false);
+        let trial = std::thread::scope(|s| {
+            s.spawn(|| {
+                let mut i = 0;
+                while !done.load(Ordering::Relaxed) {
+                    i = (i + 1) % models.len();
+                    if let Ok(mut g) = source.current.write() {
+                        *g = Some(models[i].clone());
+                    }
+                    source.swaps.fetch_add(1, Ordering::Relaxed);
+                    std::thread::sleep(std::time::Duration::from_millis(3));
+                }
+            });
+            let opts = TrialOptions {
+                method: EvalMethod::Terrapn,
+                seed: 1,
+                jitter: false,
+                time_limit_s: 6.0,
+                realtime: false,
+                frame_every: 0,
+                keep_frames: 0,
+            };
+            let t = run_trial(&config, &world, &source, None, &opts).expect("trial");
+            done.store(true, Ordering::Relaxed);
+            t
+        });
+        assert!(
+            source.swaps.load(Ordering::Relaxed) > 20,
+            "the swapper barely ran"
+        );
+        assert!(trial.model_versions.len() > 3, "{:?}", trial.model_versions);
+        assert!(trial.frames_received >= 50, "{}", trial.frames_received);
+        // Frames before the first odometry reading cannot be planned on; every later one is mapped.
+        assert!(
+            trial.frames_mapped + 2 >= trial.frames_received,
+            "{} of {}",
+            trial.frames_mapped,
+            trial.frames_received
+        );
+        assert_eq!(trial.frames_mixed, 0);
     }
 }

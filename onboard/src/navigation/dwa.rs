@@ -277,6 +277,14 @@ pub fn plan_in_window(
     p: &DwaParams,
 ) -> Option<Choice> {
     let ((v_lo, v_hi), (w_lo, w_hi)) = dynamic_window_scaled(v, omega, tau, p);
+    // Approach: within goal_fade_m of the goal the top speed falls with the distance (to a quarter of
+    // v_max), so the robot can turn tightly enough to stop on the goal instead of circling it.
+    let approach = if p.goal_fade_m > 0.0 {
+        p.v_max * (goal.distance / p.goal_fade_m).clamp(0.25, 1.0)
+    } else {
+        p.v_max
+    };
+    let v_hi = v_hi.min(approach.max(v_lo));
     let fade = if p.goal_fade_m > 0.0 {
         (goal.distance / p.goal_fade_m).clamp(0.0, 1.0)
     } else {
@@ -381,7 +389,7 @@ mod tests {
     }
     impl GroundCost for Split {
         fn cost(&self, x: f64, y: f64, _v: f64) -> Option<f64> {
-            (x > 0.3).then_some(if y > -0.05 { self.left } else { self.right })
+            (x > 0.3).then_some(if y > -0.01 { self.left } else { self.right })
         }
     }
 

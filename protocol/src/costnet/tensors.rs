@@ -156,9 +156,11 @@ mod tests {
         let params = net.num_params();
         let tensors = export(&net).expect("export");
         let values: usize = tensors.iter().map(|t| t.data.len() / 4).sum();
-        // BatchNorm running statistics are not trainable parameters but are exported.
-        assert!(values > params, "{values} values for {params} params");
+        assert!(values >= params, "{values} values for {params} params");
         assert!(tensors.iter().any(|t| t.name == "net.stem.c.weight"));
+        // BatchNorm running statistics travel too: a model without them predicts differently.
+        let names: Vec<&str> = tensors.iter().map(|t| t.name.as_str()).collect();
+        assert!(names.iter().any(|n| n.contains("running")), "{names:?}");
     }
 
     #[test]
