@@ -32,7 +32,7 @@ pub enum Command {
     BenchProtocol(BenchProtocolArgs),
     /// Compute the self-supervised labels on a real recording (BorealTC IMU CSV, or a CARMEN log).
     Labels(LabelsArgs),
-    /// Time the cost network's inference (work in progress: untrained weights).
+    /// Time the cost network's inference on a seeded untrained network (timings do not depend on the values).
     BenchCostnet {
         #[arg(long, default_value_t = 30)]
         runs: usize,

@@ -78,6 +78,15 @@ impl TrialRecorder {
             mean_velocity_high_cost: time_weighted(&|p| p.true_cost >= HIGH_COST),
             time_s: duration,
             time_to_goal_s: success.then_some(duration),
+            closest_to_goal_m: self
+                .path
+                .iter()
+                .map(|p| (goal.0 - p.x).hypot(goal.1 - p.y))
+                .fold(f64::INFINITY, f64::min),
+            reached_goal_area: self
+                .path
+                .iter()
+                .any(|p| (goal.0 - p.x).hypot(goal.1 - p.y) <= tolerance),
             stuck,
             collisions,
         }
@@ -95,6 +104,10 @@ pub struct TrialMetrics {
     pub mean_velocity_high_cost: Option<f64>,
     pub time_s: f64,
     pub time_to_goal_s: Option<f64>,
+    /// Closest the true path came to the goal (m): reaching the goal area is not stopping on it,
+    /// since the robot stops where its drifting wheel odometry puts the goal.
+    pub closest_to_goal_m: f64,
+    pub reached_goal_area: bool,
     pub stuck: bool,
     pub collisions: u32,
 }
@@ -110,6 +123,8 @@ pub struct Summary {
     pub mean_velocity: f64,
     pub mean_velocity_high_cost: Option<f64>,
     pub time_to_goal_s: Option<f64>,
+    /// Trials whose true path came within the goal's tolerance at some moment (stopped there or not).
+    pub reached_goal_area_rate: f64,
     /// Trials in which the robot got stuck.
     pub stuck: usize,
     /// Collisions summed over trials.
@@ -135,6 +150,11 @@ pub fn summarise(trials: &[TrialMetrics]) -> Summary {
         mean_velocity: mean(trials.iter().map(|t| t.mean_velocity)).unwrap_or(0.0),
         mean_velocity_high_cost: mean(trials.iter().filter_map(|t| t.mean_velocity_high_cost)),
         time_to_goal_s: mean(ok.iter().filter_map(|t| t.time_to_goal_s)),
+        reached_goal_area_rate: if trials.is_empty() {
+            0.0
+        } else {
+            trials.iter().filter(|t| t.reached_goal_area).count() as f64 / trials.len() as f64
+        },
         stuck: trials.iter().filter(|t| t.stuck).count(),
         collisions: trials.iter().map(|t| t.collisions).sum(),
     }
@@ -192,6 +212,7 @@ mod tests {
         );
         assert!((m.mean_velocity_high_cost.expect("rough leg") - 0.25).abs() < 1e-12);
         assert_eq!(m.time_to_goal_s, Some(22.0));
+        assert!(m.closest_to_goal_m.abs() < 1e-12 && m.reached_goal_area);
     }
 
     #[test]
@@ -199,10 +220,12 @@ mod tests {
         let ok = scripted().finish((3.0, 4.0), 0.3, false, 0);
         let short = scripted().finish((3.0, 5.0), 0.3, true, 1);
         assert!(!short.success && short.time_to_goal_s.is_none());
+        assert!((short.closest_to_goal_m - 1.0).abs() < 1e-12 && !short.reached_goal_area);
         let s = summarise(&[ok, short]);
         assert_eq!(s.trials, 2);
         assert!((s.success_rate - 0.5).abs() < 1e-12);
         assert!((s.norm_traj_length.expect("one success") - 1.4).abs() < 1e-12);
         assert_eq!((s.stuck, s.collisions), (1, 1));
+        assert!((s.reached_goal_area_rate - 0.5).abs() < 1e-12);
     }
 }
