@@ -7,14 +7,20 @@ use std::path::PathBuf;
 #[command(
     name = "terrapn-onboard",
     version,
-    about = "TerraPN robot process: labels, collection, cost maps, navigation"
+    about = "TerraPN robot process: labels, collection, cost maps, navigation. Without a command (and \
+             built with the simulator) it runs the main job, `demo`, taking demo's options.",
+    args_conflicts_with_subcommands = true
 )]
 pub struct Cli {
     /// Folder with robot.toml, camera.toml, surfaces.toml, ...
     #[arg(long, global = true, default_value = "config")]
     pub config_dir: PathBuf,
     #[command(subcommand)]
-    pub command: Command,
+    pub command: Option<Command>,
+    /// The main job's options, when no command is given.
+    #[cfg(feature = "sim")]
+    #[command(flatten)]
+    pub demo: DemoArgs,
 }
 
 #[derive(Debug, Subcommand)]
@@ -320,4 +326,21 @@ pub struct DemoArgs {
     /// Simulated seconds before a trial counts as failed.
     #[arg(long, default_value_t = 90.0)]
     pub time_limit: f64,
+}
+
+#[cfg(all(test, feature = "sim"))]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn without_a_command_the_main_jobs_options_are_taken() {
+        let cli = Cli::try_parse_from(["terrapn-onboard", "--quick", "--out", "x"]).expect("parse");
+        assert!(cli.command.is_none());
+        assert!(cli.demo.quick);
+        assert_eq!(cli.demo.out, PathBuf::from("x"));
+        let cli = Cli::try_parse_from(["terrapn-onboard", "check-config"]).expect("parse");
+        assert!(matches!(cli.command, Some(Command::CheckConfig)));
+        // Demo options do not mix with another command.
+        assert!(Cli::try_parse_from(["terrapn-onboard", "--quick", "check-config"]).is_err());
+    }
 }

@@ -13,7 +13,16 @@ fn main() -> std::process::ExitCode {
         .with_writer(std::io::stderr)
         .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .init();
-    let result = match cli.command {
+    let Some(command) = cli.command else {
+        #[cfg(feature = "sim")]
+        return finish(commands::demo::run(&cli.config_dir, cli.demo));
+        #[cfg(not(feature = "sim"))]
+        {
+            eprintln!("error: a command is required (see --help)");
+            return std::process::ExitCode::FAILURE;
+        }
+    };
+    let result = match command {
         #[cfg(feature = "sim")]
         Command::SimPreview(args) => commands::sim_preview::run(&cli.config_dir, args),
         #[cfg(feature = "sim")]
@@ -38,6 +47,10 @@ fn main() -> std::process::ExitCode {
         Command::Costmap(args) => commands::costmap::costmap(&cli.config_dir, args),
         Command::Predict(args) => commands::costmap::predict(&cli.config_dir, args),
     };
+    finish(result)
+}
+
+fn finish(result: anyhow::Result<()>) -> std::process::ExitCode {
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {

@@ -1,4 +1,4 @@
-//! The main job end to end, in quick mode, with the robot reaching the trainer through the fault
+//! The main job end to end (quick trials, the full collection and training), with the robot reaching the trainer through the fault
 //! proxy (latency and a short cut while it collects).
 
 use std::time::Duration;
@@ -19,9 +19,13 @@ fn the_main_job_learns_over_a_faulty_link_and_reaches_scenario_1s_goal() {
             "--scenarios",
             "1",
             "--trials",
-            "3",
+            "4",
+            // The full job's collection and training (quick mode's 45 s of training is too little
+            // for a reliable scenario-1 drive); the trials stay quick.
+            "--collect-minutes",
+            "6",
             "--train-after-s",
-            "60",
+            "150",
         ])
         .args([
             "--trainer-port",
