@@ -8,8 +8,7 @@ use std::path::PathBuf;
     name = "terrapn-onboard",
     version,
     about = "TerraPN robot process: labels, collection, cost maps, navigation. Without a command (and \
-             built with the simulator) it runs the main job, `demo`, taking demo's options.",
-    args_conflicts_with_subcommands = true
+             built with the simulator) it runs the main job, `demo`, taking demo's options."
 )]
 pub struct Cli {
     /// Folder with robot.toml, camera.toml, surfaces.toml, ...
@@ -338,9 +337,9 @@ mod tests {
         assert!(cli.command.is_none());
         assert!(cli.demo.quick);
         assert_eq!(cli.demo.out, PathBuf::from("x"));
-        let cli = Cli::try_parse_from(["terrapn-onboard", "check-config"]).expect("parse");
+        let cli =
+            Cli::try_parse_from(["terrapn-onboard", "--config-dir", "c", "check-config"]).expect("parse");
         assert!(matches!(cli.command, Some(Command::CheckConfig)));
-        // Demo options do not mix with another command.
-        assert!(Cli::try_parse_from(["terrapn-onboard", "--quick", "check-config"]).is_err());
+        assert_eq!(cli.config_dir, PathBuf::from("c"));
     }
 }
