@@ -114,35 +114,27 @@ pub fn run(config_dir: &Path, args: BenchArgs) -> anyhow::Result<()> {
             let t = Instant::now();
             let m = mapper.build(&f.image, Sampling::NonUniform, Some(model.clone()), &history);
             let non_ms = ms(t);
+            let plan = |map: &crate::costmap::CostMap| {
+                let ground = CameraGround::new(map, &camera, &levels);
+                let c = plan_with(
+                    Method::Terrapn,
+                    f.v,
+                    f.omega,
+                    f.goal,
+                    &f.points,
+                    &ground,
+                    out_of_image,
+                    &params,
+                );
+                std::hint::black_box(c);
+            };
             let t = Instant::now();
-            let ground = CameraGround::new(&m, &camera, &levels);
-            let c = plan_with(
-                Method::Terrapn,
-                f.v,
-                f.omega,
-                f.goal,
-                &f.points,
-                &ground,
-                out_of_image,
-                &params,
-            );
+            plan(&m);
             let dwa_ms = ms(t);
-            std::hint::black_box(c);
+            // The cycle as the robot runs it, timed as one: map then plan.
             let t = Instant::now();
-            let m2 = mapper.build(&f.image, Sampling::NonUniform, Some(model.clone()), &history);
-            let ground = CameraGround::new(&m2, &camera, &levels);
-            let c = plan_with(
-                Method::Terrapn,
-                f.v,
-                f.omega,
-                f.goal,
-                &f.points,
-                &ground,
-                out_of_image,
-                &params,
-            );
+            plan(&mapper.build(&f.image, Sampling::NonUniform, Some(model.clone()), &history));
             let cycle_ms = ms(t);
-            std::hint::black_box(c);
             if i > 0 {
                 seg.push(seg_ms);
                 uni.push(uni_ms);

@@ -4,15 +4,8 @@ use crate::cli::{CostmapArgs, PredictArgs};
 use crate::costmap::{patches, picture, CostMapper, Sampling};
 use anyhow::Context;
 use std::path::Path;
-use std::sync::Arc;
 use terrapn_core::config::ConfigSet;
 use terrapn_protocol::costnet::model::velocity_input;
-use terrapn_protocol::TrustedKeys;
-
-fn load_model(config: &ConfigSet, path: &Path) -> anyhow::Result<terrapn_protocol::costnet::CostModel> {
-    let trusted = TrustedKeys::from_hex(&config.link.trusted_keys)?;
-    Ok(terrapn_protocol::weights_file::load(path, &trusted)?)
-}
 
 fn read_image(path: &Path) -> anyhow::Result<image::RgbImage> {
     Ok(image::open(path)
@@ -27,7 +20,7 @@ fn history(v: f64, w: f64) -> Vec<[f32; 2]> {
 
 pub fn costmap(config_dir: &Path, args: CostmapArgs) -> anyhow::Result<()> {
     let config = ConfigSet::load(config_dir)?;
-    let model = Arc::new(load_model(&config, &args.weights)?);
+    let model = super::load_model(&config, &args.weights)?;
     let image = read_image(&args.image)?;
     let mapper = CostMapper::from_config(&config.perception);
     let sampling = if args.uniform {
@@ -86,7 +79,7 @@ pub fn costmap(config_dir: &Path, args: CostmapArgs) -> anyhow::Result<()> {
 
 pub fn predict(config_dir: &Path, args: PredictArgs) -> anyhow::Result<()> {
     let config = ConfigSet::load(config_dir)?;
-    let model = load_model(&config, &args.weights)?;
+    let model = super::load_model(&config, &args.weights)?;
     let image = read_image(&args.patch)?;
     let n = terrapn_protocol::costnet::PATCH as u32;
     let patch = patches::resize_to_patch(&image, n);

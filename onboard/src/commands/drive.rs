@@ -10,14 +10,10 @@ use std::sync::Arc;
 use std::time::Duration;
 use terrapn_core::config::{ConfigSet, WorldConfig};
 use terrapn_protocol::costnet::CostModel;
-use terrapn_protocol::TrustedKeys;
 
+/// Optional weights (`--weights`): see [`super::load_model`].
 pub fn load_model(config: &ConfigSet, path: Option<&Path>) -> anyhow::Result<Option<Arc<CostModel>>> {
-    let Some(path) = path else { return Ok(None) };
-    let trusted = TrustedKeys::from_hex(&config.link.trusted_keys)?;
-    Ok(Some(Arc::new(terrapn_protocol::weights_file::load(
-        path, &trusted,
-    )?)))
+    path.map(|p| super::load_model(config, p)).transpose()
 }
 
 fn parse_method(s: &str) -> anyhow::Result<EvalMethod> {

@@ -127,9 +127,7 @@ pub fn surface_costs(
 
 pub fn run(config_dir: &Path, args: SurfaceCostsArgs) -> anyhow::Result<()> {
     let config = ConfigSet::load(config_dir)?;
-    let Some(model) = super::drive::load_model(&config, Some(&args.weights))? else {
-        anyhow::bail!("no weights");
-    };
+    let model = super::load_model(&config, &args.weights)?;
     let report = surface_costs(&config, &model, args.views, args.v)?;
     if args.json {
         println!("{}", serde_json::to_string(&report)?);

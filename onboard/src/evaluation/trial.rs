@@ -9,7 +9,7 @@ use super::metrics::{PathPoint, TrialMetrics, TrialRecorder};
 use super::oracle::{self, OracleGround};
 use crate::costmap::{picture, CostMap, CostMapper, Sampling};
 use crate::link::Link;
-use crate::navigation::dwa::{plan_with, DwaParams, FlatGround, Goal, Method};
+use crate::navigation::dwa::{plan_with, DwaParams, FlatGround, Goal, GroundCost, Method};
 use crate::navigation::ground::CameraGround;
 use crate::navigation::watchdog::{Sensor, Watchdog};
 use crate::samples::SampleRecorder;
@@ -299,49 +299,37 @@ pub fn run_trial(
             direction: normalize_angle((gy - o.pose.y).atan2(gx - o.pose.x) - o.pose.theta),
             distance: o.pose.distance_to(gx, gy),
         };
-        let choice = match (opts.method, &map) {
+        // Each method differs only in the ground it reads and the planner: one call plans for all.
+        let oracle_ground;
+        let camera_ground;
+        let (planner, ground): (Method, Option<&dyn GroundCost>) = match (opts.method, &map) {
             (EvalMethod::Oracle, _) => {
-                let ground = OracleGround {
+                oracle_ground = OracleGround {
                     world: sim.world(),
                     pose: truth.pose,
                     costs: &true_costs,
                 };
-                plan_with(
-                    Method::Terrapn,
-                    o.v,
-                    o.omega,
-                    goal_direction,
-                    &points,
-                    &ground,
-                    out_of_image,
-                    &params,
-                )
+                (Method::Terrapn, Some(&oracle_ground))
             }
-            (EvalMethod::Dwa, _) => plan_with(
-                Method::Dwa,
+            (EvalMethod::Dwa, _) => (Method::Dwa, Some(&FlatGround)),
+            (EvalMethod::Terrapn, Some(m)) => {
+                camera_ground = CameraGround::new(m, &camera, &levels);
+                (Method::Terrapn, Some(&camera_ground))
+            }
+            (EvalMethod::Terrapn, None) => (Method::Terrapn, None),
+        };
+        let choice = ground.and_then(|g| {
+            plan_with(
+                planner,
                 o.v,
                 o.omega,
                 goal_direction,
                 &points,
-                &FlatGround,
+                g,
                 out_of_image,
                 &params,
-            ),
-            (EvalMethod::Terrapn, Some(m)) => {
-                let ground = CameraGround::new(m, &camera, &levels);
-                plan_with(
-                    Method::Terrapn,
-                    o.v,
-                    o.omega,
-                    goal_direction,
-                    &points,
-                    &ground,
-                    out_of_image,
-                    &params,
-                )
-            }
-            (EvalMethod::Terrapn, None) => None,
-        };
+            )
+        });
         let (v, w) = choice.map_or((0.0, 0.0), |c| (c.v, c.omega));
         if let Some(c) = &choice {
             tracing::trace!(
