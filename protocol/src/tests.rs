@@ -184,8 +184,18 @@ fn tampered_weights_are_rejected_with_their_reason() {
     ));
 }
 
+/// Fixed seed: the same 2 000 inputs on every run, so a failure reproduces and a pass means the same
+/// thing each time (broader fuzzing: `terrapn-onboard bench-protocol --inputs N --seed S`).
+fn fuzz_config() -> ProptestConfig {
+    ProptestConfig {
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x7E44_A9F1),
+        failure_persistence: None,
+        ..ProptestConfig::with_cases(2000)
+    }
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(2000))]
+    #![proptest_config(fuzz_config())]
 
     #[test]
     fn arbitrary_bytes_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..2048)) {

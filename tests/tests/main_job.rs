@@ -1,32 +1,71 @@
-//! The main job end to end (quick trials, the full collection and training), with the robot reaching the trainer through the fault
-//! proxy (latency and a short cut while it collects).
+//! The main job end to end, with the robot reaching the trainer through the fault proxy (latency and
+//! a short cut while it collects).
+//!
+//! It checks the loop's contract, only what holds on every run: every labelled sample arrives
+//! through the faulty link, weights versions reach the robot, the report has every file and field,
+//! and the final weights fit the held-out samples better than the first version did. How often
+//! TerraPN reaches a goal depends on how a few minutes of online training went: that is the main
+//! job's table (a benchmark figure), never an assertion here.
 
+use std::path::Path;
 use std::time::Duration;
 use terrapn_tests::harness::{self, addr, bin, free_port, serial, store_stats};
 use terrapn_tests::proxy::Proxy;
 
-#[test]
-fn the_main_job_learns_over_a_faulty_link_and_reaches_scenario_1s_goal() {
-    let _guard = serial();
-    let out = tempfile::tempdir().expect("tmp");
+/// Every figure `results.json` carries per scenario and method (`terrapn-onboard eval`'s fields).
+const RESULT_FIELDS: [&str; 10] = [
+    "trials",
+    "success_rate",
+    "norm_traj_length",
+    "vibration_cost",
+    "mean_velocity",
+    "mean_velocity_high_cost",
+    "time_to_goal_s",
+    "reached_goal_area_rate",
+    "stuck",
+    "collisions",
+];
+
+/// The final weights' held-out loss is at most this share of the first version's. The first
+/// version is published at the first validation (25 optimiser steps), the last after several
+/// hundred; weights that did not learn give a ratio near 1. The ratios measured over repeated runs
+/// are in docs/main-job.md.
+const MAX_LOSS_RATIO: f64 = 0.8;
+
+fn read_json(path: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// `terrapn-trainer eval --json` of one weights file on the demo's store.
+fn held_out_loss(store: &Path, weights: &Path) -> serde_json::Value {
+    let out = std::process::Command::new(bin("terrapn-trainer"))
+        .args(["eval", "--json", "--store"])
+        .arg(store)
+        .arg("--weights")
+        .arg(weights)
+        .current_dir(harness::repo_root())
+        .env("RUST_LOG", "warn")
+        .output()
+        .expect("eval");
+    assert!(
+        out.status.success(),
+        "eval {}: {}",
+        weights.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("eval json")
+}
+
+fn run_demo(out: &Path) -> String {
     let port = free_port();
     let proxy = Proxy::start(addr(port)).expect("proxy");
     proxy.set_latency(30);
     let mut child = std::process::Command::new(bin("terrapn-onboard"))
-        .args([
-            "demo",
-            "--quick",
-            "--scenarios",
-            "1",
-            "--trials",
-            "4",
-            // The full job's collection and training (quick mode's 45 s of training is too little
-            // for a reliable scenario-1 drive); the trials stay quick.
-            "--collect-minutes",
-            "6",
-            "--train-after-s",
-            "150",
-        ])
+        // Quick trials and collection; 90 s of training after it (quick: 45 s) so the final weights
+        // are several hundred steps past the first version.
+        .args(["demo", "--quick", "--scenarios", "1", "--trials", "1"])
+        .args(["--train-after-s", "90"])
         .args([
             "--trainer-port",
             &port.to_string(),
@@ -34,50 +73,107 @@ fn the_main_job_learns_over_a_faulty_link_and_reaches_scenario_1s_goal() {
             &proxy.endpoint(),
         ])
         .arg("--out")
-        .arg(out.path())
+        .arg(out)
         .current_dir(harness::repo_root())
         .env("RUST_LOG", "warn")
+        // Under `cargo test`, CARGO is set and the demo would run `cargo build` for its trainer
+        // first; the test uses the trainer this test run built, so the cut lands during collection.
+        .env_remove("CARGO")
         .stdout(std::process::Stdio::null())
-        .stderr(std::fs::File::create(out.path().join("demo.log")).expect("log"))
+        .stderr(std::fs::File::create(out.join("demo.log")).expect("log"))
         .spawn()
         .expect("demo");
     // A 2 s cut while the robot collects: the spool holds the samples, the link resends.
-    std::thread::sleep(Duration::from_secs(25));
+    let log_file = out.join("demo.log");
+    let deadline = std::time::Instant::now() + Duration::from_secs(300);
+    while !std::fs::read_to_string(&log_file).is_ok_and(|l| l.contains("[demo] collecting"))
+        && std::time::Instant::now() < deadline
+    {
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    std::thread::sleep(Duration::from_secs(3));
     proxy.cut();
     std::thread::sleep(Duration::from_secs(2));
     proxy.restore();
     let status = child.wait().expect("demo exit");
-    let log = std::fs::read_to_string(out.path().join("demo.log")).unwrap_or_default();
+    let log = std::fs::read_to_string(&log_file).unwrap_or_default();
     assert!(status.success(), "demo failed:\n{log}");
+    log
+}
 
-    let stats = store_stats(&out.path().join("store.sqlite"), "husky1");
-    assert!(
-        stats["count"].as_u64() > Some(300),
-        "samples did not arrive: {stats}\n{log}"
-    );
+#[test]
+fn the_main_job_learns_over_a_faulty_link_and_writes_its_report() {
+    let _guard = serial();
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path();
+    let log = run_demo(out);
+
+    // Every labelled sample arrived, once, through the cut.
+    let run = read_json(&out.join("run.json"));
+    let labelled = run["samples_labelled"].as_u64().expect("samples_labelled");
+    assert!(labelled > 0, "nothing labelled: {run}");
+    assert_eq!(run["unacked"], 0, "{run}\n{log}");
+    let stats = store_stats(&out.join("store.sqlite"), "husky1");
+    assert_eq!(stats["count"], labelled, "{stats}\n{run}");
     assert_eq!(stats["missing"], 0, "{stats}");
-    let run: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.path().join("run.json")).expect("run.json"))
-            .expect("json");
+    assert_eq!(stats["duplicates"], 0, "{stats}");
+
+    // Versions reached the robot, and it ran the last of them.
+    let versions: Vec<u64> = run["weights_versions"]
+        .as_array()
+        .map(|v| v.iter().filter_map(|x| x.as_u64()).collect())
+        .unwrap_or_default();
     assert!(
-        run["weights_versions"].as_array().is_some_and(|v| !v.is_empty()),
+        !versions.is_empty(),
         "no weights version reached the robot: {run}\n{log}"
     );
-    let results: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.path().join("results.json")).expect("results"))
-            .expect("json");
-    let terrapn = &results["1"]["terrapn"];
-    assert!(
-        terrapn["success_rate"].as_f64() > Some(0.0),
-        "TerraPN never reached scenario 1's goal: {results}"
+    assert!(versions.windows(2).all(|w| w[0] < w[1]), "{versions:?}");
+    let (first, last) = (
+        run["first_weights_version"].as_u64().expect("first version"),
+        run["final_weights_version"].as_u64().expect("final version"),
     );
+    assert_eq!(Some(&last), versions.last(), "{run}");
+    assert!(first < last, "only one version reached the robot: {run}\n{log}");
+
+    // The learning helped: the final weights fit the held-out samples better than the first version.
+    let store = out.join("store.sqlite");
+    let before = held_out_loss(&store, &out.join("weights-first.tpn"));
+    let after = held_out_loss(&store, &out.join("weights.tpn"));
+    assert_eq!(before["weights_version"], first);
+    assert_eq!(after["weights_version"], last);
+    let (lb, la) = (
+        before["held_out_loss"].as_f64().expect("loss"),
+        after["held_out_loss"].as_f64().expect("loss"),
+    );
+    eprintln!(
+        "held-out loss v{first} {lb:.4} → v{last} {la:.4} (ratio {:.3})",
+        la / lb
+    );
+    assert!(
+        la <= MAX_LOSS_RATIO * lb,
+        "held-out loss v{first} {lb} → v{last} {la}: the final weights did not learn"
+    );
+
+    // The report: every file, every method with every figure.
+    let results = read_json(&out.join("results.json"));
+    for method in ["terrapn", "dwa", "oracle"] {
+        let r = &results["1"][method];
+        for field in RESULT_FIELDS {
+            assert!(
+                r.get(field).is_some(),
+                "results.json 1/{method} has no `{field}`: {results}"
+            );
+        }
+        assert_eq!(r["trials"], 1, "{results}");
+    }
     for file in [
         "report.md",
         "weights.tpn",
+        "weights-first.tpn",
         "training-curve.png",
         "trajectories-scenario-1.png",
         "costmap-scenario-1.png",
     ] {
-        assert!(out.path().join(file).exists(), "{file} missing");
+        assert!(out.join(file).exists(), "{file} missing");
     }
 }

@@ -1,6 +1,10 @@
 //! `terrapn-trainer eval`: how well a set of weights predicts the held-out samples of a store.
 //!
 //! - `mae`: mean |λ̂ − λ| per component, in the label's own units;
+//! - `held_out_loss`: the training objective, mean |λ̃̂ − λ̃| over the four normalised components
+//!   (λ̃ = asinh(λ / s) with the weights' own label scale). Raw-unit `mae` is dominated by the heavy
+//!   tail of IMU variance; this is the figure that says whether one version fits better than another
+//!   of the same run (same label scale);
 //! - `spearman_roughness`: Spearman's ρ between each held-out sample's predicted cost (at its own
 //!   velocity history) and the ground-truth roughness of the surface it was recorded on;
 //! - `spearman_by_speed`: the same within bins of commanded speed, where the speed's own effect on
@@ -37,6 +41,7 @@ pub struct EvalReport {
     pub weights_version: u64,
     pub held_out_samples: usize,
     pub mae: [f64; 4],
+    pub held_out_loss: f64,
     pub spearman_roughness: Option<f64>,
     pub spearman_by_speed: Vec<SpeedBin>,
     pub spearman_surface_means: Option<f64>,
@@ -64,6 +69,7 @@ struct Prediction {
 pub fn evaluate(model: &CostModel, store: &Store, opts: &EvalOptions) -> Result<EvalReport, StoreError> {
     let mut after = 0;
     let mut abs_err = [0.0f64; 4];
+    let mut scaled_err = 0.0f64;
     let mut preds: Vec<Prediction> = Vec::new();
     loop {
         let read = store.read_since(after, 512)?;
@@ -94,6 +100,8 @@ pub fn evaluate(model: &CostModel, store: &Store, opts: &EvalOptions) -> Result<
                 .zip(features.novelty_floor.iter().zip(&features.novelty_distance))
             {
                 let lambda = model.cost.unscale(l);
+                let target = model.cost.scale(s.sample.label);
+                scaled_err += (0..4).map(|k| f64::from((l[k] - target[k]).abs())).sum::<f64>() / 4.0;
                 for k in 0..4 {
                     abs_err[k] += f64::from((lambda[k] - s.sample.label[k]).abs());
                 }
@@ -160,6 +168,7 @@ pub fn evaluate(model: &CostModel, store: &Store, opts: &EvalOptions) -> Result<
         weights_version: model.version,
         held_out_samples: preds.len(),
         mae: abs_err.map(|e| e / n),
+        held_out_loss: scaled_err / n,
         spearman_roughness: rho(&all),
         spearman_by_speed,
         spearman_surface_means: spearman(&means, &rough),

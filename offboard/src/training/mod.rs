@@ -16,3 +16,12 @@ pub mod metrics;
 pub mod online;
 pub mod run;
 pub mod trainer;
+
+/// burn's Flex backend draws every random number (initial weights, dropout) from one process-wide
+/// generator (`Device::seed`). Tests that train run on parallel threads of one process, so without
+/// this lock their draws interleave and a seeded run differs from run to run.
+#[cfg(test)]
+pub(crate) fn burn_rng_guard() -> std::sync::MutexGuard<'static, ()> {
+    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    LOCK.lock().unwrap_or_else(|p| p.into_inner())
+}

@@ -368,6 +368,7 @@ mod tests {
 
     #[test]
     fn training_on_a_small_simulated_dataset_lowers_the_validation_loss() {
+        let _rng = crate::training::burn_rng_guard();
         let dir = tempfile::tempdir().expect("tmp");
         let store = simulated_store(&dir.path().join("s.sqlite"));
         let mut run = TrainingRun::open(config(), [0.6, 1.0], None).expect("run");
@@ -405,6 +406,7 @@ mod tests {
 
     #[test]
     fn a_run_resumes_from_its_checkpoint() {
+        let _rng = crate::training::burn_rng_guard();
         let dir = tempfile::tempdir().expect("tmp");
         let store = simulated_store(&dir.path().join("s.sqlite"));
         let ckpt = dir.path().join("ckpt");

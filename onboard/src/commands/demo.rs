@@ -84,11 +84,21 @@ struct VersionWatch {
     arrivals: Vec<(u64, u64)>,
 }
 
+/// Where the version watch writes: one cost-map picture per version, and a copy of the first
+/// version's weights file (the learning's starting point, which the report and the end-to-end test
+/// compare the final weights against).
+struct WatchOutputs<'a> {
+    costmaps: &'a Path,
+    /// The robot's persisted weights file (the link writes it before it swaps a model in).
+    robot_weights: &'a Path,
+    first_weights: &'a Path,
+}
+
 fn watch_versions(
     link: &crate::link::Link,
     reference: &image::RgbImage,
     mapper: &CostMapper,
-    out: &Path,
+    out: &WatchOutputs,
     state: &Mutex<VersionWatch>,
     stop: &AtomicBool,
 ) {
@@ -96,6 +106,13 @@ fn watch_versions(
     while !stop.load(Ordering::Relaxed) {
         if let Some(w) = link.weights.current() {
             if w.body.version != seen {
+                if seen == 0 {
+                    // The file holds this version or a newer one (written before the swap); the
+                    // copy's own version is what `run.json` reports.
+                    if let Err(e) = std::fs::copy(out.robot_weights, out.first_weights) {
+                        eprintln!("[demo] cannot keep the first weights: {e}");
+                    }
+                }
                 seen = w.body.version;
                 let now = terrapn_protocol::wire::now_unix_ms();
                 eprintln!(
@@ -113,7 +130,7 @@ fn watch_versions(
                     &map,
                     &format!("weights v{seen}, step {}", w.body.metrics.step),
                 );
-                let _ = pic.save(out.join(format!("costmap-v{seen:03}.png")));
+                let _ = pic.save(out.costmaps.join(format!("costmap-v{seen:03}.png")));
                 if let Ok(mut s) = state.lock() {
                     s.arrivals.push((seen, now));
                 }
@@ -143,7 +160,16 @@ pub fn run(config_dir: &Path, args: DemoArgs) -> anyhow::Result<()> {
     let config = ConfigSet::load(config_dir)?;
     let out = args.out.clone();
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
-    for stale in ["store.sqlite", "store.sqlite-wal", "store.sqlite-shm"] {
+    // A previous run's files must not leak in: the robot would load its persisted weights and then
+    // refuse the new trainer's lower versions as not newer.
+    for stale in [
+        "store.sqlite",
+        "store.sqlite-wal",
+        "store.sqlite-shm",
+        "robot-weights.tpn",
+        "weights-first.tpn",
+        "weights.tpn",
+    ] {
         let _ = std::fs::remove_file(out.join(stale));
     }
     for stale in ["checkpoint", "spool", "costmaps"] {
@@ -212,8 +238,13 @@ pub fn run(config_dir: &Path, args: DemoArgs) -> anyhow::Result<()> {
     let stop_watch = AtomicBool::new(false);
     let world = WorldConfig::load(&config_dir.join("worlds/training.toml"), &config.surfaces)?;
     let stop = Arc::new(AtomicBool::new(false));
-    let collected = std::thread::scope(|s| -> anyhow::Result<_> {
-        s.spawn(|| watch_versions(&link, &reference, &mapper, &costmaps, &watch, &stop_watch));
+    let watch_outputs = WatchOutputs {
+        costmaps: &costmaps,
+        robot_weights: &out.join("robot-weights.tpn"),
+        first_weights: &out.join("weights-first.tpn"),
+    };
+    let (collected, unacked) = std::thread::scope(|s| -> anyhow::Result<_> {
+        s.spawn(|| watch_versions(&link, &reference, &mapper, &watch_outputs, &watch, &stop_watch));
         eprintln!(
             "[demo] collecting {minutes} simulated minutes in the training world (trainer trains online) ..."
         );
@@ -240,8 +271,9 @@ pub fn run(config_dir: &Path, args: DemoArgs) -> anyhow::Result<()> {
         while Instant::now() < until {
             std::thread::sleep(Duration::from_millis(500));
         }
+        wait_for_first_weights(&link, FIRST_WEIGHTS_GRACE);
         stop_watch.store(true, Ordering::Relaxed);
-        Ok(summary)
+        Ok((summary, unacked))
     })?;
     let active = link.weights.current();
     link.shutdown();
@@ -349,9 +381,13 @@ pub fn run(config_dir: &Path, args: DemoArgs) -> anyhow::Result<()> {
             .join("\n")
     );
     std::fs::write(out.join("report.md"), md)?;
+    let first_version = first_weights_version(&config, &out.join("weights-first.tpn"));
     let summary = serde_json::json!({
         "samples_labelled": collected.samples_written,
+        "unacked": unacked,
         "weights_versions": arrivals.iter().map(|(v, _)| v).collect::<Vec<_>>(),
+        "first_weights_version": first_version,
+        "final_weights_version": active.as_ref().map(|w| w.body.version),
         "seconds": started.elapsed().as_secs_f64(),
         "out": out.display().to_string(),
     });
@@ -362,6 +398,42 @@ pub fn run(config_dir: &Path, args: DemoArgs) -> anyhow::Result<()> {
         out.display()
     );
     Ok(())
+}
+
+/// How long the main job keeps training past `--train-after-s` when no weights have reached the
+/// robot yet (a slow machine): evaluating TerraPN without a model would measure nothing.
+const FIRST_WEIGHTS_GRACE: Duration = Duration::from_secs(600);
+
+/// Wait until a weights version has reached the robot, at most `grace`; progress every 30 s.
+fn wait_for_first_weights(link: &crate::link::Link, grace: Duration) {
+    let start = Instant::now();
+    let mut said = Duration::ZERO;
+    while link.weights.current().is_none() && start.elapsed() < grace {
+        if start.elapsed() >= said {
+            eprintln!(
+                "[demo] no weights have reached the robot yet: training on ({:.0} s of at most {:.0} s) ...",
+                start.elapsed().as_secs_f64(),
+                grace.as_secs_f64()
+            );
+            said += Duration::from_secs(30);
+        }
+        std::thread::sleep(Duration::from_millis(500));
+    }
+}
+
+/// The version of the kept first weights file (verified like any weights file), if there is one.
+fn first_weights_version(config: &ConfigSet, path: &Path) -> Option<u64> {
+    if !path.exists() {
+        return None;
+    }
+    let trusted = terrapn_protocol::TrustedKeys::from_hex(&config.link.trusted_keys).ok()?;
+    match terrapn_protocol::weights_file::load(path, &trusted) {
+        Ok(model) => Some(model.version),
+        Err(e) => {
+            eprintln!("[demo] {e}");
+            None
+        }
+    }
 }
 
 /// (unix ms, train loss, val loss, published version) from the trainer's checkpoint state.

@@ -440,23 +440,25 @@ fn publish_telemetry(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-    use std::sync::RwLock;
+    use std::sync::atomic::{AtomicUsize, Ordering};
 
-    /// Weights swapped from another thread as fast as it can, like a link under load.
-    struct Swapping {
-        current: RwLock<Option<Arc<CostModel>>>,
-        swaps: AtomicUsize,
+    /// A new model on every request: the worst case of a link that swaps weights between every two
+    /// frames. Deterministic (one swap per call, not per wall-clock tick), so the test checks the
+    /// same thing on a loaded machine as on an idle one.
+    struct Rotating {
+        models: Vec<Arc<CostModel>>,
+        calls: AtomicUsize,
     }
 
-    impl ModelSource for Swapping {
+    impl ModelSource for Rotating {
         fn current(&self) -> Option<Arc<CostModel>> {
-            self.current.read().ok().and_then(|g| g.clone())
+            let i = self.calls.fetch_add(1, Ordering::Relaxed);
+            Some(self.models[i % self.models.len()].clone())
         }
     }
 
     #[test]
-    fn a_hot_swap_under_load_loses_no_frame_and_mixes_no_models() {
+    fn a_swap_between_every_two_frames_loses_no_frame_and_lands_at_the_next_one() {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config");
         let config = ConfigSet::load(&dir).expect("config");
         let world =
@@ -468,41 +470,27 @@ mod tests {
                 )
             })
             .collect();
-        let source = Swapping {
-            current: RwLock::new(Some(models[0].clone())),
-            swaps: AtomicUsize::new(0),
+        let source = Rotating {
+            models,
+            calls: AtomicUsize::new(0),
         };
-        let done = AtomicBool::new(false);
-        let trial = std::thread::scope(|s| {
-            s.spawn(|| {
-                let mut i = 0;
-                while !done.load(Ordering::Relaxed) {
-                    i = (i + 1) % models.len();
-                    if let Ok(mut g) = source.current.write() {
-                        *g = Some(models[i].clone());
-                    }
-                    source.swaps.fetch_add(1, Ordering::Relaxed);
-                    std::thread::sleep(std::time::Duration::from_millis(3));
-                }
-            });
-            let opts = TrialOptions {
-                method: EvalMethod::Terrapn,
-                seed: 1,
-                jitter: false,
-                time_limit_s: 6.0,
-                realtime: false,
-                frame_every: 0,
-                keep_frames: 0,
-            };
-            let t = run_trial(&config, &world, &source, None, &opts).expect("trial");
-            done.store(true, Ordering::Relaxed);
-            t
-        });
+        let opts = TrialOptions {
+            method: EvalMethod::Terrapn,
+            seed: 1,
+            jitter: false,
+            time_limit_s: 6.0,
+            realtime: false,
+            frame_every: 0,
+            keep_frames: 0,
+        };
+        let trial = run_trial(&config, &world, &source, None, &opts).expect("trial");
+        let calls = source.calls.load(Ordering::Relaxed);
+        // Each mapped frame asked for the model afresh (a model held across cycles would miss swaps).
         assert!(
-            source.swaps.load(Ordering::Relaxed) > 20,
-            "the swapper barely ran"
+            calls as u64 >= trial.frames_mapped,
+            "{calls} requests, {} frames",
+            trial.frames_mapped
         );
-        assert!(trial.model_versions.len() > 3, "{:?}", trial.model_versions);
         assert!(trial.frames_received >= 50, "{}", trial.frames_received);
         // Frames before the first odometry reading cannot be planned on; every later one is mapped.
         assert!(
