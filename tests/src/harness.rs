@@ -162,6 +162,25 @@ pub fn start_training_trainer(port: u16, store: &Path, logs: &Path, tag: &str, e
     p
 }
 
+/// Run one of the workspace's binaries to completion (warnings only in its log) and parse the last
+/// line of its stdout as JSON; a failed run or a missing summary fails the test with its stderr.
+pub fn json_command(bin_name: &str, args: &[&str]) -> serde_json::Value {
+    let out = Command::new(bin(bin_name))
+        .args(args)
+        .current_dir(repo_root())
+        .env("RUST_LOG", "warn")
+        .output()
+        .expect("run");
+    assert!(
+        out.status.success(),
+        "{bin_name} {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    serde_json::from_str(text.lines().last().unwrap_or(""))
+        .unwrap_or_else(|e| panic!("{bin_name} {args:?}: {e}: {text}"))
+}
+
 /// `terrapn-trainer stats --json` for one robot.
 pub fn store_stats(store: &Path, robot: &str) -> serde_json::Value {
     let out = Command::new(bin("terrapn-trainer"))

@@ -9,7 +9,7 @@
 
 use std::path::Path;
 use std::time::Duration;
-use terrapn_tests::harness::{self, addr, bin, free_port, serial, store_stats};
+use terrapn_tests::harness::{self, addr, bin, free_port, json_command, serial, store_stats};
 use terrapn_tests::proxy::Proxy;
 
 /// Every figure `results.json` carries per scenario and method (`terrapn-onboard eval`'s fields).
@@ -39,22 +39,11 @@ fn read_json(path: &Path) -> serde_json::Value {
 
 /// `terrapn-trainer eval --json` of one weights file on the demo's store.
 fn held_out_loss(store: &Path, weights: &Path) -> serde_json::Value {
-    let out = std::process::Command::new(bin("terrapn-trainer"))
-        .args(["eval", "--json", "--store"])
-        .arg(store)
-        .arg("--weights")
-        .arg(weights)
-        .current_dir(harness::repo_root())
-        .env("RUST_LOG", "warn")
-        .output()
-        .expect("eval");
-    assert!(
-        out.status.success(),
-        "eval {}: {}",
-        weights.display(),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("eval json")
+    let (s, w) = (store.display().to_string(), weights.display().to_string());
+    json_command(
+        "terrapn-trainer",
+        &["eval", "--json", "--store", &s, "--weights", &w],
+    )
 }
 
 fn run_demo(out: &Path) -> String {

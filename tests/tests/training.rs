@@ -2,7 +2,7 @@
 
 use std::time::{Duration, Instant};
 use terrapn_tests::harness::{
-    self, bin, collected_store, config_copy, free_port, serial, start_training_trainer,
+    self, collected_store, config_copy, free_port, json_command, serial, start_training_trainer,
 };
 
 fn state(ckpt: &std::path::Path) -> Option<serde_json::Value> {
@@ -104,22 +104,7 @@ fn trained_weights_rank_surfaces_and_price_unfamiliar_ground_high() {
     let config = harness::repo_root().join("config");
     let store = collected_store(&config, 6.0, dir.path());
     let weights = dir.path().join("w.tpn");
-    let run = |args: &[&str]| -> serde_json::Value {
-        let out = std::process::Command::new(bin(args[0]))
-            .args(&args[1..])
-            .current_dir(harness::repo_root())
-            .env("RUST_LOG", "warn")
-            .output()
-            .expect("run");
-        assert!(
-            out.status.success(),
-            "{args:?}: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let text = String::from_utf8_lossy(&out.stdout);
-        serde_json::from_str(text.lines().last().unwrap_or(""))
-            .unwrap_or_else(|e| panic!("{args:?}: {e}: {text}"))
-    };
+    let run = |args: &[&str]| json_command(args[0], &args[1..]);
     let (s, w) = (store.display().to_string(), weights.display().to_string());
     let train = run(&[
         "terrapn-trainer",
