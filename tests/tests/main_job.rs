@@ -9,7 +9,7 @@
 
 use std::path::Path;
 use std::time::Duration;
-use terrapn_tests::harness::{self, addr, bin, free_port, json_command, serial, store_stats};
+use terrapn_tests::harness::{self, addr, bin, free_port, json_command, serial, store_stats, Proc};
 use terrapn_tests::proxy::Proxy;
 
 /// Every figure `results.json` carries per scenario and method (`terrapn-onboard eval`'s fields).
@@ -50,7 +50,8 @@ fn run_demo(out: &Path) -> String {
     let port = free_port();
     let proxy = Proxy::start(addr(port)).expect("proxy");
     proxy.set_latency(30);
-    let mut child = std::process::Command::new(bin("terrapn-onboard"))
+    let (stdout, stderr) = (out.join("demo.out"), out.join("demo.log"));
+    let child = std::process::Command::new(bin("terrapn-onboard"))
         // Quick trials and collection; 90 s of training after it (quick: 45 s) so the final weights
         // are several hundred steps past the first version.
         .args(["demo", "--quick", "--scenarios", "1", "--trials", "1"])
@@ -68,24 +69,28 @@ fn run_demo(out: &Path) -> String {
         // Under `cargo test`, CARGO is set and the demo would run `cargo build` for its trainer
         // first; the test uses the trainer this test run built, so the cut lands during collection.
         .env_remove("CARGO")
-        .stdout(std::process::Stdio::null())
-        .stderr(std::fs::File::create(out.join("demo.log")).expect("log"))
+        .stdout(std::fs::File::create(&stdout).expect("stdout"))
+        .stderr(std::fs::File::create(&stderr).expect("log"))
         .spawn()
         .expect("demo");
+    let mut demo = Proc {
+        child,
+        stdout,
+        stderr,
+    };
     // A 2 s cut while the robot collects: the spool holds the samples, the link resends.
-    let log_file = out.join("demo.log");
-    let deadline = std::time::Instant::now() + Duration::from_secs(300);
-    while !std::fs::read_to_string(&log_file).is_ok_and(|l| l.contains("[demo] collecting"))
-        && std::time::Instant::now() < deadline
-    {
-        std::thread::sleep(Duration::from_millis(100));
-    }
+    assert!(
+        demo.wait_for_log("[demo] collecting", Duration::from_secs(300)),
+        "the demo never started collecting:\n{}",
+        demo.log_tail()
+    );
     std::thread::sleep(Duration::from_secs(3));
     proxy.cut();
     std::thread::sleep(Duration::from_secs(2));
     proxy.restore();
-    let status = child.wait().expect("demo exit");
-    let log = std::fs::read_to_string(&log_file).unwrap_or_default();
+    // The whole test took 138–170 s in five runs; the bound only keeps a hung demo from hanging the suite.
+    let status = demo.wait(Duration::from_secs(1200));
+    let log = demo.log();
     assert!(status.success(), "demo failed:\n{log}");
     log
 }

@@ -404,6 +404,43 @@ mod tests {
         );
     }
 
+    /// `eval`'s `held_out_loss` (CostModel inference on the store) against the trainer's own loss
+    /// (burn on the dataset's validation split): two implementations of the same L1 on λ̃.
+    #[test]
+    fn eval_held_out_loss_matches_the_trainers_validation_loss() {
+        let _rng = crate::training::burn_rng_guard();
+        let dir = tempfile::tempdir().expect("tmp");
+        let store = simulated_store(&dir.path().join("s.sqlite"));
+        let mut cfg = config();
+        cfg.validation_batches = 1000; // the whole split, as eval reads it
+        let mut run = TrainingRun::open(cfg.clone(), [0.6, 1.0], None).expect("run");
+        run.refresh(&store).expect("refresh");
+        for _ in 0..10 {
+            run.step();
+        }
+        let trainer_loss = f64::from(run.validation_loss());
+        let model = terrapn_protocol::costnet::CostModel::from_body(&run.publish_body().expect("body"))
+            .expect("model");
+        let report = super::super::eval::evaluate(
+            &model,
+            &store,
+            &super::super::eval::EvalOptions {
+                validation_fraction: cfg.validation_fraction,
+                roughness: &std::collections::HashMap::new(),
+                v_max: 0.6,
+                speed_bins: 1,
+                all_samples: false,
+            },
+        )
+        .expect("eval");
+        assert_eq!(report.held_out_samples, run.data.val.len());
+        assert!(
+            (report.held_out_loss - trainer_loss).abs() < 1e-3 * trainer_loss.max(1.0),
+            "eval {} vs trainer {trainer_loss}",
+            report.held_out_loss
+        );
+    }
+
     #[test]
     fn a_run_resumes_from_its_checkpoint() {
         let _rng = crate::training::burn_rng_guard();
