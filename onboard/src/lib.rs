@@ -11,5 +11,6 @@ pub mod costmap;
 pub mod evaluation;
 pub mod labels;
 pub mod link;
+pub mod localisation;
 pub mod navigation;
 pub mod samples;

@@ -2,12 +2,26 @@
 //! by traction; the body then moves slower than the wheels by the surface's slip; deformable ground
 //! builds sinkage when driven too fast for too long, until the robot is stuck for good.
 
+#[cfg(test)]
+mod tests;
+
 use crate::world::World;
 use terrapn_core::config::{RobotConfig, SurfaceConfig};
 use terrapn_core::geometry::Pose2;
 
-/// Surface parameters under the robot, averaged over its four wheel contacts, so a robot straddling
-/// a boundary feels a mixture.
+/// How one wheel's ground sinks under it: only deformable ground (stuck_time > 0) has a contact.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SinkContact {
+    pub deformability: f64,
+    pub stuck_speed: f64,
+    pub stuck_time: f64,
+}
+
+/// Surface parameters under the robot. Traction and slips are averaged over the four wheel contacts,
+/// so a robot straddling a boundary feels a mixture. Sinkage is not averaged: each wheel on deformable
+/// ground keeps its own thresholds ([`SinkContact`]), and builds strain in proportion to its share of
+/// the wheels. Averaging the thresholds with the zeros of rigid ground would make one wheel on rocks
+/// sink faster, at a lower speed, than four.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct SurfaceEffect {
     pub traction: f64,
@@ -15,23 +29,55 @@ pub struct SurfaceEffect {
     pub accel_slip: f64,
     pub turn_slip: f64,
     pub deformability: f64,
-    pub stuck_speed: f64,
-    pub stuck_time: f64,
+    /// One entry per wheel; `None` on rigid ground.
+    pub contacts: [Option<SinkContact>; 4],
 }
 
 impl SurfaceEffect {
-    pub fn blend(surfaces: &[&SurfaceConfig]) -> Self {
-        let n = surfaces.len().max(1) as f64;
-        let mean = |f: fn(&SurfaceConfig) -> f64| surfaces.iter().map(|s| f(s)).sum::<f64>() / n;
+    pub fn blend(surfaces: &[&SurfaceConfig; 4]) -> Self {
+        let mean = |f: fn(&SurfaceConfig) -> f64| surfaces.iter().map(|s| f(s)).sum::<f64>() / 4.0;
+        let contacts = surfaces.map(|s| {
+            (s.deformability > 0.0 && s.stuck_time > 0.0).then_some(SinkContact {
+                deformability: s.deformability,
+                stuck_speed: s.stuck_speed,
+                stuck_time: s.stuck_time,
+            })
+        });
         Self {
             traction: mean(|s| s.traction),
             slip: mean(|s| s.slip),
             accel_slip: mean(|s| s.accel_slip),
             turn_slip: mean(|s| s.turn_slip),
             deformability: mean(|s| s.deformability),
-            stuck_speed: mean(|s| s.stuck_speed),
-            stuck_time: mean(|s| s.stuck_time),
+            contacts,
         }
+    }
+
+    /// Change of sinkage (a fraction of "stuck for good") over `dt` at wheel speed `wheel_v`. Each
+    /// wheel on deformable ground driven above its own `stuck_speed` adds a quarter of √deformability ·
+    /// dt / stuck_time, so four such wheels reach 1 after stuck_time / √deformability seconds and one
+    /// after four times that. Wheels on rigid ground add nothing. When no wheel is over-speed, the
+    /// ground releases the robot: at 0.25 · dt / stuck_time of the quickest-sinking contact, or at 0.25
+    /// · dt on rigid ground only.
+    pub fn sinkage_rate(&self, wheel_v: f64, dt: f64) -> f64 {
+        let over: f64 = self
+            .contacts
+            .iter()
+            .flatten()
+            .filter(|c| wheel_v.abs() > c.stuck_speed)
+            .map(|c| 0.25 * c.deformability.sqrt() / c.stuck_time)
+            .sum();
+        if over > 0.0 {
+            return over * dt;
+        }
+        let release_time = self
+            .contacts
+            .iter()
+            .flatten()
+            .map(|c| c.stuck_time)
+            .reduce(f64::min)
+            .unwrap_or(1.0);
+        -0.25 * dt / release_time
     }
 }
 
@@ -48,9 +94,7 @@ pub struct DriveState {
     pub body_omega: f64,
     /// Forward acceleration of the body (m/s²).
     pub body_accel: f64,
-    /// Seconds of over-speed on deformable ground, net of recovery.
-    pub strain: f64,
-    /// Fraction of `stuck_time` reached, in [0, 1]: drives sinkage.
+    /// How far the wheels have sunk, as a fraction of stuck for good, in [0, 1].
     pub sinkage: f64,
     pub stuck: bool,
     /// The footprint is touching an obstacle.
@@ -140,23 +184,9 @@ impl Drive {
         let wheel_accel = (cmd_v - s.wheel_v).abs().min(a_lim) / dt;
 
         // Sinkage on deformable ground: builds while over-speed, recovers slowly otherwise.
-        if effect.deformability > 0.0 && effect.stuck_time > 0.0 {
-            if s.wheel_v.abs() > effect.stuck_speed {
-                s.strain += dt * effect.deformability.sqrt();
-            } else {
-                s.strain = (s.strain - 0.25 * dt).max(0.0);
-            }
-            s.sinkage = (s.strain / effect.stuck_time).min(1.0);
-            if s.sinkage >= 1.0 {
-                s.stuck = true;
-            }
-        } else {
-            s.strain = (s.strain - 0.25 * dt).max(0.0);
-            s.sinkage = if effect.stuck_time > 0.0 {
-                (s.strain / effect.stuck_time).min(1.0)
-            } else {
-                0.0
-            };
+        s.sinkage = (s.sinkage + effect.sinkage_rate(s.wheel_v, dt)).clamp(0.0, 1.0);
+        if s.sinkage >= 1.0 {
+            s.stuck = true;
         }
 
         let long_slip = if s.stuck {

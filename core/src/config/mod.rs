@@ -24,7 +24,7 @@ pub use error::ConfigError;
 pub use labels::{LabelsConfig, StationaryPolicy};
 pub use link::LinkConfig;
 pub use load::{load_toml, parse_toml, ConfigSet, Validate};
-pub use navigation::NavigationConfig;
+pub use navigation::{LocalisationConfig, NavigationConfig, RollingMapConfig};
 pub use perception::PerceptionConfig;
 pub use robot::{Footprint, RobotConfig};
 pub use sensors::{ImuConfig, LidarConfig, LidarOdometryConfig, SensorsConfig, WheelOdometryConfig};

@@ -29,8 +29,21 @@ pub struct NavigationConfig {
     pub velocity_conditioned_cost: bool,
     /// Smallest τ = cos C̄ (0 would let costly ground pin a stopped robot for good).
     pub tau_min: f64,
-    /// Within this distance of the goal δ fades to 0 (m; 0 turns the fade off).
-    pub goal_fade_m: f64,
+    /// Within this distance of the goal the top speed falls with the distance, to a quarter of v_max
+    /// (m; 0 turns the slowdown off), so the robot can turn tightly enough to stop on the goal.
+    pub goal_slowdown_m: f64,
+    /// Free distance along a candidate's arc at which the clearance critic saturates (m).
+    pub clearance_horizon_m: f64,
+    /// Deceleration the planner counts on to stop, as a fraction of `robot.accel_max`: a candidate is
+    /// admissible only if the robot can stop on its arc before the footprint touches an obstacle
+    /// (Fox et al. 1997). Below 1 because low-traction ground brakes slower.
+    pub braking_fraction: f64,
+    /// Weight of the path-to-goal critic (the global layer's cost-to-go).
+    pub path_weight: f64,
+    /// The remembered cost map and the global layer over it.
+    pub rolling_map: RollingMapConfig,
+    /// The state estimator the planner, the goal test and the labels read.
+    pub localisation: LocalisationConfig,
     /// Extra clearance kept around the footprint (m).
     pub safety_margin: f64,
     /// A sensor older than this many control periods makes the watchdog stop the robot.
@@ -51,7 +64,98 @@ impl Validate for NavigationConfig {
         c.range("out_of_image_cost", self.out_of_image_cost, 0.0, FRAC_PI_2)?;
         c.range("safety_margin", self.safety_margin, 0.0, 2.0)?;
         c.range("tau_min", self.tau_min, 0.0, 1.0)?;
-        c.range("goal_fade_m", self.goal_fade_m, 0.0, 100.0)?;
+        c.range("goal_slowdown_m", self.goal_slowdown_m, 0.0, 100.0)?;
+        c.range_open_low("clearance_horizon_m", self.clearance_horizon_m, 0.0, 50.0)?;
+        c.range_open_low("braking_fraction", self.braking_fraction, 0.0, 1.0)?;
+        c.range("path_weight", self.path_weight, 0.0, 1e3)?;
+        self.rolling_map.validate(c)?;
+        self.localisation.validate(c)?;
         c.range("stale_after_periods", self.stale_after_periods, 1.0, 100.0)
+    }
+}
+
+/// `[rolling_map]`: a grid in the odometry frame that moves with the robot (nav2 `costmap_2d`'s rolling
+/// window), fused from every cost map the robot projected onto the ground, and the shortest-path
+/// cost-to-goal over it.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RollingMapConfig {
+    /// Cell size (m).
+    pub resolution_m: f64,
+    /// Side of the square window (m).
+    pub size_m: f64,
+    /// Ground farther than this from the robot is not fused (m): far patches are a few pixels tall.
+    pub fuse_range_m: f64,
+    /// A cell's estimate is the mean of its last this-many observations (older ones fade out).
+    pub max_observations: u32,
+    /// Cost of ground never seen, for the global layer (rad, in [0, π/2]).
+    pub unknown_cost: f64,
+    /// Per metre, ground of cost π/2 costs this many metres more than free ground in the global layer.
+    pub surface_weight: f64,
+}
+
+impl RollingMapConfig {
+    fn validate(&self, c: &Check) -> Result<(), ConfigError> {
+        c.range_open_low("rolling_map.resolution_m", self.resolution_m, 0.01, 2.0)?;
+        c.range_open_low("rolling_map.size_m", self.size_m, 1.0, 500.0)?;
+        c.rule(
+            "rolling_map.size_m",
+            self.size_m,
+            self.size_m / self.resolution_m <= 2000.0,
+            "at most 2000 cells per side (size_m / resolution_m)",
+        )?;
+        c.range_open_low("rolling_map.fuse_range_m", self.fuse_range_m, 0.0, 100.0)?;
+        c.int_range(
+            "rolling_map.max_observations",
+            self.max_observations.into(),
+            1,
+            1000,
+        )?;
+        c.range("rolling_map.unknown_cost", self.unknown_cost, 0.0, FRAC_PI_2)?;
+        c.range("rolling_map.surface_weight", self.surface_weight, 0.0, 1e3)
+    }
+}
+
+/// `[localisation]`: an EKF over wheel odometry, the IMU gyro and lidar odometry (when present).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LocalisationConfig {
+    /// Fuse lidar odometry when the robot has it.
+    pub use_lidar_odometry: bool,
+    /// Take the yaw rate from the gyro (bias estimated while standing) instead of the wheels.
+    pub use_gyro: bool,
+    /// Standard deviation of the wheels' travel, per metre driven (slip, sinkage).
+    pub wheel_distance_noise: f64,
+    /// Standard deviation of the yaw rate (rad/s): the gyro's noise, or the wheels' turn slip.
+    pub yaw_rate_noise: f64,
+    /// Random walk of the gyro bias (rad/s per √s).
+    pub gyro_bias_walk: f64,
+    /// Standard deviation of lidar odometry's position and heading, per reading (m, rad).
+    pub lidar_position_noise: f64,
+    pub lidar_heading_noise: f64,
+}
+
+impl LocalisationConfig {
+    fn validate(&self, c: &Check) -> Result<(), ConfigError> {
+        c.range_open_low(
+            "localisation.wheel_distance_noise",
+            self.wheel_distance_noise,
+            0.0,
+            1.0,
+        )?;
+        c.range_open_low("localisation.yaw_rate_noise", self.yaw_rate_noise, 0.0, 10.0)?;
+        c.range_open_low("localisation.gyro_bias_walk", self.gyro_bias_walk, 0.0, 1.0)?;
+        c.range_open_low(
+            "localisation.lidar_position_noise",
+            self.lidar_position_noise,
+            0.0,
+            10.0,
+        )?;
+        c.range_open_low(
+            "localisation.lidar_heading_noise",
+            self.lidar_heading_noise,
+            0.0,
+            10.0,
+        )
     }
 }

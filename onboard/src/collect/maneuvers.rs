@@ -5,6 +5,7 @@
 //! drives to the next one every `maneuvers_per_stop` maneuvers, so every surface gets data.
 
 use crate::navigation::dwa::{self, DwaParams};
+use crate::navigation::obstacles::{Footprint, ObstacleField};
 use rand::{Rng, SeedableRng};
 use std::f64::consts::{FRAC_PI_2, TAU};
 use terrapn_core::config::Bounds;
@@ -210,9 +211,14 @@ impl Driver {
         }
         // Hand over to DWA when the wanted path would come close to an obstacle.
         let wanted = dwa::rollout(v, w, self.dwa.s_num, self.dwa.dt);
-        if !points.is_empty() && dwa::trajectory_clearance(&wanted, points, &self.dwa) < 0.3 {
+        let inflated = Footprint {
+            half_length: self.dwa.half_length + self.dwa.margin + 0.3,
+            half_width: self.dwa.half_width + self.dwa.margin + 0.3,
+        };
+        let near = ObstacleField::new(points, inflated, 10.0 + inflated.circumscribed());
+        if !points.is_empty() && wanted.iter().any(|q| near.touches(q, 0.0)) {
             let goal_direction = wanted.last().map_or(0.0, |p| p.y.atan2(p.x.max(1e-3)));
-            return match dwa::plan(current.0, current.1, goal_direction, points, &self.dwa) {
+            return match dwa::plan_dwa(current.0, current.1, goal_direction, points, &self.dwa) {
                 Some(c) => (c.v, c.omega, Mode::Avoiding),
                 None => (0.0, self.omega_max * 0.5, Mode::Avoiding),
             };

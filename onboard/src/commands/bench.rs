@@ -8,8 +8,10 @@
 use super::median;
 use crate::cli::BenchArgs;
 use crate::costmap::{weak_seg, CostMapper, Sampling};
-use crate::navigation::dwa::{plan_with, DwaParams, Goal, Method};
+use crate::navigation::dwa::{DwaParams, Goal, Method};
 use crate::navigation::ground::CameraGround;
+use crate::navigation::navigator::{NavInputs, Navigator};
+use std::cell::RefCell;
 use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
@@ -90,13 +92,18 @@ pub fn run(config_dir: &Path, args: BenchArgs) -> anyhow::Result<()> {
     let mapper = CostMapper::from_config(&config.perception);
     let params = DwaParams::new(&config.robot, &config.navigation);
     let camera = terrapn_core::geometry::CameraModel::from_config(&config.camera);
-    let out_of_image = config.navigation.out_of_image_cost;
     let history = vec![[0.4f32, 0.0]; terrapn_protocol::costnet::VELOCITIES];
     let levels: Vec<f64> = if params.velocity_conditioned {
         (0..=4).map(|k| params.v_max * f64::from(k) / 4.0).collect()
     } else {
         Vec::new()
     };
+    let navigator = RefCell::new(Navigator::new(
+        &config.navigation.rolling_map,
+        params.clone(),
+        terrapn_core::geometry::Pose2::default(),
+        true,
+    ));
     let (mut seg, mut uni, mut non, mut dwa, mut cycle) = (vec![], vec![], vec![], vec![], vec![]);
     let (mut n_uni, mut n_non) = (vec![], vec![]);
     let ms = |t: Instant| t.elapsed().as_secs_f64() * 1e3;
@@ -114,18 +121,22 @@ pub fn run(config_dir: &Path, args: BenchArgs) -> anyhow::Result<()> {
             let t = Instant::now();
             let m = mapper.build(&f.image, Sampling::NonUniform, Some(model.clone()), &history);
             let non_ms = ms(t);
+            // The planning step as the robot runs it: fuse the view into the rolling map, the global
+            // layer over it, the critics over every candidate.
             let plan = |map: &crate::costmap::CostMap| {
                 let ground = CameraGround::new(map, &camera, &levels);
-                let c = plan_with(
-                    Method::Terrapn,
-                    f.v,
-                    f.omega,
-                    f.goal,
-                    &f.points,
-                    &ground,
-                    out_of_image,
-                    &params,
-                );
+                let mut nav = navigator.borrow_mut();
+                let origin = terrapn_core::geometry::Pose2::default();
+                nav.observe(&origin, &ground, &camera, f.v, i as f64);
+                let c = nav.plan(&NavInputs {
+                    method: Method::Terrapn,
+                    pose: origin,
+                    v: f.v,
+                    omega: f.omega,
+                    goal: goal_point(&f.goal),
+                    points: &f.points,
+                    view: Some(&ground),
+                });
                 std::hint::black_box(c);
             };
             let t = Instant::now();
@@ -171,4 +182,14 @@ pub fn run(config_dir: &Path, args: BenchArgs) -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+/// A robot-frame goal as a point (a goal given by direction only lies 100 m that way).
+fn goal_point(goal: &Goal) -> (f64, f64) {
+    let d = if goal.distance.is_finite() {
+        goal.distance
+    } else {
+        100.0
+    };
+    (d * goal.direction.cos(), d * goal.direction.sin())
 }

@@ -1,13 +1,14 @@
 //! The paper's section V-B metrics, per trial and over trials.
 //!
-//! - success: the *true* pose ends within the goal's tolerance (the robot itself navigates on wheel
-//!   odometry and stops where it believes the goal is);
+//! - success: the *true* pose ends within the goal's tolerance (the robot itself navigates on its
+//!   pose estimate and stops where it believes the goal is);
 //! - normalised trajectory length: true path length / straight-line start–goal distance (successful
 //!   trials only);
 //! - vibration cost: the summed vertical motion's gradient, Σ|Δz| of the body over every physics tick
 //!   (metres of up-and-down travel);
 //! - mean velocity: the time average of the true forward speed;
-//! - beyond the paper: time to goal, stuck, collisions, and the mean speed over high-cost ground.
+//! - beyond the paper: time to goal, stuck, collisions, the mean speed over high-cost ground, and how
+//!   far the robot's own pose estimate ended from the truth.
 
 use serde::Serialize;
 
@@ -89,6 +90,7 @@ impl TrialRecorder {
                 .any(|p| (goal.0 - p.x).hypot(goal.1 - p.y) <= tolerance),
             stuck,
             collisions,
+            end_pose_error_m: 0.0,
         }
     }
 }
@@ -110,6 +112,8 @@ pub struct TrialMetrics {
     pub reached_goal_area: bool,
     pub stuck: bool,
     pub collisions: u32,
+    /// Distance between the robot's own pose estimate and the truth at the end of the trial (m).
+    pub end_pose_error_m: f64,
 }
 
 /// What `eval --json` prints for one scenario and method.
@@ -127,8 +131,26 @@ pub struct Summary {
     pub reached_goal_area_rate: f64,
     /// Trials in which the robot got stuck.
     pub stuck: usize,
-    /// Collisions summed over trials.
+    /// Collisions summed over trials (ground truth: the true footprint against the true obstacles).
     pub collisions: u32,
+    /// Median over trials of the estimate's end-pose error (m), and of that error over the trial's
+    /// true path length (trials that drove at least 1 m).
+    pub end_pose_error_m: Option<f64>,
+    pub end_pose_error_ratio: Option<f64>,
+}
+
+fn median(mut values: Vec<f64>) -> Option<f64> {
+    values.retain(|v| v.is_finite());
+    if values.is_empty() {
+        return None;
+    }
+    values.sort_by(f64::total_cmp);
+    let n = values.len();
+    Some(if n % 2 == 1 {
+        values[n / 2]
+    } else {
+        0.5 * (values[n / 2 - 1] + values[n / 2])
+    })
 }
 
 fn mean(values: impl Iterator<Item = f64>) -> Option<f64> {
@@ -157,6 +179,14 @@ pub fn summarise(trials: &[TrialMetrics]) -> Summary {
         },
         stuck: trials.iter().filter(|t| t.stuck).count(),
         collisions: trials.iter().map(|t| t.collisions).sum(),
+        end_pose_error_m: median(trials.iter().map(|t| t.end_pose_error_m).collect()),
+        end_pose_error_ratio: median(
+            trials
+                .iter()
+                .filter(|t| t.traj_length_m >= 1.0)
+                .map(|t| t.end_pose_error_m / t.traj_length_m)
+                .collect(),
+        ),
     }
 }
 

@@ -4,7 +4,7 @@
 //! to π/2 at the roughest; a surface that can trap the robot (stuck_time > 0 with deformability ≥
 //! 0.5, i.e. mud) costs π/2 too. This is the upper bound a learned map can reach.
 
-use crate::navigation::dwa::GroundCost;
+use crate::navigation::ground::GroundCost;
 use std::f64::consts::FRAC_PI_2;
 use terrapn_core::config::SurfaceConfig;
 use terrapn_core::geometry::Pose2;

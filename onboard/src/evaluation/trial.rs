@@ -1,23 +1,26 @@
 //! One trial: the simulated robot drives a scenario to its goal with one method, at 10 Hz:
 //! latest image → cost map → DWA → velocity command, with the sensor watchdog in front.
 //!
-//! The robot navigates on its wheel odometry and stops where it believes the goal is; the trial's
-//! metrics are taken on the true pose. With a link it also keeps labelling samples for the trainer
+//! The robot navigates on its pose estimate (wheel odometry, gyro and lidar odometry fused by
+//! [`PoseEstimator`]) and stops where it believes the goal is; the trial's metrics are taken on the
+//! true pose. Every method plans through the same [`Navigator`] (rolling cost map, global layer,
+//! critics); they differ only in the ground they see. With a link it also keeps labelling samples for the trainer
 //! and takes new weights between frames.
 
 use super::metrics::{PathPoint, TrialMetrics, TrialRecorder};
 use super::oracle::{self, OracleGround};
 use crate::costmap::{picture, CostMap, CostMapper, Sampling};
 use crate::link::Link;
-use crate::navigation::dwa::{plan_with, DwaParams, FlatGround, Goal, GroundCost, Method};
-use crate::navigation::ground::CameraGround;
+use crate::localisation::PoseEstimator;
+use crate::navigation::dwa::{DwaParams, Method};
+use crate::navigation::ground::{CameraGround, GroundCost, Visible};
+use crate::navigation::navigator::{NavInputs, Navigator};
 use crate::navigation::watchdog::{Sensor, Watchdog};
 use crate::samples::SampleRecorder;
 use std::collections::VecDeque;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use terrapn_core::config::{ConfigSet, WorldConfig};
-use terrapn_core::geometry::normalize_angle;
 use terrapn_core::sensors::{LaserScan, WheelOdometry};
 use terrapn_protocol::costnet::CostModel;
 use terrapn_protocol::{CycleTimings, Telemetry};
@@ -137,13 +140,20 @@ pub fn run_trial(
         Sampling::Uniform
     };
     let params = DwaParams::new(&config.robot, &config.navigation);
-    let out_of_image = config.navigation.out_of_image_cost;
     let levels: Vec<f64> = if params.velocity_conditioned {
         (0..=4).map(|k| params.v_max * f64::from(k) / 4.0).collect()
     } else {
         Vec::new()
     };
     let true_costs = oracle::surface_costs(&sim.world().surfaces);
+    let start = world_cfg.start;
+    let mut navigator = Navigator::new(
+        &config.navigation.rolling_map,
+        params.clone(),
+        terrapn_core::geometry::Pose2::new(start.x, start.y, start.theta_deg.to_radians()),
+        opts.method != EvalMethod::Dwa,
+    );
+    let mut estimator: Option<PoseEstimator> = None;
     let period = 1.0 / config.navigation.control_rate_hz;
     let mut watchdog = Watchdog::new(config.navigation.stale_after_periods * period);
     let mut recorder = match link {
@@ -201,18 +211,27 @@ pub fn run_trial(
         for e in events.drain(..) {
             match e {
                 SensorEvent::Imu(s) => {
+                    if let Some(e) = estimator.as_mut() {
+                        e.imu(&s);
+                    }
                     if let Some(r) = recorder.as_mut() {
                         r.push_imu(s);
                     }
                 }
                 SensorEvent::WheelOdometry(o) => {
                     watchdog.saw(Sensor::Odometry, o.t);
+                    estimator
+                        .get_or_insert_with(|| PoseEstimator::new(&config.navigation.localisation, o.pose))
+                        .wheel(&o);
                     odom = Some(o);
                     if let Some(r) = recorder.as_mut() {
                         r.push_odom(o);
                     }
                 }
                 SensorEvent::LidarOdometry(l) => {
+                    if let Some(e) = estimator.as_mut() {
+                        e.lidar(&l);
+                    }
                     if let Some(r) = recorder.as_mut() {
                         r.push_lidar(l);
                     }
@@ -266,9 +285,11 @@ pub fn run_trial(
             continue;
         }
         last_stale.clear();
-        let Some(o) = odom else { continue };
+        let (Some(o), Some(pose)) = (odom, estimator.as_ref().map(PoseEstimator::pose)) else {
+            continue;
+        };
         let (gx, gy) = (goal.x, goal.y);
-        if o.pose.distance_to(gx, gy) <= stop_radius {
+        if pose.distance_to(gx, gy) <= stop_radius {
             sim.set_command(0.0, 0.0);
             break;
         }
@@ -295,41 +316,45 @@ pub fn run_trial(
         let perception_ms = t_perception.elapsed().as_secs_f64() * 1e3;
         let t_planning = Instant::now();
         let points: Vec<(f64, f64)> = scan.as_ref().map(|s| s.points().collect()).unwrap_or_default();
-        let goal_direction = Goal {
-            direction: normalize_angle((gy - o.pose.y).atan2(gx - o.pose.x) - o.pose.theta),
-            distance: o.pose.distance_to(gx, gy),
-        };
-        // Each method differs only in the ground it reads and the planner: one call plans for all.
-        let oracle_ground;
-        let camera_ground;
-        let (planner, ground): (Method, Option<&dyn GroundCost>) = match (opts.method, &map) {
+        // Each method differs only in the ground it sees: one navigator plans for all.
+        let oracle_view;
+        let camera_view;
+        let (planner, view): (Method, Option<&dyn GroundCost>) = match (opts.method, &map) {
             (EvalMethod::Oracle, _) => {
-                oracle_ground = OracleGround {
-                    world: sim.world(),
-                    pose: truth.pose,
-                    costs: &true_costs,
+                oracle_view = Visible {
+                    ground: OracleGround {
+                        world: sim.world(),
+                        pose: truth.pose,
+                        costs: &true_costs,
+                    },
+                    camera: &camera,
                 };
-                (Method::Terrapn, Some(&oracle_ground))
+                (Method::Terrapn, Some(&oracle_view))
             }
-            (EvalMethod::Dwa, _) => (Method::Dwa, Some(&FlatGround)),
+            (EvalMethod::Dwa, _) => (Method::Dwa, None),
             (EvalMethod::Terrapn, Some(m)) => {
-                camera_ground = CameraGround::new(m, &camera, &levels);
-                (Method::Terrapn, Some(&camera_ground))
+                camera_view = CameraGround::new(m, &camera, &levels);
+                (Method::Terrapn, Some(&camera_view))
             }
             (EvalMethod::Terrapn, None) => (Method::Terrapn, None),
         };
-        let choice = ground.and_then(|g| {
-            plan_with(
-                planner,
-                o.v,
-                o.omega,
-                goal_direction,
-                &points,
-                g,
-                out_of_image,
-                &params,
-            )
-        });
+        if let (Some(_), Some(v)) = (&frame, view) {
+            navigator.observe(&pose, v, &camera, o.v, now);
+        }
+        // TerraPN without a cost map yet (no model) does not move.
+        let choice = (opts.method != EvalMethod::Terrapn || view.is_some())
+            .then(|| {
+                navigator.plan(&NavInputs {
+                    method: planner,
+                    pose,
+                    v: o.v,
+                    omega: o.omega,
+                    goal: (gx, gy),
+                    points: &points,
+                    view,
+                })
+            })
+            .flatten();
         let (v, w) = choice.map_or((0.0, 0.0), |c| (c.v, c.omega));
         if let Some(c) = &choice {
             tracing::trace!(
@@ -369,7 +394,7 @@ pub fn run_trial(
                 link,
                 config,
                 now,
-                &o,
+                &pose,
                 v,
                 w,
                 map.as_ref(),
@@ -391,6 +416,10 @@ pub fn run_trial(
         trial.samples_written = r.written;
     }
     trial.metrics = rec.finish((goal.x, goal.y), goal.tolerance, stuck, sim.truth().collisions);
+    if let Some(e) = &estimator {
+        let (t, est) = (sim.truth().pose, e.pose());
+        trial.metrics.end_pose_error_m = est.distance_to(t.x, t.y);
+    }
     trial.path = rec.path;
     Ok(trial)
 }
@@ -400,7 +429,7 @@ fn publish_telemetry(
     link: &Link,
     config: &ConfigSet,
     t: f64,
-    o: &WheelOdometry,
+    pose: &terrapn_core::geometry::Pose2,
     v: f64,
     w: f64,
     map: Option<&CostMap>,
@@ -420,7 +449,7 @@ fn publish_telemetry(
         *slot = Some(Telemetry {
             robot_id: config.link.robot_id.clone(),
             t,
-            pose: [o.pose.x, o.pose.y, o.pose.theta],
+            pose: [pose.x, pose.y, pose.theta],
             v,
             omega: w,
             surface_cost: cost,

@@ -1,12 +1,58 @@
-//! The surface cost of ground points for the planner, from the camera's cost map: a robot-frame point
-//! is projected into the image (H_cam_rob, then the intrinsics) and looked up in the map.
+//! The surface cost of ground points for the planner's critics, in the robot frame.
 //!
-//! With `velocity_levels`, the map is re-scored (head only) at a few constant speeds and a candidate
-//! trajectory's points are looked up at the level nearest its own speed.
+//! [`CameraGround`] reads the current camera cost map: a robot-frame point is projected into the image
+//! (H_cam_rob, then the intrinsics) and looked up in the map. With `velocity_levels`, the map is
+//! re-scored (head only) at a few constant speeds and a point is looked up at the level nearest the
+//! candidate's speed. [`Layered`] puts the current view over the remembered map, so ground that has
+//! fallen into the blind zone under the camera, or behind, keeps the cost it was seen with.
 
-use super::dwa::GroundCost;
 use crate::costmap::CostMap;
 use terrapn_core::geometry::CameraModel;
+
+/// The surface cost of ground the robot may drive on.
+pub trait GroundCost {
+    /// Cost in [0, π/2] of the ground at (x, y) in the robot frame, driven over at speed `v`;
+    /// `None` where it is not known.
+    fn cost(&self, x: f64, y: f64, v: f64) -> Option<f64>;
+}
+
+/// No surface knowledge: every point costs 0 (plain DWA's world).
+pub struct FlatGround;
+
+impl GroundCost for FlatGround {
+    fn cost(&self, _x: f64, _y: f64, _v: f64) -> Option<f64> {
+        Some(0.0)
+    }
+}
+
+/// The first layer that knows a point answers for it.
+pub struct Layered<'a> {
+    pub top: &'a dyn GroundCost,
+    pub below: &'a dyn GroundCost,
+}
+
+impl GroundCost for Layered<'_> {
+    fn cost(&self, x: f64, y: f64, v: f64) -> Option<f64> {
+        self.top.cost(x, y, v).or_else(|| self.below.cost(x, y, v))
+    }
+}
+
+/// Ground known only where the camera sees it: what a perfect perceiver would know. The oracle's true
+/// costs go through this, so its upper bound sees no more ground than TerraPN's camera.
+pub struct Visible<'a, G: GroundCost> {
+    pub ground: G,
+    pub camera: &'a CameraModel,
+}
+
+impl<G: GroundCost> GroundCost for Visible<'_, G> {
+    fn cost(&self, x: f64, y: f64, v: f64) -> Option<f64> {
+        let (u, px_v) = self.camera.ground_to_pixel(x, y)?;
+        if !self.camera.in_image(u, px_v) {
+            return None;
+        }
+        self.ground.cost(x, y, v)
+    }
+}
 
 pub struct CameraGround<'a> {
     map: &'a CostMap,

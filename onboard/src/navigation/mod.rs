@@ -1,6 +1,12 @@
-//! Cost map → DWA → command: the planner ([`dwa`]), the ground costs it reads from the camera's cost
-//! map ([`ground`]), and the sensor watchdog ([`watchdog`]).
+//! Cost map → planner → command: the planner ([`dwa`]) and its critics ([`critics`]), the scan points
+//! it keeps clear of ([`obstacles`]), the ground costs it reads ([`ground`]), the remembered cost map
+//! and its global layer ([`rolling_map`], [`global_layer`]), and the sensor watchdog ([`watchdog`]).
 
+pub mod critics;
 pub mod dwa;
+pub mod global_layer;
 pub mod ground;
+pub mod navigator;
+pub mod obstacles;
+pub mod rolling_map;
 pub mod watchdog;

@@ -1,0 +1,296 @@
+//! The global layer: the cost-to-goal of every cell of the rolling map (Dijkstra, 8-connected), so the
+//! path critic can prefer an arc that leads around costly ground or obstacles a 2 m arc cannot see
+//! past. Driving a metre costs 1 + `surface_weight` · cost / (π/2); ground never seen costs
+//! `unknown_cost`; cells within the footprint's half width (plus margin) of a scan point are
+//! impassable. A goal outside the window seeds every border cell with its straight-line distance to
+//! the goal at the unknown-ground rate: beyond the window nothing is known.
+//!
+//! Surface-blind planners (plain DWA) get the same layer with every cell costing 1 per metre.
+
+use super::critics::CostToGo;
+use super::rolling_map::RollingCostMap;
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+use std::f64::consts::FRAC_PI_2;
+use terrapn_core::config::RollingMapConfig;
+use terrapn_core::geometry::Pose2;
+
+/// What one computation of the layer needs, all in the odometry frame.
+pub struct LayerInputs<'a> {
+    pub map: &'a RollingCostMap,
+    pub goal: (f64, f64),
+    pub robot: (f64, f64),
+    /// Scan points in the odometry frame.
+    pub obstacles: &'a [(f64, f64)],
+    /// Cells this close to a scan point are impassable (m).
+    pub inflation: f64,
+    /// Read surface costs (TerraPN, the oracle); `false`: every cell costs 1 per metre.
+    pub surface_aware: bool,
+}
+
+pub struct GlobalLayer {
+    side: usize,
+    resolution: f64,
+    /// Odometry-frame corner of the first cell.
+    corner: (f64, f64),
+    cost_to_go: Vec<f32>,
+}
+
+/// The per-metre cost of driving over a cell.
+fn metre_cost(cost: Option<f64>, cfg: &RollingMapConfig, surface_aware: bool) -> f64 {
+    if !surface_aware {
+        return 1.0;
+    }
+    let c = cost.unwrap_or(cfg.unknown_cost).clamp(0.0, FRAC_PI_2);
+    1.0 + cfg.surface_weight * c / FRAC_PI_2
+}
+
+impl GlobalLayer {
+    pub fn compute(inputs: &LayerInputs, cfg: &RollingMapConfig) -> Self {
+        let map = inputs.map;
+        let (side, res) = (map.side(), map.resolution());
+        let n = side * side;
+        let (c0x, c0y) = map.centre(0);
+        let corner = (c0x - res / 2.0, c0y - res / 2.0);
+        let mut step = vec![0.0f64; n];
+        for (i, s) in step.iter_mut().enumerate() {
+            let (x, y) = map.centre(i);
+            *s = metre_cost(map.cost_at(x, y), cfg, inputs.surface_aware);
+        }
+        let lethal = lethal_cells(inputs, side, res, corner);
+        let mut dist = vec![f64::INFINITY; n];
+        let mut heap = BinaryHeap::new();
+        let seed = |i: usize, d: f64, dist: &mut Vec<f64>, heap: &mut BinaryHeap<_>| {
+            if !lethal[i] && d < dist[i] {
+                dist[i] = d;
+                heap.push(Reverse((d.to_bits(), i)));
+            }
+        };
+        match map.index(inputs.goal.0, inputs.goal.1) {
+            Some(g) => seed(g, 0.0, &mut dist, &mut heap),
+            None => {
+                let rate = metre_cost(None, cfg, inputs.surface_aware);
+                for i in border(side) {
+                    let (x, y) = map.centre(i);
+                    let d = (x - inputs.goal.0).hypot(y - inputs.goal.1) * rate;
+                    seed(i, d, &mut dist, &mut heap);
+                }
+            }
+        }
+        const NEIGHBOURS: [(i64, i64, f64); 8] = [
+            (1, 0, 1.0),
+            (-1, 0, 1.0),
+            (0, 1, 1.0),
+            (0, -1, 1.0),
+            (1, 1, std::f64::consts::SQRT_2),
+            (1, -1, std::f64::consts::SQRT_2),
+            (-1, 1, std::f64::consts::SQRT_2),
+            (-1, -1, std::f64::consts::SQRT_2),
+        ];
+        // Non-negative f64 bit patterns order like the values, so the heap pops the nearest cell.
+        while let Some(Reverse((bits, i))) = heap.pop() {
+            let d = f64::from_bits(bits);
+            if d > dist[i] {
+                continue;
+            }
+            let (ci, cj) = ((i % side) as i64, (i / side) as i64);
+            for (di, dj, len) in NEIGHBOURS {
+                let (ni, nj) = (ci + di, cj + dj);
+                if ni < 0 || nj < 0 || ni >= side as i64 || nj >= side as i64 {
+                    continue;
+                }
+                let k = nj as usize * side + ni as usize;
+                if lethal[k] {
+                    continue;
+                }
+                let nd = d + len * res * 0.5 * (step[i] + step[k]);
+                if nd < dist[k] {
+                    dist[k] = nd;
+                    heap.push(Reverse((nd.to_bits(), k)));
+                }
+            }
+        }
+        Self {
+            side,
+            resolution: res,
+            corner,
+            cost_to_go: dist.iter().map(|&d| d as f32).collect(),
+        }
+    }
+
+    /// Cost-to-goal at odometry-frame (x, y), bilinear between cell centres where all four are
+    /// reachable, else the cell's own; `None` off the layer or where the goal cannot be reached.
+    pub fn at(&self, x: f64, y: f64) -> Option<f64> {
+        let fx = (x - self.corner.0) / self.resolution - 0.5;
+        let fy = (y - self.corner.1) / self.resolution - 0.5;
+        if !fx.is_finite() || !fy.is_finite() {
+            return None;
+        }
+        let last = (self.side - 1) as f64;
+        if fx < -0.5 || fy < -0.5 || fx > last + 0.5 || fy > last + 0.5 {
+            return None;
+        }
+        let get = |i: usize, j: usize| f64::from(self.cost_to_go[j * self.side + i]);
+        let (i0, j0) = (
+            fx.floor().clamp(0.0, last) as usize,
+            fy.floor().clamp(0.0, last) as usize,
+        );
+        let (i1, j1) = ((i0 + 1).min(self.side - 1), (j0 + 1).min(self.side - 1));
+        let corners = [get(i0, j0), get(i1, j0), get(i0, j1), get(i1, j1)];
+        if corners.iter().all(|c| c.is_finite()) {
+            let (tx, ty) = ((fx - i0 as f64).clamp(0.0, 1.0), (fy - j0 as f64).clamp(0.0, 1.0));
+            let top = corners[0] * (1.0 - tx) + corners[1] * tx;
+            let bottom = corners[2] * (1.0 - tx) + corners[3] * tx;
+            return Some(top * (1.0 - ty) + bottom * ty);
+        }
+        let own = get(
+            fx.round().clamp(0.0, last) as usize,
+            fy.round().clamp(0.0, last) as usize,
+        );
+        own.is_finite().then_some(own)
+    }
+
+    /// The layer read in the robot frame, the robot at `pose`.
+    pub fn around(&self, pose: &Pose2) -> RobotFrameLayer<'_> {
+        RobotFrameLayer {
+            layer: self,
+            pose: *pose,
+        }
+    }
+}
+
+/// Impassable cells: within `inflation` of a scan point, except where the robot stands now (it is
+/// there, so that ground is passable, and a layer that walls the robot in would steer nothing).
+fn lethal_cells(inputs: &LayerInputs, side: usize, res: f64, corner: (f64, f64)) -> Vec<bool> {
+    let mut lethal = vec![false; side * side];
+    let reach = (inputs.inflation / res).ceil() as i64;
+    let cell_of = |x: f64, y: f64| {
+        (
+            ((x - corner.0) / res).floor() as i64,
+            ((y - corner.1) / res).floor() as i64,
+        )
+    };
+    for &(px, py) in inputs.obstacles {
+        let (ci, cj) = cell_of(px, py);
+        for dj in -reach..=reach {
+            for di in -reach..=reach {
+                let (i, j) = (ci + di, cj + dj);
+                if i < 0 || j < 0 || i >= side as i64 || j >= side as i64 {
+                    continue;
+                }
+                let (x, y) = (
+                    corner.0 + (i as f64 + 0.5) * res,
+                    corner.1 + (j as f64 + 0.5) * res,
+                );
+                if (x - px).hypot(y - py) <= inputs.inflation {
+                    lethal[j as usize * side + i as usize] = true;
+                }
+            }
+        }
+    }
+    let (ri, rj) = cell_of(inputs.robot.0, inputs.robot.1);
+    for dj in -1..=1 {
+        for di in -1..=1 {
+            let (i, j) = (ri + di, rj + dj);
+            if i >= 0 && j >= 0 && i < side as i64 && j < side as i64 {
+                lethal[j as usize * side + i as usize] = false;
+            }
+        }
+    }
+    lethal
+}
+
+/// Indices of the window's border cells.
+fn border(side: usize) -> impl Iterator<Item = usize> {
+    (0..side * side).filter(move |&i| {
+        let (x, y) = (i % side, i / side);
+        x == 0 || y == 0 || x == side - 1 || y == side - 1
+    })
+}
+
+/// A [`GlobalLayer`] read in the robot frame.
+pub struct RobotFrameLayer<'a> {
+    layer: &'a GlobalLayer,
+    pose: Pose2,
+}
+
+impl CostToGo for RobotFrameLayer<'_> {
+    fn at(&self, x: f64, y: f64) -> Option<f64> {
+        let (wx, wy) = self.pose.transform_point(x, y);
+        self.layer.at(wx, wy)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cfg() -> RollingMapConfig {
+        RollingMapConfig {
+            resolution_m: 0.1,
+            size_m: 6.0,
+            fuse_range_m: 3.0,
+            max_observations: 4,
+            unknown_cost: 0.0,
+            surface_weight: 3.0,
+        }
+    }
+
+    fn layer(map: &RollingCostMap, goal: (f64, f64), obstacles: &[(f64, f64)], aware: bool) -> GlobalLayer {
+        GlobalLayer::compute(
+            &LayerInputs {
+                map,
+                goal,
+                robot: (0.0, 0.0),
+                obstacles,
+                inflation: 0.3,
+                surface_aware: aware,
+            },
+            &cfg(),
+        )
+    }
+
+    #[test]
+    fn on_free_ground_the_cost_to_go_is_the_octile_distance() {
+        let map = RollingCostMap::new(&cfg(), (0.0, 0.0));
+        let l = layer(&map, (2.05, 0.05), &[], true);
+        // Cell centres: 2 m straight along x is 20 steps of 0.1 m.
+        assert!((l.at(0.05, 0.05).expect("reachable") - 2.0).abs() < 1e-5);
+        // (0.05, −0.95) → (2.05, 0.05): 10 diagonal steps and 10 straight ones.
+        let octile = 10.0 * 0.1 * std::f64::consts::SQRT_2 + 1.0;
+        assert!((l.at(0.05, -0.95).expect("reachable") - octile).abs() < 1e-5);
+        // A goal beyond the window: the border cell nearest it costs its straight-line distance.
+        let far = layer(&map, (10.0, 0.05), &[], true);
+        let edge = far.at(2.95, 0.05).expect("reachable");
+        assert!((edge - 7.05).abs() < 1e-4, "{edge}");
+        assert!(far.at(0.05, 0.05).expect("reachable") > edge);
+        assert_eq!(far.at(50.0, 0.0), None);
+    }
+
+    #[test]
+    fn a_wall_and_costly_ground_are_routed_around() {
+        let mut map = RollingCostMap::new(&cfg(), (0.0, 0.0));
+        // A wall at x = 1 from y = −2 to 1: the way to (2, 0) goes over its top end.
+        let wall: Vec<(f64, f64)> = (-20..=10).map(|i| (1.0, f64::from(i) * 0.1)).collect();
+        let l = layer(&map, (2.05, 0.05), &wall, true);
+        let around = l.at(0.05, 0.05).expect("reachable");
+        assert!(around > 3.0, "{around}");
+        assert_eq!(l.at(1.05, 0.05), None, "inside the wall's inflation");
+        // Costly ground (π/2: 4 m per metre) 0.8 m deep across the straight line, a free gap at y > 1.
+        for i in 0..map.side() * map.side() {
+            let (x, y) = map.centre(i);
+            if (0.6..1.4).contains(&x) && y < 1.0 {
+                map.observe(i, FRAC_PI_2, 0.0);
+            }
+        }
+        let aware = layer(&map, (2.05, 0.05), &[], true);
+        let blind = layer(&map, (2.05, 0.05), &[], false);
+        let through = 2.0 + 0.8 * 3.0;
+        let a = aware.at(0.05, 0.05).expect("reachable");
+        assert!(
+            a < through && a > 2.0,
+            "{a}: the detour is cheaper than {through}"
+        );
+        assert!((blind.at(0.05, 0.05).expect("reachable") - 2.0).abs() < 1e-5);
+    }
+}

@@ -1,0 +1,121 @@
+//! One planning step with memory: the rolling cost map the robot has fused so far, the global layer
+//! computed over it this cycle, and the planner reading both. The simulator trials, and any other
+//! loop, call [`Navigator::observe`] when a new view of the ground arrives and [`Navigator::plan`]
+//! once per cycle.
+
+use super::dwa::{plan, Choice, DwaParams, Goal, Method, PlanRequest};
+use super::global_layer::{GlobalLayer, LayerInputs};
+use super::ground::{FlatGround, GroundCost, Layered};
+use super::rolling_map::RollingCostMap;
+use terrapn_core::config::RollingMapConfig;
+use terrapn_core::geometry::{CameraModel, Pose2};
+
+/// What one cycle plans from. Poses and the goal are in the odometry frame (the estimator's), the
+/// scan points in the robot frame.
+pub struct NavInputs<'a> {
+    pub method: Method,
+    pub pose: Pose2,
+    /// Measured velocities.
+    pub v: f64,
+    pub omega: f64,
+    pub goal: (f64, f64),
+    pub points: &'a [(f64, f64)],
+    /// The current view of the ground (the camera's cost map, or the oracle's truth where the camera
+    /// sees); `None` when there is none this cycle.
+    pub view: Option<&'a dyn GroundCost>,
+}
+
+pub struct Navigator {
+    cfg: RollingMapConfig,
+    params: DwaParams,
+    map: RollingCostMap,
+    /// Whether the ground's cost matters (TerraPN, the oracle) or only obstacles do (plain DWA).
+    surface_aware: bool,
+}
+
+impl Navigator {
+    pub fn new(cfg: &RollingMapConfig, params: DwaParams, start: Pose2, surface_aware: bool) -> Self {
+        Self {
+            cfg: cfg.clone(),
+            params,
+            map: RollingCostMap::new(cfg, (start.x, start.y)),
+            surface_aware,
+        }
+    }
+
+    pub fn params(&self) -> &DwaParams {
+        &self.params
+    }
+
+    pub fn map(&self) -> &RollingCostMap {
+        &self.map
+    }
+
+    /// Fuse a new view of the ground, seen from `pose` at time `t`.
+    pub fn observe(
+        &mut self,
+        pose: &Pose2,
+        view: &dyn GroundCost,
+        camera: &CameraModel,
+        v: f64,
+        t: f64,
+    ) -> usize {
+        if !self.surface_aware {
+            return 0;
+        }
+        self.map.fuse_view(pose, view, camera, v, t)
+    }
+
+    /// The global layer for this cycle: cost-to-goal over the window, around the current scan.
+    pub fn layer(&self, inputs: &NavInputs) -> GlobalLayer {
+        let world_points: Vec<(f64, f64)> = inputs
+            .points
+            .iter()
+            .map(|&(x, y)| inputs.pose.transform_point(x, y))
+            .collect();
+        GlobalLayer::compute(
+            &LayerInputs {
+                map: &self.map,
+                goal: inputs.goal,
+                robot: (inputs.pose.x, inputs.pose.y),
+                obstacles: &world_points,
+                inflation: self.params.half_width + self.params.margin,
+                surface_aware: self.surface_aware,
+            },
+            &self.cfg,
+        )
+    }
+
+    /// Plan one cycle; `None` when no candidate is admissible.
+    pub fn plan(&mut self, inputs: &NavInputs) -> Option<Choice> {
+        self.map.follow(inputs.pose.x, inputs.pose.y);
+        let layer = self.layer(inputs);
+        let path = layer.around(&inputs.pose);
+        let remembered = self.map.around(&inputs.pose);
+        let layered;
+        let ground: &dyn GroundCost = match (self.surface_aware, inputs.view) {
+            (false, _) => &FlatGround,
+            (true, Some(view)) => {
+                layered = Layered {
+                    top: view,
+                    below: &remembered,
+                };
+                &layered
+            }
+            (true, None) => &remembered,
+        };
+        let (gx, gy) = inputs.pose.inverse_transform_point(inputs.goal.0, inputs.goal.1);
+        plan(
+            &PlanRequest {
+                method: inputs.method,
+                v: inputs.v,
+                omega: inputs.omega,
+                goal: Goal::at(gx, gy),
+                points: inputs.points,
+                ground,
+                path: Some(&path),
+            },
+            &self.params,
+        )
+    }
+}

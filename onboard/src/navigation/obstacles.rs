@@ -1,0 +1,238 @@
+//! The scan points around the robot, bucketed so the planner can ask "does the footprint at this pose
+//! touch anything?" thousands of times per cycle without testing every point each time.
+//!
+//! Distances are from a point to the footprint rectangle inflated by the safety margin: positive
+//! outside, negative inside.
+
+use terrapn_core::geometry::Pose2;
+
+/// The inflated footprint: half length and half width (m), margin included.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Footprint {
+    pub half_length: f64,
+    pub half_width: f64,
+}
+
+impl Footprint {
+    /// Radius of the circle around the centre that holds the whole rectangle.
+    pub fn circumscribed(&self) -> f64 {
+        self.half_length.hypot(self.half_width)
+    }
+
+    /// Signed distance from a robot-frame point to the rectangle.
+    pub fn distance(&self, lx: f64, ly: f64) -> f64 {
+        let dx = lx.abs() - self.half_length;
+        let dy = ly.abs() - self.half_width;
+        if dx <= 0.0 && dy <= 0.0 {
+            dx.max(dy)
+        } else {
+            dx.max(0.0).hypot(dy.max(0.0))
+        }
+    }
+}
+
+/// Scan points (robot frame) in square buckets.
+pub struct ObstacleField {
+    footprint: Footprint,
+    cell: f64,
+    min: (f64, f64),
+    dims: (usize, usize),
+    /// Bucket b holds `points[starts[b]..starts[b + 1]]`.
+    starts: Vec<u32>,
+    points: Vec<(f64, f64)>,
+    /// Smallest distance of any point to the footprint at the origin (∞ without points).
+    origin_clearance: f64,
+}
+
+impl ObstacleField {
+    /// Points farther than `reach` from the robot are dropped: no pose the planner asks about can touch
+    /// them (the caller adds the footprint's size to its look-ahead).
+    pub fn new(points: &[(f64, f64)], footprint: Footprint, reach: f64) -> Self {
+        let near: Vec<(f64, f64)> = points
+            .iter()
+            .copied()
+            .filter(|&(x, y)| x.is_finite() && y.is_finite() && x.hypot(y) <= reach)
+            .collect();
+        let origin_clearance = near
+            .iter()
+            .map(|&(x, y)| footprint.distance(x, y))
+            .fold(f64::INFINITY, f64::min);
+        let cell = 0.25;
+        let min = (-reach, -reach);
+        let side = ((2.0 * reach / cell).ceil() as usize).clamp(1, 4096);
+        let dims = (side, side);
+        let bucket_of = |&(x, y): &(f64, f64)| {
+            let i = (((x - min.0) / cell) as usize).min(side - 1);
+            let j = (((y - min.1) / cell) as usize).min(side - 1);
+            j * side + i
+        };
+        let mut counts = vec![0u32; side * side + 1];
+        for p in &near {
+            counts[bucket_of(p) + 1] += 1;
+        }
+        for b in 1..counts.len() {
+            counts[b] += counts[b - 1];
+        }
+        let mut fill = counts.clone();
+        let mut sorted = vec![(0.0, 0.0); near.len()];
+        for p in &near {
+            let b = bucket_of(p);
+            sorted[fill[b] as usize] = *p;
+            fill[b] += 1;
+        }
+        Self {
+            footprint,
+            cell,
+            min,
+            dims,
+            starts: counts,
+            points: sorted,
+            origin_clearance,
+        }
+    }
+
+    pub fn footprint(&self) -> Footprint {
+        self.footprint
+    }
+
+    pub fn origin_clearance(&self) -> f64 {
+        self.origin_clearance
+    }
+
+    /// How deep a pose may be inside the margin and still count as free: 0 normally; when the robot
+    /// already stands inside the margin (a scan point drifted in), as deep as it stands now, so that
+    /// moving away stays possible and moving deeper does not.
+    pub fn free_threshold(&self) -> f64 {
+        self.origin_clearance.min(0.0)
+    }
+
+    /// Whether the footprint at `pose` has a point closer than `threshold` (≤ 0: inside the margin).
+    pub fn touches(&self, pose: &Pose2, threshold: f64) -> bool {
+        let r = self.footprint.circumscribed();
+        let (cx, cy) = (pose.x, pose.y);
+        let range = |c: f64, m: f64, n: usize| {
+            let lo = (((c - r - m) / self.cell).floor().max(0.0) as usize).min(n);
+            let hi = (((c + r - m) / self.cell).floor() + 1.0).clamp(0.0, n as f64) as usize;
+            lo..hi
+        };
+        let (nx, ny) = self.dims;
+        for j in range(cy, self.min.1, ny) {
+            for i in range(cx, self.min.0, nx) {
+                let b = j * nx + i;
+                let bucket = &self.points[self.starts[b] as usize..self.starts[b + 1] as usize];
+                for &(x, y) in bucket {
+                    let (lx, ly) = pose.inverse_transform_point(x, y);
+                    if self.footprint.distance(lx, ly) < threshold {
+                        return true;
+                    }
+                }
+            }
+        }
+        false
+    }
+
+    /// Smallest signed distance of any point to the footprint at any of `poses` (brute force; for
+    /// reports, not for the planner's inner loop).
+    pub fn clearance_along(&self, poses: &[Pose2]) -> f64 {
+        poses
+            .iter()
+            .flat_map(|pose| {
+                self.points.iter().map(move |&(x, y)| {
+                    let (lx, ly) = pose.inverse_transform_point(x, y);
+                    self.footprint.distance(lx, ly)
+                })
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// How far the robot can drive along the arc of curvature `curvature` before the footprint touches
+    /// a point, up to `horizon` (m), in steps of `step`. It depends on the arc, not on the speed it is
+    /// driven at: a slow candidate is no safer than a fast one on the same arc (Fox et al. 1997).
+    pub fn free_distance(&self, curvature: f64, horizon: f64, step: f64) -> f64 {
+        let threshold = self.free_threshold();
+        let n = (horizon / step).ceil().max(1.0) as usize;
+        for k in 1..=n {
+            let s = (k as f64 * step).min(horizon);
+            let pose = Pose2::default().advance_arc(1.0, curvature, s);
+            if self.touches(&pose, threshold) {
+                return (s - step).max(0.0);
+            }
+        }
+        horizon
+    }
+
+    /// Whether the robot, commanding (v, ω) for `period` and then braking at (`decel`, `omega_decel`),
+    /// stops before the footprint touches a point. Braking both proportionally keeps the arc, so the
+    /// poses are those of constant (v, ω) up to the stopping time.
+    pub fn admissible(&self, v: f64, omega: f64, period: f64, decel: (f64, f64)) -> bool {
+        let threshold = self.free_threshold();
+        let braking = (v.abs() / decel.0.max(1e-9)).max(omega.abs() / decel.1.max(1e-9));
+        let t_stop = period + 0.5 * braking;
+        let n = ((v.abs() * t_stop / 0.05).max(omega.abs() * t_stop / 0.1).ceil() as usize).max(1);
+        (1..=n).all(|k| {
+            let t = t_stop * k as f64 / n as f64;
+            !self.touches(&Pose2::default().advance_arc(v, omega, t), threshold)
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    const FOOT: Footprint = Footprint {
+        half_length: 0.545,
+        half_width: 0.385,
+    };
+
+    #[test]
+    fn bucketed_queries_agree_with_testing_every_point() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+        for _ in 0..200 {
+            let points: Vec<(f64, f64)> = (0..rng.gen_range(0..80))
+                .map(|_| (rng.gen_range(-4.0..4.0), rng.gen_range(-4.0..4.0)))
+                .collect();
+            let field = ObstacleField::new(&points, FOOT, 6.0);
+            let pose = Pose2::new(
+                rng.gen_range(-2.0..2.0),
+                rng.gen_range(-2.0..2.0),
+                rng.gen_range(-3.0..3.0),
+            );
+            let threshold = rng.gen_range(-0.2..0.0);
+            let brute = points.iter().any(|&(x, y)| {
+                let (lx, ly) = pose.inverse_transform_point(x, y);
+                FOOT.distance(lx, ly) < threshold
+            });
+            assert_eq!(field.touches(&pose, threshold), brute, "{pose:?} {threshold}");
+        }
+    }
+
+    #[test]
+    fn free_distance_straight_at_a_wall_is_the_gap_to_the_front_edge() {
+        // A wall across x = 2: the front edge (0.545 ahead of the centre) reaches it after 1.455 m.
+        let wall: Vec<(f64, f64)> = (-40..=40).map(|i| (2.0, f64::from(i) * 0.05)).collect();
+        let field = ObstacleField::new(&wall, FOOT, 6.0);
+        let d = field.free_distance(0.0, 3.0, 0.01);
+        assert!((d - 1.455).abs() <= 0.011, "{d}");
+        // The same arc at any speed: curvature 0 is curvature 0, and nothing on a turn that avoids it.
+        assert_eq!(field.free_distance(0.0, 1.0, 0.01), 1.0);
+        // A post beside the line, 0.9 m from the footprint's side: the straight arc is free.
+        let post = vec![(1.5, 0.385 + 0.9)];
+        let field = ObstacleField::new(&post, FOOT, 6.0);
+        assert_eq!(field.free_distance(0.0, 3.0, 0.05), 3.0);
+    }
+
+    #[test]
+    fn a_candidate_is_admissible_only_if_it_can_stop_before_the_wall() {
+        let wall: Vec<(f64, f64)> = (-40..=40).map(|i| (1.0, f64::from(i) * 0.05)).collect();
+        let field = ObstacleField::new(&wall, FOOT, 6.0);
+        // Gap 0.455 m. At 0.3 m/s, 0.1 s then braking at 0.5 m/s²: 0.03 + 0.09 = 0.12 m: stops in time.
+        assert!(field.admissible(0.3, 0.0, 0.1, (0.5, 1.0)));
+        // At 0.6 m/s: 0.06 + 0.36 = 0.42 m < 0.455: still; at 0.5 m/s² braking from 0.7: 0.07 + 0.49.
+        assert!(field.admissible(0.6, 0.0, 0.1, (0.5, 1.0)));
+        assert!(!field.admissible(0.7, 0.0, 0.1, (0.5, 1.0)));
+        // Standing still is always admissible when nothing touches the footprint now.
+        assert!(field.admissible(0.0, 0.0, 0.1, (0.5, 1.0)));
+    }
+}
