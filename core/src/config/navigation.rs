@@ -34,6 +34,9 @@ pub struct NavigationConfig {
     pub goal_slowdown_m: f64,
     /// Free distance along a candidate's arc at which the clearance critic saturates (m).
     pub clearance_horizon_m: f64,
+    /// Half of the clearance critic is the free distance of the footprint grown by this much more (m):
+    /// an arc that grazes an obstacle scores lower than one that passes it wide (nav2's inflation).
+    pub clearance_buffer_m: f64,
     /// Deceleration the planner counts on to stop, as a fraction of `robot.accel_max`: a candidate is
     /// admissible only if the robot can stop on its arc before the footprint touches an obstacle
     /// (Fox et al. 1997). Below 1 because low-traction ground brakes slower.
@@ -66,6 +69,7 @@ impl Validate for NavigationConfig {
         c.range("tau_min", self.tau_min, 0.0, 1.0)?;
         c.range("goal_slowdown_m", self.goal_slowdown_m, 0.0, 100.0)?;
         c.range_open_low("clearance_horizon_m", self.clearance_horizon_m, 0.0, 50.0)?;
+        c.range("clearance_buffer_m", self.clearance_buffer_m, 0.0, 5.0)?;
         c.range_open_low("braking_fraction", self.braking_fraction, 0.0, 1.0)?;
         c.range("path_weight", self.path_weight, 0.0, 1e3)?;
         self.rolling_map.validate(c)?;
@@ -90,8 +94,6 @@ pub struct RollingMapConfig {
     pub max_observations: u32,
     /// Cost of ground never seen, for the global layer (rad, in [0, π/2]).
     pub unknown_cost: f64,
-    /// Per metre, ground of cost π/2 costs this many metres more than free ground in the global layer.
-    pub surface_weight: f64,
 }
 
 impl RollingMapConfig {
@@ -111,8 +113,7 @@ impl RollingMapConfig {
             1,
             1000,
         )?;
-        c.range("rolling_map.unknown_cost", self.unknown_cost, 0.0, FRAC_PI_2)?;
-        c.range("rolling_map.surface_weight", self.surface_weight, 0.0, 1e3)
+        c.range("rolling_map.unknown_cost", self.unknown_cost, 0.0, FRAC_PI_2)
     }
 }
 

@@ -46,10 +46,10 @@ fn every_shipped_config_file_loads() {
 fn the_papers_parameters_are_configured() {
     let set = ConfigSet::load(&config_dir()).unwrap_or_else(|e| panic!("{e}"));
     let n = &set.navigation;
-    assert_eq!(
-        (n.alpha, n.beta, n.gamma, n.delta, n.s_num),
-        (2.4, 3.2, 0.1, 50.0, 15)
-    );
+    assert_eq!((n.alpha, n.beta, n.gamma, n.s_num), (2.4, 3.2, 0.1, 15));
+    // δ departs from the paper's 50 (docs/navigation.md: with the path critic routing, δ = 50 let the
+    // local term pin the oracle to a cheap strip it could not leave); it must still count.
+    assert!(n.delta > 0.0);
     assert_eq!(set.perception.xi, 0.8);
 }
 

@@ -220,6 +220,9 @@ impl Driver {
             let goal_direction = wanted.last().map_or(0.0, |p| p.y.atan2(p.x.max(1e-3)));
             return match dwa::plan_dwa(current.0, current.1, goal_direction, points, &self.dwa) {
                 Some(c) => (c.v, c.omega, Mode::Avoiding),
+                // Nothing admissible: brake if moving (spinning at speed sweeps the corners into
+                // what is beside), turn away on the spot if standing.
+                None if current.0.abs() > 0.05 => (0.0, 0.0, Mode::Avoiding),
                 None => (0.0, self.omega_max * 0.5, Mode::Avoiding),
             };
         }

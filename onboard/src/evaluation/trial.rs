@@ -119,6 +119,10 @@ pub fn run_trial(
     link: Option<&Link>,
     opts: &TrialOptions,
 ) -> anyhow::Result<Trial> {
+    // Plain DWA and the oracle never look at the camera's image: render it only for TerraPN, for the
+    // pictures, and for the labels a link streams. The oracle's view is the truth where the camera
+    // would see, taken every cycle (the camera runs at the control rate).
+    let render_camera = opts.method == EvalMethod::Terrapn || opts.frame_every > 0 || link.is_some();
     let goal = world_cfg
         .goal
         .ok_or_else(|| anyhow::anyhow!("world `{}` has no [goal]: nothing to drive to", world_cfg.name))?;
@@ -127,7 +131,7 @@ pub fn run_trial(
         world_cfg,
         SimOptions {
             seed: opts.seed,
-            render_camera: true,
+            render_camera,
             start: None,
             jitter_start: opts.jitter,
         },
@@ -156,6 +160,9 @@ pub fn run_trial(
     let mut estimator: Option<PoseEstimator> = None;
     let period = 1.0 / config.navigation.control_rate_hz;
     let mut watchdog = Watchdog::new(config.navigation.stale_after_periods * period);
+    if !render_camera {
+        watchdog.ignore(Sensor::Camera);
+    }
     let mut recorder = match link {
         Some(_) => Some(SampleRecorder::new(config, &camera, None)?),
         None => None,
@@ -338,7 +345,7 @@ pub fn run_trial(
             }
             (EvalMethod::Terrapn, None) => (Method::Terrapn, None),
         };
-        if let (Some(_), Some(v)) = (&frame, view) {
+        if let (true, Some(v)) = (frame.is_some() || !render_camera, view) {
             navigator.observe(&pose, v, &camera, o.v, now);
         }
         // TerraPN without a cost map yet (no model) does not move.

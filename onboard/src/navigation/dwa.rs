@@ -37,13 +37,14 @@ pub struct DwaParams {
     pub delta: f64,
     /// Weight of the path-to-goal critic.
     pub path_weight: f64,
-    /// The global layer's surface weight and unknown-ground cost, for the arc's own cost.
-    pub path_surface_weight: f64,
+    /// The global layer's unknown-ground cost (rad), for the arc's own cost.
     pub path_unknown_cost: f64,
     /// Time over which a command must be reachable (the control period).
     pub period: f64,
     /// Free distance along an arc at which `dist` saturates (m).
     pub clearance_horizon: f64,
+    /// Extra growth of the footprint for the second half of `dist` (m).
+    pub clearance_buffer: f64,
     /// Braking the admissibility test counts on, as a fraction of the acceleration limits.
     pub braking_fraction: f64,
     /// Cost of ground no layer knows, in [0, π/2].
@@ -121,10 +122,10 @@ impl DwaParams {
             gamma: nav.gamma,
             delta: nav.delta,
             path_weight: nav.path_weight,
-            path_surface_weight: nav.rolling_map.surface_weight,
             path_unknown_cost: nav.rolling_map.unknown_cost,
             period: 1.0 / nav.control_rate_hz,
             clearance_horizon: nav.clearance_horizon_m,
+            clearance_buffer: nav.clearance_buffer_m,
             braking_fraction: nav.braking_fraction,
             out_of_image_cost: nav.out_of_image_cost,
             velocity_conditioned: nav.velocity_conditioned_cost,
@@ -305,10 +306,16 @@ pub fn plan_in_window(req: &PlanRequest, tau: f64, p: &DwaParams) -> Option<Choi
     let ((v_lo, v_hi), (w_lo, w_hi)) = dynamic_window_scaled(req.v, req.omega, tau, p);
     let v_hi = v_hi.min(approach_speed(&req.goal, p).max(v_lo));
     let footprint = p.footprint();
-    let obstacles = ObstacleField::new(
+    let reach =
+        p.clearance_horizon.max(p.arc_length()) + footprint.circumscribed() + p.clearance_buffer + 0.5;
+    let obstacles = ObstacleField::new(req.points, footprint, reach);
+    let wide = ObstacleField::new(
         req.points,
-        footprint,
-        p.clearance_horizon.max(p.arc_length()) + footprint.circumscribed() + 0.5,
+        Footprint {
+            half_length: footprint.half_length + p.clearance_buffer,
+            half_width: footprint.half_width + p.clearance_buffer,
+        },
+        reach,
     );
     let scene = Scene {
         goal: req.goal,
@@ -334,6 +341,11 @@ pub fn plan_in_window(req: &PlanRequest, tau: f64, p: &DwaParams) -> Option<Choi
                 trajectory: rollout(cv, cw, p.s_num, p.dt),
                 arc: ground_arc(cv, cw, req.goal.distance, p),
                 free_distance: obstacles.free_distance(
+                    judged_curvature(cv, cw, p),
+                    p.clearance_horizon,
+                    0.05,
+                ),
+                free_distance_wide: wide.free_distance(
                     judged_curvature(cv, cw, p),
                     p.clearance_horizon,
                     0.05,

@@ -1,17 +1,17 @@
 //! The global layer: the cost-to-goal of every cell of the rolling map (Dijkstra, 8-connected), so the
 //! path critic can prefer an arc that leads around costly ground or obstacles a 2 m arc cannot see
-//! past. Driving a metre costs 1 + `surface_weight` · cost / (π/2); ground never seen costs
-//! `unknown_cost`; cells within the footprint's half width (plus margin) of a scan point are
+//! past. Driving a metre costs [`metre_cost`] (1 / cos(cost), floored at τ_min); ground never seen
+//! costs `unknown_cost`; cells within the footprint's half width (plus margin) of a scan point are
 //! impassable. A goal outside the window seeds every border cell with its straight-line distance to
 //! the goal at the unknown-ground rate: beyond the window nothing is known.
 //!
 //! Surface-blind planners (plain DWA) get the same layer with every cell costing 1 per metre.
 
 use super::critics::CostToGo;
+use super::ground::metre_cost;
 use super::rolling_map::RollingCostMap;
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
-use std::f64::consts::FRAC_PI_2;
 use terrapn_core::config::RollingMapConfig;
 use terrapn_core::geometry::Pose2;
 
@@ -26,6 +26,8 @@ pub struct LayerInputs<'a> {
     pub inflation: f64,
     /// Read surface costs (TerraPN, the oracle); `false`: every cell costs 1 per metre.
     pub surface_aware: bool,
+    /// τ's floor: ground of cost π/2 costs 1 / this per metre.
+    pub tau_floor: f64,
 }
 
 pub struct GlobalLayer {
@@ -37,12 +39,11 @@ pub struct GlobalLayer {
 }
 
 /// The per-metre cost of driving over a cell.
-fn metre_cost(cost: Option<f64>, cfg: &RollingMapConfig, surface_aware: bool) -> f64 {
-    if !surface_aware {
+fn cell_cost(cost: Option<f64>, cfg: &RollingMapConfig, inputs: &LayerInputs) -> f64 {
+    if !inputs.surface_aware {
         return 1.0;
     }
-    let c = cost.unwrap_or(cfg.unknown_cost).clamp(0.0, FRAC_PI_2);
-    1.0 + cfg.surface_weight * c / FRAC_PI_2
+    metre_cost(cost.unwrap_or(cfg.unknown_cost), inputs.tau_floor)
 }
 
 impl GlobalLayer {
@@ -55,7 +56,7 @@ impl GlobalLayer {
         let mut step = vec![0.0f64; n];
         for (i, s) in step.iter_mut().enumerate() {
             let (x, y) = map.centre(i);
-            *s = metre_cost(map.cost_at(x, y), cfg, inputs.surface_aware);
+            *s = cell_cost(map.cost_at(x, y), cfg, inputs);
         }
         let lethal = lethal_cells(inputs, side, res, corner);
         let mut dist = vec![f64::INFINITY; n];
@@ -69,7 +70,7 @@ impl GlobalLayer {
         match map.index(inputs.goal.0, inputs.goal.1) {
             Some(g) => seed(g, 0.0, &mut dist, &mut heap),
             None => {
-                let rate = metre_cost(None, cfg, inputs.surface_aware);
+                let rate = cell_cost(None, cfg, inputs);
                 for i in border(side) {
                     let (x, y) = map.centre(i);
                     let d = (x - inputs.goal.0).hypot(y - inputs.goal.1) * rate;
@@ -232,7 +233,6 @@ mod tests {
             fuse_range_m: 3.0,
             max_observations: 4,
             unknown_cost: 0.0,
-            surface_weight: 3.0,
         }
     }
 
@@ -245,6 +245,7 @@ mod tests {
                 obstacles,
                 inflation: 0.3,
                 surface_aware: aware,
+                tau_floor: 0.1,
             },
             &cfg(),
         )
@@ -276,16 +277,16 @@ mod tests {
         let around = l.at(0.05, 0.05).expect("reachable");
         assert!(around > 3.0, "{around}");
         assert_eq!(l.at(1.05, 0.05), None, "inside the wall's inflation");
-        // Costly ground (π/2: 4 m per metre) 0.8 m deep across the straight line, a free gap at y > 1.
+        // Costly ground (π/2: 10 m per metre at τ_min = 0.1) 0.8 m deep across the straight line, a free gap at y > 1.
         for i in 0..map.side() * map.side() {
             let (x, y) = map.centre(i);
             if (0.6..1.4).contains(&x) && y < 1.0 {
-                map.observe(i, FRAC_PI_2, 0.0);
+                map.observe(i, std::f64::consts::FRAC_PI_2, 0.0);
             }
         }
         let aware = layer(&map, (2.05, 0.05), &[], true);
         let blind = layer(&map, (2.05, 0.05), &[], false);
-        let through = 2.0 + 0.8 * 3.0;
+        let through = 2.0 + 0.8 * 9.0;
         let a = aware.at(0.05, 0.05).expect("reachable");
         assert!(
             a < through && a > 2.0,

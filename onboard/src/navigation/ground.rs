@@ -7,6 +7,7 @@
 //! fallen into the blind zone under the camera, or behind, keeps the cost it was seen with.
 
 use crate::costmap::CostMap;
+use std::f64::consts::FRAC_PI_2;
 use terrapn_core::geometry::CameraModel;
 
 /// The surface cost of ground the robot may drive on.
@@ -14,6 +15,18 @@ pub trait GroundCost {
     /// Cost in [0, π/2] of the ground at (x, y) in the robot frame, driven over at speed `v`;
     /// `None` where it is not known.
     fn cost(&self, x: f64, y: f64, v: f64) -> Option<f64>;
+}
+
+/// What driving a metre over ground of cost `cost` (rad) costs, in metres of free ground: 1 / τ with
+/// TerraPN's τ = cos(cost), floored at `tau_floor`. τ scales how hard the robot may accelerate there, so
+/// 1 / τ is the slowdown it pays; ground of cost π/2 (rocks, mud that traps) costs 1 / `tau_floor`.
+pub fn metre_cost(cost: f64, tau_floor: f64) -> f64 {
+    let c = if cost.is_finite() {
+        cost.clamp(0.0, FRAC_PI_2)
+    } else {
+        FRAC_PI_2
+    };
+    1.0 / c.cos().max(tau_floor.clamp(1e-3, 1.0))
 }
 
 /// No surface knowledge: every point costs 0 (plain DWA's world).

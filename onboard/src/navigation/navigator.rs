@@ -81,6 +81,7 @@ impl Navigator {
                 obstacles: &world_points,
                 inflation: self.params.half_width + self.params.margin,
                 surface_aware: self.surface_aware,
+                tau_floor: self.params.tau_min,
             },
             &self.cfg,
         )

@@ -200,7 +200,6 @@ mod tests {
             fuse_range_m: 3.0,
             max_observations: 4,
             unknown_cost: 0.6,
-            surface_weight: 3.0,
         }
     }
 

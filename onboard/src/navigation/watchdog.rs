@@ -25,6 +25,8 @@ impl std::fmt::Display for Sensor {
 pub struct Watchdog {
     pub max_age: f64,
     last: [Option<f64>; 3],
+    /// Sensors this loop does not plan with (plain DWA never looks at the camera) are never stale.
+    ignored: [bool; 3],
 }
 
 impl Watchdog {
@@ -32,7 +34,13 @@ impl Watchdog {
         Self {
             max_age,
             last: [None; 3],
+            ignored: [false; 3],
         }
+    }
+
+    /// Stop watching `sensor`: the loop does not plan with it.
+    pub fn ignore(&mut self, sensor: Sensor) {
+        self.ignored[sensor as usize] = true;
     }
 
     pub fn saw(&mut self, sensor: Sensor, t: f64) {
@@ -43,6 +51,7 @@ impl Watchdog {
     pub fn stale(&self, now: f64) -> Vec<Sensor> {
         [Sensor::Camera, Sensor::Lidar, Sensor::Odometry]
             .into_iter()
+            .filter(|s| !self.ignored[*s as usize])
             .filter(|s| self.last[*s as usize].is_none_or(|t| now - t > self.max_age))
             .collect()
     }
@@ -63,5 +72,9 @@ mod tests {
         w.saw(Sensor::Camera, 1.2);
         w.saw(Sensor::Odometry, 1.2);
         assert_eq!(w.stale(1.31), vec![Sensor::Lidar]);
+        // An ignored sensor is never stale, seen or not; the others still are.
+        let mut w = Watchdog::new(0.3);
+        w.ignore(Sensor::Camera);
+        assert_eq!(w.stale(0.0), vec![Sensor::Lidar, Sensor::Odometry]);
     }
 }

@@ -27,8 +27,10 @@ pub struct Candidate {
     /// The ground the candidate heads over: its arc at a fixed length ([`super::dwa::ground_arc`]),
     /// cut at the goal.
     pub arc: Vec<Pose2>,
-    /// Free distance along that arc before the footprint touches an obstacle (m).
+    /// Free distance along that arc before the footprint touches an obstacle (m), and before the
+    /// footprint grown by `clearance_buffer` does.
     pub free_distance: f64,
+    pub free_distance_wide: f64,
 }
 
 /// The cost-to-go of the global layer, in the robot frame: metres of free-ground-equivalent driving

@@ -2,14 +2,14 @@
 //! cost of reaching the goal through them, J = (cost of driving the candidate's arc) + C(arc end),
 //! against C(robot), the cost of the best route from here. The arc's own cost reads the same ground
 //! as `sur` (the wheel tracks: the camera's view, then the remembered map) at the global layer's
-//! rate, 1 + surface_weight · cost / (π/2) per metre, so the near field is judged at the camera's
-//! resolution and the far field by the layer. Score 1 − (J − C(robot)) / (2 · arc length), clamped to
+//! rate ([`metre_cost`]), so the near field is judged at the camera's resolution and the far field by
+//! the layer. Score 1 − (J − C(robot)) / (2 · arc length), clamped to
 //! [0, 1]: 1 on the best route, 0 for an arc that wastes twice its length (or ends off the layer).
 //! Without a global layer every candidate scores the same (0.5).
 
 use super::{Candidate, Critic, Scene};
 use crate::navigation::dwa::DwaParams;
-use std::f64::consts::FRAC_PI_2;
+use crate::navigation::ground::metre_cost;
 
 pub struct PathProgress;
 
@@ -27,7 +27,7 @@ fn arc_cost(c: &Candidate, scene: &Scene, p: &DwaParams) -> (f64, f64) {
             })
             .sum::<f64>()
             / 2.0;
-        cost += seg * (1.0 + p.path_surface_weight * ground.clamp(0.0, FRAC_PI_2) / FRAC_PI_2);
+        cost += seg * metre_cost(ground, p.tau_min);
         length += seg;
     }
     (cost, length)

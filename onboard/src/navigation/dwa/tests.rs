@@ -24,10 +24,10 @@ pub(crate) fn params() -> DwaParams {
         gamma: 0.1,
         delta: 50.0,
         path_weight: 4.0,
-        path_surface_weight: 3.0,
         path_unknown_cost: 0.6,
         period: 0.1,
         clearance_horizon: 2.0,
+        clearance_buffer: 0.25,
         braking_fraction: 0.5,
         out_of_image_cost: 1.0,
         velocity_conditioned: false,
@@ -234,7 +234,6 @@ fn drive(start: Pose2, goal: (f64, f64), discs: &[Disc], seconds: f64) -> Drive 
         fuse_range_m: 6.0,
         max_observations: 8,
         unknown_cost: 0.6,
-        surface_weight: 3.0,
     };
     let mut nav = crate::navigation::navigator::Navigator::new(&map_cfg, p.clone(), start, false);
     let (mut pose, mut v, mut w) = (start, 0.0, 0.0);
