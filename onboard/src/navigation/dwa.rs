@@ -320,7 +320,6 @@ pub fn plan_in_window(req: &PlanRequest, tau: f64, p: &DwaParams) -> Option<Choi
     let scene = Scene {
         goal: req.goal,
         ground: req.ground,
-        obstacles: &obstacles,
         path: req.path,
         v_now: req.v,
     };
@@ -329,7 +328,9 @@ pub fn plan_in_window(req: &PlanRequest, tau: f64, p: &DwaParams) -> Option<Choi
         p.braking_fraction * p.accel_max,
         p.braking_fraction * p.omega_accel_max,
     );
-    let mut best: Option<Choice> = None;
+    // The best candidate and its score; `sur` is reported for the winner only (the hot path scores
+    // 231 candidates at 10 Hz, and the surface critic already read their ground).
+    let mut best: Option<(Candidate, f64)> = None;
     for &cv in &samples(v_lo, v_hi, p.v_samples) {
         for &cw in &samples(w_lo, w_hi, p.omega_samples) {
             if !obstacles.admissible(cv, cw, p.period, decel) {
@@ -355,19 +356,19 @@ pub fn plan_in_window(req: &PlanRequest, tau: f64, p: &DwaParams) -> Option<Choi
                 .iter()
                 .map(|c| c.weight * c.critic.score(&candidate, &scene, p))
                 .sum();
-            if best.is_none_or(|b| score > b.score) {
-                best = Some(Choice {
-                    v: cv,
-                    omega: cw,
-                    score,
-                    free_distance: candidate.free_distance,
-                    sur: surface::sur(&candidate, &scene, p),
-                    tau,
-                });
+            if best.as_ref().is_none_or(|(_, b)| score > *b) {
+                best = Some((candidate, score));
             }
         }
     }
-    best
+    best.map(|(c, score)| Choice {
+        v: c.v,
+        omega: c.omega,
+        score,
+        free_distance: c.free_distance,
+        sur: surface::sur(&c, &scene, p),
+        tau,
+    })
 }
 
 #[cfg(test)]

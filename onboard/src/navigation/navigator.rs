@@ -43,14 +43,6 @@ impl Navigator {
         }
     }
 
-    pub fn params(&self) -> &DwaParams {
-        &self.params
-    }
-
-    pub fn map(&self) -> &RollingCostMap {
-        &self.map
-    }
-
     /// Fuse a new view of the ground, seen from `pose` at time `t`.
     pub fn observe(
         &mut self,

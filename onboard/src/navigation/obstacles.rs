@@ -91,14 +91,6 @@ impl ObstacleField {
         }
     }
 
-    pub fn footprint(&self) -> Footprint {
-        self.footprint
-    }
-
-    pub fn origin_clearance(&self) -> f64 {
-        self.origin_clearance
-    }
-
     /// How deep a pose may be inside the margin and still count as free: 0 normally; when the robot
     /// already stands inside the margin (a scan point drifted in), as deep as it stands now, so that
     /// moving away stays possible and moving deeper does not.
@@ -129,20 +121,6 @@ impl ObstacleField {
             }
         }
         false
-    }
-
-    /// Smallest signed distance of any point to the footprint at any of `poses` (brute force; for
-    /// reports, not for the planner's inner loop).
-    pub fn clearance_along(&self, poses: &[Pose2]) -> f64 {
-        poses
-            .iter()
-            .flat_map(|pose| {
-                self.points.iter().map(move |&(x, y)| {
-                    let (lx, ly) = pose.inverse_transform_point(x, y);
-                    self.footprint.distance(lx, ly)
-                })
-            })
-            .fold(f64::INFINITY, f64::min)
     }
 
     /// How far the robot can drive along the arc of curvature `curvature` before the footprint touches

@@ -15,7 +15,6 @@ pub mod surface;
 
 use super::dwa::{DwaParams, Goal, Method};
 use super::ground::GroundCost;
-use super::obstacles::ObstacleField;
 use terrapn_core::geometry::Pose2;
 
 /// One (v, ω) sample and the geometry every critic reads.
@@ -43,7 +42,6 @@ pub trait CostToGo {
 pub struct Scene<'a> {
     pub goal: Goal,
     pub ground: &'a dyn GroundCost,
-    pub obstacles: &'a ObstacleField,
     pub path: Option<&'a dyn CostToGo>,
     /// The measured speed (ground is read at it unless `velocity_conditioned`).
     pub v_now: f64,
