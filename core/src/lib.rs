@@ -6,8 +6,10 @@
 //!   renders with the same camera model the robot uses to project trajectories, so they cannot disagree.
 //! - [`sensors`]: the sensor messages a robot (real or simulated) produces.
 //! - [`draw`]: small raster helpers for the pictures the commands write.
+//! - [`stats`]: the median every report uses.
 
 pub mod config;
 pub mod draw;
 pub mod geometry;
 pub mod sensors;
+pub mod stats;

@@ -30,6 +30,10 @@ pub enum Command {
     /// Measure the simulator: camera render time per frame and CPU time for 6 simulated minutes.
     #[cfg(feature = "sim")]
     SimBench(SimBenchArgs),
+    /// Drive straight over one simulated surface and print σ_PC1 windowed like `labels --imu-csv`,
+    /// to compare the simulator with a real recording.
+    #[cfg(feature = "sim")]
+    SimVibration(SimVibrationArgs),
     /// Drive the simulated robot in a world and stream labelled samples to the trainer.
     #[cfg(feature = "sim")]
     Collect(CollectArgs),
@@ -101,6 +105,23 @@ pub struct PredictArgs {
     pub v: f64,
     #[arg(long, default_value_t = 0.0)]
     pub w: f64,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct SimVibrationArgs {
+    /// A surface of surfaces.toml.
+    #[arg(long, default_value = "asphalt")]
+    pub surface: String,
+    /// Speeds to drive at (m/s), comma-separated.
+    #[arg(long, value_delimiter = ',', default_values_t = [0.22, 0.45])]
+    pub speeds: Vec<f64>,
+    /// Seconds of straight driving per speed (after 3 s to reach it).
+    #[arg(long, default_value_t = 45.0)]
+    pub seconds: f64,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
     #[arg(long)]
     pub json: bool,
 }

@@ -28,6 +28,8 @@ fn main() -> std::process::ExitCode {
         #[cfg(feature = "sim")]
         Command::SimBench(args) => commands::sim_bench::run(&cli.config_dir, args),
         #[cfg(feature = "sim")]
+        Command::SimVibration(args) => commands::sim_vibration::run(&cli.config_dir, args),
+        #[cfg(feature = "sim")]
         Command::Collect(args) => commands::collect::run(&cli.config_dir, args),
         Command::BenchProtocol(args) => commands::bench_protocol::run(args),
         Command::Labels(args) => commands::labels::run(&cli.config_dir, args),

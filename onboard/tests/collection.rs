@@ -3,6 +3,7 @@
 use std::path::Path;
 use terrapn_core::config::{parse_toml, ConfigSet, WorldConfig};
 use terrapn_onboard::collect::maneuvers::{Coverage, Driver, Mode};
+use terrapn_onboard::localisation::PoseEstimator;
 use terrapn_onboard::navigation::dwa::DwaParams;
 use terrapn_sim::{SensorEvent, SimOptions, Simulator};
 
@@ -33,14 +34,30 @@ fn drive(config: &ConfigSet, world: &WorldConfig, seconds: f64, seed: u64) -> (C
     let (mut avoiding, mut worst) = (0, f64::INFINITY);
     let mut events = Vec::new();
     let (mut pose, mut current, mut points) = (sim.truth().pose, (0.0, 0.0), Vec::new());
+    // The driver steers by the robot's pose estimate, as the collection does.
+    let mut estimator: Option<PoseEstimator> = None;
     let b = world.bounds;
     while sim.time() < seconds {
         sim.run_for(0.1, &mut events);
         for e in events.drain(..) {
             match e {
+                SensorEvent::Imu(i) => {
+                    if let Some(e) = estimator.as_mut() {
+                        e.imu(&i);
+                    }
+                }
                 SensorEvent::WheelOdometry(o) => {
-                    pose = o.pose;
+                    let e = estimator
+                        .get_or_insert_with(|| PoseEstimator::new(&config.navigation.localisation, o.pose));
+                    e.wheel(&o);
+                    pose = e.pose();
                     current = (o.v, o.omega);
+                }
+                SensorEvent::LidarOdometry(l) => {
+                    if let Some(e) = estimator.as_mut() {
+                        e.lidar(&l);
+                        pose = e.pose();
+                    }
                 }
                 SensorEvent::Scan(s) => points = s.points().collect(),
                 _ => {}

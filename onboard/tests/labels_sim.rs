@@ -3,9 +3,10 @@
 use std::path::Path;
 use terrapn_core::config::{parse_toml, ConfigSet, WorldConfig};
 use terrapn_core::geometry::CameraModel;
-use terrapn_onboard::labels::aligner::{Aligner, PatchCandidate};
+use terrapn_onboard::labels::aligner::{Aligner, PatchCandidate, VelocityHistory};
 use terrapn_onboard::labels::odometry_error::odometry_error;
 use terrapn_onboard::labels::pca::principal_variances;
+use terrapn_onboard::labels::vibration::{high_pass, high_pass_width};
 use terrapn_sim::{SensorEvent, SimOptions, Simulator};
 
 fn config() -> ConfigSet {
@@ -63,10 +64,14 @@ fn sigma_pc1_ranks_the_trained_surfaces_by_roughness_at_every_speed() {
                         _ => None,
                     })
                     .collect();
+                // The labels' own σ_PC1: the vibration (high-passed stream), windowed.
+                let width = high_pass_width(config.sensors.imu.rate_hz, config.labels.vibration_highpass_hz);
+                let vibration = high_pass(&imu, width);
                 (
                     s.name.clone(),
                     median(
-                        imu.chunks_exact(window)
+                        vibration
+                            .chunks_exact(window)
                             .map(|w| principal_variances(w).0)
                             .collect(),
                     ),
@@ -155,7 +160,14 @@ fn a_patch_showing_grass_gets_labels_recorded_on_grass() {
         .pixel_to_ground(f64::from(u0 + n / 2), f64::from(v0 + n / 2))
         .expect("patch sees ground");
     let grass = sim.world().surface_index("grass").expect("grass");
-    let mut aligner = Aligner::new(&config.labels, config.sensors.imu.rate_hz);
+    let mut aligner = Aligner::new(
+        &config.labels,
+        config.sensors.imu.rate_hz,
+        VelocityHistory {
+            count: 25,
+            period: 0.1,
+        },
+    );
     let mut truth_log: Vec<(f64, bool)> = Vec::new(); // (t, all four wheels on grass)
     let mut frame_time_on_grass = Vec::new();
     let mut labelled = Vec::new();
@@ -188,7 +200,6 @@ fn a_patch_showing_grass_gets_labels_recorded_on_grass() {
             aligner.add_patch(PatchCandidate {
                 t: o.t,
                 patch_rgb: Vec::new(),
-                velocities: Vec::new(),
                 ground: o.pose.transform_point(ground.0, ground.1),
                 surface: Some(surface.into()),
             });

@@ -20,7 +20,8 @@ pub struct Sample {
     /// n×n RGB pixels, row-major.
     #[serde(with = "serde_bytes")]
     pub patch_rgb: Vec<u8>,
-    /// The last n/2 (v, ω) pairs, oldest first: the 2×n/2 velocity input.
+    /// n/2 (v, ω) pairs, oldest first, one per control period, centred on the moment the robot drove
+    /// over the patch's ground: the 2×n/2 velocity input, and the speed the label was felt at.
     pub velocities: Vec<[f32; 2]>,
     /// λ = [σ_PC1, σ_PC2, d_error, θ_error].
     pub label: [f32; 4],
@@ -29,6 +30,14 @@ pub struct Sample {
 }
 
 impl Sample {
+    /// The speed the label was felt at: mean |v| of the velocity history (0 without one).
+    pub fn speed(&self) -> f64 {
+        if self.velocities.is_empty() {
+            return 0.0;
+        }
+        self.velocities.iter().map(|v| f64::from(v[0].abs())).sum::<f64>() / self.velocities.len() as f64
+    }
+
     pub fn validate(&self) -> Result<(), String> {
         let n = usize::from(self.patch_size);
         if !(8..=512).contains(&n) {

@@ -106,6 +106,8 @@ pub struct Drive {
     pub state: DriveState,
     /// Footprint perimeter points in the robot frame, for contact tests.
     perimeter: Vec<(f64, f64)>,
+    /// Time constant with which the body follows the wheels (s); 0 = at once.
+    slip_relaxation: f64,
 }
 
 impl Drive {
@@ -132,7 +134,16 @@ impl Drive {
                 ..Default::default()
             },
             perimeter,
+            slip_relaxation: 0.0,
         }
+    }
+
+    /// Let the body's velocity follow the wheels' with time constant `seconds`: slip changes build
+    /// up through the tyre's deformation instead of jumping within one physics tick (which would read
+    /// as metres per second squared on the IMU).
+    pub fn with_slip_relaxation(mut self, seconds: f64) -> Self {
+        self.slip_relaxation = seconds.max(0.0);
+        self
     }
 
     /// Whether the footprint at `pose` overlaps an obstacle.
@@ -198,8 +209,13 @@ impl Drive {
                 .min(0.95)
         };
         let turn_slip = if s.stuck { 1.0 } else { effect.turn_slip };
-        let v = s.wheel_v * (1.0 - long_slip);
-        let omega = s.wheel_omega * (1.0 - turn_slip);
+        let follow = if self.slip_relaxation > 0.0 {
+            1.0 - (-dt / self.slip_relaxation).exp()
+        } else {
+            1.0
+        };
+        let v = s.body_v + (s.wheel_v * (1.0 - long_slip) - s.body_v) * follow;
+        let omega = s.body_omega + (s.wheel_omega * (1.0 - turn_slip) - s.body_omega) * follow;
         let next = s.pose.advance_arc(v, omega, dt);
         let was_in_contact = s.in_contact;
         let collides = self.collides(&next, world);

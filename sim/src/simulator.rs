@@ -1,6 +1,7 @@
 //! One clock for the whole simulated robot: physics at `physics_hz`, each sensor on its own schedule.
 
 use crate::appearance::GroundAppearance;
+use crate::bounce::Bounce;
 use crate::dynamics::{Drive, SurfaceEffect};
 use crate::profile::RoadProfiles;
 use crate::sensors::camera::CameraRenderer;
@@ -8,6 +9,7 @@ use crate::sensors::imu::ImuModel;
 use crate::sensors::lidar::Lidar;
 use crate::sensors::odometry::{LidarOdometer, WheelOdometer};
 use crate::sensors::Schedule;
+use crate::tyre::TyreContact;
 use crate::world::World;
 use crate::{hash, SimError};
 use nalgebra::{Rotation3, Vector3};
@@ -95,9 +97,16 @@ pub struct Simulator {
     tick: u64,
     command: (f64, f64),
     truth: GroundTruth,
-    /// Previous two body heights and the previous roll/pitch, for finite differences.
-    z_hist: [f64; 2],
-    tilt_prev: (f64, f64),
+    /// Height, roll and pitch of the body on its tyres.
+    bounce: [Bounce; 3],
+    /// The ground's height, roll and pitch under the wheels, and the damping ratio it adds.
+    ground: ([f64; 3], f64),
+    tyre: TyreContact,
+    /// Natural frequency (rad/s) and damping ratio of the bounce on rigid ground.
+    bounce_omega: f64,
+    bounce_zeta: f64,
+    /// Height of the IMU above the axles (m).
+    imu_height: f64,
     /// Wheel contact points in the robot frame (FL, FR, RL, RR).
     wheel_points: [(f64, f64); 4],
 }
@@ -139,7 +148,7 @@ impl Simulator {
         let (hb, ht) = (r.wheel_base / 2.0, r.track_width / 2.0);
         let s = &config.sensors;
         let mut sim = Self {
-            drive: Drive::new(r, start),
+            drive: Drive::new(r, start).with_slip_relaxation(config.sim.slip_relaxation_s),
             imu: ImuModel::new(&s.imu, stream(2)),
             wheel_odometry: WheelOdometer::new(&s.wheel_odometry, r.track_width, start, stream(3)),
             lidar_odometry: LidarOdometer::new(&s.lidar_odometry, start, stream(4)),
@@ -159,8 +168,12 @@ impl Simulator {
                 pose: start,
                 ..Default::default()
             },
-            z_hist: [0.0; 2],
-            tilt_prev: (0.0, 0.0),
+            bounce: [Bounce::default(); 3],
+            ground: ([0.0; 3], 0.0),
+            tyre: TyreContact::new(config.sim.tyre_contact_length_m, config.sim.profile_max_frequency),
+            bounce_omega: std::f64::consts::TAU * config.sim.body_vertical_hz,
+            bounce_zeta: config.sim.body_vertical_damping,
+            imu_height: s.imu.mount_height,
             wheel_points: [(hb, ht), (hb, -ht), (-hb, ht), (-hb, -ht)],
             world,
             look,
@@ -168,9 +181,8 @@ impl Simulator {
             camera,
         };
         sim.update_contact();
-        let z0 = sim.truth.z;
-        sim.z_hist = [z0, z0];
-        sim.tilt_prev = (sim.truth.roll, sim.truth.pitch);
+        sim.bounce = sim.ground.0.map(Bounce::at_rest);
+        sim.apply_bounce();
         Ok(sim)
     }
 
@@ -244,18 +256,21 @@ impl Simulator {
             tr.collisions += 1;
         }
         self.update_contact();
-        let z = self.truth.z;
-        self.truth.z_accel = (z - 2.0 * self.z_hist[0] + self.z_hist[1]) / (self.dt * self.dt);
-        self.z_hist = [z, self.z_hist[0]];
-        let roll_rate = (self.truth.roll - self.tilt_prev.0) / self.dt;
-        let pitch_rate = (self.truth.pitch - self.tilt_prev.1) / self.dt;
-        self.tilt_prev = (self.truth.roll, self.truth.pitch);
+        let zeta = self.bounce_zeta + self.ground.1;
+        for (b, &g) in self.bounce.iter_mut().zip(&self.ground.0) {
+            b.step(g, self.bounce_omega, zeta, self.dt);
+        }
+        self.apply_bounce();
+        let (roll_rate, pitch_rate) = (self.bounce[1].rate, self.bounce[2].rate);
         self.wheel_odometry.integrate(d.wheel_v, d.wheel_omega, self.dt);
 
         if self.schedules[0].due(t) {
+            // The IMU sits `mount_height` above the axles: rocking (roll and pitch accelerations)
+            // moves it too, α × r with r straight up.
+            let (roll_accel, pitch_accel) = (self.bounce[1].accel, self.bounce[2].accel);
             let heading_frame = Vector3::new(
-                d.body_accel,
-                d.body_v * d.body_omega,
+                d.body_accel + pitch_accel * self.imu_height,
+                d.body_v * d.body_omega - roll_accel * self.imu_height,
                 self.truth.z_accel + GRAVITY,
             );
             let tilt = Rotation3::from_euler_angles(self.truth.roll, self.truth.pitch, 0.0);
@@ -282,28 +297,49 @@ impl Simulator {
         }
     }
 
-    /// Which surface each wheel stands on, and the body's height and tilt from the road profile.
+    /// Which surface each wheel stands on, and the ground's height and tilt under the tyres: each
+    /// tyre averages the blended height fields over its contact patch.
     fn update_contact(&mut self) {
         let pose = self.truth.pose;
+        let world = &self.world;
+        let profiles = &self.profiles;
+        let blended = |x: f64, y: f64| -> f64 {
+            world
+                .height_weights(x, y)
+                .iter()
+                .map(|(s, w)| w * profiles.height(s, x, y))
+                .sum()
+        };
         let mut h = [0.0; 4];
         for (k, &(px, py)) in self.wheel_points.iter().enumerate() {
             let (x, y) = pose.transform_point(px, py);
-            let s = self.world.surface_at(x, y);
-            self.truth.wheel_surfaces[k] = s;
-            h[k] = self.profiles.height(s, x, y);
+            self.truth.wheel_surfaces[k] = world.surface_at(x, y);
+            h[k] = self.tyre.height(x, y, pose.theta, blended);
         }
-        let deform = self
-            .truth
-            .wheel_surfaces
-            .iter()
-            .map(|&s| self.world.surfaces[usize::from(s)].deformability)
-            .sum::<f64>()
-            / 4.0;
+        let mean_of = |f: fn(&terrapn_core::config::SurfaceConfig) -> f64| {
+            self.truth
+                .wheel_surfaces
+                .iter()
+                .map(|&s| f(&world.surfaces[usize::from(s)]))
+                .sum::<f64>()
+                / 4.0
+        };
+        let (deform, damping) = (mean_of(|s| s.deformability), mean_of(|s| s.ground_damping));
         let r = &self.wheel_points;
         let track = r[0].1 - r[1].1;
         let base = r[0].0 - r[2].0;
-        self.truth.z = h.iter().sum::<f64>() / 4.0 - MAX_SINKAGE * deform * self.truth.sinkage;
-        self.truth.roll = ((h[0] + h[2]) / 2.0 - (h[1] + h[3]) / 2.0).atan2(track);
-        self.truth.pitch = ((h[2] + h[3]) / 2.0 - (h[0] + h[1]) / 2.0).atan2(base);
+        let z = h.iter().sum::<f64>() / 4.0 - MAX_SINKAGE * deform * self.truth.sinkage;
+        let roll = ((h[0] + h[2]) / 2.0 - (h[1] + h[3]) / 2.0).atan2(track);
+        let pitch = ((h[2] + h[3]) / 2.0 - (h[0] + h[1]) / 2.0).atan2(base);
+        self.ground = ([z, roll, pitch], damping);
+    }
+
+    /// The body's height, vertical acceleration and tilt, from its bounce.
+    fn apply_bounce(&mut self) {
+        let [z, roll, pitch] = self.bounce;
+        self.truth.z = z.q;
+        self.truth.z_accel = z.accel;
+        self.truth.roll = roll.q;
+        self.truth.pitch = pitch.q;
     }
 }

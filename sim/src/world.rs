@@ -1,5 +1,6 @@
 //! Surface regions and obstacles, rasterised once so that per-pixel surface lookups cost O(1).
 
+use crate::height_blend::{HeightBlend, Weights};
 use crate::SimError;
 use terrapn_core::config::{ConfigSet, ObstacleConfig, SurfaceConfig, WorldConfig};
 use terrapn_core::geometry::{point_in_polygon, Circle, OrientedBox};
@@ -54,6 +55,7 @@ pub struct World {
     cell: f64,
     inv_cell: f64,
     default_surface: u8,
+    height_blend: HeightBlend,
 }
 
 impl World {
@@ -128,7 +130,7 @@ impl World {
                 },
             })
             .collect();
-        Ok(Self {
+        let mut world = Self {
             config: world.clone(),
             surfaces,
             obstacles,
@@ -139,7 +141,22 @@ impl World {
             cell,
             inv_cell: 1.0 / cell,
             default_surface,
-        })
+            height_blend: HeightBlend::new((0.0, 0.0), (0.0, 0.0), 1.0, |_, _| 0),
+        };
+        let b = world.config.bounds;
+        world.height_blend = HeightBlend::new(
+            (b.min_x, b.min_y),
+            (b.max_x, b.max_y),
+            config.sim.height_blend_m,
+            |x, y| world.surface_at(x, y),
+        );
+        Ok(world)
+    }
+
+    /// Smooth weights of the surfaces around (x, y), for blending their height fields.
+    #[inline]
+    pub fn height_weights(&self, x: f64, y: f64) -> Weights {
+        self.height_blend.weights(x, y, self.default_surface)
     }
 
     /// Index (into `surfaces`) of the surface at a world point. Outside the bounds: the default.

@@ -14,6 +14,9 @@ pub enum StationaryPolicy {
 #[serde(deny_unknown_fields)]
 pub struct LabelsConfig {
     pub imu_window: u32,
+    /// The IMU channels are high-passed at this frequency before the PCA (Hz; 0 = the paper's raw
+    /// window). Below it lies the maneuver (turns, accelerations), above it the ground's vibration.
+    pub vibration_highpass_hz: f64,
     pub odometry_window_s: f64,
     pub min_moving_speed: f64,
     pub stationary: StationaryPolicy,
@@ -25,6 +28,7 @@ pub struct LabelsConfig {
 impl Validate for LabelsConfig {
     fn validate(&self, c: &Check) -> Result<(), ConfigError> {
         c.int_range("imu_window", self.imu_window.into(), 8, 100_000)?;
+        c.range("vibration_highpass_hz", self.vibration_highpass_hz, 0.0, 20.0)?;
         c.range_open_low("odometry_window_s", self.odometry_window_s, 0.0, 60.0)?;
         c.range("min_moving_speed", self.min_moving_speed, 0.0, 5.0)?;
         c.range_open_low("crossing_radius", self.crossing_radius, 0.0, 5.0)?;

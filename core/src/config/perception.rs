@@ -19,6 +19,12 @@ pub struct PerceptionConfig {
     pub min_marker_fraction: f64,
     /// Non-uniform (eq. 8) or uniform patch sampling for the robot's cost map.
     pub non_uniform: bool,
+    /// In the non-uniform map, paint each patch's cost over its own segmentation region only
+    /// (pixels of another region take the cost of the nearest patch of theirs).
+    pub segment_painting: bool,
+    /// Score a 2n / 4n patch from its centre n×n at the camera's scale (the scale the network was
+    /// trained at) instead of the whole box averaged down to n×n as in the paper.
+    pub native_scale_crops: bool,
 }
 
 impl Validate for PerceptionConfig {

@@ -24,6 +24,9 @@ pub struct ImuConfig {
     pub accel_bias: f64,
     /// Largest constant bias per gyro axis (rad/s).
     pub gyro_bias: f64,
+    /// Height of the IMU above the axles (m): the body's rocking moves it sideways and fore-aft, so
+    /// it feels roll and pitch accelerations times this lever arm.
+    pub mount_height: f64,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -63,6 +66,7 @@ impl Validate for SensorsConfig {
         c.range("imu.gyro_noise", i.gyro_noise, 0.0, 1.0)?;
         c.range("imu.accel_bias", i.accel_bias, 0.0, 2.0)?;
         c.range("imu.gyro_bias", i.gyro_bias, 0.0, 0.5)?;
+        c.range("imu.mount_height", i.mount_height, 0.0, 3.0)?;
         let w = &self.wheel_odometry;
         c.range_open_low("wheel_odometry.rate_hz", w.rate_hz, 0.0, 1000.0)?;
         c.range("wheel_odometry.encoder_noise", w.encoder_noise, 0.0, 0.2)?;

@@ -18,6 +18,19 @@ pub struct SimConfig {
     pub haze_distance: f64,
     /// Strength of the per-tile brightness variation (0 = none).
     pub tile_brightness_jitter: f64,
+    /// Heights of neighbouring surfaces blend over about twice this distance (m). Real ground has no
+    /// centimetre steps where grass meets concrete; independent height fields would make one.
+    pub height_blend_m: f64,
+    /// Length of the tyre's contact patch (m): the tyre envelops bumps shorter than this, so a wheel
+    /// feels the height field averaged over it, not at one point.
+    pub tyre_contact_length_m: f64,
+    /// Time constant with which the body's velocity follows the wheels' (s): slip builds up through
+    /// the tyre's deformation, not in one physics tick.
+    pub slip_relaxation_s: f64,
+    /// Natural frequency (Hz) and damping ratio of the body bouncing on its tyres over rigid ground;
+    /// soft ground adds its surface's `ground_damping`.
+    pub body_vertical_hz: f64,
+    pub body_vertical_damping: f64,
 }
 
 impl Validate for SimConfig {
@@ -33,6 +46,17 @@ impl Validate for SimConfig {
             format!("({}, 100]", self.profile_min_frequency),
         )?;
         c.range("haze_distance", self.haze_distance, 1.0, 1000.0)?;
-        c.range("tile_brightness_jitter", self.tile_brightness_jitter, 0.0, 0.5)
+        c.range("tile_brightness_jitter", self.tile_brightness_jitter, 0.0, 0.5)?;
+        c.range("height_blend_m", self.height_blend_m, self.surface_raster, 2.0)?;
+        c.range("tyre_contact_length_m", self.tyre_contact_length_m, 0.0, 0.5)?;
+        c.range_open_low("slip_relaxation_s", self.slip_relaxation_s, 0.0, 2.0)?;
+        // The body's bounce must be resolved by the physics ticks (≤ physics_hz / 8) to stay stable.
+        c.rule(
+            "body_vertical_hz",
+            self.body_vertical_hz,
+            self.body_vertical_hz > 0.5 && self.body_vertical_hz <= self.physics_hz / 8.0,
+            format!("(0.5, physics_hz / 8 = {}]", self.physics_hz / 8.0),
+        )?;
+        c.range("body_vertical_damping", self.body_vertical_damping, 0.0, 2.0)
     }
 }

@@ -36,6 +36,8 @@ pub struct SurfaceConfig {
     pub stuck_speed: f64,
     /// Seconds of driving above `stuck_speed` before the robot is stuck for good.
     pub stuck_time: f64,
+    /// Damping ratio the ground adds to the body's bounce (soft ground swallows vibration; 0 = rigid).
+    pub ground_damping: f64,
 }
 
 impl SurfacesConfig {
@@ -72,7 +74,7 @@ impl Validate for SurfacesConfig {
                 !s.texture_dir.is_empty(),
                 "a folder",
             )?;
-            c.range(&key("roughness_gd"), s.roughness_gd, 0.0, 0.1)?;
+            c.range(&key("roughness_gd"), s.roughness_gd, 0.0, 10.0)?;
             c.range_open_low(&key("traction"), s.traction, 0.0, 1.0)?;
             c.range(&key("slip"), s.slip, 0.0, 0.9)?;
             c.range(&key("accel_slip"), s.accel_slip, 0.0, 0.9)?;
@@ -80,6 +82,7 @@ impl Validate for SurfacesConfig {
             c.range(&key("deformability"), s.deformability, 0.0, 1.0)?;
             c.range(&key("stuck_speed"), s.stuck_speed, 0.0, 10.0)?;
             c.range(&key("stuck_time"), s.stuck_time, 0.0, 3600.0)?;
+            c.range(&key("ground_damping"), s.ground_damping, 0.0, 2.0)?;
             if s.deformability > 0.0 {
                 c.rule(
                     &key("stuck_time"),

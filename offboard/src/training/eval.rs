@@ -7,8 +7,10 @@
 //!   of the same run (same label scale);
 //! - `spearman_roughness`: Spearman's ρ between each held-out sample's predicted cost (at its own
 //!   velocity history) and the ground-truth roughness of the surface it was recorded on;
-//! - `spearman_by_speed`: the same within bins of commanded speed, where the speed's own effect on
-//!   vibration no longer mixes in;
+//! - `spearman_by_speed`: the same within bins of the speed the label was felt at (the sample's mean
+//!   |v| around the crossing), where the speed's own effect on vibration mixes in less;
+//! - `label_spearman_roughness`, `label_spearman_roughness_per_bin`: the same for the labels
+//!   themselves (σ_PC1 vs roughness): the ceiling of what any predictor of these labels can rank;
 //! - `surfaces`: per surface, the mean predicted cost and novelty distance, and `spearman_surface_means`
 //!   the rank agreement of those means with roughness.
 
@@ -44,6 +46,8 @@ pub struct EvalReport {
     pub held_out_loss: f64,
     pub spearman_roughness: Option<f64>,
     pub spearman_by_speed: Vec<SpeedBin>,
+    pub label_spearman_roughness: Option<f64>,
+    pub label_spearman_roughness_per_bin: Vec<SpeedBin>,
     pub spearman_surface_means: Option<f64>,
     pub surfaces: BTreeMap<String, SurfaceFigures>,
 }
@@ -58,8 +62,13 @@ pub struct EvalOptions<'a> {
     pub all_samples: bool,
 }
 
+/// Which figure of a prediction a correlation reads.
+type Value = fn(&Prediction) -> f64;
+
 struct Prediction {
     cost: f64,
+    /// The sample's own σ_PC1.
+    label_pc1: f64,
     roughness: Option<f64>,
     surface: Option<String>,
     v: f64,
@@ -108,9 +117,10 @@ pub fn evaluate(model: &CostModel, store: &Store, opts: &EvalOptions) -> Result<
                 let surface = s.sample.surface.clone();
                 preds.push(Prediction {
                     cost: f64::from(model.cost_of(l, *floor)),
+                    label_pc1: f64::from(s.sample.label[0]),
                     roughness: surface.as_ref().and_then(|n| opts.roughness.get(n).copied()),
                     surface,
-                    v: f64::from(s.sample.velocities.last().map_or(0.0, |v| v[0])),
+                    v: s.sample.speed(),
                     novelty: f64::from(*novelty),
                 });
             }
@@ -120,29 +130,34 @@ pub fn evaluate(model: &CostModel, store: &Store, opts: &EvalOptions) -> Result<
         }
     }
     let n = preds.len().max(1) as f64;
-    let rho = |subset: &[&Prediction]| {
+    let rho_of = |value: Value, subset: &[&Prediction]| {
         let (c, r): (Vec<f64>, Vec<f64>) = subset
             .iter()
-            .filter_map(|p| p.roughness.map(|r| (p.cost, r)))
+            .filter_map(|p| p.roughness.map(|r| (value(p), r)))
             .unzip();
         spearman(&c, &r)
     };
     let all: Vec<&Prediction> = preds.iter().collect();
-    let bins = opts.speed_bins.max(1);
-    let spearman_by_speed = (0..bins)
-        .map(|b| {
-            let lo = opts.v_max * b as f64 / bins as f64;
-            let hi = opts.v_max * (b + 1) as f64 / bins as f64;
-            let last = b + 1 == bins;
-            let subset: Vec<&Prediction> = preds.iter().filter(|p| p.v >= lo && (p.v < hi || last)).collect();
-            SpeedBin {
-                v_min: lo,
-                v_max: hi,
-                samples: subset.len(),
-                spearman: rho(&subset),
-            }
-        })
-        .collect();
+    let by_speed = |value: Value| -> Vec<SpeedBin> {
+        let bins = opts.speed_bins.max(1);
+        (0..bins)
+            .map(|b| {
+                let lo = opts.v_max * b as f64 / bins as f64;
+                let hi = opts.v_max * (b + 1) as f64 / bins as f64;
+                let last = b + 1 == bins;
+                let subset: Vec<&Prediction> =
+                    preds.iter().filter(|p| p.v >= lo && (p.v < hi || last)).collect();
+                SpeedBin {
+                    v_min: lo,
+                    v_max: hi,
+                    samples: subset.len(),
+                    spearman: rho_of(value, &subset),
+                }
+            })
+            .collect()
+    };
+    let cost: Value = |p| p.cost;
+    let label: Value = |p| p.label_pc1;
     let mut surfaces: BTreeMap<String, SurfaceFigures> = BTreeMap::new();
     for p in &preds {
         let (Some(name), Some(r)) = (&p.surface, p.roughness) else {
@@ -169,8 +184,10 @@ pub fn evaluate(model: &CostModel, store: &Store, opts: &EvalOptions) -> Result<
         held_out_samples: preds.len(),
         mae: abs_err.map(|e| e / n),
         held_out_loss: scaled_err / n,
-        spearman_roughness: rho(&all),
-        spearman_by_speed,
+        spearman_roughness: rho_of(cost, &all),
+        spearman_by_speed: by_speed(cost),
+        label_spearman_roughness: rho_of(label, &all),
+        label_spearman_roughness_per_bin: by_speed(label),
         spearman_surface_means: spearman(&means, &rough),
         surfaces,
     })

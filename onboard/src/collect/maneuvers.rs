@@ -54,14 +54,24 @@ pub struct Driver {
     maneuvers_per_stop: usize,
     maneuvers_here: usize,
     transit: Option<(f64, f64)>,
+    transit_since: f64,
+    /// Transits given up because the stop was not reached within [`TRANSIT_TIMEOUT_S`].
+    pub transits_abandoned: u64,
 }
 
+/// A stop not reached within this long (blocked, or the way round too long) is skipped: the tour goes
+/// on instead of steering at it for the rest of the collection.
+pub const TRANSIT_TIMEOUT_S: f64 = 90.0;
+
+/// Each kind slow, then fast: with two maneuvers per stop of a surface tour, every surface gets both
+/// speed ranges at every visit (a fixed order of all slow ones, then all fast ones, gave one surface
+/// only fast maneuvers and the next only slow ones: vibration from speed passed for roughness).
 const PROGRAM: [(Kind, Range); 6] = [
     (Kind::Rectangle, Range::Slow),
-    (Kind::Serpentine, Range::Slow),
-    (Kind::Random, Range::Slow),
     (Kind::Rectangle, Range::Fast),
+    (Kind::Serpentine, Range::Slow),
     (Kind::Serpentine, Range::Fast),
+    (Kind::Random, Range::Slow),
     (Kind::Random, Range::Fast),
 ];
 
@@ -85,6 +95,8 @@ impl Driver {
             maneuvers_per_stop: 2,
             maneuvers_here: 0,
             transit: None,
+            transit_since: 0.0,
+            transits_abandoned: 0,
         }
     }
 
@@ -95,11 +107,16 @@ impl Driver {
         self
     }
 
-    /// Steer to the transit waypoint; `None` once there (within 1 m).
-    fn transit_command(&mut self, pose: &Pose2) -> Option<(f64, f64)> {
+    /// Steer to the transit waypoint; `None` once there (within 1 m) or once it has taken too long.
+    fn transit_command(&mut self, t: f64, pose: &Pose2) -> Option<(f64, f64)> {
         let (x, y) = self.transit?;
         if pose.distance_to(x, y) < 1.0 {
             self.transit = None;
+            return None;
+        }
+        if t - self.transit_since > TRANSIT_TIMEOUT_S {
+            self.transit = None;
+            self.transits_abandoned += 1;
             return None;
         }
         let err = normalize_angle((y - pose.y).atan2(x - pose.x) - pose.theta);
@@ -128,6 +145,7 @@ impl Driver {
             if !self.waypoints.is_empty() && self.maneuvers_here >= self.maneuvers_per_stop {
                 self.maneuvers_here = 0;
                 self.transit = Some(self.waypoints[self.next_waypoint % self.waypoints.len()]);
+                self.transit_since = t;
                 self.next_waypoint += 1;
             }
             self.index = (self.index + 1) % PROGRAM.len();
@@ -189,7 +207,7 @@ impl Driver {
         current: (f64, f64),
         points: &[(f64, f64)],
     ) -> (f64, f64, Mode) {
-        let (mut v, mut w, mut mode) = match self.transit_command(pose) {
+        let (mut v, mut w, mut mode) = match self.transit_command(t, pose) {
             Some((v, w)) => {
                 // The maneuver clock waits until the robot arrives.
                 self.started = t;

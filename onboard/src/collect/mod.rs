@@ -2,10 +2,13 @@
 //! and hand it to the spool. The link sends it on; this loop never waits for the network.
 
 pub mod maneuvers;
+pub mod tour;
 
 use crate::labels::aligner::AlignerStats;
 use crate::link::Link;
+use crate::localisation::PoseEstimator;
 use crate::navigation::dwa::DwaParams;
+use crate::samples::coverage::SurfaceSpeedCoverage;
 use crate::samples::SampleRecorder;
 use maneuvers::{Coverage, Driver};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -15,6 +18,10 @@ use terrapn_core::config::{ConfigSet, WorldConfig};
 use terrapn_core::sensors::{LaserScan, WheelOdometry};
 use terrapn_protocol::{CycleTimings, Telemetry};
 use terrapn_sim::{SensorEvent, SimOptions, Simulator};
+use tour::{maneuver_seconds, surface_tour};
+
+/// One slow and one fast maneuver at every stop of the tour.
+const MANEUVERS_PER_STOP: usize = 2;
 
 pub struct CollectOptions {
     pub minutes: f64,
@@ -41,39 +48,17 @@ pub struct CollectSummary {
     pub model_versions_seen: Vec<u64>,
     /// Cycles in which DWA steered around an obstacle instead of the maneuver.
     pub avoiding_cycles: u64,
+    /// Surface stops skipped because the robot did not reach them in time.
+    pub transits_abandoned: u64,
+    /// Seconds per maneuver, shortened from `--maneuver-s` when the tour would not fit otherwise.
+    pub maneuver_s: f64,
     /// Fraction of the 6 × 7 (v, ω) grid commanded at least 5 times, and the grid itself.
     pub coverage_fraction: f64,
     pub coverage: Option<Coverage>,
     /// Patches labelled, and those discarded (ground never reached, standing still, queue full).
     pub labels: AlignerStats,
-}
-
-/// One point on each surface of the world (a region's vertex mean; the start pose for the default
-/// surface), visited nearest-first from the start.
-pub fn surface_tour(world: &WorldConfig) -> Vec<(f64, f64)> {
-    let mut stops: Vec<(String, (f64, f64))> =
-        vec![(world.default_surface.clone(), (world.start.x, world.start.y))];
-    for r in &world.regions {
-        if stops.iter().any(|(s, _)| *s == r.surface) {
-            continue;
-        }
-        let n = r.polygon.len().max(1) as f64;
-        let (sx, sy) = r.polygon.iter().fold((0.0, 0.0), |a, p| (a.0 + p[0], a.1 + p[1]));
-        stops.push((r.surface.clone(), (sx / n, sy / n)));
-    }
-    let mut tour = vec![stops.remove(0).1];
-    while !stops.is_empty() {
-        let last = tour[tour.len() - 1];
-        let (i, _) = stops
-            .iter()
-            .enumerate()
-            .map(|(i, (_, p))| (i, (p.0 - last.0).hypot(p.1 - last.1)))
-            .fold((0, f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a });
-        tour.push(stops.remove(i).1);
-    }
-    // Start with the surface after the start's own.
-    tour.rotate_left(1);
-    tour
+    /// Labelled samples per surface and speed bin: every trained surface should have every speed.
+    pub label_coverage: Option<SurfaceSpeedCoverage>,
 }
 
 pub fn run(
@@ -105,14 +90,27 @@ pub fn run(
     };
     let mut recorder = SampleRecorder::new(config, sim.camera_model(), local)?;
     let mut latest: Option<WheelOdometry> = None;
+    let mut estimator: Option<PoseEstimator> = None;
     let mut scan: Option<LaserScan> = None;
+    let tour = surface_tour(world);
+    // The tour's first stop is where the robot stands (two maneuvers there before the first transit).
+    let stops: Vec<(f64, f64)> = std::iter::once((world.start.x, world.start.y))
+        .chain(tour.iter().copied())
+        .collect();
+    let maneuver_s = maneuver_seconds(
+        (world.start.x, world.start.y),
+        &stops,
+        MANEUVERS_PER_STOP,
+        opts.minutes * 60.0,
+        opts.maneuver_s,
+    );
     let mut driver = Driver::new(
         DwaParams::new(&config.robot, &config.navigation),
         world.bounds,
-        opts.maneuver_s,
+        maneuver_s,
         opts.seed ^ 0xC011,
     )
-    .with_waypoints(surface_tour(world), 2);
+    .with_waypoints(tour, MANEUVERS_PER_STOP);
     let mut coverage = Coverage::new(6, 7, config.robot.v_max, config.robot.omega_max);
     let mut events = Vec::new();
     let mut summary = CollectSummary {
@@ -140,17 +138,29 @@ pub fn run(
         let mut frame = None;
         for e in events.drain(..) {
             match e {
-                SensorEvent::Imu(s) => recorder.push_imu(s),
+                SensorEvent::Imu(s) => {
+                    if let Some(e) = estimator.as_mut() {
+                        e.imu(&s);
+                    }
+                    recorder.push_imu(s);
+                }
                 SensorEvent::WheelOdometry(o) => {
+                    estimator
+                        .get_or_insert_with(|| PoseEstimator::new(&config.navigation.localisation, o.pose))
+                        .wheel(&o);
                     latest = Some(o);
                     recorder.push_odom(o);
                 }
-                SensorEvent::LidarOdometry(l) => recorder.push_lidar(l),
+                SensorEvent::LidarOdometry(l) => {
+                    if let Some(e) = estimator.as_mut() {
+                        e.lidar(&l);
+                    }
+                    recorder.push_lidar(l);
+                }
                 SensorEvent::Scan(s) => scan = Some(s),
                 SensorEvent::Camera(f) => frame = Some(f),
             }
         }
-        recorder.end_cycle_velocity();
         if let Some(frame) = frame {
             let truth = sim.truth().pose;
             let (gx, gy) = truth.transform_point(recorder.patch_ground.0, recorder.patch_ground.1);
@@ -159,7 +169,13 @@ pub fn run(
             recorder.add_frame(&frame, surface);
         }
         recorder.poll(sim.time(), link);
-        let pose = latest.map_or(sim.truth().pose, |o| o.pose);
+        // The estimate, not raw wheel odometry: on slippery ground the wheels overcount by metres
+        // over minutes, and the driver's turn-back margin at the world's edge is 2.5 m.
+        let pose = estimator
+            .as_ref()
+            .map(PoseEstimator::pose)
+            .or(latest.map(|o| o.pose))
+            .unwrap_or(sim.truth().pose);
         let points: Vec<(f64, f64)> = scan.as_ref().map(|s| s.points().collect()).unwrap_or_default();
         let current = latest.map_or((0.0, 0.0), |o| (o.v, o.omega));
         let (v, w, mode) = driver.command(sim.time(), &pose, current, &points);
@@ -206,8 +222,11 @@ pub fn run(
     summary.samples_lost_busy_spool = recorder.lost_busy_spool;
     summary.sim_seconds = sim.time();
     summary.labels = recorder.stats();
+    summary.label_coverage = Some(recorder.coverage.clone());
     summary.coverage_fraction = coverage.fraction_covered(5);
     summary.coverage = Some(coverage);
     summary.late_cycles = late;
+    summary.transits_abandoned = driver.transits_abandoned;
+    summary.maneuver_s = maneuver_s;
     Ok(summary)
 }

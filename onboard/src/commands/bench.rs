@@ -4,10 +4,16 @@
 //! segmentation alone, the whole uniform map, the whole non-uniform map (segmentation included),
 //! TerraPN's DWA on that map and the frame's scan, and the whole cycle (non-uniform map + DWA).
 //! Each is timed `repeats` times per frame; the figures are medians over all of them.
+//!
+//! On the same frames, both maps are scored against the simulator's true surface under every pixel
+//! ([`costmap_fidelity`]): `costmap_mae_*` and `boundary_error_*`. They mean something only with
+//! trained `--weights`.
 
 use super::median;
 use crate::cli::BenchArgs;
 use crate::costmap::{weak_seg, CostMapper, Sampling};
+use crate::evaluation::costmap_fidelity::{Fidelity, FidelityOptions, TruthImage};
+use crate::evaluation::oracle;
 use crate::navigation::dwa::{DwaParams, Goal, Method};
 use crate::navigation::ground::CameraGround;
 use crate::navigation::navigator::{NavInputs, Navigator};
@@ -26,10 +32,12 @@ struct Frame {
     goal: Goal,
     v: f64,
     omega: f64,
+    truth: TruthImage,
 }
 
-fn frames(config: &ConfigSet, per_scenario: usize) -> anyhow::Result<Vec<Frame>> {
+fn frames(config: &ConfigSet, per_scenario: usize, fidelity: &FidelityOptions) -> anyhow::Result<Vec<Frame>> {
     let mut out = Vec::new();
+    let camera = terrapn_core::geometry::CameraModel::from_config(&config.camera);
     for path in super::shipped_worlds(&config.dir).into_iter().skip(1) {
         let world = WorldConfig::load(&path, &config.surfaces)?;
         let goal = world
@@ -44,6 +52,7 @@ fn frames(config: &ConfigSet, per_scenario: usize) -> anyhow::Result<Vec<Frame>>
                 ..Default::default()
             },
         )?;
+        let true_costs = oracle::surface_costs(&sim.world().surfaces);
         let mut events = Vec::new();
         let mut scan: Option<LaserScan> = None;
         for k in 0..per_scenario {
@@ -69,6 +78,7 @@ fn frames(config: &ConfigSet, per_scenario: usize) -> anyhow::Result<Vec<Frame>>
                 },
                 v: truth.v,
                 omega: truth.omega,
+                truth: TruthImage::new(&camera, sim.world(), &truth.pose, &true_costs, fidelity),
             });
         }
     }
@@ -88,7 +98,9 @@ pub fn run(config_dir: &Path, args: BenchArgs) -> anyhow::Result<()> {
         "rendering {} frames from scenarios 1–5 ...",
         5 * args.frames_per_scenario
     );
-    let frames = frames(&config, args.frames_per_scenario)?;
+    let fidelity_opts = FidelityOptions::default();
+    let frames = frames(&config, args.frames_per_scenario, &fidelity_opts)?;
+    let (mut fid_uni, mut fid_non) = (Fidelity::default(), Fidelity::default());
     let mapper = CostMapper::from_config(&config.perception);
     let params = DwaParams::new(&config.robot, &config.navigation);
     let camera = terrapn_core::geometry::CameraModel::from_config(&config.camera);
@@ -155,6 +167,8 @@ pub fn run(config_dir: &Path, args: BenchArgs) -> anyhow::Result<()> {
                 if r == 0 {
                     n_uni.push(u.boxes.len() as f64);
                     n_non.push(m.boxes.len() as f64);
+                    fid_uni.add(&u, &f.truth, fidelity_opts.tolerance);
+                    fid_non.add(&m, &f.truth, fidelity_opts.tolerance);
                 }
             }
         }
@@ -170,6 +184,12 @@ pub fn run(config_dir: &Path, args: BenchArgs) -> anyhow::Result<()> {
         "dwa_ms": median(&mut dwa),
         "cycle_ms": median(&mut cycle),
         "velocity_conditioned": params.velocity_conditioned,
+        "costmap_mae_uniform": fid_uni.mae(),
+        "costmap_mae_nonuniform": fid_non.mae(),
+        "boundary_error_uniform": fid_uni.boundary_error(),
+        "boundary_error_nonuniform": fid_non.boundary_error(),
+        "fidelity_pixels": fid_uni.pixels,
+        "fidelity_boundary_pixels": fid_uni.boundary_pixels,
     });
     let ratio = report["nonuniform_ms"].as_f64().unwrap_or(f64::NAN)
         / report["uniform_ms"].as_f64().unwrap_or(f64::NAN);

@@ -54,6 +54,15 @@ pub fn run(config_dir: &Path, args: CollectArgs) -> anyhow::Result<()> {
                 .map_err(|e| anyhow::anyhow!("writing {}: {e}", path.display()))?;
         }
     }
+    if let Some(labels) = &summary.label_coverage {
+        eprintln!(
+            "labelled samples per surface and speed (m/s, at the crossing):\n{}",
+            labels.table()
+        );
+        for surface in labels.gaps() {
+            tracing::warn!(surface, "a speed bin of this surface got no labelled sample");
+        }
+    }
     let unacked = link.drain(Duration::from_secs_f64(args.drain_timeout));
     let (acked, dropped, written) = link
         .spool

@@ -45,6 +45,26 @@ impl Drop for TrainerProcess {
     }
 }
 
+impl TrainerProcess {
+    /// An error with the end of the trainer's log if it has exited (a bad config, a port in use):
+    /// the main job must not collect for minutes into a link nobody listens on.
+    fn ensure_running(&mut self, log: &Path) -> anyhow::Result<()> {
+        match self.0.try_wait() {
+            Ok(Some(status)) => {
+                let text = std::fs::read_to_string(log).unwrap_or_default();
+                let tail: Vec<&str> = text.lines().rev().take(5).collect();
+                anyhow::bail!(
+                    "the trainer exited ({status}); the end of {}:\n{}",
+                    log.display(),
+                    tail.into_iter().rev().collect::<Vec<_>>().join("\n")
+                )
+            }
+            Ok(None) => Ok(()),
+            Err(e) => anyhow::bail!("checking the trainer process: {e}"),
+        }
+    }
+}
+
 /// `terrapn-trainer` beside this binary; built first when run under cargo and missing.
 fn trainer_binary() -> anyhow::Result<PathBuf> {
     let exe = std::env::current_exe().context("locating this binary")?;
@@ -216,7 +236,10 @@ pub fn run(config_dir: &Path, args: DemoArgs) -> anyhow::Result<()> {
         .stderr(log)
         .spawn()
         .context("starting the trainer")?;
-    let trainer = TrainerProcess(child);
+    let mut trainer = TrainerProcess(child);
+    // A trainer that cannot start (bad config, port taken) exits at once.
+    std::thread::sleep(Duration::from_millis(1500));
+    trainer.ensure_running(&out.join("trainer.log"))?;
 
     // 2. The robot: link, collection, live weights.
     let link = start_link(
@@ -265,6 +288,7 @@ pub fn run(config_dir: &Path, args: DemoArgs) -> anyhow::Result<()> {
             "[demo] collection done: {} samples labelled; waiting for the trainer to ack them ...",
             summary.samples_written
         );
+        trainer.ensure_running(&out.join("trainer.log"))?;
         let unacked = link.drain(Duration::from_secs(60));
         eprintln!("[demo] {unacked} unacked; training on for {train_after_s:.0} s more ...");
         let until = Instant::now() + Duration::from_secs_f64(train_after_s);
@@ -365,13 +389,15 @@ pub fn run(config_dir: &Path, args: DemoArgs) -> anyhow::Result<()> {
     let md = format!(
         "# TerraPN-rs main job\n\n{} trials per scenario and method; {} simulated minutes of collection; \
          {} weights versions reached the robot (final v{}); {:.0} s in all.\n\n{}\n\n\
-         ![training curve](training-curve.png)\n\n{}\n",
+         ![training curve](training-curve.png)\n\n\
+         Labelled samples per surface and speed at the crossing:\n\n{}\n{}\n",
         trials,
         minutes,
         arrivals.len(),
         active.as_ref().map_or(0, |w| w.body.version),
         started.elapsed().as_secs_f64(),
         report::markdown_table(&results, &names),
+        collected.label_coverage.as_ref().map_or_else(String::new, |c| c.table()),
         paths_by_scenario
             .iter()
             .map(|(n, _)| format!(
@@ -384,6 +410,7 @@ pub fn run(config_dir: &Path, args: DemoArgs) -> anyhow::Result<()> {
     let first_version = first_weights_version(&config, &out.join("weights-first.tpn"));
     let summary = serde_json::json!({
         "samples_labelled": collected.samples_written,
+        "label_coverage": collected.label_coverage,
         "unacked": unacked,
         "weights_versions": arrivals.iter().map(|(v, _)| v).collect::<Vec<_>>(),
         "first_weights_version": first_version,

@@ -19,6 +19,8 @@ pub mod sim_bench;
 #[cfg(feature = "sim")]
 pub mod sim_preview;
 #[cfg(feature = "sim")]
+pub mod sim_vibration;
+#[cfg(feature = "sim")]
 pub mod surface_costs;
 
 use std::path::{Path, PathBuf};
@@ -53,15 +55,4 @@ pub fn thread_cpu_seconds() -> f64 {
     ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
 }
 
-pub fn median(values: &mut [f64]) -> f64 {
-    if values.is_empty() {
-        return f64::NAN;
-    }
-    values.sort_by(f64::total_cmp);
-    let n = values.len();
-    if n % 2 == 1 {
-        values[n / 2]
-    } else {
-        (values[n / 2 - 1] + values[n / 2]) / 2.0
-    }
-}
+pub use terrapn_core::stats::median;

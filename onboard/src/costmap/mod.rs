@@ -6,12 +6,14 @@
 //! features: [`CostMap::costs_at`] re-scores the same ground at another velocity with the head alone.
 
 pub mod gmm;
+pub mod painting;
 pub mod patches;
 pub mod picture;
 pub mod sampling;
 pub mod weak_seg;
 
 use image::RgbImage;
+use painting::SegmentPainting;
 use sampling::{Grid, PatchBox};
 use std::sync::Arc;
 use std::time::Instant;
@@ -36,6 +38,9 @@ pub struct Timings {
 pub struct CostMapper {
     pub n: u32,
     pub xi: f64,
+    pub segment_painting: bool,
+    /// A 2n / 4n patch is scored from its centre n×n at native scale, not averaged down.
+    pub native_scale_crops: bool,
     pub seg: WeakSegParams,
 }
 
@@ -56,6 +61,7 @@ pub struct CostMap {
     pub timings: Timings,
     features: Option<ImageFeatures>,
     owners: Vec<u32>,
+    painting: Option<SegmentPainting>,
 }
 
 impl CostMapper {
@@ -63,6 +69,8 @@ impl CostMapper {
         Self {
             n: p.patch_size,
             xi: p.xi,
+            segment_painting: p.segment_painting,
+            native_scale_crops: p.native_scale_crops,
             seg: WeakSegParams {
                 max_components: p.max_gmm_components as usize,
                 scale: p.segmentation_scale as usize,
@@ -103,6 +111,10 @@ impl CostMapper {
         let layout = self.layout(image, sampling);
         let segmentation_ms = t0.elapsed().as_secs_f64() * 1e3;
         let owners = sampling::cell_owners(&layout.grid, &layout.boxes);
+        let painting = match (&layout.segmentation, self.segment_painting) {
+            (Some(seg), true) => Some(SegmentPainting::new(&layout.grid, &layout.boxes, seg)),
+            _ => None,
+        };
         let mut timings = Timings {
             segmentation_ms,
             ..Default::default()
@@ -113,7 +125,12 @@ impl CostMapper {
                 let n = self.n as usize;
                 let mut pixels = Vec::with_capacity(layout.boxes.len() * n * n * 3);
                 for b in &layout.boxes {
-                    patches::extract(image, &layout.grid, b, n, &mut pixels);
+                    let input = if self.native_scale_crops {
+                        patches::centre_crop(b, self.n)
+                    } else {
+                        *b
+                    };
+                    patches::extract(image, &layout.grid, &input, n, &mut pixels);
                 }
                 timings.extract_ms = t1.elapsed().as_secs_f64() * 1e3;
                 let t2 = Instant::now();
@@ -134,6 +151,7 @@ impl CostMapper {
             timings,
             features,
             owners,
+            painting,
         }
     }
 }
@@ -147,8 +165,14 @@ impl CostMap {
     }
 
     /// The cost at original pixel (u, v), from `costs` (one per box); `None` outside the image.
+    /// With segment painting, the pixel's own region decides which box's cost it takes.
     pub fn lookup(&self, costs: &[f32], u: f64, v: f64) -> Option<f32> {
-        self.box_at(u, v).and_then(|i| costs.get(i).copied())
+        let owner = self.box_at(u, v)?;
+        let i = match (&self.painting, &self.segmentation) {
+            (Some(p), Some(seg)) => p.box_for(seg, owner, u, v),
+            _ => owner,
+        };
+        costs.get(i).copied()
     }
 
     pub fn cost_at(&self, u: f64, v: f64) -> Option<f32> {

@@ -4,6 +4,19 @@
 use super::sampling::{Grid, PatchBox};
 use image::RgbImage;
 
+/// The n×n box at the centre of `b`: a larger patch's input at the camera's own scale. The network
+/// learns from n×n crops at native resolution; a 4n box averaged down to n shows its texture 4×
+/// finer and blurred, which the network has never seen, while eq. 8 guarantees that one region fills
+/// most of the box, its centre included.
+pub fn centre_crop(b: &PatchBox, n: u32) -> PatchBox {
+    let inset = b.size.saturating_sub(n) / 2;
+    PatchBox {
+        x: b.x + inset,
+        y: b.y + inset,
+        size: n.min(b.size),
+    }
+}
+
 /// Append the box's n×n RGB bytes (row-major) to `out`.
 pub fn extract(image: &RgbImage, grid: &Grid, b: &PatchBox, n: usize, out: &mut Vec<u8>) {
     let (w, h) = (image.width() as usize, image.height() as usize);

@@ -1,5 +1,6 @@
-//! The cost map drawn over its camera frame: colour by cost (ramp from 0 to π/2), the patch grid on
-//! top, and a legend.
+//! The cost map drawn over its camera frame: colour by cost (ramp from 0 to π/2) per pixel, as the
+//! planner reads it (with segment painting a patch's colour stops at its region's edge), the patch
+//! grid on top, and a legend.
 
 use super::CostMap;
 use image::{Rgb, RgbImage};
@@ -8,14 +9,16 @@ use terrapn_core::draw;
 
 pub fn overlay(frame: &RgbImage, map: &CostMap, caption: &str) -> RgbImage {
     let mut img = frame.clone();
-    for (b, cost) in map.boxes.iter().zip(&map.costs) {
-        let (x0, y0, x1, y1) = map.grid.to_original(b);
-        let color = draw::ramp(f64::from(*cost) / FRAC_PI_2);
-        for y in y0 as i64..(y1 as i64).min(i64::from(img.height())) {
-            for x in x0 as i64..(x1 as i64).min(i64::from(img.width())) {
-                draw::blend(&mut img, x, y, color, 0.45);
+    for y in 0..img.height() {
+        for x in 0..img.width() {
+            if let Some(cost) = map.cost_at(f64::from(x) + 0.5, f64::from(y) + 0.5) {
+                let color = draw::ramp(f64::from(cost) / FRAC_PI_2);
+                draw::blend(&mut img, i64::from(x), i64::from(y), color, 0.45);
             }
         }
+    }
+    for b in &map.boxes {
+        let (x0, y0, x1, y1) = map.grid.to_original(b);
         draw::rect_outline(
             &mut img,
             x0 as i64,

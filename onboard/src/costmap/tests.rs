@@ -26,6 +26,8 @@ fn mapper() -> CostMapper {
     CostMapper {
         n: 50,
         xi: 0.8,
+        segment_painting: true,
+        native_scale_crops: true,
         seg: WeakSegParams {
             max_components: 5,
             scale: 8,
@@ -121,6 +123,8 @@ fn sweep_segmentation_params() {
                 let m = CostMapper {
                     n: 50,
                     xi: 0.8,
+                    segment_painting: true,
+                    native_scale_crops: true,
                     seg: WeakSegParams {
                         max_components: 5,
                         scale,

@@ -33,8 +33,8 @@ impl Segmentation {
         self.labels[y * self.width + x]
     }
 
-    /// Fraction of a rectangle (original pixels, half-open) covered by its most common region.
-    pub fn dominant_fraction(&self, x0: f64, y0: f64, x1: f64, y1: f64) -> f64 {
+    /// Label pixels of each region inside a rectangle (original pixels, half-open), and their total.
+    pub fn region_counts(&self, x0: f64, y0: f64, x1: f64, y1: f64) -> (Vec<u32>, u32) {
         let s = self.scale as f64;
         let (lx0, ly0) = ((x0 / s).round() as usize, (y0 / s).round() as usize);
         let lx1 = ((x1 / s).round() as usize).clamp(lx0 + 1, self.width.max(lx0 + 1));
@@ -50,6 +50,12 @@ impl Segmentation {
                 total += 1;
             }
         }
+        (counts, total)
+    }
+
+    /// Fraction of a rectangle (original pixels, half-open) covered by its most common region.
+    pub fn dominant_fraction(&self, x0: f64, y0: f64, x1: f64, y1: f64) -> f64 {
+        let (counts, total) = self.region_counts(x0, y0, x1, y1);
         if total == 0 {
             return 0.0;
         }

@@ -1,6 +1,9 @@
 //! Driving the scenarios and scoring the drives: one trial ([`trial`]), the paper's metrics
-//! ([`metrics`]), and the oracle's true surface costs ([`oracle`]).
+//! ([`metrics`]), the oracle's true surface costs ([`oracle`]), and how close a camera cost map is
+//! to them per pixel ([`costmap_fidelity`]).
 
+#[cfg(feature = "sim")]
+pub mod costmap_fidelity;
 pub mod metrics;
 #[cfg(feature = "sim")]
 pub mod oracle;

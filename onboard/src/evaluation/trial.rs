@@ -272,9 +272,6 @@ pub fn run_trial(
                 history.pop_front();
             }
         }
-        if let Some(r) = recorder.as_mut() {
-            r.end_cycle_velocity();
-        }
         trial.cycles += 1;
         let stale = watchdog.stale(now);
         if !stale.is_empty() {

@@ -6,9 +6,13 @@
 //! `crossing_radius` and moved on, the IMU window and the odometry interval centred on that moment give
 //! the label. Patches whose ground is never reached (the robot turned away) are discarded after
 //! `crossing_timeout_s`, counted.
+//!
+//! The velocity history that conditions the label is taken at the crossing too, centred on it: the
+//! label says what the ground did to the robot at the speed it drove over that ground, which may be
+//! seconds and a different maneuver after the frame.
 
 use super::odometry_error::odometry_error;
-use super::pca::principal_variances;
+use super::vibration::{high_pass_width, vibration_variances};
 use std::collections::VecDeque;
 use terrapn_core::config::{LabelsConfig, StationaryPolicy};
 use terrapn_core::geometry::Pose2;
@@ -19,7 +23,6 @@ use terrapn_core::sensors::{ImuSample, LidarOdometry, WheelOdometry};
 pub struct PatchCandidate {
     pub t: f64,
     pub patch_rgb: Vec<u8>,
-    pub velocities: Vec<[f32; 2]>,
     /// The ground the patch shows, in the odometry frame.
     pub ground: (f64, f64),
     /// Ground-truth surface of that ground (diagnostics only).
@@ -31,6 +34,8 @@ pub struct LabelledPatch {
     pub candidate: PatchCandidate,
     /// When the robot drove over the patch's ground.
     pub crossed_at: f64,
+    /// Wheel-odometry (v, ω), oldest first, one per control period, centred on the crossing.
+    pub velocities: Vec<[f32; 2]>,
     pub label: [f32; 4],
     /// Taken while (nearly) standing still or turning in place (kept only with `stationary = "flag"`).
     pub stationary: bool,
@@ -52,9 +57,19 @@ struct Pending {
     crossed: Option<f64>,
 }
 
+/// How many (v, ω) a label's velocity history holds, and how far apart (the control period).
+#[derive(Debug, Clone, Copy)]
+pub struct VelocityHistory {
+    pub count: usize,
+    pub period: f64,
+}
+
 pub struct Aligner {
     cfg: LabelsConfig,
     imu_rate: f64,
+    /// Samples in the vibration high-pass's moving average (0: none).
+    high_pass: usize,
+    history: VelocityHistory,
     imu: VecDeque<ImuSample>,
     odom: VecDeque<WheelOdometry>,
     lidar: VecDeque<LidarOdometry>,
@@ -63,10 +78,12 @@ pub struct Aligner {
 }
 
 impl Aligner {
-    pub fn new(cfg: &LabelsConfig, imu_rate: f64) -> Self {
+    pub fn new(cfg: &LabelsConfig, imu_rate: f64, history: VelocityHistory) -> Self {
         Self {
             cfg: cfg.clone(),
             imu_rate,
+            high_pass: high_pass_width(imu_rate, cfg.vibration_highpass_hz),
+            history,
             imu: VecDeque::new(),
             odom: VecDeque::new(),
             lidar: VecDeque::new(),
@@ -75,13 +92,29 @@ impl Aligner {
         }
     }
 
+    /// Half the IMU samples a label reads: its window plus the high-pass's reach on either side.
+    fn half_imu_context(&self) -> usize {
+        self.cfg.imu_window as usize / 2 + self.high_pass / 2
+    }
+
     fn half_imu_span(&self) -> f64 {
-        f64::from(self.cfg.imu_window) / self.imu_rate / 2.0
+        self.half_imu_context() as f64 / self.imu_rate
+    }
+
+    fn half_history_span(&self) -> f64 {
+        self.history.count as f64 * self.history.period / 2.0
+    }
+
+    /// How long after the crossing a label can be computed: every window it reads is complete.
+    fn wait_after_crossing(&self) -> f64 {
+        self.half_imu_span()
+            .max(self.cfg.odometry_window_s / 2.0)
+            .max(self.half_history_span())
     }
 
     /// How long readings must be kept: a patch may wait `crossing_timeout_s`, then needs its windows.
     fn retention(&self) -> f64 {
-        self.cfg.crossing_timeout_s + 2.0 * self.half_imu_span().max(self.cfg.odometry_window_s) + 1.0
+        self.cfg.crossing_timeout_s + 2.0 * self.wait_after_crossing() + 1.0
     }
 
     pub fn push_imu(&mut self, s: ImuSample) {
@@ -148,14 +181,13 @@ impl Aligner {
                 p.checked_until = o.t;
             }
         }
-        let wait = self.half_imu_span().max(self.cfg.odometry_window_s / 2.0);
+        let wait = self.wait_after_crossing();
         let mut out = Vec::new();
         let mut keep = VecDeque::with_capacity(self.pending.len());
         while let Some(p) = self.pending.pop_front() {
             match p.crossed {
                 Some(tc) if now >= tc + wait => {
-                    if let Some(l) = self.label_at(tc) {
-                        let (label, stationary) = l;
+                    if let Some((label, stationary, velocities)) = self.label_at(tc) {
                         if stationary && self.cfg.stationary == StationaryPolicy::Skip {
                             self.stats.stationary_skipped += 1;
                         } else {
@@ -163,6 +195,7 @@ impl Aligner {
                             out.push(LabelledPatch {
                                 candidate: p.candidate,
                                 crossed_at: tc,
+                                velocities,
                                 label,
                                 stationary,
                             });
@@ -177,28 +210,10 @@ impl Aligner {
         out
     }
 
-    /// λ for the windows centred on `tc`, and whether the robot was (nearly) standing still.
-    fn label_at(&self, tc: f64) -> Option<([f32; 4], bool)> {
-        let i = self.imu.partition_point(|s| s.t < tc);
-        if i == self.imu.len() {
-            return None;
-        }
-        let half = self.cfg.imu_window as usize / 2;
-        let start = i.checked_sub(half)?;
-        let end = start + self.cfg.imu_window as usize;
-        if end > self.imu.len() {
-            return None;
-        }
-        let window: Vec<[f64; 6]> = self
-            .imu
-            .range(start..end)
-            .map(|s| {
-                [
-                    s.accel[0], s.accel[1], s.accel[2], s.gyro[0], s.gyro[1], s.gyro[2],
-                ]
-            })
-            .collect();
-        let (pc1, pc2) = principal_variances(&window);
+    /// λ for the windows centred on `tc`, whether the robot was (nearly) standing still, and the
+    /// velocity history centred on `tc`.
+    fn label_at(&self, tc: f64) -> Option<([f32; 4], bool, Vec<[f32; 2]>)> {
+        let (pc1, pc2) = self.vibration_at(tc)?;
         let h = self.cfg.odometry_window_s / 2.0;
         let o0 = nearest(&self.odom, tc - h, |o| o.t)?;
         let o1 = nearest(&self.odom, tc + h, |o| o.t)?;
@@ -214,7 +229,51 @@ impl Aligner {
         Some((
             [pc1 as f32, pc2 as f32, de as f32, te as f32],
             mean_speed < self.cfg.min_moving_speed,
+            self.velocities_around(tc)?,
         ))
+    }
+
+    /// σ_PC1, σ_PC2 of the vibration in the IMU window centred on `tc`; `None` until the window and
+    /// the high-pass's context after it have arrived.
+    fn vibration_at(&self, tc: f64) -> Option<(f64, f64)> {
+        let i = self.imu.partition_point(|s| s.t < tc);
+        if i == self.imu.len() {
+            return None;
+        }
+        let window = self.cfg.imu_window as usize;
+        let start = i.checked_sub(window / 2)?;
+        let reach = self.high_pass / 2;
+        let (lo, hi) = (start.saturating_sub(reach), start + window + reach);
+        if hi > self.imu.len() {
+            return None;
+        }
+        let context: Vec<[f64; 6]> = self
+            .imu
+            .range(lo..hi)
+            .map(|s| {
+                [
+                    s.accel[0], s.accel[1], s.accel[2], s.gyro[0], s.gyro[1], s.gyro[2],
+                ]
+            })
+            .collect();
+        let offset = start - lo;
+        Some(vibration_variances(
+            &context,
+            offset..offset + window,
+            self.high_pass,
+        ))
+    }
+
+    /// `history.count` wheel-odometry (v, ω), one per period, oldest first, centred on `tc`.
+    fn velocities_around(&self, tc: f64) -> Option<Vec<[f32; 2]>> {
+        let VelocityHistory { count, period } = self.history;
+        let last = tc + self.half_history_span();
+        (0..count)
+            .rev()
+            .map(|k| {
+                nearest(&self.odom, last - k as f64 * period, |o| o.t).map(|o| [o.v as f32, o.omega as f32])
+            })
+            .collect()
     }
 }
 

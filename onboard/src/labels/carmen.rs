@@ -100,8 +100,37 @@ pub fn odometry_labels(path: &Path) -> Result<OdometryLabels, LabelError> {
     let n = d.len();
     Ok(OdometryLabels {
         intervals: n,
-        median_abs_d_error: crate::commands::median(&mut d),
-        median_abs_theta_error: crate::commands::median(&mut t),
+        median_abs_d_error: terrapn_core::stats::median(&mut d),
+        median_abs_theta_error: terrapn_core::stats::median(&mut t),
         mean_d_error: sum / n as f64,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn carmen_odometry_errors_are_small_but_not_zero() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        let mut logs = vec![root.join("fixtures/lidar-carmen/intel-corrected.log.gz")];
+        if let Ok(entries) = std::fs::read_dir(root.join("../shared/data/lidar-carmen")) {
+            logs.extend(
+                entries
+                    .filter_map(|e| e.ok().map(|e| e.path()))
+                    .filter(|p| p.to_string_lossy().ends_with(".log.gz")),
+            );
+        }
+        for log in logs {
+            let l = odometry_labels(&log).unwrap_or_else(|e| panic!("{e}"));
+            assert!(l.intervals > 100, "{}: {} intervals", log.display(), l.intervals);
+            // Raw odometry drifts from the scan-matched poses, but by centimetres per scan, not metres.
+            assert!(
+                l.median_abs_d_error > 0.0 && l.median_abs_d_error < 0.2,
+                "{}: {l:?}",
+                log.display()
+            );
+            assert!(l.median_abs_theta_error < 0.2, "{}: {l:?}", log.display());
+        }
+    }
 }

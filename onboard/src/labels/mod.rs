@@ -2,6 +2,7 @@
 //!
 //! λ = [σ_PC1, σ_PC2, d_error, θ_error]:
 //! - [`pca`]: variances of a 6-D IMU window along its first two principal components;
+//! - [`vibration`]: the IMU's vibration, high-passed so that the PCA sees the ground, not the maneuver;
 //! - [`odometry_error`]: lidar-odometry motion minus wheel-odometry motion over an interval;
 //! - [`aligner`]: which window belongs to which camera patch (the ground the patch shows is reached a
 //!   moment later, so the label is taken when the robot drives over it, not when it saw it);
@@ -12,6 +13,7 @@ pub mod borealtc;
 pub mod carmen;
 pub mod odometry_error;
 pub mod pca;
+pub mod vibration;
 
 #[derive(Debug, thiserror::Error)]
 pub enum LabelError {

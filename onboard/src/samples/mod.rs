@@ -5,7 +5,9 @@
 //! spool: when the link holds it (a compaction's fsync), samples wait in a queue of
 //! [`HAND_OVER_MAX`]; beyond that the oldest is lost and counted.
 
-use crate::labels::aligner::{Aligner, AlignerStats, PatchCandidate};
+pub mod coverage;
+
+use crate::labels::aligner::{Aligner, AlignerStats, PatchCandidate, VelocityHistory};
 use crate::link::spool::Spool;
 use crate::link::Link;
 use std::collections::VecDeque;
@@ -13,6 +15,9 @@ use terrapn_core::config::ConfigSet;
 use terrapn_core::geometry::CameraModel;
 use terrapn_core::sensors::{CameraFrame, ImuSample, LidarOdometry, WheelOdometry};
 use terrapn_protocol::Sample;
+
+/// Speed bins of the coverage table (the trainer's `eval` bins the same way).
+pub const SPEED_BINS: usize = 3;
 
 /// Samples waiting for a busy spool; beyond this the oldest is lost (and counted).
 pub const HAND_OVER_MAX: usize = 256;
@@ -23,13 +28,14 @@ pub struct SampleRecorder {
     corner: (u32, u32),
     /// The ground at the patch centre, in the robot frame.
     pub patch_ground: (f64, f64),
-    velocities: VecDeque<[f32; 2]>,
     latest_odom: Option<WheelOdometry>,
     hand_over: VecDeque<Sample>,
     robot_id: String,
     local: Option<std::fs::File>,
     pub written: u64,
     pub lost_busy_spool: u64,
+    /// Labelled samples per surface (ground truth, when known) and speed bin.
+    pub coverage: coverage::SurfaceSpeedCoverage,
 }
 
 impl SampleRecorder {
@@ -47,17 +53,24 @@ impl SampleRecorder {
             )
             .ok_or_else(|| anyhow::anyhow!("the centre-bottom patch sees no ground: check camera.toml"))?;
         Ok(Self {
-            aligner: Aligner::new(&config.labels, config.sensors.imu.rate_hz),
+            aligner: Aligner::new(
+                &config.labels,
+                config.sensors.imu.rate_hz,
+                VelocityHistory {
+                    count: n as usize / 2,
+                    period: 1.0 / config.navigation.control_rate_hz,
+                },
+            ),
             n,
             corner: (u0, v0),
             patch_ground,
-            velocities: VecDeque::with_capacity(n as usize / 2 + 1),
             latest_odom: None,
             hand_over: VecDeque::new(),
             robot_id: config.link.robot_id.clone(),
             local,
             written: 0,
             lost_busy_spool: 0,
+            coverage: coverage::SurfaceSpeedCoverage::new(config.robot.v_max, SPEED_BINS),
         })
     }
 
@@ -72,34 +85,15 @@ impl SampleRecorder {
         self.aligner.push_lidar(l);
     }
 
-    /// Once per control cycle: the latest odometry's (v, ω) joins the velocity history.
-    pub fn end_cycle_velocity(&mut self) {
-        if let Some(o) = self.latest_odom {
-            self.velocities.push_back([o.v as f32, o.omega as f32]);
-            if self.velocities.len() > self.n as usize / 2 {
-                self.velocities.pop_front();
-            }
-        }
-    }
-
-    /// The last n/2 (v, ω) pairs, oldest first.
-    pub fn velocities(&self) -> Vec<[f32; 2]> {
-        self.velocities.iter().copied().collect()
-    }
-
     /// Offer a frame's centre-bottom patch; `surface` is the ground truth name (diagnostics only).
     pub fn add_frame(&mut self, frame: &CameraFrame, surface: Option<String>) {
         let Some(o) = self.latest_odom else { return };
-        if self.velocities.len() < self.n as usize / 2 {
-            return;
-        }
         let (u0, v0) = self.corner;
         let patch = image::imageops::crop_imm(&frame.image, u0, v0, self.n, self.n).to_image();
         let odom_pose = self.aligner.odom_pose_at(frame.t).unwrap_or(o.pose);
         self.aligner.add_patch(PatchCandidate {
             t: frame.t,
             patch_rgb: patch.into_raw(),
-            velocities: self.velocities(),
             ground: odom_pose.transform_point(self.patch_ground.0, self.patch_ground.1),
             surface,
         });
@@ -109,15 +103,19 @@ impl SampleRecorder {
     pub fn poll(&mut self, now: f64, link: &Link) {
         for labelled in self.aligner.poll(now) {
             let c = labelled.candidate;
-            self.hand_over.push_back(Sample {
+            let sample = Sample {
                 seq: 0,
                 t: c.t,
                 patch_size: self.n as u16,
                 patch_rgb: c.patch_rgb,
-                velocities: c.velocities,
+                velocities: labelled.velocities,
                 label: labelled.label,
                 surface: c.surface,
-            });
+            };
+            if let Some(surface) = &sample.surface {
+                self.coverage.add(surface, sample.speed());
+            }
+            self.hand_over.push_back(sample);
             if self.hand_over.len() > HAND_OVER_MAX {
                 self.hand_over.pop_front();
                 self.lost_busy_spool += 1;
