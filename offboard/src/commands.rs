@@ -69,6 +69,9 @@ pub fn train(
         ));
     }
     bar.finish_and_clear();
+    let last_val = run.validation_loss();
+    // End on the best validated network, not merely the last one.
+    let restored = run.restore_best();
     let final_val = run.validation_loss();
     let body = run.publish_body()?;
     run.checkpoint()?;
@@ -91,6 +94,8 @@ pub fn train(
         "replay_samples": run.data.len(),
         "val_loss_before": first_val,
         "val_loss_after": final_val,
+        "val_loss_last_step": last_val,
+        "restored_best": restored.is_some(),
         "train_loss": run.train_loss(),
         "version": body.version,
         "weights": out.display().to_string(),

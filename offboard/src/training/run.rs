@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use terrapn_core::config::TrainerConfig;
+use terrapn_protocol::costnet::CostNet;
 use terrapn_protocol::{TrainingMetrics, WeightsBody};
 
 #[derive(Debug, thiserror::Error)]
@@ -71,6 +72,8 @@ pub struct TrainingRun {
     pub velocity_scale: [f32; 2],
     pub data: Dataset,
     trainer: Option<Trainer>,
+    /// The network at its lowest validation loss so far, with that loss.
+    best_net: Option<(f32, CostNet)>,
     pub state: RunState,
     checkpoint_dir: Option<PathBuf>,
     train_loss_ema: Option<f32>,
@@ -100,6 +103,7 @@ impl TrainingRun {
             checkpoint_dir: checkpoint_dir.map(Path::to_path_buf),
             train_loss_ema: None,
             last_val: f32::NAN,
+            best_net: None,
             last_published_step: 0,
             resumed: false,
             session_started: Instant::now(),
@@ -209,12 +213,33 @@ impl TrainingRun {
             if improved {
                 self.state.best_val = Some(val);
             }
+            if val.is_finite() && self.best_net.as_ref().is_none_or(|(b, _)| val < *b) {
+                if let Some(t) = &self.trainer {
+                    self.best_net = Some((val, t.snapshot()));
+                }
+            }
             let k = u64::from(self.config.publish_every_steps);
             report.publish_due = improved || step - self.last_published_step >= k;
             self.push_curve(0);
         }
         report.checkpoint_due = step.is_multiple_of(u64::from(self.config.checkpoint_every_steps));
         report
+    }
+
+    /// Put back the network of the lowest validation loss seen in this process, when it is lower than
+    /// the current one; returns that loss. Offline training ends on it: the validation loss can rise
+    /// again with more steps (measured: 0.38 at 300 steps, 0.69 at 700 on one collection).
+    pub fn restore_best(&mut self) -> Option<f32> {
+        let current = self.validation_loss();
+        let (best, net) = self.best_net.take()?;
+        // A NaN current loss (no validation split) counts as worse than any finite best.
+        if best.partial_cmp(&current) != Some(std::cmp::Ordering::Less) && !current.is_nan() {
+            return None;
+        }
+        let trainer = self.trainer.as_mut()?;
+        trainer.restore(net);
+        self.last_val = best;
+        Some(best)
     }
 
     /// Validation loss over up to `validation_batches` batches of the validation split.
@@ -402,6 +427,39 @@ mod tests {
             cost("concrete"),
             cost("leaves")
         );
+    }
+
+    #[test]
+    fn restoring_the_best_puts_back_the_lowest_validation_loss_seen() {
+        let _rng = crate::training::burn_rng_guard();
+        let dir = tempfile::tempdir().expect("tmp");
+        let store = simulated_store(&dir.path().join("s.sqlite"));
+        let mut run = TrainingRun::open(config(), [0.6, 1.0], None).expect("run");
+        run.refresh(&store).expect("refresh");
+        // Every validation the run did, as it reported them (every 5 steps with this config).
+        let mut seen = Vec::new();
+        for _ in 0..60 {
+            if let Some(v) = run.step().val_loss {
+                seen.push(v);
+            }
+        }
+        let last = run.validation_loss();
+        let lowest = seen.iter().copied().fold(f32::INFINITY, f32::min);
+        assert!(seen.len() >= 10, "{seen:?}");
+        match run.restore_best() {
+            // The network now scores what it scored at its best validation.
+            Some(best) => {
+                assert_eq!(best, lowest, "{seen:?}");
+                assert!(
+                    (run.validation_loss() - lowest).abs() < 1e-5,
+                    "{} vs {lowest}",
+                    run.validation_loss()
+                );
+                assert!(lowest < last);
+            }
+            // Nothing better than the last step: the network is left as it is.
+            None => assert!(last <= lowest + 1e-6, "last {last}, lowest {lowest}: {seen:?}"),
+        }
     }
 
     /// `eval`'s `held_out_loss` (CostModel inference on the store) against the trainer's own loss

@@ -128,6 +128,18 @@ impl Trainer {
         self.net.valid()
     }
 
+    /// The network as it is now. The optimiser replaces parameter tensors at each step instead of
+    /// writing into them, so the copy keeps these values.
+    pub fn snapshot(&self) -> CostNet {
+        self.net.clone()
+    }
+
+    /// Put back a [`Self::snapshot`] (the optimiser's moments stay those of the later steps: for
+    /// exporting the snapshot, not for training on from it).
+    pub fn restore(&mut self, net: CostNet) {
+        self.net = net;
+    }
+
     pub fn rng(&mut self) -> &mut ChaCha8Rng {
         &mut self.rng
     }

@@ -34,7 +34,8 @@ pub enum Mode {
     Transit,
 }
 
-/// The six maneuvers in turn, `duration` seconds each, then again with new random parameters.
+/// The six maneuvers in turn, `duration` seconds each (slow ones [`SLOW_DURATION_FACTOR`] times
+/// that), then again with new random parameters.
 pub struct Driver {
     rng: rand::rngs::StdRng,
     v_max: f64,
@@ -58,6 +59,12 @@ pub struct Driver {
     /// Transits given up because the stop was not reached within [`TRANSIT_TIMEOUT_S`].
     pub transits_abandoned: u64,
 }
+
+/// Slow maneuvers last this many times as long as fast ones. Their speeds are half the fast range's,
+/// and a label needs the robot to drive over the patch's ground: in equal time the slow range drives
+/// half the distance and labels half the patches, so with equal durations the slowest speed bin got
+/// a tenth of the samples.
+pub const SLOW_DURATION_FACTOR: f64 = 2.0;
 
 /// A stop not reached within this long (blocked, or the way round too long) is skipped: the tour goes
 /// on instead of steering at it for the rest of the collection.
@@ -140,7 +147,12 @@ impl Driver {
 
     /// What the current maneuver asks for at time `t`.
     fn maneuver(&mut self, t: f64) -> (f64, f64, Mode) {
-        if t - self.started >= self.duration {
+        let (_, current_range) = PROGRAM[self.index];
+        let duration = match current_range {
+            Range::Slow => self.duration * SLOW_DURATION_FACTOR,
+            Range::Fast => self.duration,
+        };
+        if t - self.started >= duration {
             self.maneuvers_here += 1;
             if !self.waypoints.is_empty() && self.maneuvers_here >= self.maneuvers_per_stop {
                 self.maneuvers_here = 0;

@@ -10,7 +10,7 @@ use crate::localisation::PoseEstimator;
 use crate::navigation::dwa::DwaParams;
 use crate::samples::coverage::SurfaceSpeedCoverage;
 use crate::samples::SampleRecorder;
-use maneuvers::{Coverage, Driver};
+use maneuvers::{Coverage, Driver, SLOW_DURATION_FACTOR};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -50,7 +50,8 @@ pub struct CollectSummary {
     pub avoiding_cycles: u64,
     /// Surface stops skipped because the robot did not reach them in time.
     pub transits_abandoned: u64,
-    /// Seconds per maneuver, shortened from `--maneuver-s` when the tour would not fit otherwise.
+    /// Seconds per fast maneuver (slow ones last twice that), shortened from `--maneuver-s` when the
+    /// tour would not fit otherwise.
     pub maneuver_s: f64,
     /// Fraction of the 6 × 7 (v, ω) grid commanded at least 5 times, and the grid itself.
     pub coverage_fraction: f64,
@@ -97,10 +98,12 @@ pub fn run(
     let stops: Vec<(f64, f64)> = std::iter::once((world.start.x, world.start.y))
         .chain(tour.iter().copied())
         .collect();
+    // A stop's slow maneuver counts SLOW_DURATION_FACTOR fast ones.
+    let units_per_stop = SLOW_DURATION_FACTOR + (MANEUVERS_PER_STOP - 1) as f64;
     let maneuver_s = maneuver_seconds(
         (world.start.x, world.start.y),
         &stops,
-        MANEUVERS_PER_STOP,
+        units_per_stop,
         opts.minutes * 60.0,
         opts.maneuver_s,
     );

@@ -101,14 +101,15 @@ const PLANNED_TRANSIT_SPEED: f64 = 0.35;
 /// Shortest maneuver worth driving (s): a rectangle leg or a serpentine period takes this long.
 pub const MIN_MANEUVER_S: f64 = 8.0;
 
-/// Seconds per maneuver so that the whole tour fits in `total_s`: `wanted` when there is time, less
-/// when the stops and the transits between them would not fit (never below [`MIN_MANEUVER_S`]).
-/// With the full 30 s per maneuver, 6 minutes over five surfaces ended before the last one: that
-/// surface got no samples but those driven over in transit.
+/// Seconds per (fast) maneuver so that the whole tour fits in `total_s`: `wanted` when there is time,
+/// less when the stops and the transits between them would not fit (never below
+/// [`MIN_MANEUVER_S`]). `units_per_stop` counts a stop's maneuvers in fast-maneuver durations. With
+/// the full 30 s per maneuver, 6 minutes over five surfaces ended before the last one: that surface
+/// got no samples but those driven over in transit.
 pub fn maneuver_seconds(
     start: (f64, f64),
     tour: &[(f64, f64)],
-    per_stop: usize,
+    units_per_stop: f64,
     total_s: f64,
     wanted: f64,
 ) -> f64 {
@@ -118,9 +119,9 @@ pub fn maneuver_seconds(
         length += (p.0 - at.0).hypot(p.1 - at.1);
         at = p;
     }
-    let maneuvers = (tour.len().max(1) * per_stop.max(1)) as f64;
+    let units = tour.len().max(1) as f64 * units_per_stop.max(1.0);
     let available = total_s - length / PLANNED_TRANSIT_SPEED;
-    (available / maneuvers).clamp(MIN_MANEUVER_S, wanted.max(MIN_MANEUVER_S))
+    (available / units).clamp(MIN_MANEUVER_S, wanted.max(MIN_MANEUVER_S))
 }
 
 #[cfg(test)]
@@ -162,10 +163,13 @@ mod tests {
         // Two stops 7 m apart from the start, then 7 m back: 14 m of transit = 40 s at 0.35 m/s.
         let tour = [(7.0, 0.0), (0.0, 0.0)];
         // 200 s: (200 − 40) / 4 maneuvers = 40 s each, capped at the wanted 30 s.
-        assert_eq!(maneuver_seconds((0.0, 0.0), &tour, 2, 200.0, 30.0), 30.0);
+        assert_eq!(maneuver_seconds((0.0, 0.0), &tour, 2.0, 200.0, 30.0), 30.0);
         // 120 s: (120 − 40) / 4 = 20 s.
-        assert!((maneuver_seconds((0.0, 0.0), &tour, 2, 120.0, 30.0) - 20.0).abs() < 1e-9);
+        assert!((maneuver_seconds((0.0, 0.0), &tour, 2.0, 120.0, 30.0) - 20.0).abs() < 1e-9);
         // Too little time: never below the shortest useful maneuver.
-        assert_eq!(maneuver_seconds((0.0, 0.0), &tour, 2, 30.0, 30.0), MIN_MANEUVER_S);
+        assert_eq!(
+            maneuver_seconds((0.0, 0.0), &tour, 2.0, 30.0, 30.0),
+            MIN_MANEUVER_S
+        );
     }
 }
