@@ -36,7 +36,8 @@ pub struct SurfaceConfig {
     pub stuck_speed: f64,
     /// Seconds of driving above `stuck_speed` before the robot is stuck for good.
     pub stuck_time: f64,
-    /// Damping ratio the ground adds to the body's bounce (soft ground swallows vibration; 0 = rigid).
+    /// Damping ratio the ground adds to the body's bounce (0 = rigid). Soft ground stops the body ringing
+    /// near its natural frequency; far above it a damper transmits more, as the textbook says.
     pub ground_damping: f64,
 }
 

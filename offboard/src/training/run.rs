@@ -6,12 +6,12 @@ use super::dataset::{Dataset, Item, Readiness};
 use super::export;
 use super::trainer::{Trainer, TrainerError};
 use crate::store::{Store, StoreError};
+use burn::store::ModuleRecord;
 use rand::seq::index;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use terrapn_core::config::TrainerConfig;
-use terrapn_protocol::costnet::CostNet;
 use terrapn_protocol::{TrainingMetrics, WeightsBody};
 
 #[derive(Debug, thiserror::Error)]
@@ -73,7 +73,7 @@ pub struct TrainingRun {
     pub data: Dataset,
     trainer: Option<Trainer>,
     /// The network at its lowest validation loss so far, with that loss.
-    best_net: Option<(f32, CostNet)>,
+    best_net: Option<(f32, ModuleRecord)>,
     pub state: RunState,
     checkpoint_dir: Option<PathBuf>,
     train_loss_ema: Option<f32>,
@@ -233,11 +233,13 @@ impl TrainingRun {
         let current = self.validation_loss();
         let (best, net) = self.best_net.take()?;
         // A NaN current loss (no validation split) counts as worse than any finite best.
-        if best.partial_cmp(&current) != Some(std::cmp::Ordering::Less) && !current.is_nan() {
+        let better = current.is_nan() || best < current;
+        if !better {
             return None;
         }
         let trainer = self.trainer.as_mut()?;
-        trainer.restore(net);
+        // A snapshot of this very network always loads; if it did not, keep the current one.
+        trainer.restore(net).ok()?;
         self.last_val = best;
         Some(best)
     }
@@ -436,6 +438,8 @@ mod tests {
         let store = simulated_store(&dir.path().join("s.sqlite"));
         let mut run = TrainingRun::open(config(), [0.6, 1.0], None).expect("run");
         run.refresh(&store).expect("refresh");
+        run.step();
+        let untrained = run.trainer.as_ref().expect("trainer").snapshot();
         // Every validation the run did, as it reported them (every 5 steps with this config).
         let mut seen = Vec::new();
         for _ in 0..60 {
@@ -443,23 +447,22 @@ mod tests {
                 seen.push(v);
             }
         }
-        let last = run.validation_loss();
         let lowest = seen.iter().copied().fold(f32::INFINITY, f32::min);
         assert!(seen.len() >= 10, "{seen:?}");
-        match run.restore_best() {
-            // The network now scores what it scored at its best validation.
-            Some(best) => {
-                assert_eq!(best, lowest, "{seen:?}");
-                assert!(
-                    (run.validation_loss() - lowest).abs() < 1e-5,
-                    "{} vs {lowest}",
-                    run.validation_loss()
-                );
-                assert!(lowest < last);
-            }
-            // Nothing better than the last step: the network is left as it is.
-            None => assert!(last <= lowest + 1e-6, "last {last}, lowest {lowest}: {seen:?}"),
-        }
+        // Put the barely trained network back as the current one: later than the best, and worse.
+        run.trainer
+            .as_mut()
+            .expect("trainer")
+            .restore(untrained)
+            .expect("restore");
+        let worse = run.validation_loss();
+        assert!(worse > lowest, "{worse} vs {lowest}");
+        assert_eq!(run.restore_best(), Some(lowest), "{seen:?}");
+        // The network now scores what it scored at its best validation.
+        let now = run.validation_loss();
+        assert!((now - lowest).abs() < 1e-5, "{now} vs {lowest}");
+        // Nothing better than the current network left: a second call changes nothing.
+        assert_eq!(run.restore_best(), None);
     }
 
     /// `eval`'s `held_out_loss` (CostModel inference on the store) against the trainer's own loss

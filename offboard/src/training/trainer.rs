@@ -128,16 +128,24 @@ impl Trainer {
         self.net.valid()
     }
 
-    /// The network as it is now. The optimiser replaces parameter tensors at each step instead of
-    /// writing into them, so the copy keeps these values.
-    pub fn snapshot(&self) -> CostNet {
-        self.net.clone()
+    /// The network's values as they are now, BatchNorm running statistics included. A deep copy (its
+    /// record, ~1 ms): a clone of the module would share the running statistics, which later steps
+    /// keep updating.
+    pub fn snapshot(&self) -> ModuleRecord {
+        self.net.clone().into_record()
     }
 
     /// Put back a [`Self::snapshot`] (the optimiser's moments stay those of the later steps: for
     /// exporting the snapshot, not for training on from it).
-    pub fn restore(&mut self, net: CostNet) {
-        self.net = net;
+    pub fn restore(&mut self, record: ModuleRecord) -> Result<(), TrainerError> {
+        self.net =
+            CostNet::new(&self.device)
+                .try_load_record(record)
+                .map_err(|e| TrainerError::Checkpoint {
+                    path: "(in-memory snapshot)".into(),
+                    reason: e.to_string(),
+                })?;
+        Ok(())
     }
 
     pub fn rng(&mut self) -> &mut ChaCha8Rng {
