@@ -5,11 +5,14 @@
 //! - [`geometry`]: poses, exact unicycle arcs, the pinhole camera model and planar shapes. The simulator
 //!   renders with the same camera model the robot uses to project trajectories, so they cannot disagree.
 //! - [`sensors`]: the sensor messages a robot (real or simulated) produces.
+//! - [`robot_io`]: the seam between the robot's runtime and its sensor source and command sink (the
+//!   simulator, a recorded log, a real robot).
 //! - [`draw`]: small raster helpers for the pictures the commands write.
 //! - [`stats`]: the median every report uses.
 
 pub mod config;
 pub mod draw;
 pub mod geometry;
+pub mod robot_io;
 pub mod sensors;
 pub mod stats;

@@ -73,19 +73,60 @@ impl Shared {
     }
 }
 
+/// The trainer's Zenoh endpoints: what robots send, and the weights queryable.
+struct Endpoints {
+    samples: zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
+    weights_in: zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
+    heartbeats_in: zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
+    queryable: zenoh::query::Queryable<zenoh::handlers::FifoChannelHandler<zenoh::query::Query>>,
+}
+
+impl Endpoints {
+    async fn declare(session: &zenoh::Session) -> anyhow::Result<Self> {
+        let subscribe = |key: &'static str| async move {
+            session
+                .declare_subscriber(key)
+                .await
+                .map_err(|e| anyhow::anyhow!("subscribing to {key}: {e}"))
+        };
+        Ok(Self {
+            samples: subscribe(keys::ALL_SAMPLES).await?,
+            weights_in: subscribe(keys::ALL_WEIGHTS).await?,
+            heartbeats_in: subscribe(keys::ALL_ROBOT_HEARTBEATS).await?,
+            queryable: session
+                .declare_queryable(keys::ALL_WEIGHTS)
+                .await
+                .map_err(|e| anyhow::anyhow!("declaring the weights queryable: {e}"))?,
+        })
+    }
+}
+
+/// The online-training thread and what it reports.
+struct Training {
+    thread: Option<std::thread::JoinHandle<()>>,
+    stop: Arc<AtomicBool>,
+    progress: Arc<Mutex<Progress>>,
+}
+
 pub async fn run(mut opts: ServeOptions, stop: tokio::sync::watch::Receiver<bool>) -> anyhow::Result<()> {
     let store = Store::open(&opts.store)?;
     let (weights_tx, mut weights_rx) = tokio::sync::mpsc::channel::<(u64, Vec<u8>)>(4);
-    let training_stop = Arc::new(AtomicBool::new(false));
-    let training_progress = Arc::new(Mutex::new(Progress::default()));
-    let trainer_thread = match opts.training.take() {
-        Some(training) => Some(online::spawn(
-            training,
-            weights_tx,
-            training_stop.clone(),
-            training_progress.clone(),
-        )?),
-        None => None,
+    let training = Training {
+        thread: None,
+        stop: Arc::new(AtomicBool::new(false)),
+        progress: Arc::new(Mutex::new(Progress::default())),
+    };
+    let training = match opts.training.take() {
+        Some(o) => Training {
+            thread: Some(online::spawn(
+                o,
+                weights_tx,
+                training.stop.clone(),
+                training.progress.clone(),
+            )?),
+            ..training
+        },
+        None => training,
     };
     let config = crate::zenoh_config(&opts.zenoh_config, "listen/endpoints", opts.listen.as_deref())?;
     let session = zenoh::open(config)
@@ -101,24 +142,7 @@ pub async fn run(mut opts: ServeOptions, stop: tokio::sync::watch::Receiver<bool
         errors: Mutex::new(BTreeMap::new()),
         last_version_report: Mutex::new(BTreeMap::new()),
     });
-
-    let samples = session
-        .declare_subscriber(keys::ALL_SAMPLES)
-        .await
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
-    let weights_in = session
-        .declare_subscriber(keys::ALL_WEIGHTS)
-        .await
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
-    let heartbeats_in = session
-        .declare_subscriber(keys::ALL_ROBOT_HEARTBEATS)
-        .await
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
-    let queryable = session
-        .declare_queryable(keys::ALL_WEIGHTS)
-        .await
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
-
+    let ep = Endpoints::declare(&session).await?;
     let mut stop = stop;
     let mut heartbeat = tokio::time::interval(shared.opts.heartbeat_period);
     let mut progress = tokio::time::interval(Duration::from_secs(5));
@@ -126,100 +150,163 @@ pub async fn run(mut opts: ServeOptions, stop: tokio::sync::watch::Receiver<bool
     loop {
         tokio::select! {
             _ = stop.changed() => break,
-            Ok(sample) = samples.recv_async() => {
-                let from = keys::robot_of(sample.key_expr().as_str()).unwrap_or("?").to_string();
-                let bytes = sample.payload().to_bytes().into_owned();
-                match decode_as::<SampleBatch>(&bytes, shared.opts.protocol_version) {
-                    Ok((_, batch)) if batch.robot_id == from => {
-                        let sh = shared.clone();
-                        let stored = tokio::task::spawn_blocking(move || sh.store.lock().map_err(|_| anyhow::anyhow!("store lock")).and_then(|mut s| Ok(s.insert_batch(&batch)?))).await;
-                        match stored {
-                            Ok(Ok(contiguous)) => {
-                                if let Ok(mut r) = shared.robots.lock() { r.insert(from.clone()); }
-                                let ack = SampleAck { robot_id: from.clone(), contiguous_seq: contiguous };
-                                if let Some(b) = shared.encode(&ack) {
-                                    let _ = session.put(keys::ack(&from), b).await;
-                                }
-                            }
-                            Ok(Err(e)) => tracing::error!("storing samples from `{from}`: {e:#}"),
-                            Err(e) => tracing::error!("store task: {e}"),
-                        }
-                    }
-                    Ok(_) => tracing::warn!("sample batch on `{from}`'s key claims another robot id: dropped"),
-                    Err(e) => shared.report(&from, "samples", &e),
-                }
-            }
-            Some((version, bytes)) = weights_rx.recv() => {
-                offer_latest(&shared, bytes.clone());
-                let robots: Vec<String> = shared.robots.lock().map(|r| r.iter().cloned().collect()).unwrap_or_default();
-                for robot in &robots {
-                    if let Err(e) = session.put(keys::weights(robot), bytes.clone()).await {
-                        tracing::warn!("publishing weights v{version} to `{robot}`: {e}");
-                    }
-                }
-                tracing::info!(version, robots = robots.len(), "published trained weights");
-            }
-            Ok(sample) = weights_in.recv_async() => {
-                let bytes = sample.payload().to_bytes().into_owned();
-                offer_latest(&shared, bytes);
-            }
-            Ok(sample) = heartbeats_in.recv_async() => {
-                let from = keys::robot_of(sample.key_expr().as_str()).unwrap_or("?").to_string();
-                // A robot on another protocol version is still heartbeated, so it learns why it is refused.
-                if from != "?" {
-                    if let Ok(mut r) = shared.robots.lock() { r.insert(from.clone()); }
-                }
-                if let Err(e) = decode_as::<Heartbeat>(&sample.payload().to_bytes(), shared.opts.protocol_version) {
-                    shared.report(&from, "heartbeat", &e);
-                }
-            }
-            Ok(query) = queryable.recv_async() => {
+            Ok(sample) = ep.samples.recv_async() => on_samples(&shared, &session, &sample).await,
+            Some((version, bytes)) = weights_rx.recv() => publish_weights(&shared, &session, version, bytes).await,
+            Ok(sample) = ep.weights_in.recv_async() => offer_latest(&shared, sample.payload().to_bytes().into_owned()),
+            Ok(sample) = ep.heartbeats_in.recv_async() => on_heartbeat(&shared, &sample),
+            Ok(query) = ep.queryable.recv_async() => {
                 let latest = shared.latest.lock().map(|l| (l.version, l.bytes.clone())).unwrap_or_default();
                 if latest.0 > 0 {
                     let key = query.key_expr().clone();
                     let _ = query.reply(key, latest.1).await;
                 }
             }
-            _ = heartbeat.tick() => {
-                let version = shared.latest.lock().map_or(0, |l| l.version);
-                let robots: Vec<String> = shared.robots.lock().map(|r| r.iter().cloned().collect()).unwrap_or_default();
-                for robot in robots {
-                    let hb = Heartbeat { side: Side::Trainer, id: "trainer".into(), uptime_s: started.elapsed().as_secs_f64(), weights_version: version };
-                    if let Some(b) = shared.encode(&hb) {
-                        let _ = session.put(keys::trainer_heartbeat(&robot), b).await;
-                    }
-                }
-            }
+            _ = heartbeat.tick() => send_heartbeats(&shared, &session, started).await,
             _ = progress.tick() => {
-                let sh = shared.clone();
-                let training = training_progress.lock().map(|p| *p).unwrap_or_default();
-                let training_on = trainer_thread.is_some();
-                let line = tokio::task::spawn_blocking(move || {
-                    let stats = sh.store.lock().ok().and_then(|s| s.stats().ok()).unwrap_or_default();
-                    let total: u64 = stats.iter().map(|(_, r)| r.count).sum();
-                    let per: Vec<String> = stats.iter().map(|(id, r)| format!("{id}: {} (contiguous {})", r.count, r.contiguous)).collect();
-                    let version = sh.latest.lock().map_or(0, |l| l.version);
-                    let train = match (training_on, training.started) {
-                        (false, _) => "training off".to_string(),
-                        (true, false) => format!("training waits (replay {}, {} bins)", training.replay, training.occupied_bins),
-                        (true, true) => format!(
-                            "step {} ({:.1}/s), train loss {:.4}, val loss {:.4}, replay {}, published v{}",
-                            training.step, training.steps_per_s, training.train_loss, training.val_loss, training.replay, training.version
-                        ),
-                    };
-                    format!("stored {total} samples [{}]; {train}; latest weights v{version}", per.join(", "))
-                }).await.unwrap_or_default();
+                let line = progress_line(&shared, &training).await;
                 tracing::info!("{line}");
             }
         }
     }
     tracing::info!("trainer stopping");
-    training_stop.store(true, Ordering::Relaxed);
-    if let Some(thread) = trainer_thread {
+    training.stop.store(true, Ordering::Relaxed);
+    if let Some(thread) = training.thread {
         let _ = tokio::task::spawn_blocking(move || thread.join()).await;
     }
     let _ = tokio::time::timeout(Duration::from_secs(3), session.close()).await;
     Ok(())
+}
+
+/// A sample batch: stored (off the async threads), then acked up to the robot's contiguous seq.
+async fn on_samples(shared: &Arc<Shared>, session: &zenoh::Session, sample: &zenoh::sample::Sample) {
+    let from = keys::robot_of(sample.key_expr().as_str())
+        .unwrap_or("?")
+        .to_string();
+    let bytes = sample.payload().to_bytes().into_owned();
+    match decode_as::<SampleBatch>(&bytes, shared.opts.protocol_version) {
+        Ok((_, batch)) if batch.robot_id == from => {
+            let sh = shared.clone();
+            let stored = tokio::task::spawn_blocking(move || {
+                sh.store
+                    .lock()
+                    .map_err(|_| anyhow::anyhow!("store lock"))
+                    .and_then(|mut s| Ok(s.insert_batch(&batch)?))
+            })
+            .await;
+            match stored {
+                Ok(Ok(contiguous)) => {
+                    if let Ok(mut r) = shared.robots.lock() {
+                        r.insert(from.clone());
+                    }
+                    let ack = SampleAck {
+                        robot_id: from.clone(),
+                        contiguous_seq: contiguous,
+                    };
+                    if let Some(b) = shared.encode(&ack) {
+                        let _ = session.put(keys::ack(&from), b).await;
+                    }
+                }
+                Ok(Err(e)) => tracing::error!("storing samples from `{from}`: {e:#}"),
+                Err(e) => tracing::error!("store task: {e}"),
+            }
+        }
+        Ok(_) => tracing::warn!("sample batch on `{from}`'s key claims another robot id: dropped"),
+        Err(e) => shared.report(&from, "samples", &e),
+    }
+}
+
+/// A version the training thread signed: kept as the latest and put to every robot seen.
+async fn publish_weights(shared: &Shared, session: &zenoh::Session, version: u64, bytes: Vec<u8>) {
+    offer_latest(shared, bytes.clone());
+    let robots: Vec<String> = shared
+        .robots
+        .lock()
+        .map(|r| r.iter().cloned().collect())
+        .unwrap_or_default();
+    for robot in &robots {
+        if let Err(e) = session.put(keys::weights(robot), bytes.clone()).await {
+            tracing::warn!("publishing weights v{version} to `{robot}`: {e}");
+        }
+    }
+    tracing::info!(version, robots = robots.len(), "published trained weights");
+}
+
+fn on_heartbeat(shared: &Shared, sample: &zenoh::sample::Sample) {
+    let from = keys::robot_of(sample.key_expr().as_str())
+        .unwrap_or("?")
+        .to_string();
+    // A robot on another protocol version is still heartbeated, so it learns why it is refused.
+    if from != "?" {
+        if let Ok(mut r) = shared.robots.lock() {
+            r.insert(from.clone());
+        }
+    }
+    if let Err(e) = decode_as::<Heartbeat>(&sample.payload().to_bytes(), shared.opts.protocol_version) {
+        shared.report(&from, "heartbeat", &e);
+    }
+}
+
+async fn send_heartbeats(shared: &Shared, session: &zenoh::Session, started: Instant) {
+    let version = shared.latest.lock().map_or(0, |l| l.version);
+    let robots: Vec<String> = shared
+        .robots
+        .lock()
+        .map(|r| r.iter().cloned().collect())
+        .unwrap_or_default();
+    for robot in robots {
+        let hb = Heartbeat {
+            side: Side::Trainer,
+            id: "trainer".into(),
+            uptime_s: started.elapsed().as_secs_f64(),
+            weights_version: version,
+        };
+        if let Some(b) = shared.encode(&hb) {
+            let _ = session.put(keys::trainer_heartbeat(&robot), b).await;
+        }
+    }
+}
+
+/// One progress line: the store's counts per robot, the training's state, the latest version.
+async fn progress_line(shared: &Arc<Shared>, training: &Training) -> String {
+    let sh = shared.clone();
+    let progress = training.progress.lock().map(|p| *p).unwrap_or_default();
+    let training_on = training.thread.is_some();
+    tokio::task::spawn_blocking(move || {
+        let stats = sh
+            .store
+            .lock()
+            .ok()
+            .and_then(|s| s.stats().ok())
+            .unwrap_or_default();
+        let total: u64 = stats.iter().map(|(_, r)| r.count).sum();
+        let per: Vec<String> = stats
+            .iter()
+            .map(|(id, r)| format!("{id}: {} (contiguous {})", r.count, r.contiguous))
+            .collect();
+        let version = sh.latest.lock().map_or(0, |l| l.version);
+        let train = match (training_on, progress.started) {
+            (false, _) => "training off".to_string(),
+            (true, false) => format!(
+                "training waits (replay {}, {} bins)",
+                progress.replay, progress.occupied_bins
+            ),
+            (true, true) => format!(
+                "step {} ({:.1}/s), train loss {:.4}, val loss {:.4}, replay {}, published v{}",
+                progress.step,
+                progress.steps_per_s,
+                progress.train_loss,
+                progress.val_loss,
+                progress.replay,
+                progress.version
+            ),
+        };
+        format!(
+            "stored {total} samples [{}]; {train}; latest weights v{version}",
+            per.join(", ")
+        )
+    })
+    .await
+    .unwrap_or_default()
 }
 
 /// Keep `bytes` as the latest weights if they verify and are newer. Whatever was published still

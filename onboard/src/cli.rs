@@ -8,7 +8,8 @@ use std::path::PathBuf;
     name = "terrapn-onboard",
     version,
     about = "TerraPN robot process: labels, collection, cost maps, navigation. Without a command (and \
-             built with the simulator) it runs the main job, `demo`, taking demo's options."
+             built with the simulator, the default) it runs the main job, `demo`, taking demo's options. \
+             Built without the simulator it has the commands that need none."
 )]
 pub struct Cli {
     /// Folder with robot.toml, camera.toml, surfaces.toml, ...
@@ -63,6 +64,9 @@ pub enum Command {
     Eval(EvalArgs),
     /// Plan on every scan of a real CARMEN log toward a goal 3 m ahead: collisions, clearance, motion.
     ReplayScans(ReplayScansArgs),
+    /// Run the robot's runtime on a recorded log (MCAP): the recorded sensors in, the commands
+    /// compared with the recorded ones; with --connect it streams samples and takes live weights.
+    Replay(ReplayArgs),
     /// Perception + planning timings on ≥ 100 simulated frames from the scenarios.
     #[cfg(feature = "sim")]
     Bench(BenchArgs),
@@ -186,6 +190,9 @@ pub struct CollectArgs {
     pub maneuver_s: f64,
     /// Also append every labelled sample to this local file (length-prefixed wire messages), for
     /// offline training: `terrapn-trainer import --file FILE --store STORE`.
+    /// Record the collection's sensors and commands here (MCAP, about 9 MB per second of camera).
+    #[arg(long)]
+    pub record: Option<PathBuf>,
     #[arg(long)]
     pub samples_file: Option<PathBuf>,
     /// Write the (v, ω) coverage heat map here (PNG).
@@ -243,6 +250,10 @@ pub struct RunArgs {
     pub spool: Option<PathBuf>,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Vary the start pose by the world's start jitter, as `eval` does: `run --jitter --seed S`
+    /// repeats `eval`'s trial with seed S, with its picture.
+    #[arg(long)]
+    pub jitter: bool,
     /// Simulated seconds before the run counts as failed.
     #[arg(long, default_value_t = 120.0)]
     pub time_limit: f64,
@@ -251,6 +262,10 @@ pub struct RunArgs {
     /// Draw the trajectory over the map here (PNG).
     #[arg(long)]
     pub picture: Option<PathBuf>,
+    /// Record every sensor message, command and cost map here (MCAP, ROS 2 profile; about 9 MB per
+    /// second of camera). `replay --log FILE` plays it back.
+    #[arg(long)]
+    pub record: Option<PathBuf>,
     #[arg(long)]
     pub json: bool,
 }
@@ -274,6 +289,35 @@ pub struct EvalArgs {
     /// Run this many trials at once (default: the CPU count).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Record each trial into this folder as `<world>-<method>-<i>.mcap` (about 9 MB per second of camera).
+    #[arg(long)]
+    pub record: Option<PathBuf>,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct ReplayArgs {
+    /// A log written with `--record` (or a ROS 2 MCAP bag with the same topics).
+    #[arg(long)]
+    pub log: PathBuf,
+    /// Weights file; without one the robot takes the trainer's (--connect) or has no cost model.
+    #[arg(long)]
+    pub weights: Option<PathBuf>,
+    /// terrapn or dwa (default: the log's own method).
+    #[arg(long)]
+    pub method: Option<String>,
+    /// Goal X,Y in the odometry frame (default: the log's own goal).
+    #[arg(long)]
+    pub goal: Option<String>,
+    /// The trainer's endpoint, e.g. tcp/127.0.0.1:7447: telemetry, samples and live weights.
+    #[arg(long)]
+    pub connect: Option<String>,
+    #[arg(long)]
+    pub zenoh_config: Option<PathBuf>,
+    /// Spool folder (default out/spool-<robot-id>-replay).
+    #[arg(long)]
+    pub spool: Option<PathBuf>,
     #[arg(long)]
     pub json: bool,
 }

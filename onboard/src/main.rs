@@ -42,6 +42,7 @@ fn main() -> std::process::ExitCode {
         #[cfg(feature = "sim")]
         Command::Eval(args) => commands::drive::eval(&cli.config_dir, args),
         Command::ReplayScans(args) => commands::replay_scans::run(&cli.config_dir, args),
+        Command::Replay(args) => commands::replay::run(&cli.config_dir, args),
         #[cfg(feature = "sim")]
         Command::Bench(args) => commands::bench::run(&cli.config_dir, args),
         #[cfg(feature = "sim")]

@@ -1,4 +1,5 @@
 //! The collection maneuvers cover the (v, ω) grid, stay inside the world and avoid obstacles.
+#![cfg(feature = "sim")]
 
 use std::path::Path;
 use terrapn_core::config::{parse_toml, ConfigSet, WorldConfig};

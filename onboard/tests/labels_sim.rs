@@ -1,4 +1,5 @@
 //! The labels on simulated driving: they rank surfaces, see slip, and land on the right ground.
+#![cfg(feature = "sim")]
 
 use std::path::Path;
 use terrapn_core::config::{parse_toml, ConfigSet, WorldConfig};

@@ -14,10 +14,13 @@ pub mod hash;
 pub mod height_blend;
 pub mod preview;
 pub mod profile;
+pub mod robot;
 pub mod sensors;
 mod simulator;
 pub mod tyre;
 pub mod world;
 
 pub use error::SimError;
-pub use simulator::{GroundTruth, SensorEvent, SimOptions, Simulator};
+pub use robot::{SharedSim, SimDrive, SimRobot, SimSensors};
+pub use simulator::{GroundTruth, SimOptions, Simulator};
+pub use terrapn_core::robot_io::SensorEvent;

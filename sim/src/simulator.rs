@@ -17,7 +17,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use terrapn_core::config::{ConfigSet, WorldConfig};
 use terrapn_core::geometry::{CameraModel, Pose2};
-use terrapn_core::sensors::{CameraFrame, ImuSample, LaserScan, LidarOdometry, WheelOdometry};
+use terrapn_core::robot_io::SensorEvent;
+use terrapn_core::sensors::CameraFrame;
 
 const GRAVITY: f64 = 9.81;
 /// How far deformable ground lets the body sink at full sinkage (m).
@@ -45,15 +46,6 @@ impl Default for SimOptions {
             jitter_start: false,
         }
     }
-}
-
-#[derive(Debug, Clone)]
-pub enum SensorEvent {
-    Imu(ImuSample),
-    WheelOdometry(WheelOdometry),
-    LidarOdometry(LidarOdometry),
-    Scan(LaserScan),
-    Camera(CameraFrame),
 }
 
 /// The truth the robot never sees: for tests and evaluation.

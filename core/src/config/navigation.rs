@@ -43,6 +43,11 @@ pub struct NavigationConfig {
     pub braking_fraction: f64,
     /// Weight of the path-to-goal critic (the global layer's cost-to-go).
     pub path_weight: f64,
+    /// The heading critic aims at the point this far along the global layer's route (m), not at the
+    /// goal itself (nav2's lookahead on the path): aimed at the goal, it pulls the robot straight at
+    /// costly ground the path critic routes around, and the two can hold it circling in front of it.
+    /// 0 aims at the goal (the paper).
+    pub heading_lookahead_m: f64,
     /// The remembered cost map and the global layer over it.
     pub rolling_map: RollingMapConfig,
     /// The state estimator the planner, the goal test and the labels read.
@@ -72,6 +77,7 @@ impl Validate for NavigationConfig {
         c.range("clearance_buffer_m", self.clearance_buffer_m, 0.0, 5.0)?;
         c.range_open_low("braking_fraction", self.braking_fraction, 0.0, 1.0)?;
         c.range("path_weight", self.path_weight, 0.0, 1e3)?;
+        c.range("heading_lookahead_m", self.heading_lookahead_m, 0.0, 100.0)?;
         self.rolling_map.validate(c)?;
         self.localisation.validate(c)?;
         c.range("stale_after_periods", self.stale_after_periods, 1.0, 100.0)

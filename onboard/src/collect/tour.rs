@@ -127,11 +127,12 @@ pub fn maneuver_seconds(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::path::Path;
 
+    /// The simulator's world is the independent judge of which surface a point lies on.
+    #[cfg(feature = "sim")]
     #[test]
     fn every_stop_lies_on_its_surface_clear_of_obstacles() {
-        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config");
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config");
         let config = terrapn_core::config::ConfigSet::load(&dir).expect("config");
         let world = WorldConfig::load(&dir.join("worlds/training.toml"), &config.surfaces).expect("world");
         let sim = terrapn_sim::world::World::new(&config, &world).expect("world");

@@ -1,9 +1,9 @@
 //! `run` (one drive to a scenario's goal) and `eval` (K trials of one method, the paper's metrics).
 
-use super::collect::{start_link, LinkPaths};
 use crate::cli::{EvalArgs, RunArgs};
 use crate::evaluation::metrics::{summarise, PathPoint, Summary, TrialMetrics};
 use crate::evaluation::trial::{run_trial, EvalMethod, FixedModel, ModelSource, Trial, TrialOptions};
+use crate::link::{start_link, LinkPaths};
 use anyhow::Context;
 use std::path::Path;
 use std::sync::Arc;
@@ -32,11 +32,12 @@ pub fn run(config_dir: &Path, args: RunArgs) -> anyhow::Result<()> {
     let opts = TrialOptions {
         method,
         seed: args.seed,
-        jitter: false,
+        jitter: args.jitter,
         time_limit_s: args.time_limit,
         realtime: args.realtime,
         frame_every: 0,
         keep_frames: 0,
+        record: args.record.clone(),
     };
     let trial = match &args.connect {
         Some(connect) => {
@@ -90,6 +91,7 @@ fn report_run(trial: &Trial, json: bool) -> anyhow::Result<()> {
         "watchdog_stops": trial.watchdog_stops.iter().map(|(s, n)| (s.to_string(), *n)).collect::<std::collections::BTreeMap<_, _>>(),
         "model_versions": trial.model_versions,
         "samples_written": trial.samples_written,
+        "recorded": trial.recorded,
     });
     if json {
         println!("{out}");
@@ -107,6 +109,8 @@ pub struct TrialPlan {
     pub seed: u64,
     pub time_limit_s: f64,
     pub threads: usize,
+    /// Record each trial to `<dir>/<world>-<method>-<i>.mcap`.
+    pub record_dir: Option<std::path::PathBuf>,
 }
 
 /// Run a plan's trials over its threads; results in trial order.
@@ -136,6 +140,7 @@ pub fn trials_with_paths(
         seed,
         time_limit_s,
         threads,
+        ref record_dir,
     } = *plan;
     let next = std::sync::atomic::AtomicUsize::new(0);
     type Outcome = anyhow::Result<(TrialMetrics, Vec<PathPoint>)>;
@@ -158,6 +163,9 @@ pub fn trials_with_paths(
                         realtime: false,
                         frame_every: 0,
                         keep_frames: 0,
+                        record: record_dir
+                            .as_ref()
+                            .map(|d| d.join(format!("{}-{}-{}.mcap", world.name, method.name(), i + 1))),
                     };
                     let r = run_trial(config, world, &source as &dyn ModelSource, None, &opts)
                         .map(|t| (t.metrics, t.path));
@@ -203,7 +211,11 @@ pub fn eval(config_dir: &Path, args: EvalArgs) -> anyhow::Result<()> {
         seed: args.seed,
         time_limit_s: args.time_limit,
         threads: args.threads.unwrap_or_else(default_threads),
+        record_dir: args.record.clone(),
     };
+    if let Some(dir) = &plan.record_dir {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
     let results = trials(&config, &world, &plan, &|i, m| {
         eprintln!(
             "{name} {} trial {}: {} in {:.1} s, {:.1} m, vibration {:.3}",

@@ -13,6 +13,7 @@ pub mod demo;
 #[cfg(feature = "sim")]
 pub mod drive;
 pub mod labels;
+pub mod replay;
 pub mod replay_scans;
 #[cfg(feature = "sim")]
 pub mod sim_bench;

@@ -11,4 +11,6 @@ pub mod oracle;
 pub mod pictures;
 pub mod report;
 #[cfg(feature = "sim")]
+pub mod sim_truth;
+#[cfg(feature = "sim")]
 pub mod trial;

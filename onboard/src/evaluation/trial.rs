@@ -1,30 +1,29 @@
-//! One trial: the simulated robot drives a scenario to its goal with one method, at 10 Hz:
-//! latest image → cost map → DWA → velocity command, with the sensor watchdog in front.
+//! One trial: the simulated robot drives a scenario to its goal with one method, through the robot's
+//! own runtime ([`crate::runtime`]): the same control loop a real robot runs, the simulator behind its
+//! sensor-source and command-sink seam.
 //!
-//! The robot navigates on its pose estimate (wheel odometry, gyro and lidar odometry fused by
-//! [`PoseEstimator`]) and stops where it believes the goal is; the trial's metrics are taken on the
-//! true pose. Every method plans through the same [`Navigator`] (rolling cost map, global layer,
-//! critics); they differ only in the ground they see. With a link it also keeps labelling samples for the trainer
-//! and takes new weights between frames.
+//! The robot navigates on its pose estimate and stops where it believes the goal is; the trial's
+//! metrics are taken on the true pose, by an observer beside the loop. Every method plans through the
+//! same navigator; they differ only in the ground they see (learned, none, or the oracle's truth
+//! plugged in as a ground provider). With a link it also keeps labelling samples for the trainer and
+//! takes new weights between frames.
 
 use super::metrics::{PathPoint, TrialMetrics, TrialRecorder};
-use super::oracle::{self, OracleGround};
-use crate::costmap::{picture, CostMap, CostMapper, Sampling};
+use super::oracle;
+use super::sim_truth::{drive_simulated, OracleProvider, SimSurfaceTruth};
+use crate::costmap::picture;
 use crate::link::Link;
-use crate::localisation::PoseEstimator;
 use crate::navigation::dwa::{DwaParams, Method};
-use crate::navigation::ground::{CameraGround, GroundCost, Visible};
-use crate::navigation::navigator::{NavInputs, Navigator};
-use crate::navigation::watchdog::{Sensor, Watchdog};
-use crate::samples::SampleRecorder;
-use std::collections::VecDeque;
-use std::sync::Arc;
-use std::time::{Duration, Instant};
+use crate::navigation::watchdog::Sensor;
+use crate::record::mcap_log::LogSummary;
+use crate::record::recorder::McapRecorder;
+use crate::record::run_info::RunInfo;
+use crate::runtime::{
+    Both, ControlLoop, CycleObserver, CycleOutput, GoToGoal, GoalSpec, GroundSource, LoopParts,
+};
 use terrapn_core::config::{ConfigSet, WorldConfig};
-use terrapn_core::sensors::{LaserScan, WheelOdometry};
-use terrapn_protocol::costnet::CostModel;
-use terrapn_protocol::{CycleTimings, Telemetry};
-use terrapn_sim::{SensorEvent, SimOptions, Simulator};
+use terrapn_core::geometry::{CameraModel, Pose2};
+use terrapn_sim::{SharedSim, SimOptions, SimRobot, Simulator};
 
 /// The methods `eval` and `run` compare.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -58,24 +57,7 @@ impl EvalMethod {
     }
 }
 
-/// Where the cost model comes from: fixed weights, or whatever the link applied last.
-pub trait ModelSource {
-    fn current(&self) -> Option<Arc<CostModel>>;
-}
-
-pub struct FixedModel(pub Option<Arc<CostModel>>);
-
-impl ModelSource for FixedModel {
-    fn current(&self) -> Option<Arc<CostModel>> {
-        self.0.clone()
-    }
-}
-
-impl ModelSource for crate::link::weights::WeightsSlot {
-    fn current(&self) -> Option<Arc<CostModel>> {
-        crate::link::weights::WeightsSlot::current(self).map(|w| w.model.clone())
-    }
-}
+pub use crate::runtime::{FixedModel, ModelSource};
 
 pub struct TrialOptions {
     pub method: EvalMethod,
@@ -87,6 +69,8 @@ pub struct TrialOptions {
     /// Keep a cost-map picture every this many cycles (0: none), at most `keep_frames`.
     pub frame_every: u64,
     pub keep_frames: usize,
+    /// Record the trial's sensors, commands and cost maps here (MCAP).
+    pub record: Option<std::path::PathBuf>,
 }
 
 pub struct Trial {
@@ -107,11 +91,15 @@ pub struct Trial {
     pub frames_mapped: u64,
     /// Frames whose map was built with a model other than the one taken at the frame's start.
     pub frames_mixed: u64,
+    /// What the recording holds, when the trial was recorded.
+    pub recorded: Option<LogSummary>,
 }
 
 /// Seconds the robot must be stuck in a row before the trial counts it as stuck.
 const STUCK_S: f64 = 2.0;
 
+/// Drive one trial through the robot's runtime: the simulated robot behind the sensor-source and
+/// command-sink seam, the oracle plugged in as a ground provider, the metrics taken beside the loop.
 pub fn run_trial(
     config: &ConfigSet,
     world_cfg: &WorldConfig,
@@ -119,14 +107,14 @@ pub fn run_trial(
     link: Option<&Link>,
     opts: &TrialOptions,
 ) -> anyhow::Result<Trial> {
+    let goal = world_cfg
+        .goal
+        .ok_or_else(|| anyhow::anyhow!("world `{}` has no [goal]: nothing to drive to", world_cfg.name))?;
     // Plain DWA and the oracle never look at the camera's image: render it only for TerraPN, for the
     // pictures, and for the labels a link streams. The oracle's view is the truth where the camera
     // would see, taken every cycle (the camera runs at the control rate).
     let render_camera = opts.method == EvalMethod::Terrapn || opts.frame_every > 0 || link.is_some();
-    let goal = world_cfg
-        .goal
-        .ok_or_else(|| anyhow::anyhow!("world `{}` has no [goal]: nothing to drive to", world_cfg.name))?;
-    let mut sim = Simulator::new(
+    let sim = Simulator::new(
         config,
         world_cfg,
         SimOptions {
@@ -136,337 +124,203 @@ pub fn run_trial(
             jitter_start: opts.jitter,
         },
     )?;
-    let camera = sim.camera_model().clone();
-    let mapper = CostMapper::from_config(&config.perception);
-    let sampling = if config.perception.non_uniform {
-        Sampling::NonUniform
-    } else {
-        Sampling::Uniform
-    };
-    let params = DwaParams::new(&config.robot, &config.navigation);
-    let levels: Vec<f64> = if params.velocity_conditioned {
-        (0..=4).map(|k| params.v_max * f64::from(k) / 4.0).collect()
-    } else {
-        Vec::new()
-    };
     let true_costs = oracle::surface_costs(&sim.world().surfaces);
-    let start = world_cfg.start;
-    let mut navigator = Navigator::new(
-        &config.navigation.rolling_map,
-        params.clone(),
-        terrapn_core::geometry::Pose2::new(start.x, start.y, start.theta_deg.to_radians()),
-        opts.method != EvalMethod::Dwa,
-    );
-    let mut estimator: Option<PoseEstimator> = None;
-    let period = 1.0 / config.navigation.control_rate_hz;
-    let mut watchdog = Watchdog::new(config.navigation.stale_after_periods * period);
-    if !render_camera {
-        watchdog.ignore(Sensor::Camera);
-    }
-    let mut recorder = match link {
-        Some(_) => Some(SampleRecorder::new(config, &camera, None)?),
+    let shared = SimRobot::new(sim, opts.time_limit_s, opts.realtime).shared();
+    let oracle = OracleProvider {
+        sim: shared.clone(),
+        costs: true_costs.clone(),
+        camera: CameraModel::from_config(&config.camera),
+    };
+    let surface_truth = SimSurfaceTruth(shared.clone());
+    let ground = match opts.method {
+        EvalMethod::Terrapn => GroundSource::Learned,
+        EvalMethod::Dwa => GroundSource::Blind,
+        EvalMethod::Oracle => GroundSource::Provided(&oracle),
+    };
+    let mut lp = ControlLoop::new(
+        config,
+        LoopParts {
+            models: source,
+            ground,
+            link,
+            surface_truth: Some(&surface_truth),
+            map_every_frame: opts.frame_every > 0,
+        },
+    )?;
+    let mut behaviour = goal_behaviour(config, world_cfg, opts.method)?;
+    let mut observer = TrialObserver::new(shared.clone(), true_costs, opts);
+    let mut recorder = match &opts.record {
+        Some(path) => Some(McapRecorder::create(
+            path,
+            &run_info(config, world_cfg, opts.method),
+            1.0 / config.sensors.lidar.rate_hz,
+            !opts.realtime,
+        )?),
         None => None,
     };
-    let n_hist = terrapn_protocol::costnet::VELOCITIES;
-    let mut history: VecDeque<[f32; 2]> = VecDeque::with_capacity(n_hist + 1);
-    let mut rec = TrialRecorder::default();
-    let mut events = Vec::new();
-    let (mut odom, mut scan): (Option<WheelOdometry>, Option<LaserScan>) = (None, None);
-    let mut map: Option<CostMap> = None;
-    let mut trial = Trial {
-        metrics: TrialMetrics::default(),
-        path: Vec::new(),
-        frames: Vec::new(),
-        cycles: 0,
-        late_cycles: 0,
-        perception_ms: Vec::new(),
-        planning_ms: Vec::new(),
-        watchdog_stops: Vec::new(),
-        model_versions: Vec::new(),
-        samples_written: 0,
-        frames_received: 0,
-        frames_mapped: 0,
-        frames_mixed: 0,
+    let mut both;
+    let observers: &mut dyn CycleObserver = match recorder.as_mut() {
+        Some(r) => {
+            both = Both(&mut observer, r);
+            &mut both
+        }
+        None => &mut observer,
     };
-    let ticks = (period / sim.physics_dt()).round().max(1.0) as usize;
-    let (mut stuck_for, mut stuck) = (0.0, false);
-    // Stop a little inside the tolerance: odometry drifts, and success is judged on the true pose.
-    let stop_radius = goal.tolerance * 0.75;
-    let wall_start = Instant::now();
-    let mut last_stale: Vec<Sensor> = Vec::new();
-    while sim.time() < opts.time_limit_s {
-        let cycle_start = Instant::now();
-        if opts.realtime {
-            let scheduled = wall_start + Duration::from_secs_f64(trial.cycles as f64 * period);
-            if cycle_start > scheduled + Duration::from_secs_f64(period) {
-                trial.late_cycles += 1;
-            }
-        }
-        for _ in 0..ticks {
-            sim.step(&mut events);
-            let truth = sim.truth();
-            rec.push_z(truth.z);
-            stuck_for = if truth.stuck {
-                stuck_for + sim.physics_dt()
+    drive_simulated(&mut lp, &mut behaviour, &shared, observers, None)?;
+    let recorded = recorder.map(McapRecorder::finish).transpose()?;
+    let mut samples_written = 0;
+    if let (Some(r), Some(link)) = (lp.labeller_mut(), link) {
+        r.finish(link);
+        samples_written = r.written;
+    }
+    let mut trial = finish(observer, &lp, samples_written, (goal.x, goal.y, goal.tolerance));
+    trial.recorded = recorded;
+    Ok(trial)
+}
+
+/// What a recording of this trial says about itself: enough for a replay to drive the same way.
+fn run_info(config: &ConfigSet, world_cfg: &WorldConfig, method: EvalMethod) -> RunInfo {
+    let s = world_cfg.start;
+    RunInfo {
+        method: method.name().to_string(),
+        goal: world_cfg.goal.map(|g| [g.x, g.y, g.tolerance]),
+        start: [s.x, s.y, s.theta_deg.to_radians()],
+        robot_id: config.link.robot_id.clone(),
+        cycle_records: true,
+    }
+}
+
+/// The navigator's drive to the world's goal: surface-aware unless plain DWA.
+fn goal_behaviour(
+    config: &ConfigSet,
+    world_cfg: &WorldConfig,
+    method: EvalMethod,
+) -> anyhow::Result<GoToGoal> {
+    let goal = world_cfg
+        .goal
+        .ok_or_else(|| anyhow::anyhow!("world `{}` has no [goal]: nothing to drive to", world_cfg.name))?;
+    let start = world_cfg.start;
+    Ok(GoToGoal::new(
+        &GoalSpec {
+            goal: (goal.x, goal.y),
+            tolerance: goal.tolerance,
+            method: if method == EvalMethod::Dwa {
+                Method::Dwa
             } else {
-                0.0
-            };
-            stuck |= stuck_for >= STUCK_S;
+                Method::Terrapn
+            },
+            surface_aware: method != EvalMethod::Dwa,
+            start: Pose2::new(start.x, start.y, start.theta_deg.to_radians()),
+        },
+        &config.navigation.rolling_map,
+        DwaParams::new(&config.robot, &config.navigation),
+    ))
+}
+
+/// The trial's figures: the metrics on the true pose (goal x, y, tolerance), the loop's counts.
+fn finish(observer: TrialObserver, lp: &ControlLoop, samples_written: u64, goal: (f64, f64, f64)) -> Trial {
+    let truth = *observer.sim.borrow().truth();
+    let mut metrics = observer
+        .rec
+        .finish((goal.0, goal.1), goal.2, observer.stuck, truth.collisions);
+    if let Some(est) = lp.sensing().pose() {
+        metrics.end_pose_error_m = est.distance_to(truth.pose.x, truth.pose.y);
+    }
+    let stats = lp.stats.clone();
+    Trial {
+        metrics,
+        path: observer.rec.path,
+        frames: observer.frames,
+        cycles: stats.cycles,
+        late_cycles: stats.late_cycles,
+        perception_ms: observer.perception_ms,
+        planning_ms: observer.planning_ms,
+        watchdog_stops: stats.watchdog_stops,
+        model_versions: stats.model_versions,
+        samples_written,
+        frames_received: stats.frames_received,
+        frames_mapped: stats.frames_mapped,
+        frames_mixed: stats.frames_mixed,
+        recorded: None,
+    }
+}
+
+/// The trial's view from beside the loop: the true path, vibration and stuck time from every physics
+/// tick, the loop's timings, and a picture every `frame_every` cycles.
+struct TrialObserver {
+    sim: SharedSim,
+    true_costs: Vec<f64>,
+    rec: TrialRecorder,
+    stuck_for: f64,
+    stuck: bool,
+    frames: Vec<image::RgbImage>,
+    frame_every: u64,
+    keep_frames: usize,
+    perception_ms: Vec<f64>,
+    planning_ms: Vec<f64>,
+}
+
+impl TrialObserver {
+    fn new(sim: SharedSim, true_costs: Vec<f64>, opts: &TrialOptions) -> Self {
+        Self {
+            sim,
+            true_costs,
+            rec: TrialRecorder::default(),
+            stuck_for: 0.0,
+            stuck: false,
+            frames: Vec::new(),
+            frame_every: opts.frame_every,
+            keep_frames: opts.keep_frames,
+            perception_ms: Vec::new(),
+            planning_ms: Vec::new(),
         }
-        let now = sim.time();
-        let mut frame = None;
-        for e in events.drain(..) {
-            match e {
-                SensorEvent::Imu(s) => {
-                    if let Some(e) = estimator.as_mut() {
-                        e.imu(&s);
-                    }
-                    if let Some(r) = recorder.as_mut() {
-                        r.push_imu(s);
-                    }
-                }
-                SensorEvent::WheelOdometry(o) => {
-                    watchdog.saw(Sensor::Odometry, o.t);
-                    estimator
-                        .get_or_insert_with(|| PoseEstimator::new(&config.navigation.localisation, o.pose))
-                        .wheel(&o);
-                    odom = Some(o);
-                    if let Some(r) = recorder.as_mut() {
-                        r.push_odom(o);
-                    }
-                }
-                SensorEvent::LidarOdometry(l) => {
-                    if let Some(e) = estimator.as_mut() {
-                        e.lidar(&l);
-                    }
-                    if let Some(r) = recorder.as_mut() {
-                        r.push_lidar(l);
-                    }
-                }
-                SensorEvent::Scan(s) => {
-                    watchdog.saw(Sensor::Lidar, s.t);
-                    scan = Some(s);
-                }
-                SensorEvent::Camera(f) => {
-                    watchdog.saw(Sensor::Camera, f.t);
-                    trial.frames_received += 1;
-                    frame = Some(f);
-                }
-            }
+    }
+
+    fn picture(&mut self, cycle: u64, output: &CycleOutput, lp: &ControlLoop) {
+        let due = self.frame_every > 0 && cycle.is_multiple_of(self.frame_every);
+        if let (true, Some(f), Some(m)) = (
+            due && self.frames.len() < self.keep_frames,
+            &output.frame,
+            lp.map(),
+        ) {
+            let caption = format!("t={:.1}s v{}", output.command.t, m.model_version());
+            self.frames.push(picture::side_by_side(
+                &f.image,
+                &picture::overlay(&f.image, m, &caption),
+            ));
         }
-        let truth = *sim.truth();
-        let true_cost = true_costs
-            .get(usize::from(sim.world().surface_at(truth.pose.x, truth.pose.y)))
+    }
+}
+
+impl CycleObserver for TrialObserver {
+    fn after_cycle(&mut self, cycle: u64, output: &CycleOutput, lp: &ControlLoop) {
+        let robot = self.sim.borrow();
+        let dt = robot.simulator().physics_dt();
+        for tick in robot.ticks() {
+            self.rec.push_z(tick.z);
+            self.stuck_for = if tick.stuck { self.stuck_for + dt } else { 0.0 };
+            self.stuck |= self.stuck_for >= STUCK_S;
+        }
+        let truth = *robot.truth();
+        let world = robot.simulator().world();
+        let true_cost = self
+            .true_costs
+            .get(usize::from(world.surface_at(truth.pose.x, truth.pose.y)))
             .copied()
             .unwrap_or(0.0);
-        rec.push_point(PathPoint {
-            t: now,
+        drop(robot);
+        self.rec.push_point(PathPoint {
+            t: truth.t,
             x: truth.pose.x,
             y: truth.pose.y,
             v: truth.v,
             true_cost,
         });
-        if let Some(o) = odom {
-            history.push_back([o.v as f32, o.omega as f32]);
-            if history.len() > n_hist {
-                history.pop_front();
-            }
+        if let Some((perception, planning)) = output.timings {
+            self.perception_ms.push(perception);
+            self.planning_ms.push(planning);
+            self.picture(cycle, output, lp);
         }
-        trial.cycles += 1;
-        let stale = watchdog.stale(now);
-        if !stale.is_empty() {
-            sim.set_command(0.0, 0.0);
-            for s in &stale {
-                match trial.watchdog_stops.iter_mut().find(|(k, _)| k == s) {
-                    Some((_, c)) => *c += 1,
-                    None => trial.watchdog_stops.push((*s, 1)),
-                }
-            }
-            if stale != last_stale && trial.cycles > 3 {
-                tracing::warn!("watchdog: stale {stale:?}: robot stopped");
-            }
-            last_stale = stale;
-            continue;
-        }
-        last_stale.clear();
-        let (Some(o), Some(pose)) = (odom, estimator.as_ref().map(PoseEstimator::pose)) else {
-            continue;
-        };
-        let (gx, gy) = (goal.x, goal.y);
-        if pose.distance_to(gx, gy) <= stop_radius {
-            sim.set_command(0.0, 0.0);
-            break;
-        }
-        // Perception: one model per frame, so a hot swap lands between two frames.
-        let model = source.current();
-        if let Some(m) = &model {
-            if trial.model_versions.last() != Some(&m.version) {
-                trial.model_versions.push(m.version);
-            }
-        }
-        let t_perception = Instant::now();
-        let hist: Vec<[f32; 2]> = history.iter().copied().collect();
-        if let Some(f) = &frame {
-            // Plain DWA and the oracle do not look at the camera's cost map: only TerraPN pays for it.
-            if opts.method == EvalMethod::Terrapn || opts.frame_every > 0 {
-                let m = mapper.build(&f.image, sampling, model.clone(), &hist);
-                trial.frames_mapped += 1;
-                if m.model_version() != model.as_ref().map_or(0, |m| m.version) {
-                    trial.frames_mixed += 1;
-                }
-                map = Some(m);
-            }
-        }
-        let perception_ms = t_perception.elapsed().as_secs_f64() * 1e3;
-        let t_planning = Instant::now();
-        let points: Vec<(f64, f64)> = scan.as_ref().map(|s| s.points().collect()).unwrap_or_default();
-        // Each method differs only in the ground it sees: one navigator plans for all.
-        let oracle_view;
-        let camera_view;
-        let (planner, view): (Method, Option<&dyn GroundCost>) = match (opts.method, &map) {
-            (EvalMethod::Oracle, _) => {
-                oracle_view = Visible {
-                    ground: OracleGround {
-                        world: sim.world(),
-                        pose: truth.pose,
-                        costs: &true_costs,
-                    },
-                    camera: &camera,
-                };
-                (Method::Terrapn, Some(&oracle_view))
-            }
-            (EvalMethod::Dwa, _) => (Method::Dwa, None),
-            (EvalMethod::Terrapn, Some(m)) => {
-                camera_view = CameraGround::new(m, &camera, &levels);
-                (Method::Terrapn, Some(&camera_view))
-            }
-            (EvalMethod::Terrapn, None) => (Method::Terrapn, None),
-        };
-        if let (true, Some(v)) = (frame.is_some() || !render_camera, view) {
-            navigator.observe(&pose, v, &camera, o.v, now);
-        }
-        // TerraPN without a cost map yet (no model) does not move.
-        let choice = (opts.method != EvalMethod::Terrapn || view.is_some())
-            .then(|| {
-                navigator.plan(&NavInputs {
-                    method: planner,
-                    pose,
-                    v: o.v,
-                    omega: o.omega,
-                    goal: (gx, gy),
-                    points: &points,
-                    view,
-                })
-            })
-            .flatten();
-        let (v, w) = choice.map_or((0.0, 0.0), |c| (c.v, c.omega));
-        if let Some(c) = &choice {
-            tracing::trace!(
-                t = now,
-                v_meas = o.v,
-                tau = c.tau,
-                v = c.v,
-                omega = c.omega,
-                sur = c.sur,
-                "plan"
-            );
-        }
-        sim.set_command(v, w);
-        let planning_ms = t_planning.elapsed().as_secs_f64() * 1e3;
-        trial.perception_ms.push(perception_ms);
-        trial.planning_ms.push(planning_ms);
-        if let (Some(f), Some(m)) = (&frame, &map) {
-            if opts.frame_every > 0
-                && trial.cycles.is_multiple_of(opts.frame_every)
-                && trial.frames.len() < opts.keep_frames
-            {
-                let caption = format!("t={now:.1}s v{}", m.model_version());
-                trial.frames.push(picture::side_by_side(
-                    &f.image,
-                    &picture::overlay(&f.image, m, &caption),
-                ));
-            }
-        }
-        if let (Some(r), Some(link)) = (recorder.as_mut(), link) {
-            if let Some(f) = &frame {
-                let (px, py) = truth.pose.transform_point(r.patch_ground.0, r.patch_ground.1);
-                let world = sim.world();
-                r.add_frame(f, Some(world.surface_name(world.surface_at(px, py)).to_string()));
-            }
-            r.poll(now, link);
-            publish_telemetry(
-                link,
-                config,
-                now,
-                &pose,
-                v,
-                w,
-                map.as_ref(),
-                &model,
-                perception_ms,
-                planning_ms,
-                trial.late_cycles,
-            );
-        }
-        if opts.realtime {
-            let next = wall_start + Duration::from_secs_f64(trial.cycles as f64 * period);
-            if let Some(wait) = next.checked_duration_since(Instant::now()) {
-                std::thread::sleep(wait);
-            }
-        }
-    }
-    if let (Some(r), Some(link)) = (recorder.as_mut(), link) {
-        r.finish(link);
-        trial.samples_written = r.written;
-    }
-    trial.metrics = rec.finish((goal.x, goal.y), goal.tolerance, stuck, sim.truth().collisions);
-    if let Some(e) = &estimator {
-        let (t, est) = (sim.truth().pose, e.pose());
-        trial.metrics.end_pose_error_m = est.distance_to(t.x, t.y);
-    }
-    trial.path = rec.path;
-    Ok(trial)
-}
-
-#[allow(clippy::too_many_arguments)]
-fn publish_telemetry(
-    link: &Link,
-    config: &ConfigSet,
-    t: f64,
-    pose: &terrapn_core::geometry::Pose2,
-    v: f64,
-    w: f64,
-    map: Option<&CostMap>,
-    model: &Option<Arc<CostModel>>,
-    perception_ms: f64,
-    planning_ms: f64,
-    late_cycles: u64,
-) {
-    if let Ok(mut slot) = link.telemetry.try_lock() {
-        let (pending, dropped) = link
-            .spool
-            .try_lock()
-            .map_or((0, 0), |s| (s.pending(), s.dropped()));
-        let cost = map
-            .and_then(|m| m.cost_at(f64::from(m.grid.width) / 2.0, f64::from(m.grid.height) - 1.0))
-            .unwrap_or(0.0);
-        *slot = Some(Telemetry {
-            robot_id: config.link.robot_id.clone(),
-            t,
-            pose: [pose.x, pose.y, pose.theta],
-            v,
-            omega: w,
-            surface_cost: cost,
-            model_version: model.as_ref().map_or(0, |m| m.version),
-            cycle: CycleTimings {
-                perception_ms: perception_ms as f32,
-                planning_ms: planning_ms as f32,
-                total_ms: (perception_ms + planning_ms) as f32,
-                late_cycles,
-            },
-            spool_pending: pending,
-            spool_dropped: dropped,
-        });
     }
 }
 
@@ -474,6 +328,8 @@ fn publish_telemetry(
 mod tests {
     use super::*;
     use std::sync::atomic::{AtomicUsize, Ordering};
+    use std::sync::Arc;
+    use terrapn_protocol::costnet::CostModel;
 
     /// A new model on every request: the worst case of a link that swaps weights between every two
     /// frames. Deterministic (one swap per call, not per wall-clock tick), so the test checks the
@@ -515,6 +371,7 @@ mod tests {
             realtime: false,
             frame_every: 0,
             keep_frames: 0,
+            record: None,
         };
         let trial = run_trial(&config, &world, &source, None, &opts).expect("trial");
         let calls = source.calls.load(Ordering::Relaxed);

@@ -4,6 +4,7 @@
 //! short lock and a local disk write) and reads the current weights through [`WeightsSlot`]: it never
 //! waits on the network.
 
+mod open;
 pub mod spool;
 mod stats;
 pub mod weights;
@@ -12,6 +13,7 @@ pub use stats::LinkStats;
 pub use weights::{ActiveWeights, WeightsSlot};
 
 use anyhow::Context;
+pub use open::{start_link, LinkPaths};
 use spool::Spool;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};

@@ -37,6 +37,8 @@ pub struct DwaParams {
     pub delta: f64,
     /// Weight of the path-to-goal critic.
     pub path_weight: f64,
+    /// How far along the global layer's route the heading critic aims (m; 0: at the goal).
+    pub heading_lookahead: f64,
     /// The global layer's unknown-ground cost (rad), for the arc's own cost.
     pub path_unknown_cost: f64,
     /// Time over which a command must be reachable (the control period).
@@ -60,7 +62,8 @@ pub struct DwaParams {
 /// Where the goal is, in the robot frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Goal {
-    /// Bearing (rad).
+    /// Bearing (rad) the heading critic aims at: the goal's, or that of a point along the route to it
+    /// ([`super::navigator::Navigator::plan`]).
     pub direction: f64,
     /// Distance (m); `f64::INFINITY` for a direction only.
     pub distance: f64,
@@ -122,6 +125,7 @@ impl DwaParams {
             gamma: nav.gamma,
             delta: nav.delta,
             path_weight: nav.path_weight,
+            heading_lookahead: nav.heading_lookahead_m,
             path_unknown_cost: nav.rolling_map.unknown_cost,
             period: 1.0 / nav.control_rate_hz,
             clearance_horizon: nav.clearance_horizon_m,

@@ -151,6 +151,59 @@ impl GlobalLayer {
         own.is_finite().then_some(own)
     }
 
+    /// The point `distance` metres along the route from odometry-frame `from` to the goal: steepest
+    /// descent of the cost-to-go, cell by cell (8-connected). The route ends early at the goal, at the
+    /// window's border (a goal beyond it), or where no neighbour is cheaper. `None` when `from` is off
+    /// the layer or cannot reach the goal.
+    pub fn lookahead(&self, from: (f64, f64), distance: f64) -> Option<(f64, f64)> {
+        let cell = |x: f64, y: f64| -> Option<(i64, i64)> {
+            let (i, j) = (
+                ((x - self.corner.0) / self.resolution).floor(),
+                ((y - self.corner.1) / self.resolution).floor(),
+            );
+            let inside = (0.0..self.side as f64).contains(&i) && (0.0..self.side as f64).contains(&j);
+            inside.then_some((i as i64, j as i64))
+        };
+        let side = self.side as i64;
+        let cost = |i: i64, j: i64| f64::from(self.cost_to_go[(j * side + i) as usize]);
+        let (mut i, mut j) = cell(from.0, from.1)?;
+        if !cost(i, j).is_finite() {
+            return None;
+        }
+        let mut travelled = 0.0;
+        // Each step strictly lowers the cost-to-go, so the walk visits a cell at most once.
+        // A µm of slack: ten 0.1 m steps sum to just under 1 m in floating point.
+        while travelled + 1e-6 < distance && cost(i, j) > 0.0 {
+            let mut next: Option<(i64, i64, f64)> = None;
+            for (di, dj) in [
+                (1, 0),
+                (-1, 0),
+                (0, 1),
+                (0, -1),
+                (1, 1),
+                (1, -1),
+                (-1, 1),
+                (-1, -1),
+            ] {
+                let (ni, nj) = (i + di, j + dj);
+                if ni < 0 || nj < 0 || ni >= side || nj >= side {
+                    continue;
+                }
+                let c = cost(ni, nj);
+                if c < next.map_or(cost(i, j), |n| n.2) {
+                    next = Some((ni, nj, c));
+                }
+            }
+            let Some((ni, nj, _)) = next else { break };
+            travelled += self.resolution * f64::from(((ni - i).abs() + (nj - j).abs()) as u8).sqrt();
+            (i, j) = (ni, nj);
+        }
+        Some((
+            self.corner.0 + (i as f64 + 0.5) * self.resolution,
+            self.corner.1 + (j as f64 + 0.5) * self.resolution,
+        ))
+    }
+
     /// The layer read in the robot frame, the robot at `pose`.
     pub fn around(&self, pose: &Pose2) -> RobotFrameLayer<'_> {
         RobotFrameLayer {
@@ -266,6 +319,40 @@ mod tests {
         assert!((edge - 7.05).abs() < 1e-4, "{edge}");
         assert!(far.at(0.05, 0.05).expect("reachable") > edge);
         assert_eq!(far.at(50.0, 0.0), None);
+    }
+
+    #[test]
+    fn the_lookahead_follows_the_route_around_a_wall() {
+        let map = RollingCostMap::new(&cfg(), (0.0, 0.0));
+        // Free ground: the route is the straight line, so 1 m along it is 1 m toward the goal.
+        let open = layer(&map, (2.05, 0.05), &[], true);
+        let (x, y) = open.lookahead((0.05, 0.05), 1.0).expect("reachable");
+        assert!((x - 1.05).abs() < 1e-9 && (y - 0.05).abs() < 1e-9, "({x}, {y})");
+        // Past the goal's distance the walk stops on the goal's cell.
+        let (x, y) = open.lookahead((0.05, 0.05), 10.0).expect("reachable");
+        assert!((x - 2.05).abs() < 1e-9 && (y - 0.05).abs() < 1e-9, "({x}, {y})");
+        // A wall at x = 1 from y = −2 to 1 (inflated by 0.3 m): the only way is over its top end,
+        // so the point 1 m along the route lies up and to the left of the wall's end, not toward the goal.
+        let wall: Vec<(f64, f64)> = (-20..=10).map(|i| (1.0, f64::from(i) * 0.1)).collect();
+        let around = layer(&map, (2.05, 0.05), &wall, true);
+        let (x, y) = around.lookahead((0.05, 0.05), 1.0).expect("reachable");
+        assert!(
+            y > 0.5 && x < 1.0,
+            "({x}, {y}) should head for the wall's top end"
+        );
+        // The walk stops at the first cell at least 1 m along: one diagonal step (0.14 m) past at most.
+        let displacement = (x - 0.05).hypot(y - 0.05);
+        assert!(
+            displacement <= 1.0 + 0.1 * std::f64::consts::SQRT_2 + 1e-9,
+            "{displacement}"
+        );
+        // Off the layer, or walled in: no route.
+        assert_eq!(around.lookahead((50.0, 0.0), 1.0), None);
+        assert_eq!(
+            around.lookahead((1.05, 0.05), 1.0),
+            None,
+            "inside the wall's inflation"
+        );
     }
 
     #[test]

@@ -98,12 +98,23 @@ impl Navigator {
             (true, None) => &remembered,
         };
         let (gx, gy) = inputs.pose.inverse_transform_point(inputs.goal.0, inputs.goal.1);
+        let mut goal = Goal::at(gx, gy);
+        if self.params.heading_lookahead > 0.0 {
+            if let Some((ax, ay)) =
+                layer.lookahead((inputs.pose.x, inputs.pose.y), self.params.heading_lookahead)
+            {
+                let (rx, ry) = inputs.pose.inverse_transform_point(ax, ay);
+                if rx.hypot(ry) > 1e-6 {
+                    goal.direction = ry.atan2(rx);
+                }
+            }
+        }
         plan(
             &PlanRequest {
                 method: inputs.method,
                 v: inputs.v,
                 omega: inputs.omega,
-                goal: Goal::at(gx, gy),
+                goal,
                 points: inputs.points,
                 ground,
                 path: Some(&path),

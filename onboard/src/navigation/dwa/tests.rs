@@ -33,6 +33,7 @@ pub(crate) fn params() -> DwaParams {
         velocity_conditioned: false,
         tau_min: 0.1,
         goal_slowdown_m: 2.0,
+        heading_lookahead: 0.0,
     }
 }
 

@@ -1,0 +1,110 @@
+//! The trainer as its own process: found (or built under cargo) beside this binary, started on a
+//! free localhost port, checked for an early exit, stopped with SIGTERM so it checkpoints.
+
+use anyhow::Context;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// The trainer process; stopped (SIGTERM, so it checkpoints) when dropped.
+pub struct TrainerProcess(Child);
+
+impl Drop for TrainerProcess {
+    fn drop(&mut self) {
+        // SAFETY: kill(2) with a pid we own; a stale pid at worst returns an error.
+        unsafe {
+            libc::kill(self.0.id() as i32, libc::SIGTERM);
+        }
+        let start = Instant::now();
+        while start.elapsed() < Duration::from_secs(15) {
+            if let Ok(Some(_)) = self.0.try_wait() {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(100));
+        }
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+impl TrainerProcess {
+    /// An error with the end of the trainer's log if it has exited (a bad config, a port in use):
+    /// the main job must not collect for minutes into a link nobody listens on.
+    pub fn ensure_running(&mut self, log: &Path) -> anyhow::Result<()> {
+        match self.0.try_wait() {
+            Ok(Some(status)) => {
+                let text = std::fs::read_to_string(log).unwrap_or_default();
+                let tail: Vec<&str> = text.lines().rev().take(5).collect();
+                anyhow::bail!(
+                    "the trainer exited ({status}); the end of {}:\n{}",
+                    log.display(),
+                    tail.into_iter().rev().collect::<Vec<_>>().join("\n")
+                )
+            }
+            Ok(None) => Ok(()),
+            Err(e) => anyhow::bail!("checking the trainer process: {e}"),
+        }
+    }
+}
+
+/// `terrapn-trainer` beside this binary; built first when run under cargo and missing.
+pub fn trainer_binary() -> anyhow::Result<PathBuf> {
+    let exe = std::env::current_exe().context("locating this binary")?;
+    let path = exe.with_file_name("terrapn-trainer");
+    if let Ok(cargo) = std::env::var("CARGO") {
+        eprintln!("[demo] building terrapn-trainer (cargo build --release -p terrapn-offboard) ...");
+        let status = Command::new(cargo)
+            .args([
+                "build",
+                "--release",
+                "-p",
+                "terrapn-offboard",
+                "--bin",
+                "terrapn-trainer",
+            ])
+            .status()
+            .context("running cargo to build the trainer")?;
+        if !status.success() {
+            anyhow::bail!("building terrapn-trainer failed");
+        }
+    }
+    if !path.exists() {
+        anyhow::bail!(
+            "{} not found: build it with `cargo build --release -p terrapn-offboard`",
+            path.display()
+        );
+    }
+    Ok(path)
+}
+
+pub fn free_port() -> anyhow::Result<u16> {
+    Ok(std::net::TcpListener::bind("127.0.0.1:0")?.local_addr()?.port())
+}
+
+/// Start `terrapn-trainer serve` listening on `listen`, its store and checkpoint in `out`, its log in
+/// `out/trainer.log`; an error (with the log's end) if it exits at once.
+pub fn start(config_dir: &Path, out: &Path, listen: &str) -> anyhow::Result<TrainerProcess> {
+    let trainer_bin = trainer_binary()?;
+    let log = std::fs::File::create(out.join("trainer.log")).context("trainer.log")?;
+    eprintln!(
+        "[demo] trainer: {} serve --listen {listen} (log: {}/trainer.log)",
+        trainer_bin.display(),
+        out.display()
+    );
+    let child = Command::new(&trainer_bin)
+        .arg("--config-dir")
+        .arg(config_dir)
+        .args(["serve", "--listen", listen, "--store"])
+        .arg(out.join("store.sqlite"))
+        .arg("--checkpoint")
+        .arg(out.join("checkpoint"))
+        .stdout(Stdio::null())
+        .stderr(log)
+        .spawn()
+        .context("starting the trainer")?;
+    let mut trainer = TrainerProcess(child);
+    // A trainer that cannot start (bad config, port taken) exits at once.
+    std::thread::sleep(Duration::from_millis(1500));
+    trainer.ensure_running(&out.join("trainer.log"))?;
+    Ok(trainer)
+}

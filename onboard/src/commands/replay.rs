@@ -1,0 +1,75 @@
+//! `replay`: the robot's runtime on a recorded log, with fixed weights or live ones from a trainer.
+
+use crate::cli::ReplayArgs;
+use crate::link::{start_link, LinkPaths};
+use crate::record::replay_run::{replay, ReplayOptions};
+use crate::runtime::FixedModel;
+use std::path::Path;
+use std::time::Duration;
+use terrapn_core::config::ConfigSet;
+
+/// `X,Y` → (x, y) and the default goal tolerance (0.5 m).
+fn parse_goal(s: &str) -> anyhow::Result<[f64; 3]> {
+    let parts: Vec<f64> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| anyhow::anyhow!("--goal `{s}`: {e} (expected X,Y in metres)"))?;
+    match parts.as_slice() {
+        [x, y] if x.is_finite() && y.is_finite() => Ok([*x, *y, 0.5]),
+        _ => anyhow::bail!("--goal `{s}`: expected X,Y in metres"),
+    }
+}
+
+pub fn run(config_dir: &Path, args: ReplayArgs) -> anyhow::Result<()> {
+    let config = ConfigSet::load(config_dir)?;
+    let goal = args.goal.as_deref().map(parse_goal).transpose()?;
+    let fixed = args
+        .weights
+        .as_deref()
+        .map(|p| super::load_model(&config, p))
+        .transpose()?;
+    let link = match &args.connect {
+        Some(connect) => Some(start_link(
+            &config,
+            config_dir,
+            &LinkPaths {
+                spool: args
+                    .spool
+                    .clone()
+                    .unwrap_or_else(|| format!("out/spool-{}-replay", config.link.robot_id).into()),
+                weights_file: None,
+                connect: Some(connect.clone()),
+                zenoh_config: args.zenoh_config.clone(),
+            },
+            terrapn_protocol::PROTOCOL_VERSION,
+        )?),
+        None => None,
+    };
+    let fixed_source = FixedModel(fixed.clone());
+    let models: &dyn crate::runtime::ModelSource = match (&fixed, &link) {
+        (None, Some(l)) => l.weights.as_ref(),
+        _ => &fixed_source,
+    };
+    let outcome = replay(
+        &config,
+        &ReplayOptions {
+            log: &args.log,
+            method: args.method.as_deref(),
+            goal,
+            models,
+            link: link.as_ref(),
+        },
+    )?;
+    if let Some(link) = link {
+        link.drain(Duration::from_secs(10));
+        link.shutdown();
+    }
+    let out = serde_json::to_value(&outcome)?;
+    if args.json {
+        println!("{out}");
+    } else {
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    }
+    Ok(())
+}

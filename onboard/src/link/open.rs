@@ -1,0 +1,67 @@
+//! Starting a robot's link from its config: the spool (resuming its seq numbering), the trusted
+//! keys, the Zenoh session file and the link's timing, all from `link.toml`.
+
+use super::spool::Spool;
+use super::{Link, LinkOptions};
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+use terrapn_core::config::ConfigSet;
+use terrapn_protocol::TrustedKeys;
+
+/// Where a robot's link keeps things and whom it talks to.
+pub struct LinkPaths {
+    pub spool: PathBuf,
+    /// Default `<spool>/weights.tpn`.
+    pub weights_file: Option<PathBuf>,
+    pub connect: Option<String>,
+    /// Default `<config-dir>/zenoh/robot.json5`.
+    pub zenoh_config: Option<PathBuf>,
+}
+
+/// Open the spool (resuming its seq numbering) and start the link in the background.
+pub fn start_link(
+    config: &ConfigSet,
+    config_dir: &Path,
+    paths: &LinkPaths,
+    protocol_version: u16,
+) -> anyhow::Result<Link> {
+    let spool_dir = &paths.spool;
+    let spool = Spool::open(
+        spool_dir,
+        config.link.spool_max_samples,
+        config.link.spool_max_bytes,
+    )?;
+    let (resumed, pending) = (spool.written(), spool.pending());
+    if resumed > 0 {
+        tracing::info!(
+            last_seq = resumed,
+            pending,
+            "resuming spool {}",
+            spool_dir.display()
+        );
+    }
+    let l = &config.link;
+    Link::start(
+        LinkOptions {
+            robot_id: l.robot_id.clone(),
+            zenoh_config: paths
+                .zenoh_config
+                .clone()
+                .unwrap_or_else(|| config_dir.join("zenoh/robot.json5")),
+            connect: paths.connect.clone(),
+            trusted: TrustedKeys::from_hex(&l.trusted_keys)?,
+            weights_file: paths
+                .weights_file
+                .clone()
+                .unwrap_or_else(|| spool_dir.join("weights.tpn")),
+            batch_max: l.batch_max as usize,
+            window: u64::from(l.batch_max) * u64::from(l.send_queue_batches),
+            resend_after: Duration::from_secs_f64(l.resend_after_s),
+            heartbeat_period: Duration::from_secs_f64(l.heartbeat_period_s),
+            telemetry_period: Duration::from_secs_f64(1.0 / l.telemetry_hz),
+            weights_query_period: Duration::from_secs_f64(l.weights_query_period_s),
+            protocol_version,
+        },
+        spool,
+    )
+}

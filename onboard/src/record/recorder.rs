@@ -1,0 +1,118 @@
+//! The recorder beside the control loop: every sensor message, every command (as a Twist and as the
+//! project's cycle record with its reason), and the learned cost map of each new frame as a mono8
+//! image, into one MCAP file Foxglove and ROS 2 tools open as it is.
+
+use super::cycle_record::CycleRecord;
+use super::mcap_log::{Channel, LogSummary, McapLog, RecordError};
+use super::run_info::RunInfo;
+use crate::costmap::CostMap;
+use crate::ros2msg::messages::{self, Frames};
+use crate::runtime::{ControlLoop, CycleObserver, CycleOutput};
+use std::collections::BTreeMap;
+use std::path::Path;
+use terrapn_core::robot_io::SensorEvent;
+
+/// The cost image is the camera's size divided by this.
+const COSTMAP_IMAGE_DIVISOR: u32 = 4;
+
+pub struct McapRecorder {
+    log: McapLog,
+    frames: Frames,
+    /// The lidar's period (s), the scans' `scan_time`.
+    scan_time: f64,
+}
+
+impl McapRecorder {
+    /// Create the file and write what run it is. `virtual_clock`: wait for the disk rather than
+    /// drop (see [`McapLog`]).
+    pub fn create(
+        path: &Path,
+        info: &RunInfo,
+        scan_time: f64,
+        virtual_clock: bool,
+    ) -> Result<Self, RecordError> {
+        let mut log = McapLog::create(path, virtual_clock)?;
+        let json = serde_json::to_vec(info).unwrap_or_default();
+        log.push(Channel::Run, 0.0, json);
+        let mut values = BTreeMap::new();
+        values.insert("method".to_string(), info.method.clone());
+        values.insert("robot_id".to_string(), info.robot_id.clone());
+        if let Some([x, y, tol]) = info.goal {
+            values.insert("goal".to_string(), format!("{x},{y},{tol}"));
+        }
+        log.metadata("terrapn.run", values);
+        Ok(Self {
+            log,
+            frames: Frames::default(),
+            scan_time,
+        })
+    }
+
+    pub fn finish(self) -> Result<LogSummary, RecordError> {
+        self.log.finish()
+    }
+}
+
+/// The cost map at 1/[`COSTMAP_IMAGE_DIVISOR`] of the image's size: 0 free … 254 at π/2, 255 unknown.
+fn cost_image(map: &CostMap) -> (u32, u32, Vec<u8>) {
+    let (w, h) = (
+        (map.grid.width / COSTMAP_IMAGE_DIVISOR).max(1),
+        (map.grid.height / COSTMAP_IMAGE_DIVISOR).max(1),
+    );
+    let scale = f64::from(COSTMAP_IMAGE_DIVISOR);
+    let mut data = Vec::with_capacity((w * h) as usize);
+    for j in 0..h {
+        for i in 0..w {
+            let (u, v) = ((f64::from(i) + 0.5) * scale, (f64::from(j) + 0.5) * scale);
+            data.push(match map.cost_at(u, v) {
+                Some(c) => {
+                    ((f64::from(c) / std::f64::consts::FRAC_PI_2).clamp(0.0, 1.0) * 254.0).round() as u8
+                }
+                None => 255,
+            });
+        }
+    }
+    (w, h, data)
+}
+
+impl CycleObserver for McapRecorder {
+    fn before_cycle(&mut self, _t: f64, events: &[SensorEvent]) {
+        for e in events {
+            let f = &self.frames;
+            let (channel, data) = match e {
+                SensorEvent::Imu(s) => (Channel::Imu, messages::imu(s, f)),
+                SensorEvent::WheelOdometry(o) => (Channel::WheelOdometry, messages::wheel_odometry(o, f)),
+                SensorEvent::LidarOdometry(l) => (Channel::LidarOdometry, messages::lidar_odometry(l, f)),
+                SensorEvent::Scan(s) => (Channel::Scan, messages::laser_scan(s, self.scan_time, f)),
+                SensorEvent::Camera(c) => (Channel::Camera, messages::image_rgb8(c.t, &c.image, &f.camera)),
+            };
+            self.log.push(channel, e.time(), data);
+        }
+    }
+
+    fn after_cycle(&mut self, cycle: u64, output: &CycleOutput, lp: &ControlLoop) {
+        let c = &output.command;
+        self.log.push(Channel::CmdVel, c.t, messages::twist(c.v, c.omega));
+        if let (Some(_), Some(map)) = (&output.frame, lp.map()) {
+            let (w, h, data) = cost_image(map);
+            self.log.push(
+                Channel::CostmapImage,
+                c.t,
+                messages::image_mono8(c.t, w, h, &data, &self.frames.camera),
+            );
+        }
+        let record = CycleRecord {
+            cycle,
+            command: *c,
+            model_version: lp.map().map_or(0, CostMap::model_version),
+            perception_ms: output.timings.map(|t| t.0),
+            planning_ms: output.timings.map(|t| t.1),
+        };
+        // The cycle record goes last: a replay reads it as the end of the cycle's messages.
+        self.log.push(
+            Channel::Cycle,
+            c.t,
+            serde_json::to_vec(&record).unwrap_or_default(),
+        );
+    }
+}

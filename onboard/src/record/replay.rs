@@ -1,0 +1,182 @@
+//! A recorded log as the runtime's sensor source: the messages are played in file order, cycle by
+//! cycle. A log the runtime wrote ends each cycle with its cycle record, so the replay's cycles are
+//! the recorded ones, at the same times; a log of sensors only (a ROS 2 bag of a real robot) is cut
+//! into control periods by the messages' own stamps. Messages that do not decode are skipped and
+//! counted; the file is streamed, so memory is bounded by its largest record.
+
+use super::cycle_record::CycleRecord;
+use super::run_info::RunInfo;
+use super::topics;
+use crate::ros2msg::messages;
+use std::io::BufReader;
+use std::path::{Path, PathBuf};
+use terrapn_core::robot_io::{CommandSink, RobotIoError, SensorEvent, SensorSource, VelocityCommand};
+
+/// The largest record a replay accepts (a 4K rgb8 frame is 25 MB).
+pub const MAX_RECORD_BYTES: usize = 64 << 20;
+
+pub struct ReplaySource {
+    path: PathBuf,
+    messages: mcap::io::MessageReader<BufReader<std::fs::File>>,
+    track_width: f64,
+    pub info: Option<RunInfo>,
+    /// The recorded cycle records, in order: what the replay is compared with.
+    pub recorded: Vec<CycleRecord>,
+    /// Messages skipped because they did not decode (or sat on an unknown topic).
+    pub undecodable: u64,
+    /// Sensors-only logs: the clock, and a message read past the current cycle.
+    clock: Option<f64>,
+    held: Option<SensorEvent>,
+    /// The first message, read while looking for the run's description.
+    first: Option<mcap::Message<'static>>,
+}
+
+impl ReplaySource {
+    /// Open `path` and read its run description, if it starts with one.
+    pub fn open(path: &Path, track_width: f64) -> Result<Self, RobotIoError> {
+        let file = std::fs::File::open(path)
+            .map_err(|e| RobotIoError(format!("opening {}: {e}", path.display())))?;
+        let options =
+            mcap::sans_io::LinearReaderOptions::default().with_record_length_limit(MAX_RECORD_BYTES);
+        let mut source = Self {
+            path: path.to_path_buf(),
+            messages: mcap::io::MessageReader::new_with_options(BufReader::new(file), options),
+            track_width,
+            info: None,
+            recorded: Vec::new(),
+            undecodable: 0,
+            clock: None,
+            held: None,
+            first: None,
+        };
+        match source.next_message()? {
+            Some(m) if m.channel.topic == topics::RUN => {
+                source.info = serde_json::from_slice(&m.data).ok();
+            }
+            other => source.first = other,
+        }
+        Ok(source)
+    }
+
+    fn next_message(&mut self) -> Result<Option<mcap::Message<'static>>, RobotIoError> {
+        if let Some(m) = self.first.take() {
+            return Ok(Some(m));
+        }
+        self.messages
+            .next()
+            .transpose()
+            .map_err(|e| RobotIoError(format!("reading {}: {e}", self.path.display())))
+    }
+
+    /// The sensor event a message carries; `None` for other topics.
+    fn decode(&self, m: &mcap::Message) -> Option<Result<SensorEvent, crate::ros2msg::cdr::CdrError>> {
+        let data = &m.data;
+        Some(match m.channel.topic.as_str() {
+            topics::IMU => messages::read_imu(data).map(SensorEvent::Imu),
+            topics::WHEEL_ODOMETRY => {
+                messages::read_wheel_odometry(data, self.track_width).map(SensorEvent::WheelOdometry)
+            }
+            topics::LIDAR_ODOMETRY => messages::read_lidar_odometry(data).map(SensorEvent::LidarOdometry),
+            topics::SCAN => messages::read_laser_scan(data).map(SensorEvent::Scan),
+            topics::CAMERA => messages::read_camera_frame(data).map(SensorEvent::Camera),
+            _ => return None,
+        })
+    }
+
+    fn cycle_records(&self) -> bool {
+        self.info.as_ref().is_some_and(|i| i.cycle_records)
+    }
+}
+
+impl SensorSource for ReplaySource {
+    fn next_cycle(&mut self, period: f64, out: &mut Vec<SensorEvent>) -> Result<Option<f64>, RobotIoError> {
+        if let Some(e) = self.held.take() {
+            self.clock.get_or_insert(e.time() - period);
+            out.push(e);
+        }
+        let boundary = self.clock.map(|c| c + period);
+        while let Some(m) = self.next_message()? {
+            if m.channel.topic == topics::CYCLE {
+                match serde_json::from_slice::<CycleRecord>(&m.data) {
+                    Ok(record) if self.cycle_records() => {
+                        let t = record.command.t;
+                        self.recorded.push(record);
+                        return Ok(Some(t));
+                    }
+                    Ok(_) => {}
+                    Err(_) => self.undecodable += 1,
+                }
+                continue;
+            }
+            match self.decode(&m) {
+                Some(Ok(e)) if self.cycle_records() => out.push(e),
+                Some(Ok(e)) => {
+                    let start = *self.clock.get_or_insert(e.time() - period);
+                    let end = boundary.unwrap_or(start + period);
+                    if e.time() > end {
+                        self.held = Some(e);
+                        self.clock = Some(end);
+                        return Ok(Some(end));
+                    }
+                    out.push(e);
+                }
+                Some(Err(_)) => self.undecodable += 1,
+                None => {}
+            }
+        }
+        // The log's end: a last partial cycle of a sensors-only log still runs.
+        match (self.cycle_records(), out.is_empty()) {
+            (false, false) => {
+                let end = boundary.unwrap_or(0.0);
+                self.clock = Some(end);
+                Ok(Some(end))
+            }
+            _ => Ok(None),
+        }
+    }
+
+    fn realtime(&self) -> bool {
+        false
+    }
+}
+
+/// The replayed commands, kept to compare with the recorded ones.
+#[derive(Default)]
+pub struct CommandLog(pub Vec<VelocityCommand>);
+
+impl CommandSink for CommandLog {
+    fn send(&mut self, command: &VelocityCommand) -> Result<(), RobotIoError> {
+        self.0.push(*command);
+        Ok(())
+    }
+}
+
+/// How the replayed commands compare with the recorded ones, cycle by cycle.
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct Comparison {
+    pub recorded: usize,
+    pub replayed: usize,
+    pub max_dv: f64,
+    pub max_domega: f64,
+    pub max_dt: f64,
+    /// Cycles whose command reason differs.
+    pub reasons_differ: usize,
+}
+
+/// Compare cycle k's replayed command with the recorded one (the replay's last command, the stop at
+/// the log's end, has no recorded counterpart).
+pub fn compare(recorded: &[CycleRecord], replayed: &[VelocityCommand]) -> Comparison {
+    let mut c = Comparison {
+        recorded: recorded.len(),
+        replayed: replayed.len(),
+        ..Default::default()
+    };
+    for (r, p) in recorded.iter().zip(replayed) {
+        let r = &r.command;
+        c.max_dv = c.max_dv.max((r.v - p.v).abs());
+        c.max_domega = c.max_domega.max((r.omega - p.omega).abs());
+        c.max_dt = c.max_dt.max((r.t - p.t).abs());
+        c.reasons_differ += usize::from(r.reason != p.reason);
+    }
+    c
+}

@@ -1,0 +1,244 @@
+//! The ROS 2 messages the robot records (and, later, speaks): our sensor types to and from CDR, with
+//! REP-103 units and frames. Only the fields the runtime uses come back on decode; a covariance the
+//! robot does not estimate is sent as zeros ("unknown"), and an IMU without orientation sets
+//! `orientation_covariance[0] = -1` (REP-145).
+
+use super::cdr::{CdrError, CdrReader, CdrWriter};
+use terrapn_core::geometry::Pose2;
+use terrapn_core::sensors::{CameraFrame, ImuSample, LaserScan, LidarOdometry, WheelOdometry};
+
+/// The frame ids the messages carry (REP-105 names).
+#[derive(Debug, Clone)]
+pub struct Frames {
+    pub odom: String,
+    pub base: String,
+    pub imu: String,
+    pub laser: String,
+    pub camera: String,
+}
+
+impl Default for Frames {
+    fn default() -> Self {
+        Self {
+            odom: "odom".into(),
+            base: "base_link".into(),
+            imu: "imu_link".into(),
+            laser: "laser".into(),
+            camera: "camera".into(),
+        }
+    }
+}
+
+/// builtin_interfaces/Time from seconds: whole seconds and nanoseconds, rounded to the nanosecond.
+pub fn time_of(t: f64) -> (i32, u32) {
+    let ns = (t * 1e9).round() as i64;
+    (
+        ns.div_euclid(1_000_000_000) as i32,
+        ns.rem_euclid(1_000_000_000) as u32,
+    )
+}
+
+pub fn seconds_of(sec: i32, nanosec: u32) -> f64 {
+    f64::from(sec) + f64::from(nanosec) * 1e-9
+}
+
+fn header(w: &mut CdrWriter, t: f64, frame: &str) {
+    let (sec, nanosec) = time_of(t);
+    w.i32(sec);
+    w.u32(nanosec);
+    w.string(frame);
+}
+
+/// The header's time (s) and frame id.
+fn read_header(r: &mut CdrReader) -> Result<(f64, String), CdrError> {
+    let sec = r.i32()?;
+    let nanosec = r.u32()?;
+    if nanosec >= 1_000_000_000 {
+        return Err(CdrError::Invalid("nanosec ≥ 10⁹"));
+    }
+    Ok((seconds_of(sec, nanosec), r.string()?))
+}
+
+/// geometry_msgs/Twist: v forward (m/s), ω about z (rad/s).
+pub fn twist(v: f64, omega: f64) -> Vec<u8> {
+    let mut w = CdrWriter::new();
+    w.f64s(&[v, 0.0, 0.0, 0.0, 0.0, omega]);
+    w.finish()
+}
+
+pub fn read_twist(bytes: &[u8]) -> Result<(f64, f64), CdrError> {
+    let mut r = CdrReader::new(bytes)?;
+    let [v, _, _, _, _, omega] = r.f64s::<6>()?;
+    Ok((v, omega))
+}
+
+pub fn imu(s: &ImuSample, frames: &Frames) -> Vec<u8> {
+    let mut w = CdrWriter::new();
+    header(&mut w, s.t, &frames.imu);
+    w.f64s(&[0.0, 0.0, 0.0, 1.0]);
+    let mut no_orientation = [0.0; 9];
+    no_orientation[0] = -1.0;
+    w.f64s(&no_orientation);
+    w.f64s(&s.gyro);
+    w.f64s(&[0.0; 9]);
+    w.f64s(&s.accel);
+    w.f64s(&[0.0; 9]);
+    w.finish()
+}
+
+pub fn read_imu(bytes: &[u8]) -> Result<ImuSample, CdrError> {
+    let mut r = CdrReader::new(bytes)?;
+    let (t, _) = read_header(&mut r)?;
+    let _orientation = r.f64s::<4>()?;
+    let _ = r.f64s::<9>()?;
+    let gyro = r.f64s::<3>()?;
+    let _ = r.f64s::<9>()?;
+    let accel = r.f64s::<3>()?;
+    Ok(ImuSample { t, gyro, accel })
+}
+
+/// sensor_msgs/LaserScan; the scan's period is `scan_time` (s).
+pub fn laser_scan(s: &LaserScan, scan_time: f64, frames: &Frames) -> Vec<u8> {
+    let mut w = CdrWriter::with_capacity(64 + 4 * s.ranges.len());
+    header(&mut w, s.t, &frames.laser);
+    let last = s.ranges.len().saturating_sub(1) as f64;
+    w.f32(s.angle_min as f32);
+    w.f32((s.angle_min + last * s.angle_increment) as f32);
+    w.f32(s.angle_increment as f32);
+    w.f32(0.0);
+    w.f32(scan_time as f32);
+    w.f32(s.range_min as f32);
+    w.f32(s.range_max as f32);
+    w.f32_seq(&s.ranges);
+    w.f32_seq(&[]);
+    w.finish()
+}
+
+pub fn read_laser_scan(bytes: &[u8]) -> Result<LaserScan, CdrError> {
+    let mut r = CdrReader::new(bytes)?;
+    let (t, _) = read_header(&mut r)?;
+    let angle_min = f64::from(r.f32()?);
+    let _angle_max = r.f32()?;
+    let angle_increment = f64::from(r.f32()?);
+    let _time_increment = r.f32()?;
+    let _scan_time = r.f32()?;
+    let range_min = f64::from(r.f32()?);
+    let range_max = f64::from(r.f32()?);
+    let ranges = r.f32_seq()?;
+    Ok(LaserScan {
+        t,
+        angle_min,
+        angle_increment,
+        range_min,
+        range_max,
+        ranges,
+    })
+}
+
+/// nav_msgs/Odometry of a planar pose (yaw as a quaternion about z) and body twist.
+pub fn odometry(t: f64, pose: &Pose2, twist: (f64, f64), frames: &Frames) -> Vec<u8> {
+    let mut w = CdrWriter::new();
+    header(&mut w, t, &frames.odom);
+    w.string(&frames.base);
+    let half = pose.theta / 2.0;
+    w.f64s(&[pose.x, pose.y, 0.0, 0.0, 0.0, half.sin(), half.cos()]);
+    w.f64s(&[0.0; 36]);
+    w.f64s(&[twist.0, 0.0, 0.0, 0.0, 0.0, twist.1]);
+    w.f64s(&[0.0; 36]);
+    w.finish()
+}
+
+/// (time, pose, (v, ω)) of a nav_msgs/Odometry; the yaw is the quaternion's rotation about z.
+pub fn read_odometry(bytes: &[u8]) -> Result<(f64, Pose2, (f64, f64)), CdrError> {
+    let mut r = CdrReader::new(bytes)?;
+    let (t, _) = read_header(&mut r)?;
+    let _child = r.string()?;
+    let [x, y, _z, qx, qy, qz, qw] = r.f64s::<7>()?;
+    let _ = r.f64s::<36>()?;
+    let [v, _, _, _, _, omega] = r.f64s::<6>()?;
+    if !(qx * qx + qy * qy + qz * qz + qw * qw).is_normal() {
+        return Err(CdrError::Invalid("zero or non-finite orientation quaternion"));
+    }
+    // Yaw of any quaternion (roll and pitch ignored: the robot is planar).
+    let theta = (2.0 * (qw * qz + qx * qy)).atan2(1.0 - 2.0 * (qy * qy + qz * qz));
+    Ok((t, Pose2::new(x, y, theta), (v, omega)))
+}
+
+pub fn wheel_odometry(o: &WheelOdometry, frames: &Frames) -> Vec<u8> {
+    odometry(o.t, &o.pose, (o.v, o.omega), frames)
+}
+
+/// Wheel odometry back from its message; the rim speeds follow from (v, ω) and the track width.
+pub fn read_wheel_odometry(bytes: &[u8], track_width: f64) -> Result<WheelOdometry, CdrError> {
+    let (t, pose, (v, omega)) = read_odometry(bytes)?;
+    let half = omega * track_width / 2.0;
+    Ok(WheelOdometry {
+        t,
+        pose,
+        v,
+        omega,
+        wheel_speeds: [v - half, v + half],
+    })
+}
+
+pub fn lidar_odometry(l: &LidarOdometry, frames: &Frames) -> Vec<u8> {
+    odometry(l.t, &l.pose, (0.0, 0.0), frames)
+}
+
+pub fn read_lidar_odometry(bytes: &[u8]) -> Result<LidarOdometry, CdrError> {
+    let (t, pose, _) = read_odometry(bytes)?;
+    Ok(LidarOdometry { t, pose })
+}
+
+/// sensor_msgs/Image, rgb8.
+pub fn image_rgb8(t: f64, image: &image::RgbImage, frame: &str) -> Vec<u8> {
+    let mut w = CdrWriter::with_capacity(64 + image.as_raw().len());
+    header(&mut w, t, frame);
+    w.u32(image.height());
+    w.u32(image.width());
+    w.string("rgb8");
+    w.u8(0);
+    w.u32(3 * image.width());
+    w.bytes_seq(image.as_raw());
+    w.finish()
+}
+
+/// sensor_msgs/Image, mono8 (a cost map for viewing).
+pub fn image_mono8(t: f64, width: u32, height: u32, data: &[u8], frame: &str) -> Vec<u8> {
+    let mut w = CdrWriter::with_capacity(64 + data.len());
+    header(&mut w, t, frame);
+    w.u32(height);
+    w.u32(width);
+    w.string("mono8");
+    w.u8(0);
+    w.u32(width);
+    w.bytes_seq(data);
+    w.finish()
+}
+
+/// A camera frame from an rgb8 or bgr8 sensor_msgs/Image, rows of `step` bytes.
+pub fn read_camera_frame(bytes: &[u8]) -> Result<CameraFrame, CdrError> {
+    let mut r = CdrReader::new(bytes)?;
+    let (t, _) = read_header(&mut r)?;
+    let height = r.u32()?;
+    let width = r.u32()?;
+    let encoding = r.string()?;
+    let _big_endian = r.u8()?;
+    let step = r.u32()? as usize;
+    let data = r.bytes_seq()?;
+    let row = 3 * width as usize;
+    if step < row || data.len() < step.saturating_mul(height as usize) {
+        return Err(CdrError::Invalid("image data shorter than height × step"));
+    }
+    let mut rgb = Vec::with_capacity(row * height as usize);
+    for line in data.chunks(step).take(height as usize) {
+        rgb.extend_from_slice(&line[..row]);
+    }
+    match encoding.as_str() {
+        "rgb8" => {}
+        "bgr8" => rgb.chunks_exact_mut(3).for_each(|p| p.swap(0, 2)),
+        _ => return Err(CdrError::Invalid("image encoding is neither rgb8 nor bgr8")),
+    }
+    let image = image::RgbImage::from_raw(width, height, rgb).ok_or(CdrError::Invalid("image size"))?;
+    Ok(CameraFrame { t, image })
+}

@@ -1,0 +1,143 @@
+//! Our CDR against rosbags' (fixtures/ros2/golden.json, made by fixtures/ros2/make_golden.py): the
+//! bytes must be identical, and decoding rosbags' bytes must give back the inputs.
+
+use super::messages::{self, Frames};
+use serde_json::Value;
+use terrapn_core::geometry::Pose2;
+use terrapn_core::sensors::{ImuSample, LaserScan};
+
+fn golden() -> Value {
+    serde_json::from_str(include_str!("../../../fixtures/ros2/golden.json")).expect("golden.json")
+}
+
+fn case(name: &str) -> (Value, Vec<u8>) {
+    let g = golden();
+    let c = &g["cases"][name];
+    let hex = c["cdr_hex"].as_str().expect("cdr_hex");
+    let bytes = (0..hex.len())
+        .step_by(2)
+        .map(|i| u8::from_str_radix(&hex[i..i + 2], 16).expect("hex"))
+        .collect();
+    (c["inputs"].clone(), bytes)
+}
+
+fn f(v: &Value) -> f64 {
+    v.as_f64().expect("number")
+}
+
+fn t(i: &Value) -> f64 {
+    messages::seconds_of(
+        i["sec"].as_i64().expect("sec") as i32,
+        i["nanosec"].as_u64().expect("ns") as u32,
+    )
+}
+
+fn frames_with(name: &str, value: &str) -> Frames {
+    let mut frames = Frames::default();
+    match name {
+        "imu" => frames.imu = value.into(),
+        "laser" => frames.laser = value.into(),
+        "odom" => frames.odom = value.into(),
+        _ => {}
+    }
+    frames
+}
+
+#[test]
+fn twist_matches_rosbags() {
+    let (i, bytes) = case("twist");
+    assert_eq!(messages::twist(f(&i["v"]), f(&i["omega"])), bytes);
+    assert_eq!(messages::read_twist(&bytes), Ok((f(&i["v"]), f(&i["omega"]))));
+}
+
+#[test]
+fn imu_matches_rosbags() {
+    let (i, bytes) = case("imu");
+    let v3 = |k: &str| -> [f64; 3] {
+        let a = i[k].as_array().expect("array");
+        [f(&a[0]), f(&a[1]), f(&a[2])]
+    };
+    let sample = ImuSample {
+        t: t(&i),
+        gyro: v3("gyro"),
+        accel: v3("accel"),
+    };
+    let frames = frames_with("imu", i["frame_id"].as_str().expect("frame"));
+    assert_eq!(messages::imu(&sample, &frames), bytes);
+    assert_eq!(messages::read_imu(&bytes), Ok(sample));
+}
+
+#[test]
+fn laser_scan_matches_rosbags() {
+    let (i, bytes) = case("scan");
+    let scan = LaserScan {
+        t: t(&i),
+        angle_min: f(&i["angle_min"]),
+        angle_increment: f(&i["angle_increment"]),
+        range_min: f(&i["range_min"]),
+        range_max: f(&i["range_max"]),
+        ranges: i["ranges"]
+            .as_array()
+            .expect("ranges")
+            .iter()
+            .map(|r| f(r) as f32)
+            .collect(),
+    };
+    let frames = frames_with("laser", i["frame_id"].as_str().expect("frame"));
+    assert_eq!(messages::laser_scan(&scan, f(&i["scan_time"]), &frames), bytes);
+    let back = messages::read_laser_scan(&bytes).expect("decodes");
+    // Angles and range limits are float32 on the wire.
+    assert_eq!(back.ranges, scan.ranges);
+    assert_eq!(back.t, scan.t);
+    assert!((back.angle_min - scan.angle_min).abs() < 1e-6);
+    assert!((back.angle_increment - scan.angle_increment).abs() < 1e-7);
+}
+
+#[test]
+fn odometry_matches_rosbags() {
+    let (i, bytes) = case("odometry");
+    let pose = Pose2::new(f(&i["x"]), f(&i["y"]), f(&i["theta"]));
+    let frames = frames_with("odom", i["frame_id"].as_str().expect("frame"));
+    assert_eq!(i["child_frame_id"].as_str(), Some(frames.base.as_str()));
+    assert_eq!(
+        messages::odometry(t(&i), &pose, (f(&i["v"]), f(&i["omega"])), &frames),
+        bytes
+    );
+    let (bt, back, (v, omega)) = messages::read_odometry(&bytes).expect("decodes");
+    assert_eq!(
+        (bt, back.x, back.y, v, omega),
+        (t(&i), pose.x, pose.y, f(&i["v"]), f(&i["omega"]))
+    );
+    assert!((back.theta - pose.theta).abs() < 1e-12);
+}
+
+#[test]
+fn image_matches_rosbags() {
+    let (i, bytes) = case("image");
+    let (w, h) = (
+        i["width"].as_u64().expect("w") as u32,
+        i["height"].as_u64().expect("h") as u32,
+    );
+    let data: Vec<u8> = i["data"]
+        .as_array()
+        .expect("data")
+        .iter()
+        .map(|v| v.as_u64().expect("byte") as u8)
+        .collect();
+    let image = image::RgbImage::from_raw(w, h, data).expect("image");
+    assert_eq!(
+        messages::image_rgb8(t(&i), &image, i["frame_id"].as_str().expect("frame")),
+        bytes
+    );
+    let frame = messages::read_camera_frame(&bytes).expect("decodes");
+    assert_eq!((frame.t, frame.image), (t(&i), image));
+}
+
+#[test]
+fn the_schema_texts_name_their_nested_types() {
+    // The generator's output, checked in: each nested definition follows a line of 80 `=`.
+    let odom = super::schema::ODOMETRY.schema;
+    assert!(odom.contains("MSG: geometry_msgs/PoseWithCovariance"));
+    assert!(odom.lines().any(|l| l.len() == 80 && l.chars().all(|c| c == '=')));
+    assert!(super::schema::IMAGE.schema.contains("uint8[] data"));
+}

@@ -1,0 +1,123 @@
+//! What the robot is trying to do: the one control loop drives every behaviour. [`GoToGoal`] plans
+//! toward a goal with the navigator; data collection ([`crate::collect`]) drives its maneuvers.
+
+use crate::navigation::dwa::{DwaParams, Method};
+use crate::navigation::ground::GroundCost;
+use crate::navigation::navigator::{NavInputs, Navigator};
+use terrapn_core::config::RollingMapConfig;
+use terrapn_core::geometry::{CameraModel, Pose2};
+use terrapn_core::robot_io::{CommandReason, StopReason};
+use terrapn_core::sensors::WheelOdometry;
+
+/// What one cycle knows when the behaviour decides.
+pub struct CycleState<'a> {
+    pub t: f64,
+    /// The pose estimate, odometry frame.
+    pub pose: Pose2,
+    pub odom: &'a WheelOdometry,
+    /// Scan end points, robot frame.
+    pub points: &'a [(f64, f64)],
+    /// The ground the planner reads this cycle (`None`: no surface costs known).
+    pub view: Option<&'a dyn GroundCost>,
+    /// The view is new this cycle (a new camera frame, or a provider's): fuse it into memory.
+    pub fresh_view: bool,
+    pub camera: &'a CameraModel,
+}
+
+/// A behaviour's decision for one cycle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Decision {
+    Drive {
+        v: f64,
+        omega: f64,
+        reason: CommandReason,
+    },
+    Stop(StopReason),
+}
+
+pub trait Behaviour {
+    /// Whether the behaviour has finished at `pose`: the loop stops the robot and ends. Asked before
+    /// any perception, so a finished run costs nothing more.
+    fn done(&self, _pose: &Pose2) -> bool {
+        false
+    }
+
+    fn decide(&mut self, state: &CycleState) -> Decision;
+}
+
+/// Drive to a goal in the odometry frame, stopping a little inside its tolerance: odometry drifts,
+/// and arriving is judged on where the robot truly is.
+pub struct GoToGoal {
+    navigator: Navigator,
+    method: Method,
+    goal: (f64, f64),
+    stop_radius: f64,
+}
+
+/// Where a [`GoToGoal`] goes and how it plans.
+pub struct GoalSpec {
+    pub goal: (f64, f64),
+    /// The goal area's radius (m).
+    pub tolerance: f64,
+    pub method: Method,
+    /// Whether the ground's cost matters (TerraPN, the oracle) or only obstacles do (plain DWA).
+    pub surface_aware: bool,
+    pub start: Pose2,
+}
+
+impl GoToGoal {
+    /// The fraction of the goal's tolerance at which the robot stops.
+    const STOP_FRACTION: f64 = 0.75;
+
+    pub fn new(spec: &GoalSpec, rolling_map: &RollingMapConfig, params: DwaParams) -> Self {
+        Self {
+            navigator: Navigator::new(rolling_map, params, spec.start, spec.surface_aware),
+            method: spec.method,
+            goal: spec.goal,
+            stop_radius: spec.tolerance * Self::STOP_FRACTION,
+        }
+    }
+}
+
+impl Behaviour for GoToGoal {
+    fn done(&self, pose: &Pose2) -> bool {
+        pose.distance_to(self.goal.0, self.goal.1) <= self.stop_radius
+    }
+
+    fn decide(&mut self, s: &CycleState) -> Decision {
+        if let (true, Some(view)) = (s.fresh_view, s.view) {
+            self.navigator.observe(&s.pose, view, s.camera, s.odom.v, s.t);
+        }
+        let choice = self.navigator.plan(&NavInputs {
+            method: self.method,
+            pose: s.pose,
+            v: s.odom.v,
+            omega: s.odom.omega,
+            goal: self.goal,
+            points: s.points,
+            view: s.view,
+        });
+        match choice {
+            Some(c) => {
+                tracing::trace!(
+                    t = s.t,
+                    x = s.pose.x,
+                    y = s.pose.y,
+                    theta = s.pose.theta,
+                    v_meas = s.odom.v,
+                    tau = c.tau,
+                    v = c.v,
+                    omega = c.omega,
+                    sur = c.sur,
+                    "plan"
+                );
+                Decision::Drive {
+                    v: c.v,
+                    omega: c.omega,
+                    reason: CommandReason::Plan,
+                }
+            }
+            None => Decision::Stop(StopReason::NoPlan),
+        }
+    }
+}

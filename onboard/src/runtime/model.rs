@@ -1,0 +1,24 @@
+//! Where the cost model comes from: fixed weights, or whatever the link applied last. The loop takes
+//! one snapshot per cycle, so a hot swap lands between two frames, never inside one.
+
+use std::sync::Arc;
+use terrapn_protocol::costnet::CostModel;
+
+pub trait ModelSource {
+    fn current(&self) -> Option<Arc<CostModel>>;
+}
+
+/// Weights loaded once (`--weights`), or none.
+pub struct FixedModel(pub Option<Arc<CostModel>>);
+
+impl ModelSource for FixedModel {
+    fn current(&self) -> Option<Arc<CostModel>> {
+        self.0.clone()
+    }
+}
+
+impl ModelSource for crate::link::weights::WeightsSlot {
+    fn current(&self) -> Option<Arc<CostModel>> {
+        crate::link::weights::WeightsSlot::current(self).map(|w| w.model.clone())
+    }
+}
