@@ -116,7 +116,7 @@ pub fn train(
 pub fn eval(config_dir: &Path, store: &Path, weights: &Path, all: bool, json: bool) -> anyhow::Result<()> {
     let config = ConfigSet::load(config_dir)?;
     let trusted = TrustedKeys::from_hex(&config.link.trusted_keys)?;
-    let model = terrapn_protocol::weights_file::load(weights, &trusted)?;
+    let model = terrapn_costnet::weights_file::load(weights, &trusted)?;
     let store = open_store(store)?;
     let roughness: HashMap<String, f64> = config
         .surfaces

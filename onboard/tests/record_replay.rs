@@ -6,10 +6,10 @@
 use std::path::Path;
 use std::sync::Arc;
 use terrapn_core::config::{ConfigSet, WorldConfig};
+use terrapn_costnet::CostModel;
 use terrapn_onboard::evaluation::trial::{run_trial, EvalMethod, TrialOptions};
 use terrapn_onboard::record::replay_run::{replay, ReplayOptions};
 use terrapn_onboard::runtime::FixedModel;
-use terrapn_protocol::costnet::CostModel;
 
 #[test]
 fn a_recorded_run_replays_to_the_same_commands() {
@@ -18,7 +18,7 @@ fn a_recorded_run_replays_to_the_same_commands() {
     let world = WorldConfig::load(&dir.join("scenarios/scenario-2.toml"), &config.surfaces).expect("world");
     // A fixed, deterministic network: the same weights at the same times in both runs.
     let model =
-        Arc::new(CostModel::from_body(&terrapn_protocol::examples::costnet_body(3, 7)).expect("model"));
+        Arc::new(CostModel::from_body(&terrapn_costnet::examples::costnet_body(3, 7)).expect("model"));
     let tmp = tempfile::tempdir().expect("tmp");
     let log = tmp.path().join("run.mcap");
     let opts = TrialOptions {

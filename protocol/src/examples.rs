@@ -62,17 +62,3 @@ pub fn weights_body(version: u64, params: usize) -> WeightsBody {
         ],
     }
 }
-
-/// A weights body that runs: a freshly initialised [`crate::costnet::CostNet`] (seeded) with a
-/// neutral label scale and calibration. What tests and benchmarks publish when they need weights the
-/// robot will actually load.
-pub fn costnet_body(version: u64, seed: u64) -> WeightsBody {
-    use burn::prelude::Device;
-    let device = Device::flex();
-    device.seed(seed);
-    let net = crate::costnet::CostNet::new(&device);
-    WeightsBody {
-        tensors: crate::costnet::tensors::export(&net).unwrap_or_default(),
-        ..weights_body(version, 1)
-    }
-}

@@ -5,15 +5,15 @@
 //! - [`messages`]: samples, acks, weights, telemetry and heartbeats.
 //! - [`signing`]: SHA-256 + ed25519 for weights the robot will execute.
 //! - [`keys`]: the Zenoh key expressions, in one place.
+//!
+//! No neural network here: the cost network and weights files are `terrapn-costnet`.
 
-pub mod costnet;
 pub mod examples;
 pub mod keys;
 pub mod messages;
 #[cfg(feature = "zenoh")]
 pub mod session;
 pub mod signing;
-pub mod weights_file;
 pub mod wire;
 
 pub use messages::*;

@@ -215,7 +215,7 @@ pub fn publish(port: u16, file: &Path, robot: &str) {
 /// Signed weights files made with the development key (and tampered variants).
 pub mod weights {
     use std::path::{Path, PathBuf};
-    use terrapn_protocol::examples::costnet_body;
+    use terrapn_costnet::examples::costnet_body;
     use terrapn_protocol::{encode, NamedTensor, SignedWeights, WeightsBody, WeightsSigner};
 
     pub fn dev_signer() -> WeightsSigner {

@@ -4,8 +4,8 @@
 use super::dataset::Item;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
-use terrapn_protocol::costnet::model::{scale_label, CostFunction};
-use terrapn_protocol::costnet::{CostNet, IMAGE_FEATURES, PATCH};
+use terrapn_costnet::model::{scale_label, CostFunction};
+use terrapn_costnet::{CostNet, IMAGE_FEATURES, PATCH};
 use terrapn_protocol::CostCalibration;
 
 /// The `p`-th percentile (0–100) of `values`, linearly interpolated; 0 for no values.
@@ -53,7 +53,7 @@ pub fn calibration<'a>(
 /// Image features [len, IMAGE_FEATURES] of `items` through the inference network.
 pub fn features(net: &CostNet, items: &[&Item]) -> Vec<[f32; IMAGE_FEATURES]> {
     use burn::prelude::*;
-    use terrapn_protocol::costnet::model::patch_input;
+    use terrapn_costnet::model::patch_input;
     let device = Device::flex();
     let mut out = Vec::with_capacity(items.len());
     for chunk in items.chunks(128) {

@@ -7,8 +7,8 @@
 
 use crate::store::{Store, StoreError};
 use std::collections::VecDeque;
-use terrapn_protocol::costnet::model::velocity_input;
-use terrapn_protocol::costnet::{PATCH, VELOCITIES};
+use terrapn_costnet::model::velocity_input;
+use terrapn_costnet::{PATCH, VELOCITIES};
 
 /// One sample ready for the network.
 #[derive(Debug, Clone)]

@@ -19,8 +19,8 @@ use super::metrics::spearman;
 use crate::store::{Store, StoreError};
 use serde::Serialize;
 use std::collections::{BTreeMap, HashMap};
-use terrapn_protocol::costnet::model::velocity_input;
-use terrapn_protocol::costnet::{CostModel, PATCH, VELOCITIES};
+use terrapn_costnet::model::velocity_input;
+use terrapn_costnet::{CostModel, PATCH, VELOCITIES};
 
 #[derive(Debug, Serialize)]
 pub struct SpeedBin {

@@ -6,8 +6,8 @@ use super::dataset::{Dataset, Item};
 use super::trainer::Trainer;
 use rand::seq::SliceRandom;
 use terrapn_core::config::TrainerConfig;
-use terrapn_protocol::costnet::model::{NOVELTY_PROTOTYPES, NOVELTY_RADII};
-use terrapn_protocol::costnet::{tensors, IMAGE_FEATURES};
+use terrapn_costnet::model::{NOVELTY_PROTOTYPES, NOVELTY_RADII};
+use terrapn_costnet::{tensors, IMAGE_FEATURES};
 use terrapn_protocol::{NamedTensor, NoveltyParams, TrainingMetrics, WeightsBody, COST_NET_ARCHITECTURE};
 
 /// Items sampled for k-means and for the novelty radius.

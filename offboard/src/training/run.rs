@@ -410,7 +410,7 @@ mod tests {
         assert!(after < 0.8 * before, "validation loss {before} → {after}");
         // The published weights rank the surfaces as their labels do.
         let body = run.publish_body().expect("body");
-        let model = terrapn_protocol::costnet::CostModel::from_body(&body).expect("model");
+        let model = terrapn_costnet::CostModel::from_body(&body).expect("model");
         let cost = |name: &str| {
             let items: Vec<&Item> = run
                 .data
@@ -480,8 +480,7 @@ mod tests {
             run.step();
         }
         let trainer_loss = f64::from(run.validation_loss());
-        let model = terrapn_protocol::costnet::CostModel::from_body(&run.publish_body().expect("body"))
-            .expect("model");
+        let model = terrapn_costnet::CostModel::from_body(&run.publish_body().expect("body")).expect("model");
         let report = super::super::eval::evaluate(
             &model,
             &store,

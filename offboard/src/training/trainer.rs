@@ -11,8 +11,8 @@ use burn::store::ModuleRecord;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::path::Path;
-use terrapn_protocol::costnet::model::{patch_input, scale_label};
-use terrapn_protocol::costnet::{CostNet, PATCH, VELOCITIES};
+use terrapn_costnet::model::{patch_input, scale_label};
+use terrapn_costnet::{CostNet, PATCH, VELOCITIES};
 
 #[derive(Debug, thiserror::Error)]
 pub enum TrainerError {

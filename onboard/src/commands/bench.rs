@@ -90,8 +90,8 @@ pub fn run(config_dir: &Path, args: BenchArgs) -> anyhow::Result<()> {
     let model = match super::drive::load_model(&config, args.weights.as_deref())? {
         Some(m) => m,
         // Timings do not depend on the weights' values: a seeded untrained network of the same shape.
-        None => Arc::new(terrapn_protocol::costnet::CostModel::from_body(
-            &terrapn_protocol::examples::costnet_body(1, 1),
+        None => Arc::new(terrapn_costnet::CostModel::from_body(
+            &terrapn_costnet::examples::costnet_body(1, 1),
         )?),
     };
     eprintln!(
@@ -104,7 +104,7 @@ pub fn run(config_dir: &Path, args: BenchArgs) -> anyhow::Result<()> {
     let mapper = CostMapper::from_config(&config.perception);
     let params = DwaParams::new(&config.robot, &config.navigation);
     let camera = terrapn_core::geometry::CameraModel::from_config(&config.camera);
-    let history = vec![[0.4f32, 0.0]; terrapn_protocol::costnet::VELOCITIES];
+    let history = vec![[0.4f32, 0.0]; terrapn_costnet::VELOCITIES];
     let levels: Vec<f64> = if params.velocity_conditioned {
         (0..=4).map(|k| params.v_max * f64::from(k) / 4.0).collect()
     } else {

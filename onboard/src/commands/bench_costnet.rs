@@ -2,7 +2,7 @@
 
 use super::median;
 use std::time::Instant;
-use terrapn_protocol::costnet::{CostNet, PATCH, VELOCITIES};
+use terrapn_costnet::{CostNet, PATCH, VELOCITIES};
 
 pub fn run(json: bool, runs: usize) -> anyhow::Result<()> {
     use burn::prelude::*;

@@ -5,7 +5,7 @@ use crate::costmap::{patches, picture, CostMapper, Sampling};
 use anyhow::Context;
 use std::path::Path;
 use terrapn_core::config::ConfigSet;
-use terrapn_protocol::costnet::model::velocity_input;
+use terrapn_costnet::model::velocity_input;
 
 fn read_image(path: &Path) -> anyhow::Result<image::RgbImage> {
     Ok(image::open(path)
@@ -15,7 +15,7 @@ fn read_image(path: &Path) -> anyhow::Result<image::RgbImage> {
 
 /// A constant velocity history at (v, ω).
 fn history(v: f64, w: f64) -> Vec<[f32; 2]> {
-    vec![[v as f32, w as f32]; terrapn_protocol::costnet::VELOCITIES]
+    vec![[v as f32, w as f32]; terrapn_costnet::VELOCITIES]
 }
 
 pub fn costmap(config_dir: &Path, args: CostmapArgs) -> anyhow::Result<()> {
@@ -81,7 +81,7 @@ pub fn predict(config_dir: &Path, args: PredictArgs) -> anyhow::Result<()> {
     let config = ConfigSet::load(config_dir)?;
     let model = super::load_model(&config, &args.weights)?;
     let image = read_image(&args.patch)?;
-    let n = terrapn_protocol::costnet::PATCH as u32;
+    let n = terrapn_costnet::PATCH as u32;
     let patch = patches::resize_to_patch(&image, n);
     let features = model.features(&[patch.as_slice()]);
     let v = velocity_input(&history(args.v, args.w), model.velocity_scale);

@@ -9,7 +9,7 @@ use std::path::Path;
 use std::sync::Arc;
 use std::time::Duration;
 use terrapn_core::config::{ConfigSet, WorldConfig};
-use terrapn_protocol::costnet::CostModel;
+use terrapn_costnet::CostModel;
 
 /// Optional weights (`--weights`): see [`super::load_model`].
 pub fn load_model(config: &ConfigSet, path: Option<&Path>) -> anyhow::Result<Option<Arc<CostModel>>> {

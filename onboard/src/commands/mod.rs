@@ -27,12 +27,12 @@ pub mod surface_costs;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use terrapn_core::config::ConfigSet;
-use terrapn_protocol::costnet::CostModel;
+use terrapn_costnet::CostModel;
 
 /// A verified `.tpn` weights file as a cost model, checked against the configured trusted keys.
 pub fn load_model(config: &ConfigSet, path: &Path) -> anyhow::Result<Arc<CostModel>> {
     let trusted = terrapn_protocol::TrustedKeys::from_hex(&config.link.trusted_keys)?;
-    Ok(Arc::new(terrapn_protocol::weights_file::load(path, &trusted)?))
+    Ok(Arc::new(terrapn_costnet::weights_file::load(path, &trusted)?))
 }
 
 /// The worlds a config folder ships: the training world, then scenarios 1–5.

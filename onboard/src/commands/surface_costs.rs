@@ -11,7 +11,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use terrapn_core::config::{ConfigSet, WorldConfig};
 use terrapn_core::geometry::Pose2;
-use terrapn_protocol::costnet::CostModel;
+use terrapn_costnet::CostModel;
 use terrapn_sim::{SimOptions, Simulator};
 
 #[derive(Debug, Serialize)]
@@ -88,7 +88,7 @@ pub fn surface_costs(
     views: usize,
     v: f64,
 ) -> anyhow::Result<SurfaceCosts> {
-    let history = vec![[v as f32, 0.0]; terrapn_protocol::costnet::VELOCITIES];
+    let history = vec![[v as f32, 0.0]; terrapn_costnet::VELOCITIES];
     let mut surfaces = BTreeMap::new();
     for s in &config.surfaces.surfaces {
         let patches = surface_patches(config, &s.name, views)?;

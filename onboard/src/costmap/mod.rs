@@ -18,7 +18,7 @@ use sampling::{Grid, PatchBox};
 use std::sync::Arc;
 use std::time::Instant;
 use terrapn_core::config::PerceptionConfig;
-use terrapn_protocol::costnet::{CostModel, ImageFeatures};
+use terrapn_costnet::{CostModel, ImageFeatures};
 use weak_seg::{Segmentation, WeakSegParams};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

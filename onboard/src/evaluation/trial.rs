@@ -329,7 +329,7 @@ mod tests {
     use super::*;
     use std::sync::atomic::{AtomicUsize, Ordering};
     use std::sync::Arc;
-    use terrapn_protocol::costnet::CostModel;
+    use terrapn_costnet::CostModel;
 
     /// A new model on every request: the worst case of a link that swaps weights between every two
     /// frames. Deterministic (one swap per call, not per wall-clock tick), so the test checks the
@@ -354,9 +354,7 @@ mod tests {
             WorldConfig::load(&dir.join("scenarios/scenario-1.toml"), &config.surfaces).expect("world");
         let models: Vec<Arc<CostModel>> = (1..=6)
             .map(|v| {
-                Arc::new(
-                    CostModel::from_body(&terrapn_protocol::examples::costnet_body(v, v)).expect("model"),
-                )
+                Arc::new(CostModel::from_body(&terrapn_costnet::examples::costnet_body(v, v)).expect("model"))
             })
             .collect();
         let source = Rotating {

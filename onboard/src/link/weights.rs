@@ -4,7 +4,7 @@ use super::{report_decode_error, LinkOptions, LinkStats};
 use std::path::Path;
 use std::sync::{Arc, RwLock};
 use std::time::Duration;
-use terrapn_protocol::costnet::CostModel;
+use terrapn_costnet::CostModel;
 use terrapn_protocol::wire::now_unix_ms;
 use terrapn_protocol::{check_weights, decode_as, keys, SignedWeights, TrustedKeys, WeightsBody};
 

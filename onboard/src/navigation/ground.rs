@@ -80,7 +80,7 @@ impl<'a> CameraGround<'a> {
         let levels = velocity_levels
             .iter()
             .filter_map(|&v| {
-                let history = vec![[v as f32, 0.0]; terrapn_protocol::costnet::VELOCITIES];
+                let history = vec![[v as f32, 0.0]; terrapn_costnet::VELOCITIES];
                 map.costs_at(&history).map(|c| (v, c))
             })
             .collect();

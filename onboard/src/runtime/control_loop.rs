@@ -116,7 +116,7 @@ impl<'a> ControlLoop<'a> {
             sensing: Sensing::new(
                 &config.navigation.localisation,
                 watchdog,
-                terrapn_protocol::costnet::VELOCITIES,
+                terrapn_costnet::VELOCITIES,
             ),
             camera,
             map: None,
@@ -274,7 +274,7 @@ impl<'a> ControlLoop<'a> {
     fn perceive(
         &mut self,
         frame: Option<&CameraFrame>,
-        model: Option<std::sync::Arc<terrapn_protocol::costnet::CostModel>>,
+        model: Option<std::sync::Arc<terrapn_costnet::CostModel>>,
     ) {
         let wanted = matches!(self.parts.ground, GroundSource::Learned) || self.parts.map_every_frame;
         let (Some(f), true) = (frame, wanted) else {

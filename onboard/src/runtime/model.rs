@@ -2,7 +2,7 @@
 //! one snapshot per cycle, so a hot swap lands between two frames, never inside one.
 
 use std::sync::Arc;
-use terrapn_protocol::costnet::CostModel;
+use terrapn_costnet::CostModel;
 
 pub trait ModelSource {
     fn current(&self) -> Option<Arc<CostModel>>;

@@ -8,11 +8,12 @@
 //!     cargo run --release -p terrapn-tests --bin link-bench -- [--samples N] [--weights K]
 
 use std::time::{Duration, Instant};
+use terrapn_costnet::examples::costnet_body;
 use terrapn_offboard::serve::{self, ServeOptions};
 use terrapn_onboard::commands::median;
 use terrapn_onboard::link::spool::Spool;
 use terrapn_onboard::link::{Link, LinkOptions};
-use terrapn_protocol::examples::{costnet_body, sample_batch};
+use terrapn_protocol::examples::sample_batch;
 use terrapn_protocol::{encode, keys, TrustedKeys, WeightsSigner, PROTOCOL_VERSION};
 
 fn arg(name: &str, default: u64) -> u64 {

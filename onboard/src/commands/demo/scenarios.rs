@@ -9,7 +9,7 @@ use crate::evaluation::trial::EvalMethod;
 use std::path::Path;
 use std::sync::Arc;
 use terrapn_core::config::{ConfigSet, WorldConfig};
-use terrapn_protocol::costnet::CostModel;
+use terrapn_costnet::CostModel;
 use terrapn_sim::{SimOptions, Simulator};
 
 /// One trial's true path, with the method that drove it.

@@ -112,7 +112,7 @@ pub fn first_weights_version(config: &ConfigSet, path: &Path) -> Option<u64> {
         return None;
     }
     let trusted = terrapn_protocol::TrustedKeys::from_hex(&config.link.trusted_keys).ok()?;
-    match terrapn_protocol::weights_file::load(path, &trusted) {
+    match terrapn_costnet::weights_file::load(path, &trusted) {
         Ok(model) => Some(model.version),
         Err(e) => {
             eprintln!("[demo] {e}");

@@ -5,12 +5,12 @@
 //! Importing is strict: a missing, unused, misshapen or non-finite tensor is an error naming it.
 
 use super::net::CostNet;
-use crate::NamedTensor;
 use burn::module::{ModuleMapper, ModuleVisitor, Param};
 use burn::prelude::*;
 use std::collections::HashMap;
+use terrapn_protocol::NamedTensor;
 
-/// Prefix of the network's tensors in [`crate::WeightsBody::tensors`].
+/// Prefix of the network's tensors in [`terrapn_protocol::WeightsBody::tensors`].
 pub const NET_PREFIX: &str = "net.";
 
 #[derive(Debug, thiserror::Error)]

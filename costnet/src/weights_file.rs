@@ -1,11 +1,11 @@
 //! `.tpn` weights files: one wire-encoded [`SignedWeights`] message, checked exactly as live weights
 //! are (decode, signature, architecture, finiteness, a model that loads).
 
-use crate::costnet::{CostModel, CostModelError};
-use crate::{
+use crate::{CostModel, CostModelError};
+use std::path::Path;
+use terrapn_protocol::{
     check_weights, decode_as, DecodeError, SignedWeights, TrustedKeys, WeightsRejection, PROTOCOL_VERSION,
 };
-use std::path::Path;
 
 #[derive(Debug, thiserror::Error)]
 pub enum WeightsFileError {

@@ -6,9 +6,9 @@
 
 use super::net::{CostNet, IMAGE_FEATURES, PATCH, VELOCITIES};
 use super::tensors::{self, TensorError};
-use crate::{CostCalibration, NoveltyParams, WeightsBody, COST_NET_ARCHITECTURE};
 use burn::prelude::*;
 use std::f32::consts::FRAC_PI_2;
+use terrapn_protocol::{CostCalibration, NoveltyParams, WeightsBody, COST_NET_ARCHITECTURE};
 
 /// Name of the novelty prototypes [K, IMAGE_FEATURES] in [`WeightsBody::tensors`].
 pub const NOVELTY_PROTOTYPES: &str = "novelty.prototypes";
