@@ -93,7 +93,8 @@ impl CycleObserver for McapRecorder {
     fn after_cycle(&mut self, cycle: u64, output: &CycleOutput, lp: &ControlLoop) {
         let c = &output.command;
         self.log.push(Channel::CmdVel, c.t, messages::twist(c.v, c.omega));
-        if let (Some(_), Some(map)) = (&output.frame, lp.map()) {
+        // Only a map built this cycle: an old one re-sent would read as a new view.
+        if let (true, Some(map)) = (output.mapped, lp.map()) {
             let (w, h, data) = cost_image(map);
             self.log.push(
                 Channel::CostmapImage,
@@ -104,7 +105,7 @@ impl CycleObserver for McapRecorder {
         let record = CycleRecord {
             cycle,
             command: *c,
-            model_version: lp.map().map_or(0, CostMap::model_version),
+            model_version: output.model_version,
             perception_ms: output.timings.map(|t| t.0),
             planning_ms: output.timings.map(|t| t.1),
         };

@@ -141,3 +141,15 @@ fn the_schema_texts_name_their_nested_types() {
     assert!(odom.lines().any(|l| l.len() == 80 && l.chars().all(|c| c == '=')));
     assert!(super::schema::IMAGE.schema.contains("uint8[] data"));
 }
+
+#[test]
+fn stamps_round_to_the_nearest_nanosecond_and_carry_into_the_seconds() {
+    // By hand: 0.9999999999 s is 999 999 999.9 ns, nearest 1 000 000 000 ns = 1 s exactly.
+    assert_eq!(messages::time_of(1.0 - 1e-10), (1, 0));
+    assert_eq!(messages::time_of(2.5), (2, 500_000_000));
+    // A stamp read back and written again is the same stamp (replay sees what the robot saw).
+    for ns in [1u32, 123_456_789, 999_999_999] {
+        let t = messages::seconds_of(7, ns);
+        assert_eq!(messages::time_of(t), (7, ns), "{t}");
+    }
+}

@@ -63,6 +63,10 @@ pub struct CycleOutput {
     /// The behaviour has finished: the run ends after this cycle.
     pub finished: bool,
     pub frame: Option<CameraFrame>,
+    /// A new learned cost map was built from this cycle's frame ([`ControlLoop::map`]).
+    pub mapped: bool,
+    /// The cost model the cycle took (0: none, or the cycle stopped before taking one).
+    pub model_version: u64,
     /// Perception and planning time (ms), for cycles that got as far as planning.
     pub timings: Option<(f64, f64)>,
 }
@@ -175,6 +179,8 @@ impl<'a> ControlLoop<'a> {
             command: VelocityCommand::stop(t, why),
             finished: false,
             frame: None,
+            mapped: false,
+            model_version: 0,
             timings: None,
         };
         if !self.watchdog_clear(t) {
@@ -202,7 +208,7 @@ impl<'a> ControlLoop<'a> {
             self.stats.model_versions.push(version);
         }
         let t_perception = Instant::now();
-        self.perceive(frame.as_ref(), model);
+        let mapped = self.perceive(frame.as_ref(), model);
         let perception_ms = t_perception.elapsed().as_secs_f64() * 1e3;
         let t_planning = Instant::now();
         let decision = self.decide(t, &pose, &odom, frame.is_some(), behaviour);
@@ -233,6 +239,8 @@ impl<'a> ControlLoop<'a> {
             command,
             finished: false,
             frame,
+            mapped,
+            model_version: version,
             timings: Some((perception_ms, planning_ms)),
         }
     }
@@ -270,15 +278,16 @@ impl<'a> ControlLoop<'a> {
         false
     }
 
-    /// The learned cost map of a new frame, when the planner reads it or pictures want it.
+    /// The learned cost map of a new frame, when the planner reads it or pictures want it; whether
+    /// one was built.
     fn perceive(
         &mut self,
         frame: Option<&CameraFrame>,
         model: Option<std::sync::Arc<terrapn_costnet::CostModel>>,
-    ) {
+    ) -> bool {
         let wanted = matches!(self.parts.ground, GroundSource::Learned) || self.parts.map_every_frame;
         let (Some(f), true) = (frame, wanted) else {
-            return;
+            return false;
         };
         let version = model.as_ref().map_or(0, |m| m.version);
         let m = self
@@ -289,6 +298,7 @@ impl<'a> ControlLoop<'a> {
             self.stats.frames_mixed += 1;
         }
         self.map = Some(m);
+        true
     }
 
     /// The ground view of this cycle and the behaviour's decision over it.
