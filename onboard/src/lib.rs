@@ -1,20 +1,21 @@
-//! The robot process: sensing → labels → samples → link; link → weights → cost map → DWA → command.
+//! The robot's runtime library: sensing → labels → samples → link; link → weights → cost map → DWA
+//! → command.
 //!
 //! [`runtime`] is the one control loop; it reads sensors and sends commands only through the seam in
-//! `terrapn_core::robot_io`, so the same loop drives the simulator, a log or a robot.
+//! `terrapn_core::robot_io`, so the same loop drives the simulator, a log or a robot. Around it: the
+//! labels ([`labels`]), the samples cut from camera frames ([`samples`]), the link to the trainer
+//! ([`link`]), the cost map ([`costmap`]), the planner ([`navigation`]), the pose estimate
+//! ([`localisation`]), data collection's maneuvers ([`collect`]), and recording and replay in MCAP
+//! with ROS 2 messages ([`record`], [`ros2msg`]).
 //!
-//! Built with the `sim` feature (the default) the crate also has the simulator's adapter users: the
-//! evaluation (trials, oracle, metrics, pictures), the main job and the simulator commands. Built with
-//! `--no-default-features` it has the runtime, the link, labels, cost maps, navigation, recording
-//! ([`record`], [`ros2msg`]) and the commands that need no simulator (`replay`, `labels`, `costmap`,
-//! `predict`, `replay-scans`, `check-config`, `bench-protocol`, `bench-costnet`). Its one sensor source
-//! today is a recorded log (`replay`); a live ROS 2 source plugs into the same seam.
+//! The binary (`terrapn-onboard`) runs the robot from a recorded log (`replay`) and checks a config
+//! folder. With the `sim` feature (the default) the simulated robot is one more sensor source
+//! ([`sim_adapter`]) and the binary collects data in the simulator (`collect`). Trials, the oracle,
+//! metrics, pictures, the main job, benchmarks and dataset readers are not here: they are the
+//! `terrapn-evaluation` crate, which uses this one.
 
-pub mod cli;
 pub mod collect;
-pub mod commands;
 pub mod costmap;
-pub mod evaluation;
 pub mod labels;
 pub mod link;
 pub mod localisation;
@@ -23,3 +24,5 @@ pub mod record;
 pub mod ros2msg;
 pub mod runtime;
 pub mod samples;
+#[cfg(feature = "sim")]
+pub mod sim_adapter;

@@ -1,8 +1,11 @@
-//! `terrapn-onboard`: the robot process.
+//! `terrapn-onboard`: the robot process. The command line and the commands live in the binary, so
+//! the runtime library needs no argument parser.
+
+mod cli;
+mod commands;
 
 use clap::Parser;
-use terrapn_onboard::cli::{Cli, Command};
-use terrapn_onboard::commands;
+use cli::{Cli, Command};
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
@@ -13,47 +16,12 @@ fn main() -> std::process::ExitCode {
         .with_writer(std::io::stderr)
         .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .init();
-    let Some(command) = cli.command else {
-        #[cfg(feature = "sim")]
-        return finish(commands::demo::run(&cli.config_dir, cli.demo));
-        #[cfg(not(feature = "sim"))]
-        {
-            eprintln!("error: a command is required (see --help)");
-            return std::process::ExitCode::FAILURE;
-        }
-    };
-    let result = match command {
-        #[cfg(feature = "sim")]
-        Command::SimPreview(args) => commands::sim_preview::run(&cli.config_dir, args),
-        #[cfg(feature = "sim")]
-        Command::SimBench(args) => commands::sim_bench::run(&cli.config_dir, args),
-        #[cfg(feature = "sim")]
-        Command::SimVibration(args) => commands::sim_vibration::run(&cli.config_dir, args),
+    let result = match cli.command {
         #[cfg(feature = "sim")]
         Command::Collect(args) => commands::collect::run(&cli.config_dir, args),
-        Command::BenchProtocol(args) => commands::bench_protocol::run(args),
-        Command::Labels(args) => commands::labels::run(&cli.config_dir, args),
-        Command::BenchCostnet { runs, json } => commands::bench_costnet::run(json, runs),
         Command::CheckConfig => commands::check_config::run(&cli.config_dir),
-        #[cfg(feature = "sim")]
-        Command::Demo(args) => commands::demo::run(&cli.config_dir, args),
-        #[cfg(feature = "sim")]
-        Command::Run(args) => commands::drive::run(&cli.config_dir, args),
-        #[cfg(feature = "sim")]
-        Command::Eval(args) => commands::drive::eval(&cli.config_dir, args),
-        Command::ReplayScans(args) => commands::replay_scans::run(&cli.config_dir, args),
         Command::Replay(args) => commands::replay::run(&cli.config_dir, args),
-        #[cfg(feature = "sim")]
-        Command::Bench(args) => commands::bench::run(&cli.config_dir, args),
-        #[cfg(feature = "sim")]
-        Command::SurfaceCosts(args) => commands::surface_costs::run(&cli.config_dir, args),
-        Command::Costmap(args) => commands::costmap::costmap(&cli.config_dir, args),
-        Command::Predict(args) => commands::costmap::predict(&cli.config_dir, args),
     };
-    finish(result)
-}
-
-fn finish(result: anyhow::Result<()>) -> std::process::ExitCode {
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {

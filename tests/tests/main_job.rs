@@ -12,7 +12,7 @@ use std::time::Duration;
 use terrapn_tests::harness::{self, addr, bin, free_port, json_command, serial, store_stats, Proc};
 use terrapn_tests::proxy::Proxy;
 
-/// Every figure `results.json` carries per scenario and method (`terrapn-onboard eval`'s fields).
+/// Every figure `results.json` carries per scenario and method (`terrapn-eval eval`'s fields).
 const RESULT_FIELDS: [&str; 10] = [
     "trials",
     "success_rate",
@@ -51,7 +51,7 @@ fn run_demo(out: &Path) -> String {
     let proxy = Proxy::start(addr(port)).expect("proxy");
     proxy.set_latency(30);
     let (stdout, stderr) = (out.join("demo.out"), out.join("demo.log"));
-    let child = std::process::Command::new(bin("terrapn-onboard"))
+    let child = std::process::Command::new(bin("terrapn-eval"))
         // Quick trials and collection; 90 s of training after it (quick: 45 s) so the final weights
         // are several hundred steps past the first version.
         .args(["demo", "--quick", "--scenarios", "1", "--trials", "1"])

@@ -128,7 +128,7 @@ fn trained_weights_rank_surfaces_and_price_unfamiliar_ground() {
         &w,
         "--json",
     ]);
-    let surfaces = run(&["terrapn-onboard", "surface-costs", "--weights", &w, "--json"]);
+    let surfaces = run(&["terrapn-eval", "surface-costs", "--weights", &w, "--json"]);
     eprintln!("train {train}\neval {eval}\nsurfaces {surfaces}");
     assert!(train["train_loss"].as_f64() < Some(1.0), "{train}");
     assert!(eval["spearman_surface_means"].as_f64() >= Some(0.7), "{eval}");

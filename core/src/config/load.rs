@@ -65,6 +65,13 @@ impl ConfigSet {
         Ok(set)
     }
 
+    /// The worlds a config folder ships: the training world, then scenarios 1–5.
+    pub fn shipped_worlds(dir: &Path) -> Vec<PathBuf> {
+        let mut v = vec![dir.join("worlds/training.toml")];
+        v.extend((1..=5).map(|i| dir.join(format!("scenarios/scenario-{i}.toml"))));
+        v
+    }
+
     /// Rules that span two files.
     fn check_consistency(&self) -> Result<(), ConfigError> {
         let n = self.perception.patch_size;

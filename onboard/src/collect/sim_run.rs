@@ -2,12 +2,12 @@
 //! deciding each cycle, the samples streamed over the link.
 
 use super::{collection_behaviour, CollectOptions, CollectSummary};
-use crate::evaluation::sim_truth::{drive_simulated, SimSurfaceTruth};
 use crate::link::Link;
 use crate::record::recorder::McapRecorder;
 use crate::record::run_info::RunInfo;
 use crate::runtime::{ControlLoop, CycleObserver, GroundSource, LoopParts, NoObserver};
 use crate::samples::SampleRecorder;
+use crate::sim_adapter::{drive_simulated, SimSurfaceTruth};
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use terrapn_core::config::{ConfigSet, WorldConfig};
@@ -48,7 +48,8 @@ pub fn run(
         LoopParts {
             models: link.weights.as_ref(),
             ground: GroundSource::Blind,
-            link: Some(link),
+            samples: Some(link),
+            telemetry: Some(link),
             surface_truth: Some(&surface_truth),
             map_every_frame: false,
         },

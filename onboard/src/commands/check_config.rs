@@ -5,7 +5,7 @@ use terrapn_core::config::{ConfigSet, WorldConfig};
 /// Validate the whole config folder, so an operator finds a bad value before a field run.
 pub fn run(config_dir: &Path) -> anyhow::Result<()> {
     let set = ConfigSet::load(config_dir)?;
-    for world in super::shipped_worlds(config_dir) {
+    for world in terrapn_core::config::ConfigSet::shipped_worlds(config_dir) {
         WorldConfig::load(&world, &set.surfaces)?;
     }
     for name in ["robot.json5", "trainer.json5"] {

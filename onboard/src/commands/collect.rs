@@ -1,11 +1,11 @@
 use crate::cli::CollectArgs;
-use crate::collect::{self, CollectOptions};
-use crate::link::{start_link, LinkPaths};
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 use terrapn_core::config::{ConfigSet, WorldConfig};
+use terrapn_onboard::collect::{self, CollectOptions};
+use terrapn_onboard::link::{start_link, LinkPaths};
 
 pub fn run(config_dir: &Path, args: CollectArgs) -> anyhow::Result<()> {
     let mut config = ConfigSet::load(config_dir)?;

@@ -1,12 +1,12 @@
 //! `replay`: the robot's runtime on a recorded log, with fixed weights or live ones from a trainer.
 
 use crate::cli::ReplayArgs;
-use crate::link::{start_link, LinkPaths};
-use crate::record::replay_run::{replay, ReplayOptions};
-use crate::runtime::FixedModel;
 use std::path::Path;
 use std::time::Duration;
 use terrapn_core::config::ConfigSet;
+use terrapn_onboard::link::{start_link, LinkPaths};
+use terrapn_onboard::record::replay_run::{replay, ReplayOptions};
+use terrapn_onboard::runtime::FixedModel;
 
 /// `X,Y` → (x, y) and the default goal tolerance (0.5 m).
 fn parse_goal(s: &str) -> anyhow::Result<[f64; 3]> {
@@ -27,7 +27,7 @@ pub fn run(config_dir: &Path, args: ReplayArgs) -> anyhow::Result<()> {
     let fixed = args
         .weights
         .as_deref()
-        .map(|p| super::load_model(&config, p))
+        .map(|p| terrapn_onboard::runtime::load_verified(&config, p))
         .transpose()?;
     let link = match &args.connect {
         Some(connect) => Some(start_link(
@@ -47,7 +47,7 @@ pub fn run(config_dir: &Path, args: ReplayArgs) -> anyhow::Result<()> {
         None => None,
     };
     let fixed_source = FixedModel(fixed.clone());
-    let models: &dyn crate::runtime::ModelSource = match (&fixed, &link) {
+    let models: &dyn terrapn_onboard::runtime::ModelSource = match (&fixed, &link) {
         (None, Some(l)) => l.weights.as_ref(),
         _ => &fixed_source,
     };
@@ -59,13 +59,15 @@ pub fn run(config_dir: &Path, args: ReplayArgs) -> anyhow::Result<()> {
             goal,
             models,
             link: link.as_ref(),
+            paced: args.realtime,
         },
     )?;
+    let mut out = serde_json::to_value(&outcome)?;
     if let Some(link) = link {
-        link.drain(Duration::from_secs(10));
+        // What the trainer has not acked stays in the spool for the next run.
+        out["samples_unacked"] = link.drain(Duration::from_secs(10)).into();
         link.shutdown();
     }
-    let out = serde_json::to_value(&outcome)?;
     if args.json {
         println!("{out}");
     } else {

@@ -6,17 +6,10 @@
 //! - [`odometry_error`]: lidar-odometry motion minus wheel-odometry motion over an interval;
 //! - [`aligner`]: which window belongs to which camera patch (the ground the patch shows is reached a
 //!   moment later, so the label is taken when the robot drives over it, not when it saw it);
-//! - [`borealtc`], [`carmen`]: the same computations on real recordings.
+//!
+//! The same computations on real recordings (BorealTC, CARMEN) are in `terrapn-evaluation`'s datasets.
 
 pub mod aligner;
-pub mod borealtc;
-pub mod carmen;
 pub mod odometry_error;
 pub mod pca;
 pub mod vibration;
-
-#[derive(Debug, thiserror::Error)]
-pub enum LabelError {
-    #[error("{file}: {reason}")]
-    Input { file: String, reason: String },
-}

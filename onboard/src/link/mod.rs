@@ -5,6 +5,7 @@
 //! waits on the network.
 
 mod open;
+mod sinks;
 pub mod spool;
 mod stats;
 pub mod weights;

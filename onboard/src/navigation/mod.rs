@@ -1,7 +1,7 @@
 //! Cost map → planner → command: the planner ([`dwa`]) and its critics ([`critics`]), the scan points
 //! it keeps clear of ([`obstacles`]), the ground costs it reads ([`ground`]), the remembered cost map
-//! and its global layer ([`rolling_map`], [`global_layer`]), the sensor watchdog ([`watchdog`]), and
-//! the planner checked on a real robot's scans ([`scan_replay`]).
+//! and its global layer ([`rolling_map`], [`global_layer`]), and the sensor watchdog ([`watchdog`]).
+//! The planner on a real robot's scans is checked in `terrapn-evaluation`'s datasets.
 
 pub mod critics;
 pub mod dwa;
@@ -10,5 +10,4 @@ pub mod ground;
 pub mod navigator;
 pub mod obstacles;
 pub mod rolling_map;
-pub mod scan_replay;
 pub mod watchdog;

@@ -2,7 +2,9 @@
 //! cycle. A log the runtime wrote ends each cycle with its cycle record, so the replay's cycles are
 //! the recorded ones, at the same times; a log of sensors only (a ROS 2 bag of a real robot) is cut
 //! into control periods by the messages' own stamps. Messages that do not decode are skipped and
-//! counted; the file is streamed, so memory is bounded by its largest record.
+//! counted; the file is streamed, so memory is bounded by its largest record. Paced
+//! ([`ReplaySource::paced`]), cycles start when the recorded times come round on the wall clock,
+//! as they would on the robot: a trainer then has the time it had.
 
 use super::cycle_record::CycleRecord;
 use super::run_info::RunInfo;
@@ -10,6 +12,7 @@ use super::topics;
 use crate::ros2msg::messages;
 use std::io::BufReader;
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 use terrapn_core::robot_io::{CommandSink, RobotIoError, SensorEvent, SensorSource, VelocityCommand};
 
 /// The largest record a replay accepts (a 4K rgb8 frame is 25 MB).
@@ -29,6 +32,8 @@ pub struct ReplaySource {
     held: Option<SensorEvent>,
     /// The first message, read while looking for the run's description.
     first: Option<mcap::Message<'static>>,
+    /// Paced to the wall clock: when the first cycle started, and its recorded time.
+    pacing: Option<Option<(Instant, f64)>>,
 }
 
 impl ReplaySource {
@@ -48,6 +53,7 @@ impl ReplaySource {
             clock: None,
             held: None,
             first: None,
+            pacing: None,
         };
         match source.next_message()? {
             Some(m) if m.channel.topic == topics::RUN => {
@@ -88,8 +94,27 @@ impl ReplaySource {
     }
 }
 
-impl SensorSource for ReplaySource {
-    fn next_cycle(&mut self, period: f64, out: &mut Vec<SensorEvent>) -> Result<Option<f64>, RobotIoError> {
+impl ReplaySource {
+    /// Play the log at its recorded pace instead of as fast as it reads.
+    pub fn paced(mut self) -> Self {
+        self.pacing = Some(None);
+        self
+    }
+
+    /// Sleep until cycle `t` is due on the wall clock, counted from the first cycle.
+    fn wait_until_due(&mut self, t: f64) {
+        let Some(pacing) = self.pacing.as_mut() else {
+            return;
+        };
+        let (start, t0) = *pacing.get_or_insert((Instant::now(), t));
+        let due = start + Duration::from_secs_f64((t - t0).max(0.0));
+        if let Some(wait) = due.checked_duration_since(Instant::now()) {
+            std::thread::sleep(wait);
+        }
+    }
+
+    /// The next cycle's messages and end time, read as fast as the file allows.
+    fn read_cycle(&mut self, period: f64, out: &mut Vec<SensorEvent>) -> Result<Option<f64>, RobotIoError> {
         if let Some(e) = self.held.take() {
             self.clock.get_or_insert(e.time() - period);
             out.push(e);
@@ -134,9 +159,20 @@ impl SensorSource for ReplaySource {
             _ => Ok(None),
         }
     }
+}
 
+impl SensorSource for ReplaySource {
+    fn next_cycle(&mut self, period: f64, out: &mut Vec<SensorEvent>) -> Result<Option<f64>, RobotIoError> {
+        let t = self.read_cycle(period, out)?;
+        if let Some(t) = t {
+            self.wait_until_due(t);
+        }
+        Ok(t)
+    }
+
+    /// Paced, the replay keeps the robot's deadlines (late cycles, overruns) on the wall clock.
     fn realtime(&self) -> bool {
-        false
+        self.pacing.is_some()
     }
 }
 

@@ -6,7 +6,7 @@ use crate::link::Link;
 use crate::navigation::dwa::{DwaParams, Method};
 use crate::runtime::{
     self, ControlLoop, GoToGoal, GoalSpec, GroundSource, LoopParts, LoopStats, ModelSource, NoObserver,
-    RunEnd, RunIo,
+    RunEnd, RunIo, SampleSink, TelemetrySink,
 };
 use std::path::Path;
 use terrapn_core::config::ConfigSet;
@@ -20,6 +20,8 @@ pub struct ReplayOptions<'a> {
     pub goal: Option<[f64; 3]>,
     pub models: &'a dyn ModelSource,
     pub link: Option<&'a Link>,
+    /// Play at the recorded pace (wall clock) rather than as fast as possible.
+    pub paced: bool,
 }
 
 #[derive(Debug, Clone, serde::Serialize)]
@@ -31,10 +33,15 @@ pub struct ReplayOutcome {
     pub undecodable: u64,
     /// The behaviour reached its goal (`true`) or the log ended first.
     pub finished: bool,
+    /// Labelled samples handed to the link's spool (0 without `--connect`).
+    pub samples_written: u64,
 }
 
 pub fn replay(config: &ConfigSet, opts: &ReplayOptions) -> anyhow::Result<ReplayOutcome> {
     let mut source = ReplaySource::open(opts.log, config.robot.track_width)?;
+    if opts.paced {
+        source = source.paced();
+    }
     let info = source.info.clone();
     let method = opts
         .method
@@ -76,7 +83,8 @@ pub fn replay(config: &ConfigSet, opts: &ReplayOptions) -> anyhow::Result<Replay
         LoopParts {
             models: opts.models,
             ground,
-            link: opts.link,
+            samples: opts.link.map(|l| l as &dyn SampleSink),
+            telemetry: opts.link.map(|l| l as &dyn TelemetrySink),
             surface_truth: None,
             map_every_frame: false,
         },
@@ -92,8 +100,10 @@ pub fn replay(config: &ConfigSet, opts: &ReplayOptions) -> anyhow::Result<Replay
             stop: None,
         },
     )?;
+    let mut samples_written = 0;
     if let (Some(r), Some(link)) = (lp.labeller_mut(), opts.link) {
         r.finish(link);
+        samples_written = r.written;
     }
     Ok(ReplayOutcome {
         method,
@@ -101,6 +111,7 @@ pub fn replay(config: &ConfigSet, opts: &ReplayOptions) -> anyhow::Result<Replay
         stats: lp.stats.clone(),
         undecodable: source.undecodable,
         finished: end == RunEnd::Finished,
+        samples_written,
     })
 }
 
@@ -121,6 +132,7 @@ mod tests {
                 goal: None,
                 models: &models,
                 link: None,
+                paced: false,
             },
         )
     }

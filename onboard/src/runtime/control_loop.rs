@@ -1,15 +1,15 @@
 //! One control cycle, the same for every sensor source and every behaviour: take the cycle's
 //! messages → watchdog → model snapshot → cost map → ground costs → the behaviour's decision → one
-//! velocity command with its reason. The labeller sees every message, and the link (when there is
-//! one) gets the samples and the telemetry; neither can block the cycle.
+//! velocity command with its reason. The labeller sees every message; labelled samples and the
+//! telemetry go to their sinks (the link, when there is one), which cannot block the cycle.
 
 use super::behaviour::{Behaviour, CycleState, Decision};
 use super::ground::GroundSource;
 use super::model::ModelSource;
 use super::sensing::Sensing;
+use super::sinks::{SampleSink, TelemetrySink};
 use super::telemetry::{self, CycleReport};
 use crate::costmap::{CostMap, CostMapper, Sampling};
-use crate::link::Link;
 use crate::navigation::ground::{CameraGround, GroundCost};
 use crate::navigation::watchdog::{Sensor, Watchdog};
 use crate::samples::SampleRecorder;
@@ -30,8 +30,10 @@ pub trait SurfaceTruth {
 pub struct LoopParts<'a> {
     pub models: &'a dyn ModelSource,
     pub ground: GroundSource<'a>,
-    /// Streams samples and telemetry; `None`: a robot on its own.
-    pub link: Option<&'a Link>,
+    /// Takes labelled samples (the link's spool); `None`: nothing is labelled.
+    pub samples: Option<&'a dyn SampleSink>,
+    /// Takes each cycle's telemetry (the link); `None`: none is sent.
+    pub telemetry: Option<&'a dyn TelemetrySink>,
     pub surface_truth: Option<&'a dyn SurfaceTruth>,
     /// Build the learned cost map of every frame even when the planner does not read it (pictures).
     pub map_every_frame: bool,
@@ -93,12 +95,12 @@ impl<'a> ControlLoop<'a> {
     pub fn new(config: &ConfigSet, parts: LoopParts<'a>) -> anyhow::Result<Self> {
         let camera = CameraModel::from_config(&config.camera);
         let period = 1.0 / config.navigation.control_rate_hz;
-        let camera_expected = parts.ground.needs_camera() || parts.map_every_frame || parts.link.is_some();
+        let camera_expected = parts.ground.needs_camera() || parts.map_every_frame || parts.samples.is_some();
         let mut watchdog = Watchdog::new(config.navigation.stale_after_periods * period);
         if !camera_expected {
             watchdog.ignore(Sensor::Camera);
         }
-        let labeller = match parts.link {
+        let labeller = match parts.samples {
             Some(_) => Some(SampleRecorder::new(config, &camera, None)?),
             None => None,
         };
@@ -219,9 +221,9 @@ impl<'a> ControlLoop<'a> {
         };
         let cycle_ms = started.elapsed().as_secs_f64() * 1e3;
         self.stats.max_cycle_ms = self.stats.max_cycle_ms.max(cycle_ms);
-        if let Some(link) = self.parts.link {
+        if let Some(sink) = self.parts.telemetry {
             telemetry::publish(
-                link,
+                sink,
                 &CycleReport {
                     robot_id: &self.robot_id,
                     pose: &pose,
@@ -245,9 +247,9 @@ impl<'a> ControlLoop<'a> {
         }
     }
 
-    /// Offer the frame's patch to the labeller and hand what is labelled to the link's spool.
+    /// Offer the frame's patch to the labeller and hand what is labelled to the sample sink.
     fn label(&mut self, t: f64, frame: Option<&CameraFrame>) {
-        let (Some(r), Some(link)) = (self.labeller.as_mut(), self.parts.link) else {
+        let (Some(r), Some(sink)) = (self.labeller.as_mut(), self.parts.samples) else {
             return;
         };
         if let Some(f) = frame {
@@ -255,7 +257,7 @@ impl<'a> ControlLoop<'a> {
             let surface = self.parts.surface_truth.and_then(|s| s.surface_under(gx, gy));
             r.add_frame(f, surface);
         }
-        r.poll(t, link);
+        r.poll(t, sink);
     }
 
     /// The watchdog: `false` (and counted) when a sensor the loop plans with is stale.

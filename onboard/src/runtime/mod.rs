@@ -9,6 +9,7 @@
 //! - [`control_loop`]: one cycle, watchdog → model → cost map → ground → decision → command.
 //! - [`scheduler`]: cycles at the control rate, deadline and late cycles, observers beside the loop.
 //! - [`telemetry`]: the per-cycle record the link publishes.
+//! - [`sinks`]: where samples and telemetry go (the link implements both).
 //!
 //! Ground truth never enters: the evaluation watches through a [`scheduler::CycleObserver`] and
 //! plugs its oracle in as a [`ground::GroundProvider`].
@@ -19,10 +20,12 @@ pub mod ground;
 pub mod model;
 pub mod scheduler;
 pub mod sensing;
+pub mod sinks;
 pub mod telemetry;
 
 pub use behaviour::{Behaviour, CycleState, Decision, GoToGoal, GoalSpec};
 pub use control_loop::{ControlLoop, CycleOutput, LoopParts, LoopStats, SurfaceTruth};
 pub use ground::{GroundProvider, GroundSource};
-pub use model::{FixedModel, ModelSource};
+pub use model::{load_verified, FixedModel, ModelSource};
 pub use scheduler::{run, Both, CycleObserver, NoObserver, RunEnd, RunIo};
+pub use sinks::{SampleSink, TelemetrySink};

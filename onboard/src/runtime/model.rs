@@ -1,7 +1,9 @@
 //! Where the cost model comes from: fixed weights, or whatever the link applied last. The loop takes
 //! one snapshot per cycle, so a hot swap lands between two frames, never inside one.
 
+use std::path::Path;
 use std::sync::Arc;
+use terrapn_core::config::ConfigSet;
 use terrapn_costnet::CostModel;
 
 pub trait ModelSource {
@@ -21,4 +23,11 @@ impl ModelSource for crate::link::weights::WeightsSlot {
     fn current(&self) -> Option<Arc<CostModel>> {
         crate::link::weights::WeightsSlot::current(self).map(|w| w.model.clone())
     }
+}
+
+/// A `.tpn` weights file as a cost model, its signature checked against the configured trusted keys
+/// (`link.trusted_keys`): weights from a file are as untrusted as weights from the network.
+pub fn load_verified(config: &ConfigSet, path: &Path) -> anyhow::Result<Arc<CostModel>> {
+    let trusted = terrapn_protocol::TrustedKeys::from_hex(&config.link.trusted_keys)?;
+    Ok(Arc::new(terrapn_costnet::weights_file::load(path, &trusted)?))
 }

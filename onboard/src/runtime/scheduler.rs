@@ -187,7 +187,8 @@ mod tests {
         let parts = LoopParts {
             models: &models,
             ground: GroundSource::Blind,
-            link: None,
+            samples: None,
+            telemetry: None,
             surface_truth: None,
             map_every_frame: false,
         };

@@ -1,8 +1,8 @@
-//! The robot's telemetry: one record per cycle into the link's slot, which the link publishes at its
-//! own rate. `try_lock` only: the control loop never waits for the link.
+//! The robot's telemetry: one record per cycle, offered to the telemetry sink (the link publishes the
+//! latest at its own rate). The sink never makes the loop wait.
 
+use super::sinks::TelemetrySink;
 use crate::costmap::CostMap;
-use crate::link::Link;
 use terrapn_core::geometry::Pose2;
 use terrapn_core::robot_io::VelocityCommand;
 use terrapn_protocol::{CycleTimings, Telemetry};
@@ -20,20 +20,14 @@ pub struct CycleReport<'a> {
     pub late_cycles: u64,
 }
 
-pub fn publish(link: &Link, r: &CycleReport) {
-    let Ok(mut slot) = link.telemetry.try_lock() else {
-        return;
-    };
-    let (pending, dropped) = link
-        .spool
-        .try_lock()
-        .map_or((0, 0), |s| (s.pending(), s.dropped()));
+/// Build the cycle's record and offer it; the sink fills in its own spool figures.
+pub fn publish(sink: &dyn TelemetrySink, r: &CycleReport) {
     // The cost of the ground straight ahead at the image's bottom edge: what the robot drives onto next.
     let cost = r
         .map
         .and_then(|m| m.cost_at(f64::from(m.grid.width) / 2.0, f64::from(m.grid.height) - 1.0))
         .unwrap_or(0.0);
-    *slot = Some(Telemetry {
+    sink.offer(Telemetry {
         robot_id: r.robot_id.to_string(),
         t: r.command.t,
         pose: [r.pose.x, r.pose.y, r.pose.theta],
@@ -47,7 +41,7 @@ pub fn publish(link: &Link, r: &CycleReport) {
             total_ms: r.cycle_ms as f32,
             late_cycles: r.late_cycles,
         },
-        spool_pending: pending,
-        spool_dropped: dropped,
+        spool_pending: 0,
+        spool_dropped: 0,
     });
 }

@@ -1,15 +1,14 @@
 //! Labels → samples: cut the centre-bottom patch of every frame, let the aligner label it once the
-//! robot has driven over its ground, and hand labelled samples to the link's spool.
+//! robot has driven over its ground, and hand labelled samples to the sample sink (the link's spool).
 //!
 //! Shared by data collection and by navigation runs that keep learning. It never waits for the
-//! spool: when the link holds it (a compaction's fsync), samples wait in a queue of
+//! sink: while it is busy (the spool's compaction fsync), samples wait in a queue of
 //! [`HAND_OVER_MAX`]; beyond that the oldest is lost and counted.
 
 pub mod coverage;
 
 use crate::labels::aligner::{Aligner, AlignerStats, PatchCandidate, VelocityHistory};
-use crate::link::spool::Spool;
-use crate::link::Link;
+use crate::runtime::sinks::SampleSink;
 use std::collections::VecDeque;
 use terrapn_core::config::ConfigSet;
 use terrapn_core::geometry::CameraModel;
@@ -99,8 +98,8 @@ impl SampleRecorder {
         });
     }
 
-    /// Label what can be labelled by `now`, and hand it to the spool if it is free.
-    pub fn poll(&mut self, now: f64, link: &Link) {
+    /// Label what can be labelled by `now`, and hand it to the sink if it is free.
+    pub fn poll(&mut self, now: f64, sink: &dyn SampleSink) {
         for labelled in self.aligner.poll(now) {
             let c = labelled.candidate;
             let sample = Sample {
@@ -121,41 +120,26 @@ impl SampleRecorder {
                 self.lost_busy_spool += 1;
             }
         }
-        if let Ok(mut spool) = link.spool.try_lock() {
-            self.flush(&mut spool);
-        }
+        self.flush(sink, false);
     }
 
-    /// Write everything queued (blocking on the spool: for the end of a run).
-    pub fn finish(&mut self, link: &Link) {
-        if let Ok(mut spool) = link.spool.lock() {
-            self.flush(&mut spool);
-        }
+    /// Hand over everything queued, waiting for a busy sink: for the end of a run.
+    pub fn finish(&mut self, sink: &dyn SampleSink) {
+        self.flush(sink, true);
     }
 
-    fn flush(&mut self, spool: &mut Spool) {
-        if let Some(file) = self.local.as_mut() {
-            let written = spool.written();
-            for (k, sample) in self.hand_over.iter().enumerate() {
-                let seq = written + 1 + k as u64;
-                if let Err(e) = write_local(
-                    file,
-                    &self.robot_id,
-                    &Sample {
-                        seq,
-                        ..sample.clone()
-                    },
-                ) {
+    /// Hand the queue to the sink; each sample it takes (numbered) is counted and, with a local
+    /// file, appended there under the same seq.
+    fn flush(&mut self, sink: &dyn SampleSink, wait: bool) {
+        let (local, robot_id, written) = (&mut self.local, &self.robot_id, &mut self.written);
+        sink.append(&mut self.hand_over, wait, &mut |sample| {
+            *written += 1;
+            if let Some(file) = local.as_mut() {
+                if let Err(e) = write_local(file, robot_id, sample) {
                     tracing::error!("local samples file: {e:#}");
                 }
             }
-        }
-        while let Some(sample) = self.hand_over.pop_front() {
-            match spool.append(sample) {
-                Ok(_) => self.written += 1,
-                Err(e) => tracing::error!("{e}"),
-            }
-        }
+        });
     }
 
     pub fn stats(&self) -> AlignerStats {

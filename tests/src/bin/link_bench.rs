@@ -8,9 +8,9 @@
 //!     cargo run --release -p terrapn-tests --bin link-bench -- [--samples N] [--weights K]
 
 use std::time::{Duration, Instant};
+use terrapn_core::stats::median;
 use terrapn_costnet::examples::costnet_body;
 use terrapn_offboard::serve::{self, ServeOptions};
-use terrapn_onboard::commands::median;
 use terrapn_onboard::link::spool::Spool;
 use terrapn_onboard::link::{Link, LinkOptions};
 use terrapn_protocol::examples::sample_batch;

@@ -1,0 +1,323 @@
+//! `terrapn-eval`'s command line: the main job (the default), trials, benchmarks, pictures, and the
+//! robot's computations on recorded datasets. Every command takes `--config-dir` (default `config/`).
+
+use clap::{Args, Parser, Subcommand};
+use std::path::PathBuf;
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "terrapn-eval",
+    version,
+    about = "TerraPN evaluation: the simulated robot driven by the robot's runtime, scored with the \
+             paper's metrics against the oracle. Without a command it runs the main job, `demo`, \
+             taking demo's options."
+)]
+pub struct Cli {
+    /// Folder with robot.toml, camera.toml, surfaces.toml, ...
+    #[arg(long, global = true, default_value = "config")]
+    pub config_dir: PathBuf,
+    #[command(subcommand)]
+    pub command: Option<Command>,
+    /// The main job's options, when no command is given.
+    #[command(flatten)]
+    pub demo: DemoArgs,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Write a top-down map and the start-pose camera frame of a scenario (all worlds when omitted).
+    SimPreview(SimPreviewArgs),
+    /// Measure the simulator: camera render time per frame and CPU time for 6 simulated minutes.
+    SimBench(SimBenchArgs),
+    /// Drive straight over one simulated surface and print σ_PC1 windowed like `labels --imu-csv`,
+    /// to compare the simulator with a real recording.
+    SimVibration(SimVibrationArgs),
+    /// Time encoding/decoding and push hostile inputs (≥ 1 000 000 by default) through the decoders.
+    BenchProtocol(BenchProtocolArgs),
+    /// Compute the self-supervised labels on a real recording (BorealTC IMU CSV, or a CARMEN log).
+    Labels(LabelsArgs),
+    /// Time the cost network's inference on a seeded untrained network (timings do not depend on the values).
+    BenchCostnet {
+        #[arg(long, default_value_t = 30)]
+        runs: usize,
+        #[arg(long)]
+        json: bool,
+    },
+    /// The main job: trainer + simulated robot over Zenoh, online training, scenarios 1–5 with
+    /// TerraPN, DWA and the oracle, and a report folder.
+    Demo(DemoArgs),
+    /// Drive a scenario to its goal (image → cost map → DWA → command at 10 Hz), streaming telemetry
+    /// and, with a trainer connected, labelled samples.
+    Run(RunArgs),
+    /// Drive a scenario K times with one method and print the paper's metrics.
+    Eval(EvalArgs),
+    /// Plan on every scan of a real CARMEN log toward a goal 3 m ahead: collisions, clearance, motion.
+    ReplayScans(ReplayScansArgs),
+    /// Perception + planning timings on ≥ 100 simulated frames from the scenarios.
+    Bench(BenchArgs),
+    /// Median predicted cost of every surface (trained or not) on simulated views of it.
+    SurfaceCosts(SurfaceCostsArgs),
+    /// One camera frame → its surface cost map: a picture (costmap.png) and the per-patch costs.
+    Costmap(CostmapArgs),
+    /// One patch image (any size, resized to n×n) → λ (4 values) and its cost.
+    Predict(PredictArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct CostmapArgs {
+    #[arg(long)]
+    pub weights: PathBuf,
+    #[arg(long)]
+    pub image: PathBuf,
+    /// Velocity history (constant) the costs are evaluated at.
+    #[arg(long, default_value_t = 0.4)]
+    pub v: f64,
+    #[arg(long, default_value_t = 0.0)]
+    pub w: f64,
+    #[arg(long, default_value = "out/costmap")]
+    pub out: PathBuf,
+    /// The paper's uniform baseline instead of non-uniform sampling.
+    #[arg(long)]
+    pub uniform: bool,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct PredictArgs {
+    #[arg(long)]
+    pub weights: PathBuf,
+    #[arg(long)]
+    pub patch: PathBuf,
+    #[arg(long, default_value_t = 0.4)]
+    pub v: f64,
+    #[arg(long, default_value_t = 0.0)]
+    pub w: f64,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct SimVibrationArgs {
+    /// A surface of surfaces.toml.
+    #[arg(long, default_value = "asphalt")]
+    pub surface: String,
+    /// Speeds to drive at (m/s), comma-separated.
+    #[arg(long, value_delimiter = ',', default_values_t = [0.22, 0.45])]
+    pub speeds: Vec<f64>,
+    /// Seconds of straight driving per speed (after 3 s to reach it).
+    #[arg(long, default_value_t = 45.0)]
+    pub seconds: f64,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct LabelsArgs {
+    /// IMU CSV: `time,wx,wy,wz,ax,ay,az` at 100 Hz (σ_PC1, σ_PC2 per window).
+    #[arg(long, conflicts_with = "carmen")]
+    pub imu_csv: Option<PathBuf>,
+    /// Wheel speeds `time,curL,curR,velL,velR`, to judge which windows were moving.
+    #[arg(long, requires = "imu_csv")]
+    pub wheel_csv: Option<PathBuf>,
+    /// A CARMEN log (plain or .gz) with raw odometry and scan-matched poses (d_error, θ_error).
+    #[arg(long)]
+    pub carmen: Option<PathBuf>,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct BenchProtocolArgs {
+    #[arg(long, default_value_t = 1_000_000)]
+    pub inputs: u64,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct SimPreviewArgs {
+    /// Scenario or world file; without it, the training world and scenarios 1–5 of the config folder.
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
+    /// Output folder (created if missing).
+    #[arg(long, default_value = "out/preview")]
+    pub out: PathBuf,
+    /// Noise seed (the picture depends on it only through sensor noise: none is drawn).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+}
+
+#[derive(Debug, Args)]
+pub struct SimBenchArgs {
+    /// Frames to render for the render-time median.
+    #[arg(long, default_value_t = 200)]
+    pub frames: usize,
+    /// Simulated minutes for the whole-simulator measurement.
+    #[arg(long, default_value_t = 6.0)]
+    pub minutes: f64,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    #[arg(long)]
+    pub scenario: PathBuf,
+    /// terrapn, dwa or oracle.
+    #[arg(long, default_value = "terrapn")]
+    pub method: String,
+    /// Weights file; without one the robot waits for the trainer's (or runs with a blank map).
+    #[arg(long)]
+    pub weights: Option<PathBuf>,
+    /// The trainer's endpoint, e.g. tcp/127.0.0.1:7447: telemetry, samples and live weights.
+    #[arg(long)]
+    pub connect: Option<String>,
+    #[arg(long)]
+    pub zenoh_config: Option<PathBuf>,
+    #[arg(long)]
+    pub robot_id: Option<String>,
+    #[arg(long)]
+    pub spool: Option<PathBuf>,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Vary the start pose by the world's start jitter, as `eval` does: `run --jitter --seed S`
+    /// repeats `eval`'s trial with seed S, with its picture.
+    #[arg(long)]
+    pub jitter: bool,
+    /// Simulated seconds before the run counts as failed.
+    #[arg(long, default_value_t = 120.0)]
+    pub time_limit: f64,
+    #[arg(long)]
+    pub realtime: bool,
+    /// Draw the trajectory over the map here (PNG).
+    #[arg(long)]
+    pub picture: Option<PathBuf>,
+    /// Record every sensor message, command and cost map here (MCAP, ROS 2 profile; about 9 MB per
+    /// second of camera). `replay --log FILE` plays it back.
+    #[arg(long)]
+    pub record: Option<PathBuf>,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct EvalArgs {
+    #[arg(long)]
+    pub scenario: PathBuf,
+    /// terrapn, dwa or oracle.
+    #[arg(long)]
+    pub method: String,
+    #[arg(long, default_value_t = 5)]
+    pub trials: usize,
+    #[arg(long)]
+    pub weights: Option<PathBuf>,
+    /// Trial i uses seed + i (noise streams and start jitter).
+    #[arg(long, default_value_t = 100)]
+    pub seed: u64,
+    #[arg(long, default_value_t = 120.0)]
+    pub time_limit: f64,
+    /// Run this many trials at once (default: the CPU count).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Record each trial into this folder as `<world>-<method>-<i>.mcap` (about 9 MB per second of camera).
+    #[arg(long)]
+    pub record: Option<PathBuf>,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct ReplayScansArgs {
+    /// A CARMEN log (plain or .gz), e.g. fixtures/lidar-carmen/intel-corrected.log.gz.
+    #[arg(long)]
+    pub carmen: PathBuf,
+    /// Plan on every k-th scan only.
+    #[arg(long, default_value_t = 1)]
+    pub every: usize,
+    #[arg(long, default_value = "dwa")]
+    pub method: String,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    #[arg(long)]
+    pub weights: Option<PathBuf>,
+    /// Frames per scenario (5 scenarios).
+    #[arg(long, default_value_t = 24)]
+    pub frames_per_scenario: usize,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct SurfaceCostsArgs {
+    #[arg(long)]
+    pub weights: PathBuf,
+    /// Views (patches) per surface.
+    #[arg(long, default_value_t = 16)]
+    pub views: usize,
+    /// Constant speed of the velocity history the patches are scored at.
+    #[arg(long, default_value_t = 0.4)]
+    pub v: f64,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    /// Report folder (report.md, results.json, pictures, weights.tpn, store.sqlite).
+    #[arg(long, default_value = "out/demo")]
+    pub out: PathBuf,
+    /// 2 trials per scenario and method, a shorter collection and training: ≤ 5 minutes.
+    #[arg(long)]
+    pub quick: bool,
+    /// Trials per scenario and method (default 5, or 2 with --quick).
+    #[arg(long)]
+    pub trials: Option<usize>,
+    /// Scenarios to drive, e.g. `1,3` (default 1–5).
+    #[arg(long)]
+    pub scenarios: Option<String>,
+    /// Simulated minutes of collection (default 6, or 4 with --quick).
+    #[arg(long)]
+    pub collect_minutes: Option<f64>,
+    /// Wall seconds of training after the collection ends (default 150, or 45 with --quick).
+    #[arg(long)]
+    pub train_after_s: Option<f64>,
+    /// Where the robot connects (default: straight to the trainer; a proxy's endpoint in tests).
+    #[arg(long)]
+    pub connect: Option<String>,
+    /// The trainer's listen port on 127.0.0.1 (default: a free one).
+    #[arg(long)]
+    pub trainer_port: Option<u16>,
+    /// Simulated seconds before a trial counts as failed.
+    #[arg(long, default_value_t = 90.0)]
+    pub time_limit: f64,
+    /// Record the collection (`collect.mcap`) and every trial (`<world>-<method>-<i>.mcap`) into
+    /// this folder. About 9 MB per simulated second of camera: the default main job writes ~50 GB.
+    #[arg(long)]
+    pub record: Option<PathBuf>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn without_a_command_the_main_jobs_options_are_taken() {
+        let cli = Cli::try_parse_from(["terrapn-eval", "--quick", "--out", "x"]).expect("parse");
+        assert!(cli.command.is_none());
+        assert!(cli.demo.quick);
+        assert_eq!(cli.demo.out, PathBuf::from("x"));
+        let cli = Cli::try_parse_from(["terrapn-eval", "--config-dir", "c", "sim-preview"]).expect("parse");
+        assert!(matches!(cli.command, Some(Command::SimPreview(_))));
+        assert_eq!(cli.config_dir, PathBuf::from("c"));
+    }
+}

@@ -1,0 +1,239 @@
+//! `demo`: the main job. The trainer and the simulated robot run as two processes over Zenoh on
+//! localhost; the robot collects data in the training world while the trainer trains online and
+//! pushes weights back; then the robot drives scenarios 1–5 with TerraPN, plain DWA and the oracle,
+//! and a report folder gets the Table-I-style results, the pictures, the weights and the store.
+//!
+//! Its steps, one file each: [`trainer`] (the trainer process), [`watch`] (weights as they arrive),
+//! [`scenarios`] (the trials), [`report`] (the report folder).
+
+mod report;
+mod scenarios;
+mod trainer;
+mod watch;
+
+use crate::cli::DemoArgs;
+use anyhow::Context;
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+use terrapn_core::config::{ConfigSet, WorldConfig};
+use terrapn_onboard::collect::{self, CollectOptions, CollectSummary};
+use terrapn_onboard::costmap::CostMapper;
+use terrapn_onboard::link::weights::ActiveWeights;
+use terrapn_onboard::link::Link;
+use terrapn_onboard::link::{start_link, LinkPaths};
+use watch::{VersionWatch, WatchOutputs};
+
+/// The main job's size, from the command line (`--quick` halves it).
+struct DemoPlan {
+    trials: usize,
+    minutes: f64,
+    train_after_s: f64,
+    scenarios: Vec<u32>,
+    /// Record the collection and every trial into this folder (MCAP).
+    record: Option<std::path::PathBuf>,
+}
+
+impl DemoPlan {
+    fn from_args(args: &DemoArgs) -> anyhow::Result<Self> {
+        let quick = args.quick;
+        let scenarios = match &args.scenarios {
+            Some(list) => list
+                .split(',')
+                .map(|s| {
+                    s.trim()
+                        .parse::<u32>()
+                        .map_err(|e| anyhow::anyhow!("--scenarios `{s}`: {e}"))
+                })
+                .collect::<anyhow::Result<_>>()?,
+            None => (1..=5).collect(),
+        };
+        Ok(Self {
+            trials: args.trials.unwrap_or(if quick { 2 } else { 5 }),
+            minutes: args.collect_minutes.unwrap_or(if quick { 4.0 } else { 6.0 }),
+            train_after_s: args.train_after_s.unwrap_or(if quick { 45.0 } else { 150.0 }),
+            scenarios,
+            record: args.record.clone(),
+        })
+    }
+}
+
+pub fn run(config_dir: &Path, args: DemoArgs) -> anyhow::Result<()> {
+    let started = Instant::now();
+    let config = ConfigSet::load(config_dir)?;
+    let out = args.out.clone();
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    remove_stale_outputs(&out);
+    let plan = DemoPlan::from_args(&args)?;
+    if let Some(dir) = &plan.record {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+
+    // 1. The trainer, as its own process.
+    let port = match args.trainer_port {
+        Some(p) => p,
+        None => trainer::free_port()?,
+    };
+    let listen = format!("tcp/127.0.0.1:{port}");
+    let mut trainer = trainer::start(config_dir, &out, &listen)?;
+
+    // 2. The robot: link, collection, live weights.
+    let link = start_link(
+        &config,
+        config_dir,
+        &LinkPaths {
+            spool: out.join("spool"),
+            weights_file: Some(out.join("robot-weights.tpn")),
+            connect: Some(args.connect.clone().unwrap_or_else(|| listen.clone())),
+            zenoh_config: None,
+        },
+        terrapn_protocol::PROTOCOL_VERSION,
+    )?;
+    let learning = collect_while_training(&config, config_dir, &out, &plan, &link, &mut trainer)?;
+    let active = link.weights.current();
+    link.shutdown();
+    drop(trainer); // SIGTERM: the trainer checkpoints its state (the training curve) and exits.
+    keep_final_weights(&out, active.as_deref(), learning.arrivals.len())?;
+
+    // 3. The scenarios.
+    let (results, paths_by_scenario) = scenarios::drive(&scenarios::ScenarioRuns {
+        config: &config,
+        config_dir,
+        scenarios: &plan.scenarios,
+        model: active.as_ref().map(|w| w.model.clone()),
+        trials: plan.trials,
+        time_limit_s: args.time_limit,
+        out: &out,
+        record_dir: plan.record.as_deref(),
+    })?;
+
+    // 4. The report.
+    report::write(&report::ReportInputs {
+        config: &config,
+        config_dir,
+        out: &out,
+        trials: plan.trials,
+        minutes: plan.minutes,
+        collected: &learning.collected,
+        unacked: learning.unacked,
+        arrivals: &learning.arrivals,
+        final_version: active.as_ref().map(|w| w.body.version),
+        results: &results,
+        paths_by_scenario: &paths_by_scenario,
+        seconds: started.elapsed().as_secs_f64(),
+    })?;
+    eprintln!(
+        "[demo] done in {:.0} s: {}/report.md",
+        started.elapsed().as_secs_f64(),
+        out.display()
+    );
+    Ok(())
+}
+
+/// A previous run's files must not leak in: the robot would load its persisted weights and then
+/// refuse the new trainer's lower versions as not newer.
+fn remove_stale_outputs(out: &Path) {
+    for stale in [
+        "store.sqlite",
+        "store.sqlite-wal",
+        "store.sqlite-shm",
+        "robot-weights.tpn",
+        "weights-first.tpn",
+        "weights.tpn",
+    ] {
+        let _ = std::fs::remove_file(out.join(stale));
+    }
+    for stale in ["checkpoint", "spool", "costmaps"] {
+        let _ = std::fs::remove_dir_all(out.join(stale));
+    }
+}
+
+/// What the collection and the online training left.
+struct Learning {
+    collected: CollectSummary,
+    unacked: u64,
+    /// (version, unix ms) of each weights version as it reached the robot.
+    arrivals: Vec<(u64, u64)>,
+}
+
+/// Step 2: collect in the training world while the trainer trains online, wait for the acks, train
+/// on for `train_after_s`, and (on a slow machine) until the first weights have reached the robot.
+fn collect_while_training(
+    config: &ConfigSet,
+    config_dir: &Path,
+    out: &Path,
+    plan: &DemoPlan,
+    link: &Link,
+    trainer: &mut trainer::TrainerProcess,
+) -> anyhow::Result<Learning> {
+    let costmaps = out.join("costmaps");
+    std::fs::create_dir_all(&costmaps)?;
+    let mapper = CostMapper::from_config(&config.perception);
+    let reference = watch::reference_frame(config)?;
+    let versions = Mutex::new(VersionWatch { arrivals: Vec::new() });
+    let stop_watch = AtomicBool::new(false);
+    let world = WorldConfig::load(&config_dir.join("worlds/training.toml"), &config.surfaces)?;
+    let stop = Arc::new(AtomicBool::new(false));
+    let watch_outputs = WatchOutputs {
+        costmaps: &costmaps,
+        robot_weights: &out.join("robot-weights.tpn"),
+        first_weights: &out.join("weights-first.tpn"),
+    };
+    let log = out.join("trainer.log");
+    let (collected, unacked) = std::thread::scope(|s| -> anyhow::Result<_> {
+        s.spawn(|| watch::watch_versions(link, &reference, &mapper, &watch_outputs, &versions, &stop_watch));
+        eprintln!(
+            "[demo] collecting {} simulated minutes in the training world (trainer trains online) ...",
+            plan.minutes
+        );
+        let collect_opts = CollectOptions {
+            minutes: plan.minutes,
+            samples_file: None,
+            maneuver_s: 30.0,
+            realtime: false,
+            seed: 1,
+            record: plan.record.as_ref().map(|d| d.join("collect.mcap")),
+        };
+        let summary = collect::run(config, &world, link, &collect_opts, &stop);
+        // The watcher must stop on every path out of the scope, or the scope never ends.
+        let finished = summary.and_then(|summary| {
+            eprintln!(
+                "[demo] collection done: {} samples labelled; waiting for the trainer to ack them ...",
+                summary.samples_written
+            );
+            trainer.ensure_running(&log)?;
+            let unacked = link.drain(Duration::from_secs(60));
+            eprintln!(
+                "[demo] {unacked} unacked; training on for {:.0} s more ...",
+                plan.train_after_s
+            );
+            std::thread::sleep(Duration::from_secs_f64(plan.train_after_s));
+            watch::wait_for_first_weights(link, watch::FIRST_WEIGHTS_GRACE);
+            Ok((summary, unacked))
+        });
+        stop_watch.store(true, Ordering::Relaxed);
+        finished
+    })?;
+    let arrivals = versions.into_inner().map(|w| w.arrivals).unwrap_or_default();
+    Ok(Learning {
+        collected,
+        unacked,
+        arrivals,
+    })
+}
+
+/// Keep the robot's final weights as `weights.tpn` in the report folder.
+fn keep_final_weights(out: &Path, active: Option<&ActiveWeights>, versions: usize) -> anyhow::Result<()> {
+    match active {
+        Some(w) => {
+            std::fs::copy(out.join("robot-weights.tpn"), out.join("weights.tpn")).context("weights.tpn")?;
+            eprintln!(
+                "[demo] final weights v{} ({versions} versions reached the robot)",
+                w.body.version
+            );
+        }
+        None => eprintln!("[demo] no weights reached the robot: TerraPN runs with a blank cost map"),
+    }
+    Ok(())
+}

@@ -1,0 +1,122 @@
+//! The main job's step 4: trajectory pictures, the training curve, results.json, report.md and
+//! run.json in the report folder.
+
+use super::scenarios::{MethodPath, METHODS};
+use super::watch::first_weights_version;
+use std::path::Path;
+use terrapn_core::config::{ConfigSet, WorldConfig};
+use terrapn_evaluation::report::{self, CurveSample, Results};
+use terrapn_onboard::collect::CollectSummary;
+
+/// Everything the report is written from.
+pub struct ReportInputs<'a> {
+    pub config: &'a ConfigSet,
+    pub config_dir: &'a Path,
+    pub out: &'a Path,
+    pub trials: usize,
+    pub minutes: f64,
+    pub collected: &'a CollectSummary,
+    pub unacked: u64,
+    /// (version, unix ms) of each weights version as it reached the robot.
+    pub arrivals: &'a [(u64, u64)],
+    pub final_version: Option<u64>,
+    pub results: &'a Results,
+    pub paths_by_scenario: &'a [(u32, Vec<MethodPath>)],
+    pub seconds: f64,
+}
+
+pub fn write(r: &ReportInputs) -> anyhow::Result<()> {
+    for (n, paths) in r.paths_by_scenario {
+        let file = r.config_dir.join(format!("scenarios/scenario-{n}.toml"));
+        let world = WorldConfig::load(&file, &r.config.surfaces)?;
+        terrapn_evaluation::pictures::trajectories(r.config, &world, paths)?
+            .save(r.out.join(format!("trajectories-scenario-{n}.png")))?;
+    }
+    training_curve_picture(r)?;
+    let names: Vec<&str> = METHODS.iter().map(|m| m.name()).collect();
+    std::fs::write(
+        r.out.join("results.json"),
+        serde_json::to_string_pretty(r.results)?,
+    )?;
+    println!("{}", report::text_table(r.results, &names));
+    let md = format!(
+        "# TerraPN-rs main job\n\n{} trials per scenario and method; {} simulated minutes of collection; \
+         {} weights versions reached the robot (final v{}); {:.0} s in all.\n\n{}\n\n\
+         ![training curve](training-curve.png)\n\n\
+         Labelled samples per surface and speed at the crossing:\n\n{}\n{}\n",
+        r.trials,
+        r.minutes,
+        r.arrivals.len(),
+        r.final_version.unwrap_or(0),
+        r.seconds,
+        report::markdown_table(r.results, &names),
+        r.collected.label_coverage.as_ref().map_or_else(String::new, |c| c.table()),
+        r.paths_by_scenario
+            .iter()
+            .map(|(n, _)| format!(
+                "## Scenario {n}\n\n![trajectories](trajectories-scenario-{n}.png)\n\n![cost map](costmap-scenario-{n}.png)\n"
+            ))
+            .collect::<Vec<_>>()
+            .join("\n")
+    );
+    std::fs::write(r.out.join("report.md"), md)?;
+    let summary = serde_json::json!({
+        "samples_labelled": r.collected.samples_written,
+        "label_coverage": r.collected.label_coverage,
+        "unacked": r.unacked,
+        "weights_versions": r.arrivals.iter().map(|(v, _)| v).collect::<Vec<_>>(),
+        "first_weights_version": first_weights_version(r.config, &r.out.join("weights-first.tpn")),
+        "final_weights_version": r.final_version,
+        "seconds": r.seconds,
+        "out": r.out.display().to_string(),
+    });
+    std::fs::write(r.out.join("run.json"), serde_json::to_string_pretty(&summary)?)?;
+    Ok(())
+}
+
+/// The trainer's losses over time, with the moments versions reached the robot.
+fn training_curve_picture(r: &ReportInputs) -> anyhow::Result<()> {
+    let curve = read_curve(&r.out.join("checkpoint/state.json"));
+    let t0 = curve.first().map_or(0, |c| c.0);
+    let samples: Vec<CurveSample> = curve
+        .iter()
+        .map(|(ms, train, val, published)| CurveSample {
+            t_s: ms.saturating_sub(t0) as f64 / 1e3,
+            train_loss: *train,
+            val_loss: *val,
+            published: *published,
+        })
+        .collect();
+    let marks: Vec<(u64, f64)> = r
+        .arrivals
+        .iter()
+        .map(|(v, ms)| (*v, ms.saturating_sub(t0) as f64 / 1e3))
+        .collect();
+    report::training_curve(&samples, &marks).save(r.out.join("training-curve.png"))?;
+    Ok(())
+}
+
+/// (unix ms, train loss, val loss, published version) from the trainer's checkpoint state.
+fn read_curve(path: &Path) -> Vec<(u64, f64, f64, u64)> {
+    let Ok(text) = std::fs::read_to_string(path) else {
+        return Vec::new();
+    };
+    let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else {
+        return Vec::new();
+    };
+    v["curve"]
+        .as_array()
+        .map(|c| {
+            c.iter()
+                .map(|p| {
+                    (
+                        p["unix_ms"].as_u64().unwrap_or(0),
+                        p["train_loss"].as_f64().unwrap_or(f64::NAN),
+                        p["val_loss"].as_f64().unwrap_or(f64::NAN),
+                        p["published"].as_u64().unwrap_or(0),
+                    )
+                })
+                .collect()
+        })
+        .unwrap_or_default()
+}

@@ -1,0 +1,122 @@
+//! The weights as they reach the robot during the main job: when each version arrived, a cost-map
+//! picture of a reference frame per version, and a copy of the first version's weights file.
+
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+use terrapn_core::config::{ConfigSet, WorldConfig};
+use terrapn_onboard::costmap::{picture, CostMapper, Sampling};
+use terrapn_sim::{SimOptions, Simulator};
+
+/// Weights versions as they reach the robot: time, and a cost-map picture of a reference frame.
+pub struct VersionWatch {
+    pub arrivals: Vec<(u64, u64)>,
+}
+
+/// Where the version watch writes: one cost-map picture per version, and a copy of the first
+/// version's weights file (the learning's starting point, which the report and the end-to-end test
+/// compare the final weights against).
+pub struct WatchOutputs<'a> {
+    pub costmaps: &'a Path,
+    /// The robot's persisted weights file (the link writes it before it swaps a model in).
+    pub robot_weights: &'a Path,
+    pub first_weights: &'a Path,
+}
+
+pub fn watch_versions(
+    link: &terrapn_onboard::link::Link,
+    reference: &image::RgbImage,
+    mapper: &CostMapper,
+    out: &WatchOutputs,
+    state: &Mutex<VersionWatch>,
+    stop: &AtomicBool,
+) {
+    let mut seen = 0u64;
+    while !stop.load(Ordering::Relaxed) {
+        if let Some(w) = link.weights.current() {
+            if w.body.version != seen {
+                if seen == 0 {
+                    // The file holds this version or a newer one (written before the swap); the
+                    // copy's own version is what `run.json` reports.
+                    if let Err(e) = std::fs::copy(out.robot_weights, out.first_weights) {
+                        eprintln!("[demo] cannot keep the first weights: {e}");
+                    }
+                }
+                seen = w.body.version;
+                let now = terrapn_protocol::wire::now_unix_ms();
+                eprintln!(
+                    "[demo] weights v{seen} reached the robot (step {}, validation loss {:.4})",
+                    w.body.metrics.step, w.body.metrics.val_loss
+                );
+                let map = mapper.build(
+                    reference,
+                    Sampling::NonUniform,
+                    Some(w.model.clone()),
+                    &[[0.4, 0.0]; 25],
+                );
+                let pic = picture::overlay(
+                    reference,
+                    &map,
+                    &format!("weights v{seen}, step {}", w.body.metrics.step),
+                );
+                let _ = pic.save(out.costmaps.join(format!("costmap-v{seen:03}.png")));
+                if let Ok(mut s) = state.lock() {
+                    s.arrivals.push((seen, now));
+                }
+            }
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
+}
+
+/// A camera frame with several surfaces in view: the training world seen from its start, turned
+/// toward the asphalt/grass corner.
+pub fn reference_frame(config: &ConfigSet) -> anyhow::Result<image::RgbImage> {
+    let world = WorldConfig::load(&config.dir.join("worlds/training.toml"), &config.surfaces)?;
+    let sim = Simulator::new(
+        config,
+        &world,
+        SimOptions {
+            start: Some(terrapn_core::geometry::Pose2::new(10.5, 10.5, 0.6)),
+            ..Default::default()
+        },
+    )?;
+    Ok(sim.render_camera())
+}
+
+/// How long the main job keeps training past `--train-after-s` when no weights have reached the
+/// robot yet (a slow machine): evaluating TerraPN without a model would measure nothing.
+pub const FIRST_WEIGHTS_GRACE: Duration = Duration::from_secs(600);
+
+/// Wait until a weights version has reached the robot, at most `grace`; progress every 30 s.
+pub fn wait_for_first_weights(link: &terrapn_onboard::link::Link, grace: Duration) {
+    let start = Instant::now();
+    let mut said = Duration::ZERO;
+    while link.weights.current().is_none() && start.elapsed() < grace {
+        if start.elapsed() >= said {
+            eprintln!(
+                "[demo] no weights have reached the robot yet: training on ({:.0} s of at most {:.0} s) ...",
+                start.elapsed().as_secs_f64(),
+                grace.as_secs_f64()
+            );
+            said += Duration::from_secs(30);
+        }
+        std::thread::sleep(Duration::from_millis(500));
+    }
+}
+
+/// The version of the kept first weights file (verified like any weights file), if there is one.
+pub fn first_weights_version(config: &ConfigSet, path: &Path) -> Option<u64> {
+    if !path.exists() {
+        return None;
+    }
+    let trusted = terrapn_protocol::TrustedKeys::from_hex(&config.link.trusted_keys).ok()?;
+    match terrapn_costnet::weights_file::load(path, &trusted) {
+        Ok(model) => Some(model.version),
+        Err(e) => {
+            eprintln!("[demo] {e}");
+            None
+        }
+    }
+}

@@ -1,0 +1,106 @@
+//! Simulator benchmark: real rendering and real physics, timed by thread CPU time.
+
+use super::{median, thread_cpu_seconds};
+use crate::cli::SimBenchArgs;
+use std::path::Path;
+use terrapn_core::config::{ConfigSet, WorldConfig};
+use terrapn_core::geometry::Pose2;
+use terrapn_sim::{SensorEvent, SimOptions, Simulator};
+
+pub fn run(config_dir: &Path, args: SimBenchArgs) -> anyhow::Result<()> {
+    let config = ConfigSet::load(config_dir)?;
+    // Render time: frames spread over every scenario, at poses along each start → goal line.
+    let mut render_ms = Vec::with_capacity(args.frames);
+    let worlds = terrapn_core::config::ConfigSet::shipped_worlds(config_dir);
+    let per_world = args.frames.div_ceil(worlds.len()).max(1);
+    for file in &worlds {
+        let world = WorldConfig::load(file, &config.surfaces)?;
+        let s = world.start;
+        let (gx, gy) = world.goal.map_or((s.x + 10.0, s.y), |g| (g.x, g.y));
+        for k in 0..per_world {
+            let f = k as f64 / per_world as f64;
+            let pose = Pose2::new(
+                s.x + f * (gx - s.x),
+                s.y + f * (gy - s.y),
+                (gy - s.y).atan2(gx - s.x) + 0.6 * (f * 7.0).sin(),
+            );
+            let sim = Simulator::new(
+                &config,
+                &world,
+                SimOptions {
+                    start: Some(pose),
+                    render_camera: false,
+                    ..Default::default()
+                },
+            )?;
+            let t0 = thread_cpu_seconds();
+            let img = sim.render_camera();
+            render_ms.push((thread_cpu_seconds() - t0) * 1e3);
+            std::hint::black_box(img);
+        }
+    }
+    let frames = render_ms.len();
+    let render_median = median(&mut render_ms);
+    let render_p90 = render_ms[(frames * 9 / 10).min(frames - 1)];
+
+    // Whole simulator: every sensor, camera frames included, while driving a varied pattern.
+    let world = WorldConfig::load(&config_dir.join("worlds/training.toml"), &config.surfaces)?;
+    let mut sim = Simulator::new(
+        &config,
+        &world,
+        SimOptions {
+            seed: 1,
+            ..Default::default()
+        },
+    )?;
+    let mut events = Vec::new();
+    let mut counts = [0usize; 5];
+    let total = args.minutes * 60.0;
+    let t0 = thread_cpu_seconds();
+    while sim.time() < total {
+        let t = sim.time();
+        sim.set_command(0.3 + 0.25 * (t * 0.21).sin(), 0.6 * (t * 0.13).sin());
+        sim.step(&mut events);
+        for e in events.drain(..) {
+            let k = match e {
+                SensorEvent::Imu(_) => 0,
+                SensorEvent::WheelOdometry(_) => 1,
+                SensorEvent::LidarOdometry(_) => 2,
+                SensorEvent::Scan(_) => 3,
+                SensorEvent::Camera(_) => 4,
+            };
+            counts[k] += 1;
+        }
+    }
+    let cpu = thread_cpu_seconds() - t0;
+    if args.json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "render_frames": frames,
+                "render_ms_median": render_med_round(render_median),
+                "render_ms_p90": render_med_round(render_p90),
+                "simulated_s": total,
+                "cpu_s": (cpu * 100.0).round() / 100.0,
+                "realtime_factor": (total / cpu * 10.0).round() / 10.0,
+                "readings": { "imu": counts[0], "wheel_odometry": counts[1], "lidar_odometry": counts[2], "scans": counts[3], "camera_frames": counts[4] },
+            })
+        );
+    } else {
+        println!("camera render over {frames} frames: median {render_median:.2} ms, p90 {render_p90:.2} ms (one core, thread CPU time)");
+        println!(
+            "{total:.0} simulated s with every sensor: {cpu:.2} s CPU ({:.1}× real time); imu {} wheel {} lidar-odom {} scans {} frames {}",
+            total / cpu,
+            counts[0],
+            counts[1],
+            counts[2],
+            counts[3],
+            counts[4]
+        );
+    }
+    Ok(())
+}
+
+fn render_med_round(ms: f64) -> f64 {
+    (ms * 100.0).round() / 100.0
+}

@@ -1,0 +1,51 @@
+//! `terrapn-eval`: the main job (without a command), trials, benchmarks and pictures in the
+//! simulator, and the robot's computations on recorded datasets. The command line and the commands
+//! live in the binary; the library holds what they share.
+
+mod cli;
+mod commands;
+
+use clap::Parser;
+use cli::{Cli, Command};
+
+fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
+        )
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .init();
+    let dir = &cli.config_dir;
+    let Some(command) = cli.command else {
+        return finish(commands::demo::run(dir, cli.demo));
+    };
+    let result = match command {
+        Command::SimPreview(args) => commands::sim_preview::run(dir, args),
+        Command::SimBench(args) => commands::sim_bench::run(dir, args),
+        Command::SimVibration(args) => commands::sim_vibration::run(dir, args),
+        Command::BenchProtocol(args) => commands::bench_protocol::run(args),
+        Command::Labels(args) => commands::labels::run(dir, args),
+        Command::BenchCostnet { runs, json } => commands::bench_costnet::run(json, runs),
+        Command::Demo(args) => commands::demo::run(dir, args),
+        Command::Run(args) => commands::drive::run(dir, args),
+        Command::Eval(args) => commands::drive::eval(dir, args),
+        Command::ReplayScans(args) => commands::replay_scans::run(dir, args),
+        Command::Bench(args) => commands::bench::run(dir, args),
+        Command::SurfaceCosts(args) => commands::surface_costs::run(dir, args),
+        Command::Costmap(args) => commands::costmap::costmap(dir, args),
+        Command::Predict(args) => commands::costmap::predict(dir, args),
+    };
+    finish(result)
+}
+
+fn finish(result: anyhow::Result<()>) -> std::process::ExitCode {
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,78 @@
+//! Pictures a person would rather look at than read: trajectories over the top-down surface map,
+//! coloured by speed (the paper's Fig. 1 and 4), one line style per method.
+
+use crate::metrics::PathPoint;
+use image::{Rgb, RgbImage};
+use terrapn_core::config::{ConfigSet, WorldConfig};
+use terrapn_core::draw;
+use terrapn_sim::appearance::GroundAppearance;
+use terrapn_sim::preview::MapCanvas;
+use terrapn_sim::world::World;
+
+/// Outline colour per method, so methods stay apart where their speeds look alike.
+fn method_colour(method: &str) -> Rgb<u8> {
+    match method {
+        "terrapn" => Rgb([255, 255, 255]),
+        "dwa" => Rgb([0, 0, 0]),
+        _ => Rgb([40, 90, 255]),
+    }
+}
+
+/// Every (method, path) over the world's map; speed from 0 (blue) to v_max (red).
+pub fn trajectories(
+    config: &ConfigSet,
+    world_cfg: &WorldConfig,
+    paths: &[(String, Vec<PathPoint>)],
+) -> anyhow::Result<RgbImage> {
+    let world = World::new(config, world_cfg)?;
+    let look = GroundAppearance::load(config, 0)?;
+    let mut canvas = MapCanvas::new(&world, &look, 900);
+    canvas.draw_start_goal(&world);
+    let v_max = config.robot.v_max.max(1e-6);
+    for (method, path) in paths {
+        let outline = method_colour(method);
+        for w in path.windows(2) {
+            let (a, b) = (canvas.to_px(w[0].x, w[0].y), canvas.to_px(w[1].x, w[1].y));
+            draw::line(&mut canvas.image, a.0, a.1, b.0, b.1, outline, 5);
+        }
+        for w in path.windows(2) {
+            let (a, b) = (canvas.to_px(w[0].x, w[0].y), canvas.to_px(w[1].x, w[1].y));
+            let c = draw::ramp(w[0].v.abs() / v_max);
+            draw::line(&mut canvas.image, a.0, a.1, b.0, b.1, c, 2);
+        }
+    }
+    let (x, mut y) = canvas.legend_cursor();
+    draw::text(&mut canvas.image, x, y, "methods (outline)", Rgb([20, 20, 20]), 1);
+    y += 16;
+    let mut seen: Vec<&str> = Vec::new();
+    for (method, _) in paths {
+        if seen.contains(&method.as_str()) {
+            continue;
+        }
+        seen.push(method);
+        draw::filled_rect(&mut canvas.image, x, y, 22, 8, method_colour(method));
+        draw::rect_outline(&mut canvas.image, x, y, 22, 8, Rgb([120, 120, 120]));
+        draw::text(&mut canvas.image, x + 28, y, method, Rgb([20, 20, 20]), 1);
+        y += 16;
+    }
+    draw::text(&mut canvas.image, x, y + 4, "speed: 0", Rgb([20, 20, 20]), 1);
+    for i in 0..80 {
+        draw::filled_rect(
+            &mut canvas.image,
+            x + 70 + i,
+            y + 4,
+            1,
+            8,
+            draw::ramp(i as f64 / 79.0),
+        );
+    }
+    draw::text(
+        &mut canvas.image,
+        x + 154,
+        y + 4,
+        &format!("{v_max:.1}"),
+        Rgb([20, 20, 20]),
+        1,
+    );
+    Ok(canvas.image)
+}

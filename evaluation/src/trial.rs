@@ -1,0 +1,394 @@
+//! One trial: the simulated robot drives a scenario to its goal with one method, through the robot's
+//! own runtime ([`terrapn_onboard::runtime`]): the same control loop a real robot runs, the simulator behind its
+//! sensor-source and command-sink seam.
+//!
+//! The robot navigates on its pose estimate and stops where it believes the goal is; the trial's
+//! metrics are taken on the true pose, by an observer beside the loop. Every method plans through the
+//! same navigator; they differ only in the ground they see (learned, none, or the oracle's truth
+//! plugged in as a ground provider). With a link it also keeps labelling samples for the trainer and
+//! takes new weights between frames.
+
+use crate::metrics::{PathPoint, TrialMetrics, TrialRecorder};
+use crate::oracle::{self, OracleProvider};
+use terrapn_core::config::{ConfigSet, WorldConfig};
+use terrapn_core::geometry::{CameraModel, Pose2};
+use terrapn_onboard::costmap::picture;
+use terrapn_onboard::link::Link;
+use terrapn_onboard::navigation::dwa::{DwaParams, Method};
+use terrapn_onboard::navigation::watchdog::Sensor;
+use terrapn_onboard::record::mcap_log::LogSummary;
+use terrapn_onboard::record::recorder::McapRecorder;
+use terrapn_onboard::record::run_info::RunInfo;
+use terrapn_onboard::runtime::{
+    Both, ControlLoop, CycleObserver, CycleOutput, GoToGoal, GoalSpec, GroundSource, LoopParts, SampleSink,
+    TelemetrySink,
+};
+use terrapn_onboard::sim_adapter::{drive_simulated, SimSurfaceTruth};
+use terrapn_sim::{SharedSim, SimOptions, SimRobot, Simulator};
+
+/// The methods `eval` and `run` compare.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum EvalMethod {
+    Terrapn,
+    Dwa,
+    /// TerraPN's planner on the simulator's true surface costs.
+    Oracle,
+}
+
+impl std::str::FromStr for EvalMethod {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "terrapn" => Ok(Self::Terrapn),
+            "dwa" => Ok(Self::Dwa),
+            "oracle" => Ok(Self::Oracle),
+            other => Err(format!("unknown method `{other}` (terrapn, dwa or oracle)")),
+        }
+    }
+}
+
+impl EvalMethod {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Terrapn => "terrapn",
+            Self::Dwa => "dwa",
+            Self::Oracle => "oracle",
+        }
+    }
+}
+
+pub use terrapn_onboard::runtime::{FixedModel, ModelSource};
+
+pub struct TrialOptions {
+    pub method: EvalMethod,
+    pub seed: u64,
+    /// Vary the start pose by the world's start jitter.
+    pub jitter: bool,
+    pub time_limit_s: f64,
+    pub realtime: bool,
+    /// Keep a cost-map picture every this many cycles (0: none), at most `keep_frames`.
+    pub frame_every: u64,
+    pub keep_frames: usize,
+    /// Record the trial's sensors, commands and cost maps here (MCAP).
+    pub record: Option<std::path::PathBuf>,
+}
+
+pub struct Trial {
+    pub metrics: TrialMetrics,
+    pub path: Vec<PathPoint>,
+    /// Camera frame | cost map pictures.
+    pub frames: Vec<image::RgbImage>,
+    pub cycles: u64,
+    pub late_cycles: u64,
+    pub perception_ms: Vec<f64>,
+    pub planning_ms: Vec<f64>,
+    /// Cycles the watchdog stopped the robot, by sensor.
+    pub watchdog_stops: Vec<(Sensor, u64)>,
+    pub model_versions: Vec<u64>,
+    pub samples_written: u64,
+    /// Camera frames that arrived, and those turned into a cost map (TerraPN: every one).
+    pub frames_received: u64,
+    pub frames_mapped: u64,
+    /// Frames whose map was built with a model other than the one taken at the frame's start.
+    pub frames_mixed: u64,
+    /// What the recording holds, when the trial was recorded.
+    pub recorded: Option<LogSummary>,
+}
+
+/// Seconds the robot must be stuck in a row before the trial counts it as stuck.
+const STUCK_S: f64 = 2.0;
+
+/// Drive one trial through the robot's runtime: the simulated robot behind the sensor-source and
+/// command-sink seam, the oracle plugged in as a ground provider, the metrics taken beside the loop.
+pub fn run_trial(
+    config: &ConfigSet,
+    world_cfg: &WorldConfig,
+    source: &dyn ModelSource,
+    link: Option<&Link>,
+    opts: &TrialOptions,
+) -> anyhow::Result<Trial> {
+    let goal = world_cfg
+        .goal
+        .ok_or_else(|| anyhow::anyhow!("world `{}` has no [goal]: nothing to drive to", world_cfg.name))?;
+    // Plain DWA and the oracle never look at the camera's image: render it only for TerraPN, for the
+    // pictures, and for the labels a link streams. The oracle's view is the truth where the camera
+    // would see, taken every cycle (the camera runs at the control rate).
+    let render_camera = opts.method == EvalMethod::Terrapn || opts.frame_every > 0 || link.is_some();
+    let sim = Simulator::new(
+        config,
+        world_cfg,
+        SimOptions {
+            seed: opts.seed,
+            render_camera,
+            start: None,
+            jitter_start: opts.jitter,
+        },
+    )?;
+    let true_costs = oracle::surface_costs(&sim.world().surfaces);
+    let shared = SimRobot::new(sim, opts.time_limit_s, opts.realtime).shared();
+    let oracle = OracleProvider {
+        sim: shared.clone(),
+        costs: true_costs.clone(),
+        camera: CameraModel::from_config(&config.camera),
+    };
+    let surface_truth = SimSurfaceTruth(shared.clone());
+    let ground = match opts.method {
+        EvalMethod::Terrapn => GroundSource::Learned,
+        EvalMethod::Dwa => GroundSource::Blind,
+        EvalMethod::Oracle => GroundSource::Provided(&oracle),
+    };
+    let mut lp = ControlLoop::new(
+        config,
+        LoopParts {
+            models: source,
+            ground,
+            samples: link.map(|l| l as &dyn SampleSink),
+            telemetry: link.map(|l| l as &dyn TelemetrySink),
+            surface_truth: Some(&surface_truth),
+            map_every_frame: opts.frame_every > 0,
+        },
+    )?;
+    let mut behaviour = goal_behaviour(config, world_cfg, opts.method)?;
+    let mut observer = TrialObserver::new(shared.clone(), true_costs, opts);
+    let mut recorder = match &opts.record {
+        Some(path) => Some(McapRecorder::create(
+            path,
+            &run_info(config, world_cfg, opts.method),
+            1.0 / config.sensors.lidar.rate_hz,
+            !opts.realtime,
+        )?),
+        None => None,
+    };
+    let mut both;
+    let observers: &mut dyn CycleObserver = match recorder.as_mut() {
+        Some(r) => {
+            both = Both(&mut observer, r);
+            &mut both
+        }
+        None => &mut observer,
+    };
+    drive_simulated(&mut lp, &mut behaviour, &shared, observers, None)?;
+    let recorded = recorder.map(McapRecorder::finish).transpose()?;
+    let mut samples_written = 0;
+    if let (Some(r), Some(link)) = (lp.labeller_mut(), link) {
+        r.finish(link);
+        samples_written = r.written;
+    }
+    let mut trial = finish(observer, &lp, samples_written, (goal.x, goal.y, goal.tolerance));
+    trial.recorded = recorded;
+    Ok(trial)
+}
+
+/// What a recording of this trial says about itself: enough for a replay to drive the same way.
+fn run_info(config: &ConfigSet, world_cfg: &WorldConfig, method: EvalMethod) -> RunInfo {
+    let s = world_cfg.start;
+    RunInfo {
+        method: method.name().to_string(),
+        goal: world_cfg.goal.map(|g| [g.x, g.y, g.tolerance]),
+        start: [s.x, s.y, s.theta_deg.to_radians()],
+        robot_id: config.link.robot_id.clone(),
+        cycle_records: true,
+    }
+}
+
+/// The navigator's drive to the world's goal: surface-aware unless plain DWA.
+fn goal_behaviour(
+    config: &ConfigSet,
+    world_cfg: &WorldConfig,
+    method: EvalMethod,
+) -> anyhow::Result<GoToGoal> {
+    let goal = world_cfg
+        .goal
+        .ok_or_else(|| anyhow::anyhow!("world `{}` has no [goal]: nothing to drive to", world_cfg.name))?;
+    let start = world_cfg.start;
+    Ok(GoToGoal::new(
+        &GoalSpec {
+            goal: (goal.x, goal.y),
+            tolerance: goal.tolerance,
+            method: if method == EvalMethod::Dwa {
+                Method::Dwa
+            } else {
+                Method::Terrapn
+            },
+            surface_aware: method != EvalMethod::Dwa,
+            start: Pose2::new(start.x, start.y, start.theta_deg.to_radians()),
+        },
+        &config.navigation.rolling_map,
+        DwaParams::new(&config.robot, &config.navigation),
+    ))
+}
+
+/// The trial's figures: the metrics on the true pose (goal x, y, tolerance), the loop's counts.
+fn finish(observer: TrialObserver, lp: &ControlLoop, samples_written: u64, goal: (f64, f64, f64)) -> Trial {
+    let truth = *observer.sim.borrow().truth();
+    let mut metrics = observer
+        .rec
+        .finish((goal.0, goal.1), goal.2, observer.stuck, truth.collisions);
+    if let Some(est) = lp.sensing().pose() {
+        metrics.end_pose_error_m = est.distance_to(truth.pose.x, truth.pose.y);
+    }
+    let stats = lp.stats.clone();
+    Trial {
+        metrics,
+        path: observer.rec.path,
+        frames: observer.frames,
+        cycles: stats.cycles,
+        late_cycles: stats.late_cycles,
+        perception_ms: observer.perception_ms,
+        planning_ms: observer.planning_ms,
+        watchdog_stops: stats.watchdog_stops,
+        model_versions: stats.model_versions,
+        samples_written,
+        frames_received: stats.frames_received,
+        frames_mapped: stats.frames_mapped,
+        frames_mixed: stats.frames_mixed,
+        recorded: None,
+    }
+}
+
+/// The trial's view from beside the loop: the true path, vibration and stuck time from every physics
+/// tick, the loop's timings, and a picture every `frame_every` cycles.
+struct TrialObserver {
+    sim: SharedSim,
+    true_costs: Vec<f64>,
+    rec: TrialRecorder,
+    stuck_for: f64,
+    stuck: bool,
+    frames: Vec<image::RgbImage>,
+    frame_every: u64,
+    keep_frames: usize,
+    perception_ms: Vec<f64>,
+    planning_ms: Vec<f64>,
+}
+
+impl TrialObserver {
+    fn new(sim: SharedSim, true_costs: Vec<f64>, opts: &TrialOptions) -> Self {
+        Self {
+            sim,
+            true_costs,
+            rec: TrialRecorder::default(),
+            stuck_for: 0.0,
+            stuck: false,
+            frames: Vec::new(),
+            frame_every: opts.frame_every,
+            keep_frames: opts.keep_frames,
+            perception_ms: Vec::new(),
+            planning_ms: Vec::new(),
+        }
+    }
+
+    fn picture(&mut self, cycle: u64, output: &CycleOutput, lp: &ControlLoop) {
+        let due = self.frame_every > 0 && cycle.is_multiple_of(self.frame_every);
+        if let (true, Some(f), Some(m)) = (
+            due && self.frames.len() < self.keep_frames,
+            &output.frame,
+            lp.map(),
+        ) {
+            let caption = format!("t={:.1}s v{}", output.command.t, m.model_version());
+            self.frames.push(picture::side_by_side(
+                &f.image,
+                &picture::overlay(&f.image, m, &caption),
+            ));
+        }
+    }
+}
+
+impl CycleObserver for TrialObserver {
+    fn after_cycle(&mut self, cycle: u64, output: &CycleOutput, lp: &ControlLoop) {
+        let robot = self.sim.borrow();
+        let dt = robot.simulator().physics_dt();
+        for tick in robot.ticks() {
+            self.rec.push_z(tick.z);
+            self.stuck_for = if tick.stuck { self.stuck_for + dt } else { 0.0 };
+            self.stuck |= self.stuck_for >= STUCK_S;
+        }
+        let truth = *robot.truth();
+        let world = robot.simulator().world();
+        let true_cost = self
+            .true_costs
+            .get(usize::from(world.surface_at(truth.pose.x, truth.pose.y)))
+            .copied()
+            .unwrap_or(0.0);
+        drop(robot);
+        self.rec.push_point(PathPoint {
+            t: truth.t,
+            x: truth.pose.x,
+            y: truth.pose.y,
+            v: truth.v,
+            true_cost,
+        });
+        if let Some((perception, planning)) = output.timings {
+            self.perception_ms.push(perception);
+            self.planning_ms.push(planning);
+            self.picture(cycle, output, lp);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    use std::sync::Arc;
+    use terrapn_costnet::CostModel;
+
+    /// A new model on every request: the worst case of a link that swaps weights between every two
+    /// frames. Deterministic (one swap per call, not per wall-clock tick), so the test checks the
+    /// same thing on a loaded machine as on an idle one.
+    struct Rotating {
+        models: Vec<Arc<CostModel>>,
+        calls: AtomicUsize,
+    }
+
+    impl ModelSource for Rotating {
+        fn current(&self) -> Option<Arc<CostModel>> {
+            let i = self.calls.fetch_add(1, Ordering::Relaxed);
+            Some(self.models[i % self.models.len()].clone())
+        }
+    }
+
+    #[test]
+    fn a_swap_between_every_two_frames_loses_no_frame_and_lands_at_the_next_one() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config");
+        let config = ConfigSet::load(&dir).expect("config");
+        let world =
+            WorldConfig::load(&dir.join("scenarios/scenario-1.toml"), &config.surfaces).expect("world");
+        let models: Vec<Arc<CostModel>> = (1..=6)
+            .map(|v| {
+                Arc::new(CostModel::from_body(&terrapn_costnet::examples::costnet_body(v, v)).expect("model"))
+            })
+            .collect();
+        let source = Rotating {
+            models,
+            calls: AtomicUsize::new(0),
+        };
+        let opts = TrialOptions {
+            method: EvalMethod::Terrapn,
+            seed: 1,
+            jitter: false,
+            time_limit_s: 6.0,
+            realtime: false,
+            frame_every: 0,
+            keep_frames: 0,
+            record: None,
+        };
+        let trial = run_trial(&config, &world, &source, None, &opts).expect("trial");
+        let calls = source.calls.load(Ordering::Relaxed);
+        // Each mapped frame asked for the model afresh (a model held across cycles would miss swaps).
+        assert!(
+            calls as u64 >= trial.frames_mapped,
+            "{calls} requests, {} frames",
+            trial.frames_mapped
+        );
+        assert!(trial.frames_received >= 50, "{}", trial.frames_received);
+        // Frames before the first odometry reading cannot be planned on; every later one is mapped.
+        assert!(
+            trial.frames_mapped + 2 >= trial.frames_received,
+            "{} of {}",
+            trial.frames_mapped,
+            trial.frames_received
+        );
+        assert_eq!(trial.frames_mixed, 0);
+    }
+}
