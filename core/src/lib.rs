@@ -9,9 +9,11 @@
 //!   simulator, a recorded log, a real robot).
 //! - [`draw`]: small raster helpers for the pictures the commands write.
 //! - [`stats`]: the median every report uses.
+//! - [`durable`]: files replaced whole and flushed to disk (checkpoints, version marks, weights).
 
 pub mod config;
 pub mod draw;
+pub mod durable;
 pub mod geometry;
 pub mod robot_io;
 pub mod sensors;

@@ -2,9 +2,10 @@
 //! the simulator, a recorded log, or a real robot. The runtime's control loop sees only these types,
 //! so it runs unchanged on every source, and ground truth cannot reach it through them.
 
-use crate::sensors::{CameraFrame, ImuSample, LaserScan, LidarOdometry, WheelOdometry};
+use crate::sensors::{CameraFrame, GoalPose, ImuSample, LaserScan, LidarOdometry, WheelOdometry};
 
-/// One timestamped sensor message, as the source delivers it.
+/// One timestamped message, as the source delivers it: a sensor's, or a new goal from the operator
+/// (which arrives on the robot's own message bus, like its sensors).
 #[derive(Debug, Clone)]
 pub enum SensorEvent {
     Imu(ImuSample),
@@ -12,6 +13,7 @@ pub enum SensorEvent {
     LidarOdometry(LidarOdometry),
     Scan(LaserScan),
     Camera(CameraFrame),
+    Goal(GoalPose),
 }
 
 impl SensorEvent {
@@ -23,6 +25,7 @@ impl SensorEvent {
             Self::LidarOdometry(l) => l.t,
             Self::Scan(s) => s.t,
             Self::Camera(f) => f.t,
+            Self::Goal(g) => g.t,
         }
     }
 }

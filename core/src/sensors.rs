@@ -32,6 +32,16 @@ pub struct LidarOdometry {
     pub pose: Pose2,
 }
 
+/// A navigation goal from the operator (ROS: `geometry_msgs/PoseStamped` on `/goal_pose`, Nav2's
+/// convention): a point in the odometry frame (m). The planner drives to a point; the pose's yaw is
+/// not used.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GoalPose {
+    pub t: f64,
+    pub x: f64,
+    pub y: f64,
+}
+
 /// A planar laser scan. Beam i points at `angle_min + i·angle_increment` in the robot frame. A beam
 /// with no return reads `range_max`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

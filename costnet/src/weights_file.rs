@@ -22,10 +22,11 @@ pub enum WeightsFileError {
 /// Read, verify and load a weights file into a ready cost model.
 pub fn load(path: &Path, trusted: &TrustedKeys) -> Result<CostModel, WeightsFileError> {
     let file = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|error| WeightsFileError::Io {
-        file: file.clone(),
-        error,
-    })?;
+    let bytes = terrapn_protocol::wire::read_message_file(path, terrapn_protocol::wire::Kind::Weights)
+        .map_err(|error| WeightsFileError::Io {
+            file: file.clone(),
+            error,
+        })?;
     let (_, signed) =
         decode_as::<SignedWeights>(&bytes, PROTOCOL_VERSION).map_err(|error| WeightsFileError::Decode {
             file: file.clone(),

@@ -172,7 +172,8 @@ pub struct RunArgs {
     /// terrapn, dwa or oracle.
     #[arg(long, default_value = "terrapn")]
     pub method: String,
-    /// Weights file; without one the robot waits for the trainer's (or runs with a blank map).
+    /// Weights file; without one the robot takes the trainer's, and until then all ground costs
+    /// `rolling_map.unknown_cost`.
     #[arg(long)]
     pub weights: Option<PathBuf>,
     /// The trainer's endpoint, e.g. tcp/127.0.0.1:7447: telemetry, samples and live weights.

@@ -160,7 +160,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     store: store.clone(),
                     config: config.trainer.clone(),
                     velocity_scale: commands::velocity_scale(&config),
-                    signer: WeightsSigner::from_file(&dir.join(&config.link.signing_key))?,
+                    signer: signing_key(dir, &config)?,
                     protocol_version,
                 })
             };
@@ -171,6 +171,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 trusted,
                 protocol_version,
                 heartbeat_period: Duration::from_secs_f64(config.link.heartbeat_period_s),
+                max_robots: config.trainer.max_robots as usize,
                 training,
             };
             let rt = runtime()?;
@@ -224,7 +225,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             zenoh_config,
         } => {
             let config = ConfigSet::load(dir)?;
-            let bytes = std::fs::read(&weights).with_context(|| format!("reading {}", weights.display()))?;
+            let bytes =
+                terrapn_protocol::wire::read_message_file(&weights, terrapn_protocol::wire::Kind::Weights)
+                    .with_context(|| format!("reading {}", weights.display()))?;
             let robot = robot_id.unwrap_or(config.link.robot_id);
             let connect = connect.or_else(|| listen_endpoint(&dir.join("zenoh/trainer.json5")));
             let file = zenoh_config.unwrap_or_else(|| dir.join("zenoh/robot.json5"));
@@ -263,17 +266,13 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::Keygen { out } => {
             let signer = WeightsSigner::generate();
-            if out.exists() {
-                anyhow::bail!("{} exists: refusing to overwrite a key", out.display());
-            }
-            std::fs::write(
+            write_secret(
                 &out,
-                format!(
+                &format!(
                     "# TerraPN weights signing key. Keep it secret.\n{}\n",
                     signer.secret_hex()
                 ),
-            )
-            .with_context(|| format!("writing {}", out.display()))?;
+            )?;
             println!("{}", signer.public_hex());
             Ok(())
         }
@@ -310,5 +309,54 @@ async fn wait_for_stop_signal() {
         Err(_) => {
             let _ = tokio::signal::ctrl_c().await;
         }
+    }
+}
+
+/// The configured signing key, with a warning when it is the development key.
+fn signing_key(dir: &std::path::Path, config: &ConfigSet) -> anyhow::Result<WeightsSigner> {
+    let signer = WeightsSigner::from_file(&dir.join(&config.link.signing_key))?;
+    if signer.public_hex() == terrapn_protocol::signing::DEV_TRAINER_PUBLIC_KEY {
+        tracing::warn!(
+            "signing with the DEVELOPMENT key (its secret is in the repository): any robot trusting \
+             it applies weights anyone can sign. Make a fleet key with `terrapn-trainer keygen`"
+        );
+    }
+    Ok(signer)
+}
+
+/// Create `path` readable by its owner only (0600, whatever the umask), refusing to overwrite one.
+fn write_secret(path: &std::path::Path, text: &str) -> anyhow::Result<()> {
+    use std::io::Write;
+    use std::os::unix::fs::OpenOptionsExt;
+    let mut f = std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .mode(0o600)
+        .open(path)
+        .with_context(|| {
+            format!(
+                "creating {} (an existing key is never overwritten)",
+                path.display()
+            )
+        })?;
+    f.write_all(text.as_bytes())
+        .and_then(|()| f.sync_all())
+        .with_context(|| format!("writing {}", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::os::unix::fs::PermissionsExt;
+
+    #[test]
+    fn a_secret_is_owner_only_and_never_overwritten() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let path = dir.path().join("trainer.key");
+        write_secret(&path, "secret\n").expect("write");
+        let mode = std::fs::metadata(&path).expect("meta").permissions().mode() & 0o777;
+        assert_eq!(mode, 0o600, "mode {mode:o}");
+        assert!(write_secret(&path, "other\n").is_err());
+        assert_eq!(std::fs::read_to_string(&path).expect("read"), "secret\n");
     }
 }

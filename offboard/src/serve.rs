@@ -27,6 +27,8 @@ pub struct ServeOptions {
     pub trusted: TrustedKeys,
     pub protocol_version: u16,
     pub heartbeat_period: Duration,
+    /// Robot ids tracked at most (`trainer.toml` `max_robots`).
+    pub max_robots: usize,
     /// Online training; `None` only stores and relays.
     pub training: Option<OnlineOptions>,
 }
@@ -52,6 +54,31 @@ impl Shared {
         encode_with_version(msg, self.opts.protocol_version)
             .map_err(|e| tracing::error!("{e}"))
             .ok()
+    }
+
+    /// Track `robot` for heartbeats and weights, unless the set is full (logged once, counted).
+    fn track_robot(&self, robot: &str) {
+        let Ok(mut r) = self.robots.lock() else {
+            return;
+        };
+        if r.contains(robot) {
+            return;
+        }
+        if r.len() < self.opts.max_robots {
+            r.insert(robot.to_string());
+            return;
+        }
+        drop(r);
+        if let Ok(mut m) = self.errors.lock() {
+            let refused = m.entry("robot limit".to_string()).or_default();
+            if *refused == 0 {
+                tracing::error!(
+                    max = self.opts.max_robots,
+                    "refusing robot `{robot}`: the trainer already tracks max_robots ids (trainer.toml)"
+                );
+            }
+            *refused += 1;
+        }
     }
 
     fn report(&self, from: &str, what: &str, e: &DecodeError) {
@@ -195,9 +222,7 @@ async fn on_samples(shared: &Arc<Shared>, session: &zenoh::Session, sample: &zen
             .await;
             match stored {
                 Ok(Ok(contiguous)) => {
-                    if let Ok(mut r) = shared.robots.lock() {
-                        r.insert(from.clone());
-                    }
+                    shared.track_robot(&from);
                     let ack = SampleAck {
                         robot_id: from.clone(),
                         contiguous_seq: contiguous,
@@ -237,9 +262,7 @@ fn on_heartbeat(shared: &Shared, sample: &zenoh::sample::Sample) {
         .to_string();
     // A robot on another protocol version is still heartbeated, so it learns why it is refused.
     if from != "?" {
-        if let Ok(mut r) = shared.robots.lock() {
-            r.insert(from.clone());
-        }
+        shared.track_robot(&from);
     }
     if let Err(e) = decode_as::<Heartbeat>(&sample.payload().to_bytes(), shared.opts.protocol_version) {
         shared.report(&from, "heartbeat", &e);
@@ -284,13 +307,17 @@ async fn progress_line(shared: &Arc<Shared>, training: &Training) -> String {
             .map(|(id, r)| format!("{id}: {} (contiguous {})", r.count, r.contiguous))
             .collect();
         let version = sh.latest.lock().map_or(0, |l| l.version);
-        let train = match (training_on, progress.started) {
-            (false, _) => "training off".to_string(),
-            (true, false) => format!(
+        let train = match (training_on, progress.started, progress.retry_in_s) {
+            (true, _, Some(s)) => format!(
+                "training FAILED ({} failures, see the log), retrying in {s:.0} s",
+                progress.failures
+            ),
+            (false, _, _) => "training off".to_string(),
+            (true, false, None) => format!(
                 "training waits (replay {}, {} bins)",
                 progress.replay, progress.occupied_bins
             ),
-            (true, true) => format!(
+            (true, true, None) => format!(
                 "step {} ({:.1}/s), train loss {:.4}, val loss {:.4}, replay {}, published v{}",
                 progress.step,
                 progress.steps_per_s,

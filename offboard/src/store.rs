@@ -61,7 +61,9 @@ impl Store {
         }
         let conn = Connection::open(path).map_err(err)?;
         conn.pragma_update(None, "journal_mode", "WAL").map_err(err)?;
-        conn.pragma_update(None, "synchronous", "NORMAL").map_err(err)?;
+        // FULL: a commit is on disk before the ack that follows it, so a power loss cannot lose a
+        // sample the robot has already deleted from its spool.
+        conn.pragma_update(None, "synchronous", "FULL").map_err(err)?;
         conn.busy_timeout(std::time::Duration::from_secs(5))
             .map_err(err)?;
         conn.execute_batch(

@@ -116,7 +116,18 @@ pub struct TrustedKeys {
     keys: Vec<VerifyingKey>,
 }
 
+/// The public half of the development signing key shipped in `config/keys/dev-trainer.key`. Its
+/// secret is public, so weights it signed prove nothing: trusting it is for development only.
+pub const DEV_TRAINER_PUBLIC_KEY: &str = "3e5f7966fbb519c9eba207ce56aa48873d615b15737a8d27c698c8906726aab5";
+
 impl TrustedKeys {
+    /// Whether the development key (whose secret is in the repository) is among these.
+    pub fn trusts_dev_key(&self) -> bool {
+        self.keys
+            .iter()
+            .any(|k| hex::encode(k.to_bytes()) == DEV_TRAINER_PUBLIC_KEY)
+    }
+
     pub fn from_hex<S: AsRef<str>>(keys: &[S]) -> Result<Self, KeyError> {
         let keys = keys
             .iter()

@@ -217,3 +217,48 @@ proptest! {
         let _ = decode::<SampleBatch>(&bytes[..keep]);
     }
 }
+
+#[test]
+fn a_message_file_is_read_only_up_to_its_kinds_limit() {
+    let max = wire::Kind::Weights.max_len();
+    // An endless file: refused after max + 1 bytes, not read until memory runs out.
+    let err = wire::read_message_file(std::path::Path::new("/dev/zero"), wire::Kind::Weights)
+        .expect_err("/dev/zero is no weights file");
+    assert_eq!(err.kind(), std::io::ErrorKind::InvalidData, "{err}");
+    assert!(err.to_string().contains(&max.to_string()), "{err}");
+    let dir = std::env::temp_dir().join(format!("terrapn-read-bounded-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("dir");
+    let path = dir.join("w.tpn");
+    let file = std::fs::File::create(&path).expect("create");
+    file.set_len(max as u64).expect("sparse file at the limit");
+    assert_eq!(
+        wire::read_message_file(&path, wire::Kind::Weights)
+            .expect("at the limit")
+            .len(),
+        max
+    );
+    file.set_len(max as u64 + 1).expect("one byte more");
+    assert!(wire::read_message_file(&path, wire::Kind::Weights).is_err());
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn the_shipped_development_key_is_recognised_and_a_fresh_one_is_not() {
+    let shipped = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../config/keys/dev-trainer.key"
+    ))
+    .expect("dev key");
+    let secret = shipped
+        .lines()
+        .find(|l| !l.starts_with('#') && !l.trim().is_empty())
+        .expect("hex");
+    let dev = WeightsSigner::from_hex(secret.trim()).expect("key");
+    assert!(TrustedKeys::from_hex(&[dev.public_hex()])
+        .expect("keys")
+        .trusts_dev_key());
+    let fresh = WeightsSigner::generate();
+    assert!(!TrustedKeys::from_hex(&[fresh.public_hex()])
+        .expect("keys")
+        .trusts_dev_key());
+}

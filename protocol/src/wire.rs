@@ -232,3 +232,36 @@ pub fn decode_as<T: Message>(bytes: &[u8], ours: u16) -> Result<(Header, T), Dec
     })?;
     Ok((header, msg))
 }
+
+/// The largest message of any kind: what a Zenoh session may reassemble (its default is 1 GiB).
+pub fn max_message_len() -> usize {
+    [
+        Kind::SampleBatch,
+        Kind::SampleAck,
+        Kind::Weights,
+        Kind::Telemetry,
+        Kind::Heartbeat,
+    ]
+    .into_iter()
+    .map(Kind::max_len)
+    .max()
+    .unwrap_or(0)
+}
+
+/// Read a file holding one message of `kind`, refusing it (`InvalidData`) past the kind's limit
+/// without reading further: a path such as `/dev/zero` or a huge file must not exhaust memory.
+pub fn read_message_file(path: &std::path::Path, kind: Kind) -> std::io::Result<Vec<u8>> {
+    use std::io::Read;
+    let max = kind.max_len();
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)?
+        .take(max as u64 + 1)
+        .read_to_end(&mut bytes)?;
+    if bytes.len() > max {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("larger than the {max} bytes a {} message may have", kind.name()),
+        ));
+    }
+    Ok(bytes)
+}

@@ -50,6 +50,7 @@ fn stream_fingerprint(sim: &mut Simulator, seconds: f64) -> Vec<u64> {
                 SensorEvent::LidarOdometry(o) => vec![o.pose.x, o.pose.y, o.pose.theta],
                 SensorEvent::Scan(s) => s.ranges.iter().map(|&r| f64::from(r)).collect(),
                 SensorEvent::Camera(f) => f.image.as_raw().iter().map(|&b| f64::from(b)).collect(),
+                SensorEvent::Goal(g) => vec![g.x, g.y],
             };
             out.extend(bits.iter().map(|b| b.to_bits()));
         }

@@ -38,6 +38,9 @@ pub struct TrainerConfig {
     pub refresh_every_steps: u32,
     /// Validation batches per evaluation (each of batch_size samples).
     pub validation_batches: u32,
+    /// Robot ids the trainer keeps track of (heartbeats, weights). Ids seen beyond this are refused
+    /// and counted: an unauthenticated peer must not grow the set without bound.
+    pub max_robots: u32,
 }
 
 impl Validate for TrainerConfig {
@@ -96,6 +99,7 @@ impl Validate for TrainerConfig {
             1,
             1_000_000,
         )?;
-        c.int_range("validation_batches", self.validation_batches.into(), 1, 10_000)
+        c.int_range("validation_batches", self.validation_batches.into(), 1, 10_000)?;
+        c.int_range("max_robots", self.max_robots.into(), 1, 100_000)
     }
 }

@@ -202,7 +202,7 @@ pub fn eval(config_dir: &Path, args: EvalArgs) -> anyhow::Result<()> {
     }
     let model = load_model(&config, args.weights.as_deref())?;
     if method == EvalMethod::Terrapn && model.is_none() {
-        tracing::warn!("terrapn without --weights: the cost map is blank (every visible patch costs 0)");
+        tracing::warn!("terrapn without --weights: no model, so all ground costs the unknown cost (rolling_map.unknown_cost)");
     }
     let name = world.name.clone();
     let plan = TrialPlan {

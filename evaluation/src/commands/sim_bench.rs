@@ -68,6 +68,8 @@ pub fn run(config_dir: &Path, args: SimBenchArgs) -> anyhow::Result<()> {
                 SensorEvent::LidarOdometry(_) => 2,
                 SensorEvent::Scan(_) => 3,
                 SensorEvent::Camera(_) => 4,
+                // The simulator produces no goals.
+                SensorEvent::Goal(_) => continue,
             };
             counts[k] += 1;
         }

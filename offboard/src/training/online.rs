@@ -26,7 +26,14 @@ pub struct Progress {
     pub occupied_bins: usize,
     pub version: u64,
     pub steps_per_s: f64,
+    /// Times the training failed (a store or checkpoint error) and was restarted.
+    pub failures: u64,
+    /// Set while waiting to retry after a failure: seconds until the retry.
+    pub retry_in_s: Option<f64>,
 }
+
+/// Waits between retries of a failed training: doubling from the first to the last.
+const RETRY_BACKOFF_S: (f64, f64) = (1.0, 60.0);
 
 pub struct OnlineOptions {
     pub store: PathBuf,
@@ -47,14 +54,38 @@ pub fn spawn(
     progress: Arc<Mutex<Progress>>,
 ) -> std::io::Result<std::thread::JoinHandle<()>> {
     std::thread::Builder::new().name("trainer".into()).spawn(move || {
-        if let Err(e) = run(opts, &out, &stop, &progress) {
-            tracing::error!("online training stopped: {e}");
+        let mut wait_s = RETRY_BACKOFF_S.0;
+        while let Err(e) = run(&opts, &out, &stop, &progress) {
+            if stop.load(Ordering::Relaxed) {
+                tracing::error!("online training failed while stopping: {e}");
+                return;
+            }
+            // A failure never silently ends publication: it is reported, and training restarts
+            // from the last checkpoint (versions continue: they are persisted before publishing).
+            tracing::error!("online training failed: {e}; retrying in {wait_s:.0} s");
+            if let Ok(mut p) = progress.lock() {
+                p.failures += 1;
+                p.retry_in_s = Some(wait_s);
+            }
+            sleep_unless_stopped(Duration::from_secs_f64(wait_s), &stop);
+            if let Ok(mut p) = progress.lock() {
+                p.retry_in_s = None;
+            }
+            wait_s = (wait_s * 2.0).min(RETRY_BACKOFF_S.1);
         }
     })
 }
 
+/// Sleep up to `d`, waking early when `stop` is set.
+fn sleep_unless_stopped(d: Duration, stop: &AtomicBool) {
+    let until = Instant::now() + d;
+    while Instant::now() < until && !stop.load(Ordering::Relaxed) {
+        std::thread::sleep(Duration::from_millis(100).min(until - Instant::now()));
+    }
+}
+
 fn run(
-    opts: OnlineOptions,
+    opts: &OnlineOptions,
     out: &WeightsSender,
     stop: &AtomicBool,
     progress: &Mutex<Progress>,
@@ -152,6 +183,67 @@ fn update(progress: &Mutex<Progress>, run: &TrainingRun, bins: usize, steps_per_
             occupied_bins: bins,
             version: run.state.version,
             steps_per_s,
+            failures: p.failures,
+            retry_in_s: None,
         };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+    use terrapn_protocol::WeightsSigner;
+
+    fn wait_for(progress: &Mutex<Progress>, what: impl Fn(&Progress) -> bool) -> bool {
+        let until = Instant::now() + Duration::from_secs(20);
+        while Instant::now() < until {
+            if progress.lock().is_ok_and(|p| what(&p)) {
+                return true;
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        false
+    }
+
+    #[test]
+    fn a_failed_training_is_reported_and_retried_until_it_runs() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let ckpt = dir.path().join("ckpt");
+        std::fs::create_dir_all(&ckpt).expect("mkdir");
+        // A checkpoint that cannot be read: opening the run fails.
+        std::fs::write(ckpt.join("state.json"), "{ not json").expect("write");
+        let config_dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config");
+        let opts = OnlineOptions {
+            store: dir.path().join("store.sqlite"),
+            checkpoint_dir: ckpt.clone(),
+            config: terrapn_core::config::ConfigSet::load(&config_dir)
+                .expect("config")
+                .trainer,
+            velocity_scale: [0.6, 1.0],
+            signer: WeightsSigner::generate(),
+            protocol_version: terrapn_protocol::PROTOCOL_VERSION,
+        };
+        let (tx, _rx) = tokio::sync::mpsc::channel(4);
+        let stop = Arc::new(AtomicBool::new(false));
+        let progress = Arc::new(Mutex::new(Progress::default()));
+        let handle = spawn(opts, tx, stop.clone(), progress.clone()).expect("spawn");
+        assert!(
+            wait_for(&progress, |p| p.failures >= 1 && p.retry_in_s.is_some()),
+            "the failure is not in the status"
+        );
+        // The operator removes the broken file: the retry opens the run, which waits for samples.
+        std::fs::remove_file(ckpt.join("state.json")).expect("rm");
+        assert!(wait_for(&progress, |p| p.retry_in_s.is_none()), "no retry came");
+        // A second failure would count at once; the retry instead runs (and waits for samples).
+        std::thread::sleep(Duration::from_millis(1500));
+        let p = *progress.lock().expect("progress");
+        assert_eq!((p.failures, p.retry_in_s), (1, None), "the retry failed too");
+        assert!(
+            !handle.is_finished(),
+            "the training thread ended instead of retrying"
+        );
+        stop.store(true, Ordering::Relaxed);
+        handle.join().expect("join");
     }
 }

@@ -53,6 +53,25 @@ pub struct RunState {
     pub curve: Vec<CurvePoint>,
 }
 
+/// The highest weights version ever handed out, kept beside the checkpoint.
+const PUBLISHED_VERSION_FILE: &str = "published-version";
+
+/// The version in `dir`'s `published-version` (0 when there is none yet).
+fn read_published_version(dir: &Path) -> Result<u64, RunError> {
+    let file = dir.join(PUBLISHED_VERSION_FILE);
+    match std::fs::read_to_string(&file) {
+        Ok(text) => text.trim().parse().map_err(|e| RunError::State {
+            path: file.display().to_string(),
+            reason: format!("not a version number: {e}"),
+        }),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(0),
+        Err(e) => Err(RunError::State {
+            path: file.display().to_string(),
+            reason: e.to_string(),
+        }),
+    }
+}
+
 /// Curve points kept (older ones are thinned to every other point when full).
 const MAX_CURVE_POINTS: usize = 4000;
 
@@ -134,6 +153,7 @@ impl TrainingRun {
                 run.state = state;
                 run.resumed = true;
             }
+            run.state.version = run.state.version.max(read_published_version(dir)?);
         }
         Ok(run)
     }
@@ -291,6 +311,9 @@ impl TrainingRun {
             samples: self.data.len() as u64,
         };
         let version = self.state.version + 1;
+        // Durable before anything leaves: a crash after publishing and before the next
+        // checkpoint must not hand the same version number to different weights.
+        self.persist_published_version(version)?;
         let (config, velocity_scale) = (self.config.clone(), self.velocity_scale);
         let Some(trainer) = self.trainer.as_mut() else {
             return Err(RunError::Export("no trainer yet: nothing to publish".into()));
@@ -303,6 +326,21 @@ impl TrainingRun {
         Ok(body)
     }
 
+    /// Record `version` as taken, in the checkpoint folder (`published-version`), flushed to disk.
+    fn persist_published_version(&self, version: u64) -> Result<(), RunError> {
+        let Some(dir) = &self.checkpoint_dir else {
+            return Ok(());
+        };
+        let file = dir.join(PUBLISHED_VERSION_FILE);
+        let fail = |reason: String| RunError::State {
+            path: file.display().to_string(),
+            reason,
+        };
+        std::fs::create_dir_all(dir).map_err(|e| fail(e.to_string()))?;
+        terrapn_core::durable::write_atomic(&file, format!("{version}\n").as_bytes())
+            .map_err(|e| fail(e.to_string()))
+    }
+
     /// Write the checkpoint (network, optimiser, then state.json last).
     pub fn checkpoint(&mut self) -> Result<(), RunError> {
         let (Some(dir), Some(trainer)) = (&self.checkpoint_dir, &self.trainer) else {
@@ -311,14 +349,12 @@ impl TrainingRun {
         trainer.save(dir)?;
         self.state.train_s = self.train_seconds();
         let file = dir.join("state.json");
-        let tmp = dir.join("state.json.tmp");
         let fail = |reason: String| RunError::State {
             path: file.display().to_string(),
             reason,
         };
         let text = serde_json::to_string(&self.state).map_err(|e| fail(e.to_string()))?;
-        std::fs::write(&tmp, text).map_err(|e| fail(e.to_string()))?;
-        std::fs::rename(&tmp, &file).map_err(|e| fail(e.to_string()))?;
+        terrapn_core::durable::write_atomic(&file, text.as_bytes()).map_err(|e| fail(e.to_string()))?;
         Ok(())
     }
 }
@@ -524,5 +560,32 @@ mod tests {
         assert!((resumed.validation_loss() - val).abs() < 1e-5);
         resumed.step();
         assert_eq!(resumed.publish_body().expect("body").version, body.version + 1);
+    }
+
+    #[test]
+    fn a_crash_between_publish_and_checkpoint_never_reuses_a_version() {
+        let _rng = crate::training::burn_rng_guard();
+        let dir = tempfile::tempdir().expect("tmp");
+        let store = simulated_store(&dir.path().join("s.sqlite"));
+        let ckpt = dir.path().join("ckpt");
+        let mut run = TrainingRun::open(config(), [0.6, 1.0], Some(&ckpt)).expect("run");
+        run.refresh(&store).expect("refresh");
+        for _ in 0..5 {
+            run.step();
+        }
+        run.checkpoint().expect("checkpoint");
+        run.step();
+        let first = run.publish_body().expect("body").version;
+        let second = run.publish_body().expect("body").version;
+        drop(run); // killed: the last checkpoint predates both versions
+        let mut resumed = TrainingRun::open(config(), [0.6, 1.0], Some(&ckpt)).expect("resume");
+        assert_eq!(resumed.state.step, 5, "the checkpoint is the older one");
+        resumed.refresh(&store).expect("refresh");
+        resumed.step();
+        let next = resumed.publish_body().expect("body").version;
+        assert!(
+            next > second && second > first,
+            "versions {first}, {second}, then {next} after the crash"
+        );
     }
 }

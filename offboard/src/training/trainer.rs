@@ -152,7 +152,7 @@ impl Trainer {
         &mut self.rng
     }
 
-    /// Write the network and optimiser state into `dir` (temporary files, then renames).
+    /// Write the network and optimiser state into `dir` (temporary files, flushed, then renamed).
     pub fn save(&self, dir: &Path) -> Result<(), TrainerError> {
         let fail = |path: &Path, reason: String| TrainerError::Checkpoint {
             path: path.display().to_string(),
@@ -169,8 +169,8 @@ impl Trainer {
         self.optim
             .save(&optim_tmp)
             .map_err(|e| fail(&optim_tmp, e.to_string()))?;
-        std::fs::rename(&model_tmp, &model).map_err(|e| fail(&model, e.to_string()))?;
-        std::fs::rename(&optim_tmp, &optim).map_err(|e| fail(&optim, e.to_string()))?;
+        terrapn_core::durable::rename_durably(&model_tmp, &model).map_err(|e| fail(&model, e.to_string()))?;
+        terrapn_core::durable::rename_durably(&optim_tmp, &optim).map_err(|e| fail(&optim, e.to_string()))?;
         Ok(())
     }
 

@@ -32,16 +32,17 @@ pub fn run(
         },
     )?;
     let shared = SimRobot::new(sim, opts.minutes * 60.0, opts.realtime).shared();
-    let local = match &opts.samples_file {
-        Some(p) => Some(
+    let local = opts
+        .samples_file
+        .as_ref()
+        .map(|p| {
             std::fs::OpenOptions::new()
                 .create(true)
                 .append(true)
                 .open(p)
-                .map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?,
-        ),
-        None => None,
-    };
+                .map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))
+        })
+        .transpose()?;
     let surface_truth = SimSurfaceTruth(shared.clone());
     let mut lp = ControlLoop::new(
         config,
@@ -57,21 +58,7 @@ pub fn run(
     let labeller = SampleRecorder::new(config, lp.camera(), local)?;
     lp = lp.with_labeller(labeller);
     let (mut behaviour, maneuver_s) = collection_behaviour(config, world, opts);
-    let mut recorder = match &opts.record {
-        Some(path) => Some(McapRecorder::create(
-            path,
-            &RunInfo {
-                method: "collect".into(),
-                goal: None,
-                start: [world.start.x, world.start.y, world.start.theta_deg.to_radians()],
-                robot_id: config.link.robot_id.clone(),
-                cycle_records: true,
-            },
-            1.0 / config.sensors.lidar.rate_hz,
-            !opts.realtime,
-        )?),
-        None => None,
-    };
+    let mut recorder = open_recording(config, world, opts)?;
     let mut none = NoObserver;
     let observer: &mut dyn CycleObserver = match recorder.as_mut() {
         Some(r) => r,
@@ -109,4 +96,28 @@ pub fn run(
         labels: recorder.stats(),
         label_coverage: Some(recorder.coverage.clone()),
     })
+}
+
+/// The collection's recording (`--record`), when asked for.
+fn open_recording(
+    config: &ConfigSet,
+    world: &WorldConfig,
+    opts: &CollectOptions,
+) -> anyhow::Result<Option<McapRecorder>> {
+    let Some(path) = &opts.record else {
+        return Ok(None);
+    };
+    let info = RunInfo {
+        method: "collect".into(),
+        goal: None,
+        start: [world.start.x, world.start.y, world.start.theta_deg.to_radians()],
+        robot_id: config.link.robot_id.clone(),
+        cycle_records: true,
+    };
+    Ok(Some(McapRecorder::create(
+        path,
+        &info,
+        1.0 / config.sensors.lidar.rate_hz,
+        !opts.realtime,
+    )?))
 }

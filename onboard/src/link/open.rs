@@ -41,6 +41,14 @@ pub fn start_link(
         );
     }
     let l = &config.link;
+    let trusted = TrustedKeys::from_hex(&l.trusted_keys)?;
+    if trusted.trusts_dev_key() {
+        tracing::warn!(
+            "link.toml trusts the DEVELOPMENT signing key, whose secret is in the repository: anyone \
+             can sign weights this robot applies. For a real robot, make a key with \
+             `terrapn-trainer keygen` and trust only its public key"
+        );
+    }
     Link::start(
         LinkOptions {
             robot_id: l.robot_id.clone(),
@@ -49,7 +57,7 @@ pub fn start_link(
                 .clone()
                 .unwrap_or_else(|| config_dir.join("zenoh/robot.json5")),
             connect: paths.connect.clone(),
-            trusted: TrustedKeys::from_hex(&l.trusted_keys)?,
+            trusted,
             weights_file: paths
                 .weights_file
                 .clone()

@@ -20,6 +20,12 @@ impl SampleSink for Link {
         while let Some(sample) = queued.pop_front() {
             match spool.append(sample.clone()) {
                 Ok(seq) => taken(&Sample { seq, ..sample }),
+                // A full disk: the sample waits at the head of the queue for the next cycle (the
+                // spool logs the failure once).
+                Err(e) if e.is_transient() => {
+                    queued.push_front(sample);
+                    break;
+                }
                 Err(e) => tracing::error!("{e}"),
             }
         }

@@ -1,7 +1,13 @@
 //! Weights in: verify, check, persist, then swap in between two control cycles.
+//!
+//! Anti-rollback: the highest version ever applied is kept beside the weights file
+//! (`<weights file>.version`), flushed to disk before the new model is used. Weights at or below it
+//! are refused, across restarts, even when the weights file itself is gone. Older versions (a replay
+//! or a rollback) are counted as `older`; a repeat of the current version is normal and not counted.
 
 use super::{report_decode_error, LinkOptions, LinkStats};
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, RwLock};
 use std::time::Duration;
 use terrapn_costnet::CostModel;
@@ -20,6 +26,8 @@ pub struct ActiveWeights {
 #[derive(Default)]
 pub struct WeightsSlot {
     current: RwLock<Option<Arc<ActiveWeights>>>,
+    /// The highest version ever applied (persisted): nothing at or below it is applied again.
+    high_water: AtomicU64,
 }
 
 impl WeightsSlot {
@@ -28,6 +36,10 @@ impl WeightsSlot {
     }
     pub fn version(&self) -> u64 {
         self.current().map_or(0, |w| w.body.version)
+    }
+    /// The version new weights must exceed: the current one, or a higher one applied before.
+    pub fn high_water(&self) -> u64 {
+        self.version().max(self.high_water.load(Ordering::Relaxed))
     }
     fn set(&self, w: ActiveWeights) {
         if let Ok(mut g) = self.current.write() {
@@ -54,9 +66,10 @@ pub fn accept(
         }
     };
     let current = slot.version();
+    let floor = slot.high_water();
     let verdict = trusted
         .verify(&signed)
-        .and_then(|body| check_weights(&body, current).map(|_| body));
+        .and_then(|body| check_weights(&body, floor).map(|_| body));
     let verdict = verdict.map(|body| {
         let model = CostModel::from_body(&body);
         (body, model)
@@ -70,10 +83,18 @@ pub fn accept(
         Ok((body, Ok(model))) => {
             let version = body.version;
             if let Some(path) = persist {
-                if let Err(e) = write_atomically(path, bytes) {
-                    tracing::error!("cannot persist weights v{version} to {}: {e}", path.display());
+                // Not applied unless durable: a robot that forgot the version after a crash
+                // would accept an older one.
+                if let Err(e) = persist_weights(path, bytes, version) {
+                    stats.count_rejected("persist_failed");
+                    tracing::error!(
+                        "cannot persist weights v{version} to {}: {e}; keeping v{current}",
+                        path.display()
+                    );
+                    return false;
                 }
             }
+            slot.high_water.fetch_max(version, Ordering::Relaxed);
             slot.set(ActiveWeights {
                 body,
                 model: Arc::new(model),
@@ -83,7 +104,15 @@ pub fn accept(
             tracing::info!(version, latency_ms = latency, "applied new weights");
             true
         }
-        Err(terrapn_protocol::WeightsRejection::NotNewer { .. }) => false, // repeats of what we run: normal
+        // A repeat of what we run (the periodic query): normal.
+        Err(terrapn_protocol::WeightsRejection::NotNewer { got, .. }) if got == current => false,
+        Err(terrapn_protocol::WeightsRejection::NotNewer { got, current: floor }) => {
+            stats.count_rejected("older");
+            tracing::warn!(
+                "refused weights v{got}: not newer than v{floor}, the highest applied (a replay or rollback)"
+            );
+            false
+        }
         Err(reason) => {
             stats.count_rejected(reason.label());
             tracing::warn!("rejected weights, keeping v{current}: {reason}");
@@ -92,13 +121,36 @@ pub fn accept(
     }
 }
 
-fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    if let Some(parent) = path.parent() {
+/// Where the high-water mark of a weights file lives.
+fn high_water_file(weights_file: &Path) -> PathBuf {
+    let mut name = weights_file.file_name().unwrap_or_default().to_os_string();
+    name.push(".version");
+    weights_file.with_file_name(name)
+}
+
+/// The weights and the high-water mark, each replaced whole and flushed; the mark first, so a crash
+/// between the two leaves a mark at least as high as the file.
+fn persist_weights(path: &Path, bytes: &[u8], version: u64) -> std::io::Result<()> {
+    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent)?;
     }
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, bytes)?;
-    std::fs::rename(tmp, path)
+    terrapn_core::durable::write_atomic(&high_water_file(path), format!("{version}\n").as_bytes())?;
+    terrapn_core::durable::write_atomic(path, bytes)
+}
+
+/// The persisted high-water mark beside `weights_file` (0 when there is none or it is unreadable:
+/// then the weights file's own version, loaded next, is the mark).
+fn read_high_water(weights_file: &Path) -> u64 {
+    match std::fs::read_to_string(high_water_file(weights_file)) {
+        Ok(text) => text.trim().parse().unwrap_or_else(|_| {
+            tracing::error!(
+                "{}: not a version number",
+                high_water_file(weights_file).display()
+            );
+            0
+        }),
+        Err(_) => 0,
+    }
 }
 
 /// Load the last good weights at start, through the same checks as live ones.
@@ -109,7 +161,7 @@ pub fn load_persisted(
     slot: &WeightsSlot,
     stats: &LinkStats,
 ) {
-    match std::fs::read(path) {
+    match terrapn_protocol::wire::read_message_file(path, terrapn_protocol::wire::Kind::Weights) {
         Ok(bytes) => {
             if accept(&bytes, version, trusted, slot, stats, None) {
                 tracing::info!(
@@ -122,6 +174,9 @@ pub fn load_persisted(
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
         Err(e) => tracing::warn!("cannot read {}: {e}", path.display()),
     }
+    // After the file: the file's own version equals the mark, and must load.
+    slot.high_water
+        .fetch_max(read_high_water(path), Ordering::Relaxed);
 }
 
 /// Live weights (subscriber) and the latest on (re)connect (periodic query).
@@ -173,4 +228,67 @@ pub async fn spawn(
         }
     });
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use terrapn_protocol::{encode, WeightsSigner};
+
+    fn signed(signer: &WeightsSigner, version: u64) -> Vec<u8> {
+        let body = terrapn_costnet::examples::costnet_body(version, version);
+        encode(&signer.sign(&body).expect("sign")).expect("encode")
+    }
+
+    #[test]
+    fn an_older_version_is_refused_after_a_restart_even_without_the_weights_file() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let file = dir.path().join("weights.tpn");
+        let signer = WeightsSigner::generate();
+        let trusted = TrustedKeys::from_hex(&[signer.public_hex()]).expect("keys");
+        let v = terrapn_protocol::PROTOCOL_VERSION;
+        let (slot, stats) = (WeightsSlot::default(), LinkStats::default());
+        assert!(accept(
+            &signed(&signer, 5),
+            v,
+            &trusted,
+            &slot,
+            &stats,
+            Some(&file)
+        ));
+        // A restart: the persisted weights come back at v5, and v3 (a replay) is refused.
+        let (slot, stats) = (WeightsSlot::default(), LinkStats::default());
+        load_persisted(&file, v, &trusted, &slot, &stats);
+        assert_eq!(slot.version(), 5);
+        assert!(!accept(
+            &signed(&signer, 3),
+            v,
+            &trusted,
+            &slot,
+            &stats,
+            Some(&file)
+        ));
+        // The weights file lost (a wiped folder, a failed write): the mark alone still refuses v3.
+        std::fs::remove_file(&file).expect("rm");
+        let (slot, stats) = (WeightsSlot::default(), LinkStats::default());
+        load_persisted(&file, v, &trusted, &slot, &stats);
+        assert_eq!(slot.version(), 0, "no model to run");
+        assert!(!accept(
+            &signed(&signer, 3),
+            v,
+            &trusted,
+            &slot,
+            &stats,
+            Some(&file)
+        ));
+        assert!(
+            stats.rejected().get("older").is_some_and(|n| *n >= 1),
+            "{:?}",
+            stats.rejected()
+        );
+        assert!(
+            accept(&signed(&signer, 6), v, &trusted, &slot, &stats, Some(&file)),
+            "newer weights apply"
+        );
+    }
 }

@@ -38,6 +38,15 @@ impl GroundCost for FlatGround {
     }
 }
 
+/// Every point at one cost: the configured unknown cost, while no verified model prices the ground.
+pub struct UniformGround(pub f64);
+
+impl GroundCost for UniformGround {
+    fn cost(&self, _x: f64, _y: f64, _v: f64) -> Option<f64> {
+        Some(self.0)
+    }
+}
+
 /// The first layer that knows a point answers for it.
 pub struct Layered<'a> {
     pub top: &'a dyn GroundCost,

@@ -37,6 +37,7 @@ pub enum Channel {
     LidarOdometry,
     Scan,
     Camera,
+    Goal,
     CmdVel,
     CostmapImage,
     Cycle,
@@ -44,12 +45,13 @@ pub enum Channel {
 }
 
 impl Channel {
-    const ALL: [Channel; 9] = [
+    const ALL: [Channel; 10] = [
         Channel::Imu,
         Channel::WheelOdometry,
         Channel::LidarOdometry,
         Channel::Scan,
         Channel::Camera,
+        Channel::Goal,
         Channel::CmdVel,
         Channel::CostmapImage,
         Channel::Cycle,
@@ -64,6 +66,7 @@ impl Channel {
             Channel::LidarOdometry => (topics::LIDAR_ODOMETRY, Encoding::Ros2(schema::ODOMETRY)),
             Channel::Scan => (topics::SCAN, Encoding::Ros2(schema::LASER_SCAN)),
             Channel::Camera => (topics::CAMERA, Encoding::Ros2(schema::IMAGE)),
+            Channel::Goal => (topics::GOAL, Encoding::Ros2(schema::POSE_STAMPED)),
             Channel::CmdVel => (topics::CMD_VEL, Encoding::Ros2(schema::TWIST)),
             Channel::CostmapImage => (topics::COSTMAP_IMAGE, Encoding::Ros2(schema::IMAGE)),
             Channel::Cycle => (

@@ -85,6 +85,7 @@ impl CycleObserver for McapRecorder {
                 SensorEvent::LidarOdometry(l) => (Channel::LidarOdometry, messages::lidar_odometry(l, f)),
                 SensorEvent::Scan(s) => (Channel::Scan, messages::laser_scan(s, self.scan_time, f)),
                 SensorEvent::Camera(c) => (Channel::Camera, messages::image_rgb8(c.t, &c.image, &f.camera)),
+                SensorEvent::Goal(g) => (Channel::Goal, messages::goal_pose(g, 0.0, f)),
             };
             self.log.push(channel, e.time(), data);
         }

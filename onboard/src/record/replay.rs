@@ -22,6 +22,8 @@ pub struct ReplaySource {
     path: PathBuf,
     messages: mcap::io::MessageReader<BufReader<std::fs::File>>,
     track_width: f64,
+    /// Goals are taken in this frame only (the recorder's odometry frame).
+    odom_frame: String,
     pub info: Option<RunInfo>,
     /// The recorded cycle records, in order: what the replay is compared with.
     pub recorded: Vec<CycleRecord>,
@@ -47,6 +49,7 @@ impl ReplaySource {
             path: path.to_path_buf(),
             messages: mcap::io::MessageReader::new_with_options(BufReader::new(file), options),
             track_width,
+            odom_frame: messages::Frames::default().odom,
             info: None,
             recorded: Vec::new(),
             undecodable: 0,
@@ -85,6 +88,7 @@ impl ReplaySource {
             topics::LIDAR_ODOMETRY => messages::read_lidar_odometry(data).map(SensorEvent::LidarOdometry),
             topics::SCAN => messages::read_laser_scan(data).map(SensorEvent::Scan),
             topics::CAMERA => messages::read_camera_frame(data).map(SensorEvent::Camera),
+            topics::GOAL => messages::read_goal_pose(data, &self.odom_frame).map(SensorEvent::Goal),
             _ => return None,
         })
     }
@@ -215,4 +219,62 @@ pub fn compare(recorded: &[CycleRecord], replayed: &[VelocityCommand]) -> Compar
         c.reasons_differ += usize::from(r.reason != p.reason);
     }
     c
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::record::recorder::McapRecorder;
+    use crate::runtime::CycleObserver;
+    use terrapn_core::geometry::Pose2;
+    use terrapn_core::sensors::{GoalPose, WheelOdometry};
+
+    /// A goal sent on `/goal_pose` comes back from the log as a goal, in order with the sensors.
+    #[test]
+    fn a_recorded_goal_replays_as_a_goal() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let path = dir.path().join("goal.mcap");
+        let info = RunInfo {
+            method: "dwa".into(),
+            goal: None,
+            start: [0.0; 3],
+            robot_id: "husky1".into(),
+            cycle_records: false,
+        };
+        let odom = |t| {
+            SensorEvent::WheelOdometry(WheelOdometry {
+                t,
+                pose: Pose2::default(),
+                v: 0.0,
+                omega: 0.0,
+                wheel_speeds: [0.0; 2],
+            })
+        };
+        let goal = GoalPose {
+            t: 0.15,
+            x: 4.5,
+            y: -1.25,
+        };
+        let mut recorder = McapRecorder::create(&path, &info, 0.1, true).expect("create");
+        recorder.before_cycle(0.1, &[odom(0.1)]);
+        recorder.before_cycle(0.2, &[SensorEvent::Goal(goal), odom(0.2)]);
+        recorder.finish().expect("finish");
+        let mut source = ReplaySource::open(&path, 0.5).expect("open");
+        let (mut events, mut cycle) = (Vec::new(), Vec::new());
+        while source.next_cycle(0.1, &mut cycle).expect("read").is_some() {
+            events.append(&mut cycle);
+        }
+        let goals: Vec<GoalPose> = events
+            .iter()
+            .filter_map(|e| match e {
+                SensorEvent::Goal(g) => Some(*g),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(goals.len(), 1, "{goals:?}");
+        assert_eq!((goals[0].x, goals[0].y), (goal.x, goal.y));
+        // Stamps travel as whole nanoseconds.
+        assert!((goals[0].t - goal.t).abs() < 1e-9, "{goals:?}");
+        assert_eq!(source.undecodable, 0);
+    }
 }

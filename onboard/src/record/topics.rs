@@ -11,6 +11,8 @@ pub const LIDAR_ODOMETRY: &str = "/odom/lidar";
 pub const SCAN: &str = "/scan";
 /// `sensor_msgs/Image`, rgb8.
 pub const CAMERA: &str = "/camera/image_raw";
+/// `geometry_msgs/PoseStamped`: a new goal (odometry frame), Nav2's topic.
+pub const GOAL: &str = "/goal_pose";
 /// `geometry_msgs/Twist`: the command of every cycle.
 pub const CMD_VEL: &str = "/cmd_vel";
 /// `sensor_msgs/Image`, mono8: the learned cost map of the cycle, 0 (free) to 254 (π/2), 255 unknown.

@@ -5,7 +5,7 @@
 
 use super::cdr::{CdrError, CdrReader, CdrWriter};
 use terrapn_core::geometry::Pose2;
-use terrapn_core::sensors::{CameraFrame, ImuSample, LaserScan, LidarOdometry, WheelOdometry};
+use terrapn_core::sensors::{CameraFrame, GoalPose, ImuSample, LaserScan, LidarOdometry, WheelOdometry};
 
 /// The frame ids the messages carry (REP-105 names).
 #[derive(Debug, Clone)]
@@ -153,15 +153,49 @@ pub fn read_odometry(bytes: &[u8]) -> Result<(f64, Pose2, (f64, f64)), CdrError>
     let mut r = CdrReader::new(bytes)?;
     let (t, _) = read_header(&mut r)?;
     let _child = r.string()?;
-    let [x, y, _z, qx, qy, qz, qw] = r.f64s::<7>()?;
+    let pose = read_planar_pose(&mut r)?;
     let _ = r.f64s::<36>()?;
     let [v, _, _, _, _, omega] = r.f64s::<6>()?;
+    Ok((t, pose, (v, omega)))
+}
+
+/// A geometry_msgs/Pose as a planar pose: x, y and the yaw of any quaternion (roll and pitch
+/// ignored: the robot is planar).
+fn read_planar_pose(r: &mut CdrReader) -> Result<Pose2, CdrError> {
+    let [x, y, _z, qx, qy, qz, qw] = r.f64s::<7>()?;
     if !(qx * qx + qy * qy + qz * qz + qw * qw).is_normal() {
         return Err(CdrError::Invalid("zero or non-finite orientation quaternion"));
     }
-    // Yaw of any quaternion (roll and pitch ignored: the robot is planar).
     let theta = (2.0 * (qw * qz + qx * qy)).atan2(1.0 - 2.0 * (qy * qy + qz * qz));
-    Ok((t, Pose2::new(x, y, theta), (v, omega)))
+    Ok(Pose2::new(x, y, theta))
+}
+
+/// geometry_msgs/PoseStamped of a goal in the odometry frame, its yaw `theta`.
+pub fn goal_pose(g: &GoalPose, theta: f64, frames: &Frames) -> Vec<u8> {
+    let mut w = CdrWriter::new();
+    header(&mut w, g.t, &frames.odom);
+    let half = theta / 2.0;
+    w.f64s(&[g.x, g.y, 0.0, 0.0, 0.0, half.sin(), half.cos()]);
+    w.finish()
+}
+
+/// A goal from a geometry_msgs/PoseStamped. Only goals in the odometry frame are taken: the robot
+/// has no transform to any other (a map frame needs a localisation it does not run).
+pub fn read_goal_pose(bytes: &[u8], odom_frame: &str) -> Result<GoalPose, CdrError> {
+    let mut r = CdrReader::new(bytes)?;
+    let (t, frame) = read_header(&mut r)?;
+    if frame != odom_frame {
+        return Err(CdrError::Invalid("goal not in the odometry frame"));
+    }
+    let pose = read_planar_pose(&mut r)?;
+    if !(pose.x.is_finite() && pose.y.is_finite()) {
+        return Err(CdrError::Invalid("non-finite goal position"));
+    }
+    Ok(GoalPose {
+        t,
+        x: pose.x,
+        y: pose.y,
+    })
 }
 
 pub fn wheel_odometry(o: &WheelOdometry, frames: &Frames) -> Vec<u8> {

@@ -37,6 +37,10 @@ pub mod schema {
         name: "sensor_msgs/msg/Image",
         schema: include_str!("schemas/sensor_msgs__Image.msg"),
     };
+    pub const POSE_STAMPED: MessageType = MessageType {
+        name: "geometry_msgs/msg/PoseStamped",
+        schema: include_str!("schemas/geometry_msgs__PoseStamped.msg"),
+    };
 }
 
 #[cfg(test)]

@@ -112,6 +112,24 @@ fn odometry_matches_rosbags() {
 }
 
 #[test]
+fn goal_pose_matches_rosbags() {
+    let (i, bytes) = case("goal_pose");
+    let frames = frames_with("odom", i["frame_id"].as_str().expect("frame"));
+    let goal = terrapn_core::sensors::GoalPose {
+        t: t(&i),
+        x: f(&i["x"]),
+        y: f(&i["y"]),
+    };
+    assert_eq!(messages::goal_pose(&goal, f(&i["theta"]), &frames), bytes);
+    assert_eq!(
+        messages::read_goal_pose(&bytes, &frames.odom).expect("decodes"),
+        goal
+    );
+    // A goal in another frame (e.g. `map`) is refused: the robot cannot transform it.
+    assert!(messages::read_goal_pose(&bytes, "map").is_err());
+}
+
+#[test]
 fn image_matches_rosbags() {
     let (i, bytes) = case("image");
     let (w, h) = (

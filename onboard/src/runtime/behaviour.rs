@@ -7,7 +7,7 @@ use crate::navigation::navigator::{NavInputs, Navigator};
 use terrapn_core::config::RollingMapConfig;
 use terrapn_core::geometry::{CameraModel, Pose2};
 use terrapn_core::robot_io::{CommandReason, StopReason};
-use terrapn_core::sensors::WheelOdometry;
+use terrapn_core::sensors::{GoalPose, WheelOdometry};
 
 /// What one cycle knows when the behaviour decides.
 pub struct CycleState<'a> {
@@ -43,6 +43,12 @@ pub trait Behaviour {
     }
 
     fn decide(&mut self, state: &CycleState) -> Decision;
+
+    /// A new goal arrived from the source (the operator's `/goal_pose`); whether the behaviour took
+    /// it. Behaviours without a goal (data collection) ignore it.
+    fn new_goal(&mut self, _goal: &GoalPose) -> bool {
+        false
+    }
 }
 
 /// Drive to a goal in the odometry frame, stopping a little inside its tolerance: odometry drifts,
@@ -84,6 +90,13 @@ impl Behaviour for GoToGoal {
         pose.distance_to(self.goal.0, self.goal.1) <= self.stop_radius
     }
 
+    /// Re-target: the navigator's global layer plans to the goal of each cycle, so the next plan
+    /// already heads for the new one.
+    fn new_goal(&mut self, goal: &GoalPose) -> bool {
+        self.goal = (goal.x, goal.y);
+        true
+    }
+
     fn decide(&mut self, s: &CycleState) -> Decision {
         if let (true, Some(view)) = (s.fresh_view, s.view) {
             self.navigator.observe(&s.pose, view, s.camera, s.odom.v, s.t);
@@ -119,5 +132,44 @@ impl Behaviour for GoToGoal {
             }
             None => Decision::Stop(StopReason::NoPlan),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use terrapn_core::config::ConfigSet;
+
+    #[test]
+    fn a_new_goal_moves_where_the_robot_is_done() {
+        let config = ConfigSet::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config"))
+            .expect("config");
+        let spec = GoalSpec {
+            goal: (10.0, 0.0),
+            tolerance: 1.0,
+            method: Method::Dwa,
+            surface_aware: false,
+            start: Pose2::default(),
+        };
+        let mut b = GoToGoal::new(
+            &spec,
+            &config.navigation.rolling_map,
+            DwaParams::new(&config.robot, &config.navigation),
+        );
+        let here = Pose2::new(3.0, 4.0, 0.0);
+        assert!(!b.done(&here));
+        assert!(b.new_goal(&GoalPose {
+            t: 1.0,
+            x: 3.0,
+            y: 4.2
+        }));
+        assert!(
+            b.done(&here),
+            "0.2 m from the new goal, inside 0.75 × its 1 m tolerance"
+        );
+        assert!(
+            !b.done(&Pose2::new(10.0, 0.0, 0.0)),
+            "the old goal no longer counts"
+        );
     }
 }

@@ -10,7 +10,7 @@ use super::sensing::Sensing;
 use super::sinks::{SampleSink, TelemetrySink};
 use super::telemetry::{self, CycleReport};
 use crate::costmap::{CostMap, CostMapper, Sampling};
-use crate::navigation::ground::{CameraGround, GroundCost};
+use crate::navigation::ground::{CameraGround, GroundCost, UniformGround};
 use crate::navigation::watchdog::{Sensor, Watchdog};
 use crate::samples::SampleRecorder;
 use std::time::Instant;
@@ -57,6 +57,10 @@ pub struct LoopStats {
     pub frames_mapped: u64,
     /// Frames whose map was built with a model other than the cycle's snapshot.
     pub frames_mixed: u64,
+    /// Cycles a surface-aware planner ran without a verified model, on the unknown cost.
+    pub cycles_without_model: u64,
+    /// Goals from the source (`/goal_pose`) the behaviour took.
+    pub goals_taken: u64,
 }
 
 /// What one cycle did.
@@ -87,6 +91,8 @@ pub struct ControlLoop<'a> {
     parts: LoopParts<'a>,
     /// Whether camera frames are expected: the watchdog watches the camera only then.
     camera_expected: bool,
+    /// What all ground costs while no verified model prices it (`rolling_map.unknown_cost`).
+    unknown_cost: f64,
     last_stale: Vec<Sensor>,
     pub stats: LoopStats,
 }
@@ -129,6 +135,7 @@ impl<'a> ControlLoop<'a> {
             labeller,
             parts,
             camera_expected,
+            unknown_cost: config.navigation.rolling_map.unknown_cost,
             last_stale: Vec::new(),
             stats: LoopStats::default(),
         })
@@ -174,6 +181,12 @@ impl<'a> ControlLoop<'a> {
     ) -> CycleOutput {
         let started = Instant::now();
         let frame = self.sensing.ingest(events, self.labeller.as_mut());
+        if let Some(goal) = self.sensing.new_goal.take() {
+            if behaviour.new_goal(&goal) {
+                self.stats.goals_taken += 1;
+                tracing::info!(x = goal.x, y = goal.y, "new goal");
+            }
+        }
         self.label(t, frame.as_ref());
         self.stats.cycles += 1;
         self.stats.frames_received = self.sensing.frames_received;
@@ -315,13 +328,22 @@ impl<'a> ControlLoop<'a> {
         let points = self.sensing.points();
         let learned;
         let provided;
+        let unknown;
         let view: Option<&dyn GroundCost> = match &self.parts.ground {
             GroundSource::Learned => match &self.map {
-                Some(m) => {
+                Some(m) if m.model.is_some() => {
                     learned = CameraGround::new(m, &self.camera, &self.levels);
                     Some(&learned)
                 }
-                // No cost map yet: a surface-aware planner without one would take all ground for free.
+                // A map without a verified model prices every patch at 0: the planner would take
+                // all ground for free. Until one arrives, all ground costs the configured unknown
+                // cost, and TerraPN's τ scaling slows the robot (telemetry: model_version 0).
+                Some(_) => {
+                    self.stats.cycles_without_model += 1;
+                    unknown = UniformGround(self.unknown_cost);
+                    Some(&unknown)
+                }
+                // No cost map yet: nothing to plan on.
                 None => return Decision::Stop(StopReason::NoModel),
             },
             GroundSource::Blind => None,

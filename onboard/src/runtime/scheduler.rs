@@ -174,6 +174,18 @@ mod tests {
         }
     }
 
+    /// A loop without a link or truth, on `ground`.
+    fn parts<'a>(models: &'a FixedModel, ground: GroundSource<'a>) -> LoopParts<'a> {
+        LoopParts {
+            models,
+            ground,
+            samples: None,
+            telemetry: None,
+            surface_truth: None,
+            map_every_frame: false,
+        }
+    }
+
     fn config() -> ConfigSet {
         ConfigSet::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config")).expect("config")
     }
@@ -184,14 +196,7 @@ mod tests {
         think: std::time::Duration,
     ) -> (Vec<VelocityCommand>, LoopStats) {
         let models = FixedModel(None);
-        let parts = LoopParts {
-            models: &models,
-            ground: GroundSource::Blind,
-            samples: None,
-            telemetry: None,
-            surface_truth: None,
-            map_every_frame: false,
-        };
+        let parts = parts(&models, GroundSource::Blind);
         let mut lp = ControlLoop::new(config, parts).expect("loop");
         let mut sink = Sink::default();
         let end = run(
@@ -264,5 +269,141 @@ mod tests {
             .all(|c| c.reason == CommandReason::Stop(StopReason::Overrun) && c.v == 0.0));
         // The source does not pace itself here, so from the second cycle on each starts late.
         assert!(stats.late_cycles >= 1, "{stats:?}");
+    }
+
+    /// [`Scripted`] plus a grey camera frame every cycle.
+    struct WithCamera(Scripted, u32, u32);
+
+    impl SensorSource for WithCamera {
+        fn next_cycle(
+            &mut self,
+            period: f64,
+            out: &mut Vec<SensorEvent>,
+        ) -> Result<Option<f64>, RobotIoError> {
+            let t = self.0.next_cycle(period, out)?;
+            if let Some(t) = t {
+                out.push(SensorEvent::Camera(terrapn_core::sensors::CameraFrame {
+                    t,
+                    image: image::RgbImage::from_pixel(self.1, self.2, image::Rgb([128, 128, 128])),
+                }));
+            }
+            Ok(t)
+        }
+
+        fn realtime(&self) -> bool {
+            false
+        }
+    }
+
+    #[test]
+    fn without_a_model_a_surface_aware_robot_plans_on_the_unknown_cost_not_on_free_ground() {
+        /// Records what the ground 1 m ahead costs in each cycle's view.
+        struct Probe(Vec<Option<f64>>);
+        impl Behaviour for Probe {
+            fn decide(&mut self, s: &CycleState) -> Decision {
+                self.0.push(s.view.and_then(|v| v.cost(1.0, 0.0, 0.3)));
+                Decision::Stop(StopReason::Goal)
+            }
+        }
+        let config = config();
+        let mut source = WithCamera(
+            Scripted {
+                k: 0,
+                t: 0.0,
+                scan_cycles: 5,
+                cycles: 5,
+                realtime: false,
+            },
+            config.camera.width,
+            config.camera.height,
+        );
+        let models = FixedModel(None);
+        let parts = parts(&models, GroundSource::Learned);
+        let mut lp = ControlLoop::new(&config, parts).expect("loop");
+        let mut probe = Probe(Vec::new());
+        let io = RunIo {
+            source: &mut source,
+            sink: &mut Sink::default(),
+            observer: &mut NoObserver,
+            stop: None,
+        };
+        run(&mut lp, &mut probe, io).expect("run");
+        // A map built without a model prices every patch at 0; the planner must not see that.
+        let unknown = config.navigation.rolling_map.unknown_cost;
+        assert!(unknown > 0.0);
+        assert_eq!(probe.0, vec![Some(unknown); 5]);
+        assert_eq!(lp.stats.cycles_without_model, 5);
+    }
+
+    /// [`Scripted`] plus one goal message in cycle `at`.
+    struct WithGoal(Scripted, u32, terrapn_core::sensors::GoalPose);
+
+    impl SensorSource for WithGoal {
+        fn next_cycle(
+            &mut self,
+            period: f64,
+            out: &mut Vec<SensorEvent>,
+        ) -> Result<Option<f64>, RobotIoError> {
+            let t = self.0.next_cycle(period, out)?;
+            if self.0.k == self.1 {
+                out.push(SensorEvent::Goal(self.2));
+            }
+            Ok(t)
+        }
+
+        fn realtime(&self) -> bool {
+            false
+        }
+    }
+
+    #[test]
+    fn a_goal_from_the_source_reaches_the_behaviour_once() {
+        /// Counts cycles and keeps the goals it is handed, with the cycle they came in.
+        #[derive(Default)]
+        struct Listener {
+            cycle: u32,
+            goals: Vec<(u32, f64, f64)>,
+        }
+        impl Behaviour for Listener {
+            fn decide(&mut self, _s: &CycleState) -> Decision {
+                self.cycle += 1;
+                Decision::Stop(StopReason::Goal)
+            }
+            fn new_goal(&mut self, g: &terrapn_core::sensors::GoalPose) -> bool {
+                self.goals.push((self.cycle + 1, g.x, g.y));
+                true
+            }
+        }
+        let config = config();
+        let goal = terrapn_core::sensors::GoalPose {
+            t: 0.3,
+            x: 7.0,
+            y: -2.0,
+        };
+        let scripted = Scripted {
+            k: 0,
+            t: 0.0,
+            scan_cycles: 6,
+            cycles: 6,
+            realtime: false,
+        };
+        let mut source = WithGoal(scripted, 3, goal);
+        let models = FixedModel(None);
+        let parts = parts(&models, GroundSource::Blind);
+        let mut lp = ControlLoop::new(&config, parts).expect("loop");
+        let mut listener = Listener::default();
+        let io = RunIo {
+            source: &mut source,
+            sink: &mut Sink::default(),
+            observer: &mut NoObserver,
+            stop: None,
+        };
+        run(&mut lp, &mut listener, io).expect("run");
+        assert_eq!(
+            listener.goals,
+            vec![(3, 7.0, -2.0)],
+            "taken in the cycle it arrived, once"
+        );
+        assert_eq!(lp.stats.goals_taken, 1);
     }
 }

@@ -9,7 +9,7 @@ use std::collections::VecDeque;
 use terrapn_core::config::LocalisationConfig;
 use terrapn_core::geometry::Pose2;
 use terrapn_core::robot_io::SensorEvent;
-use terrapn_core::sensors::{CameraFrame, LaserScan, WheelOdometry};
+use terrapn_core::sensors::{CameraFrame, GoalPose, LaserScan, WheelOdometry};
 
 pub struct Sensing {
     localisation: LocalisationConfig,
@@ -22,6 +22,8 @@ pub struct Sensing {
     pub watchdog: Watchdog,
     /// Camera frames that arrived.
     pub frames_received: u64,
+    /// The newest goal that arrived and has not been handed to the behaviour yet.
+    pub new_goal: Option<GoalPose>,
 }
 
 impl Sensing {
@@ -35,6 +37,7 @@ impl Sensing {
             history_len,
             watchdog,
             frames_received: 0,
+            new_goal: None,
         }
     }
 
@@ -84,6 +87,7 @@ impl Sensing {
                     self.frames_received += 1;
                     frame = Some(f);
                 }
+                SensorEvent::Goal(g) => self.new_goal = Some(g),
             }
         }
         if let Some(o) = self.odom {

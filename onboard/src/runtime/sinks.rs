@@ -10,8 +10,9 @@ use terrapn_protocol::{Sample, Telemetry};
 pub trait SampleSink {
     /// Move `queued` (oldest first) into the sink, calling `taken` with each sample as numbered by
     /// it. Without `wait` a busy sink takes nothing and returns `false`: the samples stay queued for
-    /// the next cycle. With `wait` (the end of a run) it blocks until it can take them. A sample the
-    /// sink cannot keep is logged and lost.
+    /// the next cycle. With `wait` (the end of a run) it blocks until it can take them. A sink that
+    /// cannot write for now (a full disk) leaves the rest queued; one that can never keep a sample
+    /// (too large to store) logs it and drops it.
     fn append(&self, queued: &mut VecDeque<Sample>, wait: bool, taken: &mut dyn FnMut(&Sample)) -> bool;
 }
 

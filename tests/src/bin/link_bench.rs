@@ -46,6 +46,7 @@ fn main() -> anyhow::Result<()> {
         trusted: trusted.clone(),
         protocol_version: PROTOCOL_VERSION,
         heartbeat_period: Duration::from_secs(1),
+        max_robots: 16,
         training: None,
     };
     let trainer = trainer_rt.spawn(serve::run(opts, stop_rx));
