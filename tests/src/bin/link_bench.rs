@@ -5,7 +5,10 @@
 //! - Weights latency: K signed weights of the real model size published one by one; the time from
 //!   `put` to the robot having verified and swapped them in.
 //!
-//!     cargo run --release -p terrapn-tests --bin link-bench -- [--samples N] [--weights K]
+//! With `--secure` both sides use the TLS + user/password session files (`config/zenoh/*-secure.json5`,
+//! development certificates for localhost; run from the repository root, where their paths point).
+//!
+//!     cargo run --release -p terrapn-tests --bin link-bench -- [--samples N] [--weights K] [--secure]
 
 use std::time::{Duration, Instant};
 use terrapn_core::stats::median;
@@ -28,6 +31,20 @@ fn arg(name: &str, default: u64) -> u64 {
 fn main() -> anyhow::Result<()> {
     let samples = arg("--samples", 20_000);
     let weights = arg("--weights", 30);
+    let secure = std::env::args().any(|a| a == "--secure");
+    let (endpoint, trainer_file, robot_file) = if secure {
+        (
+            "tls/localhost",
+            "config/zenoh/trainer-secure.json5",
+            "config/zenoh/robot-secure.json5",
+        )
+    } else {
+        (
+            "tcp/127.0.0.1",
+            "config/zenoh/trainer.json5",
+            "config/zenoh/robot.json5",
+        )
+    };
     let root = terrapn_tests::harness::repo_root();
     let tmp = tempfile::tempdir()?;
     let port = terrapn_tests::harness::free_port();
@@ -40,8 +57,8 @@ fn main() -> anyhow::Result<()> {
         .build()?;
     let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
     let opts = ServeOptions {
-        zenoh_config: root.join("config/zenoh/trainer.json5"),
-        listen: Some(format!("tcp/127.0.0.1:{port}")),
+        zenoh_config: root.join(trainer_file),
+        listen: Some(format!("{endpoint}:{port}")),
         store: tmp.path().join("store.sqlite"),
         trusted: trusted.clone(),
         protocol_version: PROTOCOL_VERSION,
@@ -56,8 +73,8 @@ fn main() -> anyhow::Result<()> {
     let link = Link::start(
         LinkOptions {
             robot_id: "bench".into(),
-            zenoh_config: root.join("config/zenoh/robot.json5"),
-            connect: Some(format!("tcp/127.0.0.1:{port}")),
+            zenoh_config: root.join(robot_file),
+            connect: Some(format!("{endpoint}:{port}")),
             trusted,
             weights_file: tmp.path().join("weights.tpn"),
             batch_max: 64,
@@ -98,9 +115,9 @@ fn main() -> anyhow::Result<()> {
     let mut bytes_len = 0;
     client_rt.block_on(async {
         let mut config = terrapn_offboard::zenoh_config(
-            &root.join("config/zenoh/robot.json5"),
+            &root.join(robot_file),
             "connect/endpoints",
-            Some(&format!("tcp/127.0.0.1:{port}")),
+            Some(&format!("{endpoint}:{port}")),
         )?;
         config
             .insert_json5("mode", "\"client\"")
@@ -139,14 +156,15 @@ fn main() -> anyhow::Result<()> {
     println!(
         "{}",
         serde_json::json!({
+            "secure": secure,
             "samples": samples,
             "samples_unacked": unacked,
             "append_s": (appended * 1000.0).round() / 1000.0,
             "throughput_samples_per_s": throughput.round(),
             "weights_published": weights,
             "weights_delivered": delivered,
-            "weights_bytes": bytes_len,
-            "weights_bytes": costnet_body(1, 1).tensors.iter().map(|t| t.data.len()).sum::<usize>(),
+            "weights_message_bytes": bytes_len,
+            "weights_tensor_bytes": costnet_body(1, 1).tensors.iter().map(|t| t.data.len()).sum::<usize>(),
             "weights_latency_ms_median": (weights_median * 100.0).round() / 100.0,
             "weights_latency_ms_max": (weights_max * 100.0).round() / 100.0,
         })
