@@ -172,6 +172,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 protocol_version,
                 heartbeat_period: Duration::from_secs_f64(config.link.heartbeat_period_s),
                 max_robots: config.trainer.max_robots as usize,
+                max_samples_per_robot: config.trainer.max_samples_per_robot,
                 training,
             };
             let rt = runtime()?;

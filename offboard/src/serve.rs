@@ -5,7 +5,7 @@
 //! late or reconnects catches up; and publishes heartbeats. With training on, a thread trains online
 //! ([`crate::training::online`]) and every weights version it signs goes out live to every robot.
 
-use crate::store::Store;
+use crate::store::{Store, StoreError};
 use crate::training::online::{self, OnlineOptions, Progress};
 use anyhow::Context;
 use std::collections::{BTreeMap, BTreeSet};
@@ -29,6 +29,8 @@ pub struct ServeOptions {
     pub heartbeat_period: Duration,
     /// Robot ids tracked at most (`trainer.toml` `max_robots`).
     pub max_robots: usize,
+    /// Samples stored per robot at most (`trainer.toml` `max_samples_per_robot`).
+    pub max_samples_per_robot: u64,
     /// Online training; `None` only stores and relays.
     pub training: Option<OnlineOptions>,
 }
@@ -78,6 +80,17 @@ impl Shared {
                 );
             }
             *refused += 1;
+        }
+    }
+
+    /// A batch refused at its robot's quota: counted, logged the first time for each robot.
+    fn count_quota_refusal(&self, robot: &str, e: &anyhow::Error) {
+        if let Ok(mut m) = self.errors.lock() {
+            let n = m.entry(format!("quota {robot}")).or_default();
+            if *n == 0 {
+                tracing::error!("refusing samples: {e:#}; they stay in the robot's spool");
+            }
+            *n += 1;
         }
     }
 
@@ -136,7 +149,7 @@ struct Training {
 }
 
 pub async fn run(mut opts: ServeOptions, stop: tokio::sync::watch::Receiver<bool>) -> anyhow::Result<()> {
-    let store = Store::open(&opts.store)?;
+    let store = Store::open(&opts.store)?.with_quota(opts.max_samples_per_robot);
     let (weights_tx, mut weights_rx) = tokio::sync::mpsc::channel::<(u64, Vec<u8>)>(4);
     let training = Training {
         thread: None,
@@ -230,6 +243,9 @@ async fn on_samples(shared: &Arc<Shared>, session: &zenoh::Session, sample: &zen
                     if let Some(b) = shared.encode(&ack) {
                         let _ = session.put(keys::ack(&from), b).await;
                     }
+                }
+                Ok(Err(e)) if matches!(e.downcast_ref(), Some(StoreError::Quota { .. })) => {
+                    shared.count_quota_refusal(&from, &e);
                 }
                 Ok(Err(e)) => tracing::error!("storing samples from `{from}`: {e:#}"),
                 Err(e) => tracing::error!("store task: {e}"),

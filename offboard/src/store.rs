@@ -12,11 +12,19 @@ use terrapn_protocol::{Sample, SampleBatch};
 pub enum StoreError {
     #[error("store {path}: {error}")]
     Sqlite { path: String, error: rusqlite::Error },
+    /// The robot has reached its quota: the batch is refused whole and not acked, so its samples
+    /// stay in the robot's spool.
+    #[error("robot `{robot}` has {stored} samples stored, and {max} is its quota (trainer.toml max_samples_per_robot)")]
+    Quota { robot: String, stored: u64, max: u64 },
 }
 
 pub struct Store {
     conn: Connection,
     path: String,
+    /// Samples one robot may have stored (`None`: no limit).
+    quota: Option<u64>,
+    /// Samples stored per robot, counted once per robot and kept up to date (quota only).
+    counts: std::collections::HashMap<String, u64>,
 }
 
 /// Per-robot figures of `terrapn-trainer stats`.
@@ -86,7 +94,50 @@ impl Store {
             );",
         )
         .map_err(err)?;
-        Ok(Self { conn, path: p })
+        Ok(Self {
+            conn,
+            path: p,
+            quota: None,
+            counts: std::collections::HashMap::new(),
+        })
+    }
+
+    /// Refuse batches from a robot that has `max` samples stored. The check is before a batch, so a
+    /// robot can end up to one batch (`batch_max`) past `max`: counting only a resend's new seqs
+    /// would cost a query per batch.
+    pub fn with_quota(mut self, max: u64) -> Self {
+        self.quota = Some(max);
+        self
+    }
+
+    /// Refuse the batch when its robot has reached the quota.
+    fn check_quota(&mut self, batch: &SampleBatch) -> Result<(), StoreError> {
+        let Some(max) = self.quota else {
+            return Ok(());
+        };
+        let stored = match self.counts.get(&batch.robot_id) {
+            Some(n) => *n,
+            None => {
+                let n: i64 = self
+                    .conn
+                    .query_row(
+                        "SELECT COUNT(*) FROM samples WHERE robot_id = ?1",
+                        [&batch.robot_id],
+                        |r| r.get(0),
+                    )
+                    .map_err(|e| self.err(e))?;
+                self.counts.insert(batch.robot_id.clone(), n as u64);
+                n as u64
+            }
+        };
+        if stored >= max {
+            return Err(StoreError::Quota {
+                robot: batch.robot_id.clone(),
+                stored,
+                max,
+            });
+        }
+        Ok(())
     }
 
     fn err(&self, source: rusqlite::Error) -> StoreError {
@@ -98,7 +149,9 @@ impl Store {
 
     /// Store a batch (ignoring seqs already stored) and return the robot's new contiguous seq.
     pub fn insert_batch(&mut self, batch: &SampleBatch) -> Result<u64, StoreError> {
+        self.check_quota(batch)?;
         let now = terrapn_protocol::wire::now_unix_ms() as i64;
+        let mut inserted = 0u64;
         let tx = self.conn.transaction().map_err(|e| StoreError::Sqlite {
             path: self.path.clone(),
             error: e,
@@ -118,7 +171,7 @@ impl Store {
                     .flat_map(|v| v.to_le_bytes())
                     .collect();
                 let label: Vec<u8> = s.label.iter().flat_map(|v| v.to_le_bytes()).collect();
-                insert
+                inserted += insert
                     .execute(params![
                         batch.robot_id,
                         s.seq as i64,
@@ -133,7 +186,7 @@ impl Store {
                     .map_err(|e| StoreError::Sqlite {
                         path: self.path.clone(),
                         error: e,
-                    })?;
+                    })? as u64;
             }
         }
         let (mut contiguous, floor): (u64, u64) = tx
@@ -196,6 +249,9 @@ impl Store {
             path: self.path.clone(),
             error: e,
         })?;
+        if let Some(n) = self.counts.get_mut(&batch.robot_id) {
+            *n += inserted;
+        }
         Ok(contiguous)
     }
 
@@ -373,6 +429,59 @@ mod tests {
             .collect();
         assert_eq!(got, sent.samples);
         assert_eq!(rest.invalid, 0);
+    }
+
+    #[test]
+    fn a_robot_past_its_quota_is_refused_and_not_acked_while_others_are_stored() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let path = dir.path().join("s.sqlite");
+        let mut store = Store::open(&path).expect("open").with_quota(100);
+        assert_eq!(
+            store
+                .insert_batch(&sample_batch("r1", 1, 64, 50))
+                .expect("insert"),
+            64
+        );
+        // Below the quota a batch is taken whole (128 stored: at most one batch past it).
+        assert_eq!(
+            store
+                .insert_batch(&sample_batch("r1", 65, 64, 50))
+                .expect("insert"),
+            128
+        );
+        let err = store
+            .insert_batch(&sample_batch("r1", 129, 10, 50))
+            .expect_err("at the quota");
+        assert!(
+            matches!(
+                err,
+                StoreError::Quota {
+                    stored: 128,
+                    max: 100,
+                    ..
+                }
+            ),
+            "{err}"
+        );
+        assert_eq!(
+            store
+                .insert_batch(&sample_batch("r2", 1, 64, 50))
+                .expect("another robot"),
+            64
+        );
+        drop(store);
+        // The count survives a restart (it is read back from the store).
+        let mut store = Store::open(&path).expect("reopen").with_quota(100);
+        assert!(store.insert_batch(&sample_batch("r1", 129, 10, 50)).is_err());
+        let stats = store.stats().expect("stats");
+        assert_eq!(
+            stats.iter().find(|(id, _)| id == "r1").map(|(_, r)| r.count),
+            Some(128)
+        );
+        assert_eq!(
+            stats.iter().find(|(id, _)| id == "r2").map(|(_, r)| r.count),
+            Some(64)
+        );
     }
 
     #[test]

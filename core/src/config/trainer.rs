@@ -41,6 +41,9 @@ pub struct TrainerConfig {
     /// Robot ids the trainer keeps track of (heartbeats, weights). Ids seen beyond this are refused
     /// and counted: an unauthenticated peer must not grow the set without bound.
     pub max_robots: u32,
+    /// Samples one robot may have in the store; its batches beyond are refused and not acked (they
+    /// stay in its spool, which then drops its oldest). 7.5 kB each.
+    pub max_samples_per_robot: u64,
 }
 
 impl Validate for TrainerConfig {
@@ -100,6 +103,12 @@ impl Validate for TrainerConfig {
             1_000_000,
         )?;
         c.int_range("validation_batches", self.validation_batches.into(), 1, 10_000)?;
-        c.int_range("max_robots", self.max_robots.into(), 1, 100_000)
+        c.int_range("max_robots", self.max_robots.into(), 1, 100_000)?;
+        c.int_range(
+            "max_samples_per_robot",
+            self.max_samples_per_robot as i64,
+            1,
+            1_000_000_000,
+        )
     }
 }

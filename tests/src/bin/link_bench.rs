@@ -64,6 +64,7 @@ fn main() -> anyhow::Result<()> {
         protocol_version: PROTOCOL_VERSION,
         heartbeat_period: Duration::from_secs(1),
         max_robots: 16,
+        max_samples_per_robot: u64::MAX,
         training: None,
     };
     let trainer = trainer_rt.spawn(serve::run(opts, stop_rx));
