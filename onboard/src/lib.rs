@@ -9,7 +9,7 @@
 //! with ROS 2 messages ([`record`], [`ros2msg`]).
 //!
 //! The binary (`terrapn-onboard`) runs the robot from a recorded log (`replay`) and checks a config
-//! folder. With the `sim` feature (the default) the simulated robot is one more sensor source
+//! folder. With the `sim` feature (off by default; the workspace's builds turn it on through `terrapn-evaluation`) the simulated robot is one more sensor source
 //! ([`sim_adapter`]) and the binary collects data in the simulator (`collect`). Trials, the oracle,
 //! metrics, pictures, the main job, benchmarks and dataset readers are not here: they are the
 //! `terrapn-evaluation` crate, which uses this one.
