@@ -29,6 +29,51 @@ pub enum Command {
     /// Run the robot's runtime on a recorded log (MCAP): the recorded sensors in, the commands
     /// compared with the recorded ones; with --connect it streams samples and takes live weights.
     Replay(ReplayArgs),
+    /// Drive the robot to a goal on a live ROS 2 graph (rmw_zenoh's wire format; topics, frames,
+    /// domain and distro from ros2.toml): sensors in, cmd_vel and the terrain cost map out.
+    Run(RunArgs),
+}
+
+/// Where the robot's sensor data comes from in `run`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SourceKind {
+    /// A ROS 2 graph over Zenoh (rmw_zenoh).
+    Ros2,
+}
+
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    #[arg(long, value_enum)]
+    pub source: SourceKind,
+    /// The Zenoh router of the ROS 2 graph (default from the session file: tcp/localhost:7447).
+    #[arg(long)]
+    pub connect: Option<String>,
+    /// Zenoh session file for the ROS 2 graph (default <config-dir>/zenoh/ros2.json5).
+    #[arg(long)]
+    pub zenoh_config: Option<PathBuf>,
+    /// Goal X,Y in the odometry frame (m); /goal_pose re-targets it.
+    #[arg(long)]
+    pub goal: String,
+    /// terrapn (surface-aware, needs the camera and a cost model) or dwa (obstacles only).
+    #[arg(long, default_value = "terrapn")]
+    pub method: String,
+    /// Weights file; without one the robot takes the trainer's (--trainer) or has no cost model.
+    #[arg(long)]
+    pub weights: Option<PathBuf>,
+    /// The trainer's endpoint: stream labelled samples and take live weights (link.toml's link).
+    #[arg(long)]
+    pub trainer: Option<String>,
+    /// Zenoh session file for the trainer link (default <config-dir>/zenoh/robot.json5).
+    #[arg(long)]
+    pub trainer_zenoh_config: Option<PathBuf>,
+    /// Spool folder (default out/spool-<robot-id>).
+    #[arg(long)]
+    pub spool: Option<PathBuf>,
+    /// Stop after this many seconds (default: at the goal, or on SIGINT/SIGTERM).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[cfg(feature = "sim")]

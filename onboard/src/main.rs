@@ -21,6 +21,7 @@ fn main() -> std::process::ExitCode {
         Command::Collect(args) => commands::collect::run(&cli.config_dir, args),
         Command::CheckConfig => commands::check_config::run(&cli.config_dir),
         Command::Replay(args) => commands::replay::run(&cli.config_dir, args),
+        Command::Run(args) => commands::run::run(&cli.config_dir, args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

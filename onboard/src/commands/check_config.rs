@@ -1,6 +1,6 @@
 use anyhow::Context;
 use std::path::Path;
-use terrapn_core::config::{ConfigSet, WorldConfig};
+use terrapn_core::config::{ConfigSet, Ros2Config, WorldConfig};
 
 /// Validate the whole config folder, so an operator finds a bad value before a field run.
 pub fn run(config_dir: &Path) -> anyhow::Result<()> {
@@ -8,7 +8,8 @@ pub fn run(config_dir: &Path) -> anyhow::Result<()> {
     for world in terrapn_core::config::ConfigSet::shipped_worlds(config_dir) {
         WorldConfig::load(&world, &set.surfaces)?;
     }
-    for name in ["robot.json5", "trainer.json5"] {
+    Ros2Config::load(config_dir)?;
+    for name in ["robot.json5", "trainer.json5", "ros2.json5"] {
         let file = config_dir.join("zenoh").join(name);
         terrapn_protocol::session::zenoh_config(&file, "connect/endpoints", None).context("zenoh config")?;
     }
@@ -44,8 +45,10 @@ mod tests {
             "perception.toml",
             "trainer.toml",
             "sim.toml",
+            "ros2.toml",
             "worlds/training.toml",
             "zenoh/trainer.json5",
+            "zenoh/ros2.json5",
         ] {
             copy(f);
         }

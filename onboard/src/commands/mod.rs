@@ -4,3 +4,37 @@ pub mod check_config;
 #[cfg(feature = "sim")]
 pub mod collect;
 pub mod replay;
+pub mod run;
+
+/// `X,Y` → (x, y) and the default goal tolerance (0.5 m).
+fn parse_goal(s: &str) -> anyhow::Result<[f64; 3]> {
+    let parts: Vec<f64> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| anyhow::anyhow!("--goal `{s}`: {e} (expected X,Y in metres)"))?;
+    match parts.as_slice() {
+        [x, y] if x.is_finite() && y.is_finite() => Ok([*x, *y, 0.5]),
+        _ => anyhow::bail!("--goal `{s}`: expected X,Y in metres"),
+    }
+}
+
+/// Print a run's outcome (one JSON line with `--json`, pretty otherwise), after giving the trainer
+/// up to 10 s to ack what is still in the spool (the rest stays there for the next run).
+fn report(
+    outcome: &impl serde::Serialize,
+    link: Option<terrapn_onboard::link::Link>,
+    json: bool,
+) -> anyhow::Result<()> {
+    let mut out = serde_json::to_value(outcome)?;
+    if let Some(link) = link {
+        out["samples_unacked"] = link.drain(std::time::Duration::from_secs(10)).into();
+        link.shutdown();
+    }
+    if json {
+        println!("{out}");
+    } else {
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    }
+    Ok(())
+}

@@ -157,6 +157,30 @@ impl CostMapper {
 }
 
 impl CostMap {
+    /// The map for viewing (a mono8 image, `divisor` times smaller than the camera's): 0 free …
+    /// 254 at π/2, 255 where no patch was costed. Recordings and the ROS 2 output both show it.
+    pub fn mono8_view(&self, divisor: u32) -> (u32, u32, Vec<u8>) {
+        let divisor = divisor.max(1);
+        let (w, h) = (
+            (self.grid.width / divisor).max(1),
+            (self.grid.height / divisor).max(1),
+        );
+        let scale = f64::from(divisor);
+        let mut data = Vec::with_capacity((w * h) as usize);
+        for j in 0..h {
+            for i in 0..w {
+                let (u, v) = ((f64::from(i) + 0.5) * scale, (f64::from(j) + 0.5) * scale);
+                data.push(match self.cost_at(u, v) {
+                    Some(c) => {
+                        ((f64::from(c) / std::f64::consts::FRAC_PI_2).clamp(0.0, 1.0) * 254.0).round() as u8
+                    }
+                    None => 255,
+                });
+            }
+        }
+        (w, h, data)
+    }
+
     /// Index of the box holding original pixel (u, v); `None` outside the image.
     pub fn box_at(&self, u: f64, v: f64) -> Option<usize> {
         let (c, r) = self.grid.cell_of(u, v)?;

@@ -110,18 +110,9 @@ impl Link {
 
     /// Set `flag` on SIGINT or SIGTERM, so the run can stop, drain and report.
     pub fn stop_on_signal(&self, flag: Arc<std::sync::atomic::AtomicBool>) {
-        self.runtime.spawn(async move {
-            use tokio::signal::unix::{signal, SignalKind};
-            let Ok(mut term) = signal(SignalKind::terminate()) else {
-                return;
-            };
-            let Ok(mut int) = signal(SignalKind::interrupt()) else {
-                return;
-            };
-            tokio::select! { _ = term.recv() => {}, _ = int.recv() => {} }
-            tracing::info!("stop requested: finishing the cycle, then draining the spool");
-            flag.store(true, std::sync::atomic::Ordering::Relaxed);
-        });
+        if let Err(e) = crate::shutdown::stop_on_signal(flag) {
+            tracing::warn!("cannot watch for SIGINT/SIGTERM ({e}); stop the run with SIGKILL");
+        }
     }
 
     /// Whether a trainer (router) is connected right now.

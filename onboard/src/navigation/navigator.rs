@@ -44,6 +44,11 @@ impl Navigator {
     }
 
     /// Fuse a new view of the ground, seen from `pose` at time `t`.
+    /// The rolling cost map fused so far.
+    pub fn map(&self) -> &RollingCostMap {
+        &self.map
+    }
+
     pub fn observe(
         &mut self,
         pose: &Pose2,

@@ -52,6 +52,20 @@ impl RollingCostMap {
         self.side
     }
 
+    /// The window's first cell's outer corner in the odometry frame (m): cells run row-major from
+    /// there, x fastest, as nav_msgs/OccupancyGrid lays them out.
+    pub fn origin_m(&self) -> (f64, f64) {
+        (
+            self.origin.0 as f64 * self.resolution,
+            self.origin.1 as f64 * self.resolution,
+        )
+    }
+
+    /// Every cell, row-major from [`Self::origin_m`].
+    pub fn cells(&self) -> &[Cell] {
+        &self.cells
+    }
+
     fn origin_centred_on(&self, (x, y): (f64, f64)) -> (i64, i64) {
         let half = (self.side / 2) as i64;
         (

@@ -5,7 +5,6 @@
 use super::cycle_record::CycleRecord;
 use super::mcap_log::{Channel, LogSummary, McapLog, RecordError};
 use super::run_info::RunInfo;
-use crate::costmap::CostMap;
 use crate::ros2msg::messages::{self, Frames};
 use crate::runtime::{ControlLoop, CycleObserver, CycleOutput};
 use std::collections::BTreeMap;
@@ -53,28 +52,6 @@ impl McapRecorder {
     }
 }
 
-/// The cost map at 1/[`COSTMAP_IMAGE_DIVISOR`] of the image's size: 0 free … 254 at π/2, 255 unknown.
-fn cost_image(map: &CostMap) -> (u32, u32, Vec<u8>) {
-    let (w, h) = (
-        (map.grid.width / COSTMAP_IMAGE_DIVISOR).max(1),
-        (map.grid.height / COSTMAP_IMAGE_DIVISOR).max(1),
-    );
-    let scale = f64::from(COSTMAP_IMAGE_DIVISOR);
-    let mut data = Vec::with_capacity((w * h) as usize);
-    for j in 0..h {
-        for i in 0..w {
-            let (u, v) = ((f64::from(i) + 0.5) * scale, (f64::from(j) + 0.5) * scale);
-            data.push(match map.cost_at(u, v) {
-                Some(c) => {
-                    ((f64::from(c) / std::f64::consts::FRAC_PI_2).clamp(0.0, 1.0) * 254.0).round() as u8
-                }
-                None => 255,
-            });
-        }
-    }
-    (w, h, data)
-}
-
 impl CycleObserver for McapRecorder {
     fn before_cycle(&mut self, _t: f64, events: &[SensorEvent]) {
         for e in events {
@@ -96,7 +73,7 @@ impl CycleObserver for McapRecorder {
         self.log.push(Channel::CmdVel, c.t, messages::twist(c.v, c.omega));
         // Only a map built this cycle: an old one re-sent would read as a new view.
         if let (true, Some(map)) = (output.mapped, lp.map()) {
-            let (w, h, data) = cost_image(map);
+            let (w, h, data) = map.mono8_view(COSTMAP_IMAGE_DIVISOR);
             self.log.push(
                 Channel::CostmapImage,
                 c.t,

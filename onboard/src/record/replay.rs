@@ -9,6 +9,7 @@
 use super::cycle_record::CycleRecord;
 use super::run_info::RunInfo;
 use super::topics;
+use crate::ros2msg::events::{DecodeContext, SensorStream};
 use crate::ros2msg::messages;
 use std::io::BufReader;
 use std::path::{Path, PathBuf};
@@ -21,9 +22,8 @@ pub const MAX_RECORD_BYTES: usize = 64 << 20;
 pub struct ReplaySource {
     path: PathBuf,
     messages: mcap::io::MessageReader<BufReader<std::fs::File>>,
-    track_width: f64,
-    /// Goals are taken in this frame only (the recorder's odometry frame).
-    odom_frame: String,
+    /// Track width, and goals taken in the recorder's odometry frame only.
+    decode: DecodeContext,
     pub info: Option<RunInfo>,
     /// The recorded cycle records, in order: what the replay is compared with.
     pub recorded: Vec<CycleRecord>,
@@ -48,8 +48,10 @@ impl ReplaySource {
         let mut source = Self {
             path: path.to_path_buf(),
             messages: mcap::io::MessageReader::new_with_options(BufReader::new(file), options),
-            track_width,
-            odom_frame: messages::Frames::default().odom,
+            decode: DecodeContext {
+                track_width,
+                odom_frame: messages::Frames::default().odom,
+            },
             info: None,
             recorded: Vec::new(),
             undecodable: 0,
@@ -79,18 +81,16 @@ impl ReplaySource {
 
     /// The sensor event a message carries; `None` for other topics.
     fn decode(&self, m: &mcap::Message) -> Option<Result<SensorEvent, crate::ros2msg::cdr::CdrError>> {
-        let data = &m.data;
-        Some(match m.channel.topic.as_str() {
-            topics::IMU => messages::read_imu(data).map(SensorEvent::Imu),
-            topics::WHEEL_ODOMETRY => {
-                messages::read_wheel_odometry(data, self.track_width).map(SensorEvent::WheelOdometry)
-            }
-            topics::LIDAR_ODOMETRY => messages::read_lidar_odometry(data).map(SensorEvent::LidarOdometry),
-            topics::SCAN => messages::read_laser_scan(data).map(SensorEvent::Scan),
-            topics::CAMERA => messages::read_camera_frame(data).map(SensorEvent::Camera),
-            topics::GOAL => messages::read_goal_pose(data, &self.odom_frame).map(SensorEvent::Goal),
+        let stream = match m.channel.topic.as_str() {
+            topics::IMU => SensorStream::Imu,
+            topics::WHEEL_ODOMETRY => SensorStream::WheelOdometry,
+            topics::LIDAR_ODOMETRY => SensorStream::LidarOdometry,
+            topics::SCAN => SensorStream::Scan,
+            topics::CAMERA => SensorStream::Camera,
+            topics::GOAL => SensorStream::Goal,
             _ => return None,
-        })
+        };
+        Some(stream.decode(&m.data, &self.decode))
     }
 
     fn cycle_records(&self) -> bool {

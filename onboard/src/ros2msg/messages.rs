@@ -276,3 +276,32 @@ pub fn read_camera_frame(bytes: &[u8]) -> Result<CameraFrame, CdrError> {
     let image = image::RgbImage::from_raw(width, height, rgb).ok_or(CdrError::Invalid("image size"))?;
     Ok(CameraFrame { t, image })
 }
+
+/// A terrain cost grid for nav_msgs/OccupancyGrid: row-major from the origin corner, x fastest,
+/// each cell 0 (free) … 100 (worst) or -1 (unknown).
+pub struct OccupancyGrid<'a> {
+    pub t: f64,
+    pub frame: &'a str,
+    pub resolution: f32,
+    pub width: u32,
+    pub height: u32,
+    /// The first cell's outer corner in `frame` (m); the grid is axis-aligned with the frame.
+    pub origin: (f64, f64),
+    pub data: &'a [i8],
+}
+
+/// nav_msgs/OccupancyGrid; `map_load_time` is the header's stamp, as nav2's costmaps write it.
+pub fn occupancy_grid(g: &OccupancyGrid) -> Vec<u8> {
+    let mut w = CdrWriter::with_capacity(128 + g.data.len());
+    header(&mut w, g.t, g.frame);
+    let (sec, nanosec) = time_of(g.t);
+    w.i32(sec);
+    w.u32(nanosec);
+    w.f32(g.resolution);
+    w.u32(g.width);
+    w.u32(g.height);
+    w.f64s(&[g.origin.0, g.origin.1, 0.0, 0.0, 0.0, 0.0, 1.0]);
+    let bytes: Vec<u8> = g.data.iter().map(|&c| c as u8).collect();
+    w.bytes_seq(&bytes);
+    w.finish()
+}

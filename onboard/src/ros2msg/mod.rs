@@ -4,14 +4,17 @@
 //! `fixtures/ros2/make_golden.py`).
 
 pub mod cdr;
+pub mod events;
 pub mod messages;
 
-/// A ROS 2 message type: its name as MCAP and ROS tools expect it, and its `ros2msg` schema text
-/// (the .msg definition followed by each nested type's), as rosbags generates it for Jazzy.
+/// A ROS 2 message type: its name as MCAP and ROS tools expect it, its `ros2msg` schema text (the
+/// .msg definition followed by each nested type's) and its RIHS01 type hash (REP-2011, which Jazzy's
+/// rmw_zenoh puts in every key), as rosbags generates them for Jazzy.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct MessageType {
     pub name: &'static str,
     pub schema: &'static str,
+    pub rihs01: &'static str,
 }
 
 pub mod schema {
@@ -20,26 +23,37 @@ pub mod schema {
     pub const TWIST: MessageType = MessageType {
         name: "geometry_msgs/msg/Twist",
         schema: include_str!("schemas/geometry_msgs__Twist.msg"),
+        rihs01: "RIHS01_9c45bf16fe0983d80e3cfe750d6835843d265a9a6c46bd2e609fcddde6fb8d2a",
     };
     pub const IMU: MessageType = MessageType {
         name: "sensor_msgs/msg/Imu",
         schema: include_str!("schemas/sensor_msgs__Imu.msg"),
+        rihs01: "RIHS01_7d9a00ff131080897a5ec7e26e315954b8eae3353c3f995c55faf71574000b5b",
     };
     pub const LASER_SCAN: MessageType = MessageType {
         name: "sensor_msgs/msg/LaserScan",
         schema: include_str!("schemas/sensor_msgs__LaserScan.msg"),
+        rihs01: "RIHS01_64c191398013af96509d518dac71d5164f9382553fce5c1f8cca5be7924bd828",
     };
     pub const ODOMETRY: MessageType = MessageType {
         name: "nav_msgs/msg/Odometry",
         schema: include_str!("schemas/nav_msgs__Odometry.msg"),
+        rihs01: "RIHS01_3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2eda2766dfec6e0",
     };
     pub const IMAGE: MessageType = MessageType {
         name: "sensor_msgs/msg/Image",
         schema: include_str!("schemas/sensor_msgs__Image.msg"),
+        rihs01: "RIHS01_d31d41a9a4c4bc8eae9be757b0beed306564f7526c88ea6a4588fb9582527d47",
     };
     pub const POSE_STAMPED: MessageType = MessageType {
         name: "geometry_msgs/msg/PoseStamped",
         schema: include_str!("schemas/geometry_msgs__PoseStamped.msg"),
+        rihs01: "RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8",
+    };
+    pub const OCCUPANCY_GRID: MessageType = MessageType {
+        name: "nav_msgs/msg/OccupancyGrid",
+        schema: include_str!("schemas/nav_msgs__OccupancyGrid.msg"),
+        rihs01: "RIHS01_8d348150c12913a31ee0ec170fbf25089e4745d17035792a1ba94d6f0bc0cfc7",
     };
 }
 

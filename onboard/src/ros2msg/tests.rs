@@ -171,3 +171,43 @@ fn stamps_round_to_the_nearest_nanosecond_and_carry_into_the_seconds() {
         assert_eq!(messages::time_of(t), (7, ns), "{t}");
     }
 }
+
+#[test]
+fn occupancy_grid_matches_rosbags() {
+    let (i, bytes) = case("occupancy_grid");
+    let data: Vec<i8> = i["data"]
+        .as_array()
+        .expect("data")
+        .iter()
+        .map(|v| v.as_i64().expect("cell") as i8)
+        .collect();
+    let grid = messages::OccupancyGrid {
+        t: t(&i),
+        frame: i["frame_id"].as_str().expect("frame"),
+        resolution: f(&i["resolution"]) as f32,
+        width: i["width"].as_u64().expect("width") as u32,
+        height: i["height"].as_u64().expect("height") as u32,
+        origin: (f(&i["origin_x"]), f(&i["origin_y"])),
+        data: &data,
+    };
+    assert_eq!(messages::occupancy_grid(&grid), bytes);
+}
+
+/// The type hashes in the keys are rosbags' RIHS01 (REP-2011) for Jazzy.
+#[test]
+fn type_hashes_are_rosbags_rihs01() {
+    use super::schema::*;
+    let g = golden();
+    let hashes = &g["type_hashes_jazzy"];
+    for ty in [
+        TWIST,
+        IMU,
+        LASER_SCAN,
+        ODOMETRY,
+        IMAGE,
+        POSE_STAMPED,
+        OCCUPANCY_GRID,
+    ] {
+        assert_eq!(hashes[ty.name].as_str(), Some(ty.rihs01), "{}", ty.name);
+    }
+}

@@ -4,6 +4,7 @@
 use crate::navigation::dwa::{DwaParams, Method};
 use crate::navigation::ground::GroundCost;
 use crate::navigation::navigator::{NavInputs, Navigator};
+use crate::navigation::rolling_map::RollingCostMap;
 use terrapn_core::config::RollingMapConfig;
 use terrapn_core::geometry::{CameraModel, Pose2};
 use terrapn_core::robot_io::{CommandReason, StopReason};
@@ -48,6 +49,11 @@ pub trait Behaviour {
     /// it. Behaviours without a goal (data collection) ignore it.
     fn new_goal(&mut self, _goal: &GoalPose) -> bool {
         false
+    }
+
+    /// The remembered terrain cost map the behaviour plans on, for outputs (a ROS 2 costmap topic).
+    fn rolling_map(&self) -> Option<&RollingCostMap> {
+        None
     }
 }
 
@@ -95,6 +101,10 @@ impl Behaviour for GoToGoal {
     fn new_goal(&mut self, goal: &GoalPose) -> bool {
         self.goal = (goal.x, goal.y);
         true
+    }
+
+    fn rolling_map(&self) -> Option<&RollingCostMap> {
+        Some(self.navigator.map())
     }
 
     fn decide(&mut self, s: &CycleState) -> Decision {

@@ -1,0 +1,183 @@
+use super::{load_toml, Check, ConfigError, Validate};
+use serde::Deserialize;
+use std::path::Path;
+
+/// Which ROS 2 distro's rmw_zenoh the robot publishes for. They differ in the type hash of every key:
+/// Jazzy's is a real RIHS01 hash, Humble's the literal `TypeHashNotSupported`, and the two cannot
+/// hear each other's publishers, so the robot has to pick one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Ros2Distro {
+    Humble,
+    Jazzy,
+}
+
+/// `ros2.toml`: the robot on a ROS 2 graph over Zenoh (rmw_zenoh's wire format).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Ros2Config {
+    pub domain_id: u32,
+    pub distro: Ros2Distro,
+    pub node_name: String,
+    pub namespace: String,
+    /// Messages held between two cycles; when full the oldest is dropped (and counted).
+    pub queue_messages: u32,
+    pub costmap_hz: f64,
+    pub topics: Ros2Topics,
+    pub frames: Ros2Frames,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Ros2Topics {
+    pub camera: String,
+    pub imu: String,
+    pub wheel_odometry: String,
+    pub lidar_odometry: String,
+    pub scan: String,
+    pub goal: String,
+    pub cmd_vel: String,
+    pub costmap: String,
+    pub costmap_image: String,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Ros2Frames {
+    pub odom: String,
+    pub camera: String,
+}
+
+impl Ros2Config {
+    /// `<dir>/ros2.toml`, validated. Only the ROS 2 source reads it, so a robot on another source
+    /// needs no such file.
+    pub fn load(dir: &Path) -> Result<Self, ConfigError> {
+        load_toml(&dir.join("ros2.toml"))
+    }
+}
+
+impl Ros2Topics {
+    /// (key, topic) pairs, for checks and listings.
+    pub fn all(&self) -> [(&'static str, &str); 9] {
+        [
+            ("topics.camera", &self.camera),
+            ("topics.imu", &self.imu),
+            ("topics.wheel_odometry", &self.wheel_odometry),
+            ("topics.lidar_odometry", &self.lidar_odometry),
+            ("topics.scan", &self.scan),
+            ("topics.goal", &self.goal),
+            ("topics.cmd_vel", &self.cmd_vel),
+            ("topics.costmap", &self.costmap),
+            ("topics.costmap_image", &self.costmap_image),
+        ]
+    }
+}
+
+/// A fully qualified ROS 2 name: `/` then tokens of A–Z, a–z, 0–9 and `_` separated by single `/`,
+/// no token starting with a digit (ROS 2's topic name rules, without `~` and substitutions, which
+/// only a node's own name resolution expands).
+pub fn is_ros_name(name: &str) -> bool {
+    let Some(rest) = name.strip_prefix('/') else {
+        return false;
+    };
+    !rest.is_empty()
+        && name.len() <= 255
+        && rest.split('/').all(|token| {
+            !token.is_empty()
+                && !token.starts_with(|c: char| c.is_ascii_digit())
+                && token.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+        })
+}
+
+/// A ROS node name or frame id: one token of A–Z, a–z, 0–9 and `_`, not starting with a digit.
+fn is_ros_token(name: &str) -> bool {
+    !name.is_empty()
+        && name.len() <= 255
+        && !name.starts_with(|c: char| c.is_ascii_digit())
+        && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+}
+
+impl Validate for Ros2Config {
+    fn validate(&self, c: &Check) -> Result<(), ConfigError> {
+        // ROS 2 maps domain ids to DDS ports up to 232; rmw_zenoh keeps the same range.
+        c.int_range("domain_id", self.domain_id.into(), 0, 232)?;
+        c.rule(
+            "node_name",
+            &self.node_name,
+            is_ros_token(&self.node_name),
+            "one token of A–Z, a–z, 0–9, '_', not starting with a digit",
+        )?;
+        c.rule(
+            "namespace",
+            &self.namespace,
+            self.namespace == "/" || is_ros_name(&self.namespace),
+            "`/` or an absolute ROS name such as `/robot1`",
+        )?;
+        c.int_range("queue_messages", self.queue_messages.into(), 16, 1_000_000)?;
+        c.range_open_low("costmap_hz", self.costmap_hz, 0.0, 50.0)?;
+        let mut seen = std::collections::HashSet::new();
+        for (key, topic) in self.topics.all() {
+            c.rule(
+                key,
+                topic,
+                is_ros_name(topic),
+                "an absolute ROS name: `/` then tokens of A–Z, a–z, 0–9, '_' (not starting with a digit) separated by single `/`",
+            )?;
+            c.rule(
+                key,
+                topic,
+                seen.insert(topic),
+                "a topic no other key of [topics] uses",
+            )?;
+        }
+        for (key, frame) in [
+            ("frames.odom", &self.frames.odom),
+            ("frames.camera", &self.frames.camera),
+        ] {
+            c.rule(
+                key,
+                frame,
+                is_ros_token(frame),
+                "a frame id: one token of A–Z, a–z, 0–9, '_'",
+            )?;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ros_names_follow_the_ros2_rules() {
+        for ok in ["/cmd_vel", "/odom/lidar", "/a1/b_2"] {
+            assert!(is_ros_name(ok), "{ok}");
+        }
+        for bad in ["cmd_vel", "/", "//x", "/x/", "/1x", "/x-y", "/x y", "/x/~", ""] {
+            assert!(!is_ros_name(bad), "{bad}");
+        }
+    }
+
+    #[test]
+    fn the_shipped_file_loads_and_a_bad_topic_names_its_key() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config");
+        let cfg = Ros2Config::load(&dir).expect("shipped ros2.toml");
+        assert_eq!(cfg.distro, Ros2Distro::Jazzy);
+        assert_eq!(cfg.topics.cmd_vel, "/cmd_vel");
+        let text = std::fs::read_to_string(dir.join("ros2.toml"))
+            .expect("read")
+            .replace("scan = \"/scan\"", "scan = \"scan with spaces\"");
+        let err = super::super::parse_toml::<Ros2Config>(&text, &dir.join("ros2.toml"))
+            .expect_err("a topic with spaces");
+        let msg = err.to_string();
+        assert!(msg.contains("ros2.toml") && msg.contains("topics.scan"), "{msg}");
+        let text = std::fs::read_to_string(dir.join("ros2.toml"))
+            .expect("read")
+            .replace("domain_id = 0", "domain_id = 300");
+        let msg = super::super::parse_toml::<Ros2Config>(&text, &dir.join("ros2.toml"))
+            .expect_err("domain 300")
+            .to_string();
+        assert!(msg.contains("domain_id") && msg.contains("232"), "{msg}");
+    }
+}

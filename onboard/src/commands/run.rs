@@ -1,0 +1,89 @@
+//! `run --source ros2`: the robot's runtime on a live ROS 2 graph, going to a goal.
+
+use crate::cli::{RunArgs, SourceKind};
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+use terrapn_core::config::{ConfigSet, Ros2Config};
+use terrapn_onboard::link::{start_link, Link, LinkPaths};
+use terrapn_onboard::navigation::dwa::Method;
+use terrapn_onboard::ros2::{drive, DriveOptions};
+use terrapn_onboard::runtime::{FixedModel, ModelSource};
+
+pub fn run(config_dir: &Path, args: RunArgs) -> anyhow::Result<()> {
+    let SourceKind::Ros2 = args.source;
+    let config = ConfigSet::load(config_dir)?;
+    let ros2 = Ros2Config::load(config_dir)?;
+    let goal = super::parse_goal(&args.goal)?;
+    let method: Method = args
+        .method
+        .parse()
+        .map_err(|e| anyhow::anyhow!("--method {}: {e}", args.method))?;
+    let session_file = args
+        .zenoh_config
+        .clone()
+        .unwrap_or_else(|| config_dir.join("zenoh/ros2.json5"));
+    let session =
+        terrapn_protocol::session::zenoh_config(&session_file, "connect/endpoints", args.connect.as_deref())?;
+    let fixed = args
+        .weights
+        .as_deref()
+        .map(|p| terrapn_onboard::runtime::load_verified(&config, p))
+        .transpose()?;
+    let link = trainer_link(&config, config_dir, &args)?;
+    let fixed_source = FixedModel(fixed.clone());
+    let models: &dyn ModelSource = match (&fixed, &link) {
+        (None, Some(l)) => l.weights.as_ref(),
+        _ => &fixed_source,
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    terrapn_onboard::shutdown::stop_on_signal(stop.clone())?;
+    if let Some(s) = args.duration {
+        anyhow::ensure!(
+            s.is_finite() && s > 0.0,
+            "--duration {s}: a positive number of seconds"
+        );
+        let stop = stop.clone();
+        std::thread::spawn(move || {
+            std::thread::sleep(Duration::from_secs_f64(s));
+            stop.store(true, Ordering::Relaxed);
+        });
+    }
+    let outcome = drive(
+        &config,
+        DriveOptions {
+            ros2: &ros2,
+            session,
+            goal,
+            method,
+            models,
+            link: link.as_ref(),
+            stop: &stop,
+        },
+    )?;
+    super::report(&outcome, link, args.json)
+}
+
+/// The link to the trainer, when `--trainer` names one: samples out, live weights in.
+fn trainer_link(config: &ConfigSet, config_dir: &Path, args: &RunArgs) -> anyhow::Result<Option<Link>> {
+    let Some(trainer) = &args.trainer else {
+        return Ok(None);
+    };
+    let spool = args
+        .spool
+        .clone()
+        .unwrap_or_else(|| format!("out/spool-{}", config.link.robot_id).into());
+    let paths = LinkPaths {
+        spool,
+        weights_file: None,
+        connect: Some(trainer.clone()),
+        zenoh_config: args.trainer_zenoh_config.clone(),
+    };
+    Ok(Some(start_link(
+        config,
+        config_dir,
+        &paths,
+        terrapn_protocol::PROTOCOL_VERSION,
+    )?))
+}

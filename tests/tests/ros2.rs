@@ -1,0 +1,417 @@
+//! The robot's binary on a ROS 2 graph, seen from outside: this test plays the rmw_zenoh side with
+//! nothing of the project's adapter code. It is the graph's router (as `rmw_zenohd` is), it plays a
+//! recorded sensor stream as ROS 2 messages (the recording's CDR bytes, restamped, under keys and
+//! attachments built here from rmw_zenoh's format and rosbags' type hashes), and it listens to
+//! `cmd_vel`, the terrain cost map and the graph's liveliness tokens.
+
+use std::collections::BTreeMap;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use terrapn_tests::harness::{free_port, repo_root, serial, Proc};
+use zenoh::Wait;
+
+/// rosbags' RIHS01 hashes (fixtures/ros2/golden.json).
+fn type_hash(ros_type: &str) -> String {
+    let text = std::fs::read_to_string(repo_root().join("fixtures/ros2/golden.json")).expect("golden.json");
+    let golden: serde_json::Value = serde_json::from_str(&text).expect("json");
+    golden["type_hashes_jazzy"][ros_type]
+        .as_str()
+        .unwrap_or_else(|| panic!("no hash for {ros_type}"))
+        .to_string()
+}
+
+/// One recorded message to play.
+struct Recorded {
+    topic: String,
+    ros_type: String,
+    stamp: f64,
+    cdr: Vec<u8>,
+}
+
+/// The sensor messages of the checked-in recording, and the goal it drove to.
+fn recording() -> (Vec<Recorded>, (f64, f64)) {
+    let bytes = std::fs::read(repo_root().join("fixtures/ros2/dwa-scenario-3.mcap")).expect("fixture");
+    let mut out = Vec::new();
+    let mut goal = None;
+    for m in mcap::MessageStream::new(&bytes).expect("mcap") {
+        let m = m.expect("message");
+        let topic = m.channel.topic.clone();
+        if topic == "/terrapn/run" {
+            let info: serde_json::Value = serde_json::from_slice(&m.data).expect("run info");
+            goal = Some((
+                info["goal"][0].as_f64().expect("x"),
+                info["goal"][1].as_f64().expect("y"),
+            ));
+            continue;
+        }
+        let Some(schema) = m.channel.schema.as_ref() else {
+            continue;
+        };
+        if !["/imu/data", "/odom", "/odom/lidar", "/scan"].contains(&topic.as_str()) {
+            continue;
+        }
+        // Every played type starts with std_msgs/Header: the stamp right after the 4-byte
+        // encapsulation header.
+        let sec = i32::from_le_bytes(m.data[4..8].try_into().expect("sec"));
+        let nanosec = u32::from_le_bytes(m.data[8..12].try_into().expect("nanosec"));
+        out.push(Recorded {
+            topic,
+            ros_type: schema.name.clone(),
+            stamp: f64::from(sec) + f64::from(nanosec) * 1e-9,
+            cdr: m.data.to_vec(),
+        });
+    }
+    out.sort_by(|a, b| a.stamp.total_cmp(&b.stamp));
+    (out, goal.expect("the recording names its goal"))
+}
+
+/// `pkg/msg/Name` → `pkg::msg::dds_::Name_`.
+fn dds(ros_type: &str) -> String {
+    let (ns, name) = ros_type.rsplit_once('/').expect("pkg/msg/Name");
+    format!("{}::dds_::{name}_", ns.replace('/', "::"))
+}
+
+fn unix_now() -> f64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .expect("clock")
+        .as_secs_f64()
+}
+
+/// rmw_zenoh's attachment: i64 seq, i64 ns timestamp, 0x10, 16-byte GID.
+fn attachment(seq: i64, gid: u8) -> Vec<u8> {
+    let mut a = Vec::with_capacity(33);
+    a.extend_from_slice(&seq.to_le_bytes());
+    a.extend_from_slice(&((unix_now() * 1e9) as i64).to_le_bytes());
+    a.push(0x10);
+    a.extend_from_slice(&[gid; 16]);
+    a
+}
+
+/// A sample as it came back: when, its key, payload and attachment.
+type Heard = (Instant, String, Vec<u8>, Vec<u8>);
+
+/// A Twist that came back: when, (v, ω), and its attachment's seq and source time.
+#[derive(Debug, Clone, Copy)]
+struct Command {
+    at: Instant,
+    v: f64,
+    omega: f64,
+    seq: i64,
+    source_ns: i64,
+}
+
+fn router(port: u16) -> zenoh::Session {
+    let mut c = zenoh::Config::default();
+    c.insert_json5("mode", r#""router""#).expect("mode");
+    c.insert_json5("listen/endpoints", &format!(r#"["tcp/127.0.0.1:{port}"]"#))
+        .expect("listen");
+    c.insert_json5("scouting/multicast/enabled", "false")
+        .expect("scouting");
+    c.insert_json5("timestamping/enabled", "true")
+        .expect("timestamping");
+    zenoh::open(c).wait().expect("router session")
+}
+
+fn liveliness_keys(session: &zenoh::Session) -> Vec<String> {
+    let replies = session
+        .liveliness()
+        .get("@ros2_lv/0/**")
+        .timeout(Duration::from_secs(2))
+        .wait()
+        .expect("liveliness get");
+    let mut keys = Vec::new();
+    while let Ok(r) = replies.recv() {
+        if let Ok(s) = r.result() {
+            keys.push(s.key_expr().to_string());
+        }
+    }
+    keys
+}
+
+fn wait_for_graph(session: &zenoh::Session, robot: &Proc) -> Vec<String> {
+    let deadline = Instant::now() + Duration::from_secs(30);
+    loop {
+        let keys = liveliness_keys(session);
+        if keys.iter().filter(|k| k.contains("/MS/")).count() >= 6 && keys.iter().any(|k| k.contains("/MP/"))
+        {
+            return keys;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "the robot's node did not appear on the graph: {keys:?}\n{}",
+            robot.log_tail()
+        );
+        std::thread::sleep(Duration::from_millis(200));
+    }
+}
+
+/// Play `msgs` at their recorded pace, restamped onto the wall clock; `/scan` as a Humble publisher
+/// would (no type hash), the rest as Jazzy.
+fn play(session: &zenoh::Session, msgs: &[Recorded]) {
+    let mut publishers = BTreeMap::new();
+    let mut seqs: BTreeMap<String, i64> = BTreeMap::new();
+    let (t0, start, wall0) = (msgs[0].stamp, Instant::now(), unix_now());
+    for m in msgs {
+        let due = start + Duration::from_secs_f64(m.stamp - t0);
+        if let Some(wait) = due.checked_duration_since(Instant::now()) {
+            std::thread::sleep(wait);
+        }
+        let hash = if m.topic == "/scan" {
+            "TypeHashNotSupported".to_string()
+        } else {
+            type_hash(&m.ros_type)
+        };
+        let key = format!("0/{}/{}/{hash}", m.topic.trim_matches('/'), dds(&m.ros_type));
+        let publisher = publishers
+            .entry(key.clone())
+            .or_insert_with(|| session.declare_publisher(key.clone()).wait().expect("publisher"));
+        let stamp = wall0 + (m.stamp - t0);
+        let mut cdr = m.cdr.clone();
+        cdr[4..8].copy_from_slice(&(stamp.floor() as i32).to_le_bytes());
+        cdr[8..12].copy_from_slice(
+            &(((stamp - stamp.floor()) * 1e9) as u32)
+                .min(999_999_999)
+                .to_le_bytes(),
+        );
+        let seq = seqs.entry(key).or_insert(0);
+        *seq += 1;
+        publisher
+            .put(cdr)
+            .attachment(attachment(*seq, 0xAB))
+            .wait()
+            .expect("put");
+    }
+}
+
+/// A Twist as rmw_zenoh sends it, checked by hand: the Jazzy key, 52 bytes of CDR (encapsulation,
+/// then linear and angular as six f64), and the 33-byte attachment.
+fn decode_twist((at, key, p, a): &Heard) -> Command {
+    assert_eq!(
+        key.rsplit('/').next(),
+        Some(type_hash("geometry_msgs/msg/Twist").as_str()),
+        "{key}"
+    );
+    assert_eq!(p.len(), 52, "Twist in CDR is 52 bytes");
+    assert_eq!(&p[..4], &[0, 1, 0, 0], "CDR little-endian encapsulation");
+    assert_eq!(a.len(), 33, "rmw_zenoh's attachment");
+    assert_eq!(a[16], 0x10, "a 16-byte GID");
+    let f = |i: usize| f64::from_le_bytes(p[i..i + 8].try_into().expect("f64"));
+    Command {
+        at: *at,
+        v: f(4),
+        omega: f(44),
+        seq: i64::from_le_bytes(a[..8].try_into().expect("seq")),
+        source_ns: i64::from_le_bytes(a[8..16].try_into().expect("ts")),
+    }
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Every cmd_vel sample that comes back, as heard.
+fn listen_cmd_vel(graph: &zenoh::Session) -> (Arc<Mutex<Vec<Heard>>>, zenoh::pubsub::Subscriber<()>) {
+    let heard: Arc<Mutex<Vec<Heard>>> = Arc::default();
+    let h = heard.clone();
+    let sub = graph
+        .declare_subscriber("0/cmd_vel/geometry_msgs::msg::dds_::Twist_/*")
+        .callback(move |s| {
+            let a = s.attachment().map(|a| a.to_bytes().to_vec()).unwrap_or_default();
+            if let Ok(mut h) = h.lock() {
+                h.push((
+                    Instant::now(),
+                    s.key_expr().to_string(),
+                    s.payload().to_bytes().to_vec(),
+                    a,
+                ));
+            }
+        })
+        .wait()
+        .expect("cmd_vel subscriber");
+    (heard, sub)
+}
+
+/// The node and its endpoints as rmw_zenoh spells them (topic slashes as `%`).
+fn check_tokens(keys: &[String]) {
+    for expected in [
+        "/NN/%/%/terrapn_onboard",
+        "/MP/%/%/terrapn_onboard/%cmd_vel/geometry_msgs::msg::dds_::Twist_/RIHS01_",
+        "/MP/%/%/terrapn_onboard/%terrain_costmap/nav_msgs::msg::dds_::OccupancyGrid_/RIHS01_",
+        "/MS/%/%/terrapn_onboard/%imu%data/sensor_msgs::msg::dds_::Imu_/RIHS01_",
+        "/MS/%/%/terrapn_onboard/%odom%lidar/nav_msgs::msg::dds_::Odometry_/",
+        "/MS/%/%/terrapn_onboard/%scan/sensor_msgs::msg::dds_::LaserScan_/",
+    ] {
+        assert!(
+            keys.iter().any(|k| k.contains(expected)),
+            "no token with {expected}: {keys:?}"
+        );
+    }
+}
+
+/// While the stream ran (after a second to settle): 10 Hz by the robot's own stamps, consecutive
+/// sequence numbers, and driving; after it stopped (plus 1 s, well past the watchdog's 3 periods):
+/// only stops.
+fn check_commands(cmds: &[Command], stream: (Instant, Instant), out: &serde_json::Value) {
+    let during: Vec<&Command> = cmds
+        .iter()
+        .filter(|c| c.at > stream.0 + Duration::from_secs(1) && c.at < stream.1)
+        .collect();
+    assert!(
+        during.len() > 30,
+        "{} commands while the stream ran: {out}",
+        during.len()
+    );
+    let gaps = during
+        .windows(2)
+        .map(|w| (w[1].source_ns - w[0].source_ns) as f64 * 1e-9)
+        .collect();
+    let period = median(gaps);
+    let after: Vec<&Command> = cmds
+        .iter()
+        .filter(|c| c.at > stream.1 + Duration::from_secs(1))
+        .collect();
+    eprintln!(
+        "{} commands during the stream, median period {period:.4} s; {} after it; inputs {}",
+        during.len(),
+        after.len(),
+        out["inputs"]
+    );
+    assert!(
+        (0.09..=0.11).contains(&period),
+        "commands every {period:.3} s (median of the robot's own stamps), not 10 Hz"
+    );
+    assert!(
+        during.windows(2).all(|w| w[1].seq == w[0].seq + 1),
+        "sequence numbers skip"
+    );
+    assert!(
+        during.iter().any(|c| c.v > 0.05),
+        "the robot never drove toward the goal: {out}"
+    );
+    assert!(
+        after.len() > 10,
+        "the loop kept commanding after the stream: {}",
+        after.len()
+    );
+    assert!(
+        after.iter().all(|c| c.v == 0.0 && c.omega == 0.0),
+        "the robot moved without sensors: {:?}",
+        after.iter().find(|c| c.v != 0.0 || c.omega != 0.0)
+    );
+    let stops = &out["stats"]["watchdog_stops"];
+    assert!(stops.as_array().is_some_and(|s| !s.is_empty()), "{out}");
+}
+
+/// Every played message was heard and decoded, Humble-keyed scans included.
+fn check_inputs(msgs: &[Recorded], out: &serde_json::Value) {
+    let received: BTreeMap<String, u64> = out["inputs"]["received"]
+        .as_array()
+        .expect("received")
+        .iter()
+        .map(|p| {
+            (
+                p[0].as_str().expect("name").to_string(),
+                p[1].as_u64().expect("n"),
+            )
+        })
+        .collect();
+    let played = |topic: &str| msgs.iter().filter(|m| m.topic == topic).count() as u64;
+    assert_eq!(received["imu"], played("/imu/data"), "{out}");
+    assert_eq!(received["wheel_odometry"], played("/odom"), "{out}");
+    assert_eq!(received["lidar_odometry"], played("/odom/lidar"), "{out}");
+    assert_eq!(
+        received["scan"],
+        played("/scan"),
+        "Humble-keyed scans heard too: {out}"
+    );
+    assert_eq!(out["inputs"]["dropped"], 0, "{out}");
+}
+
+#[test]
+fn a_ros2_graph_drives_the_robot_at_10_hz_and_it_stops_when_the_sensors_stop() {
+    let _serial = serial();
+    let tmp = tempfile::tempdir().expect("tmp");
+    let (msgs, goal) = recording();
+    assert!(msgs.len() > 1000, "{} messages", msgs.len());
+    let port = free_port();
+    let graph = router(port);
+    let (heard, _cmd_sub) = listen_cmd_vel(&graph);
+    let (goal_arg, connect) = (format!("{},{}", goal.0, goal.1), format!("tcp/127.0.0.1:{port}"));
+    let args = [
+        "run",
+        "--source",
+        "ros2",
+        "--connect",
+        &connect,
+        "--goal",
+        &goal_arg,
+        "--method",
+        "dwa",
+        "--json",
+    ];
+    let mut robot = Proc::spawn("terrapn-onboard", &args, tmp.path(), "robot");
+    check_tokens(&wait_for_graph(&graph, &robot));
+    // The loop runs (stopped, no sensors yet) before the stream starts.
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while heard.lock().expect("commands").is_empty() {
+        assert!(
+            Instant::now() < deadline,
+            "no cmd_vel before the stream:\n{}",
+            robot.log_tail()
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let stream_start = Instant::now();
+    play(&graph, &msgs);
+    let stream_end = Instant::now();
+    std::thread::sleep(Duration::from_secs(3));
+    // A late subscriber still gets the last terrain cost map (TRANSIENT_LOCAL).
+    let late = late_costmap(&graph);
+    robot.terminate();
+    robot.wait(Duration::from_secs(20));
+    let out = robot.summary();
+    let cmds: Vec<Command> = heard.lock().expect("commands").iter().map(decode_twist).collect();
+    check_commands(&cmds, (stream_start, stream_end), &out);
+    check_inputs(&msgs, &out);
+    check_costmap(&late);
+}
+
+/// The last OccupancyGrid, fetched by a subscriber declared now (zenoh-ext's advanced subscriber
+/// with history, as rmw_zenoh's TRANSIENT_LOCAL subscriptions are).
+fn late_costmap(session: &zenoh::Session) -> Vec<u8> {
+    use zenoh_ext::{AdvancedSubscriberBuilderExt, HistoryConfig};
+    let sub = session
+        .declare_subscriber("0/terrain_costmap/nav_msgs::msg::dds_::OccupancyGrid_/*")
+        .history(HistoryConfig::default().detect_late_publishers())
+        .wait()
+        .expect("advanced subscriber");
+    let sample = sub
+        .recv_timeout(Duration::from_secs(5))
+        .expect("recv")
+        .expect("no terrain cost map reached a late subscriber");
+    sample.payload().to_bytes().to_vec()
+}
+
+/// nav_msgs/OccupancyGrid by hand: header (stamp, "odom"), map_load_time, resolution, width,
+/// height, origin pose, then int8 cells, each -1 (unknown) or 0–100.
+fn check_costmap(p: &[u8]) {
+    assert_eq!(&p[..4], &[0, 1, 0, 0]);
+    assert_eq!(&p[12..16], &5u32.to_le_bytes(), "frame id `odom` + NUL");
+    assert_eq!(&p[16..21], b"odom\0");
+    let u32_at = |i: usize| u32::from_le_bytes(p[i..i + 4].try_into().expect("u32"));
+    let resolution = f32::from_le_bytes(p[32..36].try_into().expect("f32"));
+    let (width, height) = (u32_at(36), u32_at(40));
+    let config = terrapn_core::config::ConfigSet::load(&repo_root().join("config")).expect("config");
+    let map = &config.navigation.rolling_map;
+    let side = (map.size_m / map.resolution_m).round() as u32;
+    assert_eq!((width, height), (side, side));
+    assert!((f64::from(resolution) - map.resolution_m).abs() < 1e-6);
+    let n = u32_at(100) as usize;
+    assert_eq!(n, (side * side) as usize);
+    assert_eq!(p.len(), 104 + n);
+    assert!(p[104..]
+        .iter()
+        .all(|&c| c as i8 == -1 || (0..=100).contains(&(c as i8))));
+}
