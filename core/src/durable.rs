@@ -23,6 +23,20 @@ pub fn rename_durably(from: &Path, to: &Path) -> std::io::Result<()> {
     sync_dir(to)
 }
 
+/// Create `path` owner-only (0600) with `bytes`, flushed; an existing file is an error, never
+/// overwritten (a key that was there may be the only copy).
+pub fn write_secret(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    use std::os::unix::fs::OpenOptionsExt;
+    let mut f = std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .mode(0o600)
+        .open(path)?;
+    f.write_all(bytes)?;
+    f.sync_all()?;
+    sync_dir(path)
+}
+
 fn sync_dir(path: &Path) -> std::io::Result<()> {
     match path.parent() {
         Some(dir) if !dir.as_os_str().is_empty() => std::fs::File::open(dir)?.sync_all(),

@@ -181,6 +181,10 @@ pub struct RunArgs {
     pub connect: Option<String>,
     #[arg(long)]
     pub zenoh_config: Option<PathBuf>,
+    /// Accept a link.toml that trusts the repository's DEVELOPMENT signing key (tests, demos);
+    /// without it such a link refuses to start.
+    #[arg(long, env = "TERRAPN_ALLOW_DEV_KEY", value_parser = clap::builder::FalseyValueParser::new())]
+    pub allow_dev_key: bool,
     #[arg(long)]
     pub robot_id: Option<String>,
     #[arg(long)]
@@ -292,9 +296,14 @@ pub struct DemoArgs {
     /// Wall seconds of training after the collection ends (default 150, or 45 with --quick).
     #[arg(long)]
     pub train_after_s: Option<f64>,
-    /// Where the robot connects (default: straight to the trainer; a proxy's endpoint in tests).
+    /// Where the robot connects (default: straight to the trainer; a proxy's endpoint in tests,
+    /// `tls/localhost:PORT` unless --plain-link).
     #[arg(long)]
     pub connect: Option<String>,
+    /// Plain TCP and the repository's development key instead of a freshly provisioned fleet
+    /// (mutual TLS, access control): for comparison only.
+    #[arg(long)]
+    pub plain_link: bool,
     /// The trainer's listen port on 127.0.0.1 (default: a free one).
     #[arg(long)]
     pub trainer_port: Option<u16>,

@@ -31,7 +31,7 @@ pub fn train(
     json: bool,
 ) -> anyhow::Result<()> {
     let config = ConfigSet::load(config_dir)?;
-    let signer = WeightsSigner::from_file(&config_dir.join(&config.link.signing_key))?;
+    let signer = WeightsSigner::from_file(&config.link.signing_key_path(config_dir)?)?;
     let store = open_store(store)?;
     let mut run = TrainingRun::open(config.trainer.clone(), velocity_scale(&config), checkpoint)?;
     run.refresh(&store)?;

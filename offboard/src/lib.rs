@@ -1,6 +1,8 @@
-//! The trainer: link → store (SQLite) → trainer (burn) → weights → link.
+//! The trainer: link → store (SQLite) → trainer (burn) → weights → link; and the fleet's
+//! provisioning (certificates, keys, config folders, access control).
 
 pub mod commands;
+pub mod provision;
 pub mod serve;
 pub mod store;
 pub mod training;

@@ -91,7 +91,8 @@ enum Command {
         connect: Option<String>,
         #[arg(long)]
         robot_id: Option<String>,
-        /// Zenoh session file of the publishing client (default <config-dir>/zenoh/robot.json5).
+        /// Zenoh session file of the publishing client (default <config-dir>/zenoh/client.json5 where
+        /// provisioned, else zenoh/robot.json5).
         #[arg(long)]
         zenoh_config: Option<PathBuf>,
     },
@@ -111,6 +112,25 @@ enum Command {
     PublicKey,
     /// Load and validate every config file the trainer reads.
     CheckConfig,
+    /// Provision a fleet: a CA, the trainer's certificate and signing key, one certificate per
+    /// robot, and a complete config folder for each (`OUT/trainer/`, `OUT/<robot>/`) with mutual-TLS
+    /// Zenoh sessions and the access-control policy. Fresh secrets, 0600, never overwritten.
+    Provision {
+        /// Robot ids, comma-separated.
+        #[arg(long, value_delimiter = ',', required = true)]
+        robots: Vec<String>,
+        #[arg(long)]
+        out: std::path::PathBuf,
+        #[arg(long, default_value = "fleet")]
+        fleet: String,
+        /// The trainer's host names and IP addresses robots reach it by (its certificate's names).
+        #[arg(long, value_delimiter = ',', default_value = "localhost,127.0.0.1")]
+        trainer_hosts: Vec<String>,
+        #[arg(long, default_value = "tls/0.0.0.0:7448")]
+        listen: String,
+        #[arg(long, default_value = "tls/localhost:7448")]
+        connect: String,
+    },
 }
 
 fn main() -> std::process::ExitCode {
@@ -231,7 +251,15 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     .with_context(|| format!("reading {}", weights.display()))?;
             let robot = robot_id.unwrap_or(config.link.robot_id);
             let connect = connect.or_else(|| listen_endpoint(&dir.join("zenoh/trainer.json5")));
-            let file = zenoh_config.unwrap_or_else(|| dir.join("zenoh/robot.json5"));
+            // A provisioned trainer folder has its tools' own client session (its certificate).
+            let file = zenoh_config.unwrap_or_else(|| {
+                let tools = dir.join("zenoh/client.json5");
+                if tools.exists() {
+                    tools
+                } else {
+                    dir.join("zenoh/robot.json5")
+                }
+            });
             runtime()?.block_on(serve::publish(&file, connect.as_deref(), &robot, bytes))?;
             println!("published {} to {robot}", weights.display());
             Ok(())
@@ -279,11 +307,31 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::PublicKey => {
             let config = ConfigSet::load(dir)?;
-            let signer = WeightsSigner::from_file(&dir.join(&config.link.signing_key))?;
+            let signer = WeightsSigner::from_file(&config.link.signing_key_path(dir)?)?;
             println!("{}", signer.public_hex());
             Ok(())
         }
         Command::CheckConfig => terrapn_offboard::check_config(dir),
+        Command::Provision {
+            robots,
+            out,
+            fleet,
+            trainer_hosts,
+            listen,
+            connect,
+        } => {
+            let p = terrapn_offboard::provision::provision(&terrapn_offboard::provision::FleetSpec {
+                fleet,
+                robots,
+                out,
+                base_config: dir.to_path_buf(),
+                trainer_hosts,
+                listen,
+                connect,
+            })?;
+            println!("{}", serde_json::to_string_pretty(&p)?);
+            Ok(())
+        }
     }
 }
 
@@ -315,7 +363,7 @@ async fn wait_for_stop_signal() {
 
 /// The configured signing key, with a warning when it is the development key.
 fn signing_key(dir: &std::path::Path, config: &ConfigSet) -> anyhow::Result<WeightsSigner> {
-    let signer = WeightsSigner::from_file(&dir.join(&config.link.signing_key))?;
+    let signer = WeightsSigner::from_file(&config.link.signing_key_path(dir)?)?;
     if signer.public_hex() == terrapn_protocol::signing::DEV_TRAINER_PUBLIC_KEY {
         tracing::warn!(
             "signing with the DEVELOPMENT key (its secret is in the repository): any robot trusting \
@@ -327,22 +375,12 @@ fn signing_key(dir: &std::path::Path, config: &ConfigSet) -> anyhow::Result<Weig
 
 /// Create `path` readable by its owner only (0600, whatever the umask), refusing to overwrite one.
 fn write_secret(path: &std::path::Path, text: &str) -> anyhow::Result<()> {
-    use std::io::Write;
-    use std::os::unix::fs::OpenOptionsExt;
-    let mut f = std::fs::OpenOptions::new()
-        .write(true)
-        .create_new(true)
-        .mode(0o600)
-        .open(path)
-        .with_context(|| {
-            format!(
-                "creating {} (an existing key is never overwritten)",
-                path.display()
-            )
-        })?;
-    f.write_all(text.as_bytes())
-        .and_then(|()| f.sync_all())
-        .with_context(|| format!("writing {}", path.display()))
+    terrapn_core::durable::write_secret(path, text.as_bytes()).with_context(|| {
+        format!(
+            "creating {} (an existing key is never overwritten)",
+            path.display()
+        )
+    })
 }
 
 #[cfg(test)]

@@ -72,6 +72,10 @@ pub struct RunArgs {
     /// Stop after this many seconds (default: at the goal, or on SIGINT/SIGTERM).
     #[arg(long)]
     pub duration: Option<f64>,
+    /// Accept a link.toml that trusts the repository's DEVELOPMENT signing key (tests, demos);
+    /// without it such a link refuses to start.
+    #[arg(long, env = "TERRAPN_ALLOW_DEV_KEY", value_parser = clap::builder::FalseyValueParser::new())]
+    pub allow_dev_key: bool,
     #[arg(long)]
     pub json: bool,
 }
@@ -123,6 +127,10 @@ pub struct CollectArgs {
     /// Claim another protocol version (for testing how peers refuse each other).
     #[arg(long, hide = true, default_value_t = terrapn_protocol::PROTOCOL_VERSION)]
     pub protocol_version: u16,
+    /// Accept a link.toml that trusts the repository's DEVELOPMENT signing key (tests, demos);
+    /// without it such a link refuses to start.
+    #[arg(long, env = "TERRAPN_ALLOW_DEV_KEY", value_parser = clap::builder::FalseyValueParser::new())]
+    pub allow_dev_key: bool,
 }
 
 #[derive(Debug, Args)]
@@ -151,6 +159,10 @@ pub struct ReplayArgs {
     /// Spool folder (default out/spool-<robot-id>-replay).
     #[arg(long)]
     pub spool: Option<PathBuf>,
+    /// Accept a link.toml that trusts the repository's DEVELOPMENT signing key (tests, demos);
+    /// without it such a link refuses to start.
+    #[arg(long, env = "TERRAPN_ALLOW_DEV_KEY", value_parser = clap::builder::FalseyValueParser::new())]
+    pub allow_dev_key: bool,
     #[arg(long)]
     pub json: bool,
 }

@@ -6,6 +6,11 @@ use std::process::{Child, Command, Stdio};
 use std::sync::{Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
+/// The link tests run on the repository's `config/`, which trusts the development key: the robot's
+/// commands refuse it unless told (`--allow-dev-key`, or this variable). The fleet tests provision
+/// their own keys instead.
+pub const ALLOW_DEV_KEY: &str = "TERRAPN_ALLOW_DEV_KEY";
+
 /// End-to-end tests share the machine's two cores: run them one at a time so timing-sensitive
 /// assertions (the control loop's rate) are not disturbed by another test's robot.
 pub fn serial() -> MutexGuard<'static, ()> {
@@ -58,6 +63,7 @@ impl Proc {
             .args(args)
             .current_dir(repo_root())
             .env("RUST_LOG", "info")
+            .env(ALLOW_DEV_KEY, "1")
             .stdout(std::fs::File::create(&stdout).expect("stdout file"))
             .stderr(std::fs::File::create(&stderr).expect("stderr file"))
             .stdin(Stdio::null())
@@ -169,6 +175,7 @@ pub fn json_command(bin_name: &str, args: &[&str]) -> serde_json::Value {
         .args(args)
         .current_dir(repo_root())
         .env("RUST_LOG", "warn")
+        .env(ALLOW_DEV_KEY, "1")
         .output()
         .expect("run");
     assert!(
@@ -328,6 +335,7 @@ pub fn collected_store(config_dir: &Path, minutes: f64, dir: &Path) -> PathBuf {
         ])
         .args(["--connect", "tcp/127.0.0.1:1", "--drain-timeout", "0"])
         .current_dir(repo_root())
+        .env(ALLOW_DEV_KEY, "1")
         .env("RUST_LOG", "warn")
         .stdout(std::process::Stdio::null())
         .status()

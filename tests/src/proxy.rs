@@ -72,6 +72,12 @@ impl Proxy {
         format!("tcp/{}", self.addr)
     }
 
+    /// The proxy as a TLS endpoint under the name a provisioned trainer's certificate carries:
+    /// TLS runs end to end through it.
+    pub fn tls_endpoint(&self) -> String {
+        format!("tls/127.0.0.1:{}", self.addr.port())
+    }
+
     pub fn set_latency(&self, ms: u64) {
         self.faults.latency_ms.store(ms, Ordering::SeqCst);
     }

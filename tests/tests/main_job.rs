@@ -38,11 +38,26 @@ fn read_json(path: &Path) -> serde_json::Value {
 }
 
 /// `terrapn-trainer eval --json` of one weights file on the demo's store.
-fn held_out_loss(store: &Path, weights: &Path) -> serde_json::Value {
-    let (s, w) = (store.display().to_string(), weights.display().to_string());
+/// The weights are signed with the demo's freshly provisioned key, which the trainer's provisioned
+/// folder trusts (the repository's `config/` does not).
+fn held_out_loss(out: &Path, weights: &Path) -> serde_json::Value {
+    let store = out.join("store.sqlite").display().to_string();
+    let (c, w) = (
+        out.join("fleet/trainer").display().to_string(),
+        weights.display().to_string(),
+    );
     json_command(
         "terrapn-trainer",
-        &["eval", "--json", "--store", &s, "--weights", &w],
+        &[
+            "--config-dir",
+            &c,
+            "eval",
+            "--json",
+            "--store",
+            &store,
+            "--weights",
+            &w,
+        ],
     )
 }
 
@@ -60,7 +75,7 @@ fn run_demo(out: &Path) -> String {
             "--trainer-port",
             &port.to_string(),
             "--connect",
-            &proxy.endpoint(),
+            &proxy.tls_endpoint(),
         ])
         .arg("--out")
         .arg(out)
@@ -130,9 +145,8 @@ fn the_main_job_learns_over_a_faulty_link_and_writes_its_report() {
     assert!(first < last, "only one version reached the robot: {run}\n{log}");
 
     // The learning helped: the final weights fit the held-out samples better than the first version.
-    let store = out.join("store.sqlite");
-    let before = held_out_loss(&store, &out.join("weights-first.tpn"));
-    let after = held_out_loss(&store, &out.join("weights.tpn"));
+    let before = held_out_loss(out, &out.join("weights-first.tpn"));
+    let after = held_out_loss(out, &out.join("weights.tpn"));
     assert_eq!(before["weights_version"], first);
     assert_eq!(after["weights_version"], last);
     let (lb, la) = (

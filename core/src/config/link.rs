@@ -9,8 +9,10 @@ pub struct LinkConfig {
     pub robot_id: String,
     /// Public keys (hex) whose weights the robot accepts.
     pub trusted_keys: Vec<String>,
-    /// The trainer's signing key file, relative to the config folder.
-    pub signing_key: String,
+    /// The trainer's signing key file, relative to the config folder. Only the trainer has one: a
+    /// robot's config (`terrapn-trainer provision`) leaves it out.
+    #[serde(default)]
+    pub signing_key: Option<String>,
     /// Spool bounds: when either is reached, the oldest unacked sample is dropped (and counted).
     pub spool_max_samples: u64,
     pub spool_max_bytes: u64,
@@ -24,6 +26,20 @@ pub struct LinkConfig {
     pub weights_query_period_s: f64,
     /// In-flight window, in batches: at most this many sent-but-unacked batches on the wire.
     pub send_queue_batches: u32,
+}
+
+impl LinkConfig {
+    /// The signing key file, for the trainer's commands.
+    pub fn signing_key_path(&self, config_dir: &std::path::Path) -> Result<std::path::PathBuf, ConfigError> {
+        match &self.signing_key {
+            Some(key) => Ok(config_dir.join(key)),
+            None => Err(Check::new(&config_dir.join("link.toml")).fail(
+                "signing_key",
+                "(absent)",
+                "the trainer's signing key file (this folder looks like a robot's)",
+            )),
+        }
+    }
 }
 
 impl Validate for LinkConfig {
@@ -49,12 +65,9 @@ impl Validate for LinkConfig {
                 "64 hex digits (an ed25519 public key)",
             )?;
         }
-        c.rule(
-            "signing_key",
-            &self.signing_key,
-            !self.signing_key.is_empty(),
-            "a key file path",
-        )?;
+        if let Some(key) = &self.signing_key {
+            c.rule("signing_key", key, !key.is_empty(), "a key file path")?;
+        }
         c.int_range(
             "spool_max_samples",
             self.spool_max_samples as i64,

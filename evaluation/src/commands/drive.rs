@@ -54,6 +54,7 @@ pub fn run(config_dir: &Path, args: RunArgs) -> anyhow::Result<()> {
                     weights_file: None,
                     connect: Some(connect.clone()),
                     zenoh_config: args.zenoh_config.clone(),
+                    allow_dev_key: args.allow_dev_key,
                 },
                 terrapn_protocol::PROTOCOL_VERSION,
             )?;

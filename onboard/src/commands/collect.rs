@@ -26,6 +26,7 @@ pub fn run(config_dir: &Path, args: CollectArgs) -> anyhow::Result<()> {
             weights_file: args.weights_file.clone(),
             connect: args.connect.clone(),
             zenoh_config: args.zenoh_config.clone(),
+            allow_dev_key: args.allow_dev_key,
         },
         args.protocol_version,
     )?;

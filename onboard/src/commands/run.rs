@@ -79,6 +79,7 @@ fn trainer_link(config: &ConfigSet, config_dir: &Path, args: &RunArgs) -> anyhow
         weights_file: None,
         connect: Some(trainer.clone()),
         zenoh_config: args.trainer_zenoh_config.clone(),
+        allow_dev_key: args.allow_dev_key,
     };
     Ok(Some(start_link(
         config,

@@ -16,6 +16,9 @@ pub struct LinkPaths {
     pub connect: Option<String>,
     /// Default `<config-dir>/zenoh/robot.json5`.
     pub zenoh_config: Option<PathBuf>,
+    /// Accept a trusted key that is the repository's development key (tests, demos). Without it the
+    /// link refuses to start: anyone can sign weights with that key, since its secret is public.
+    pub allow_dev_key: bool,
 }
 
 /// Open the spool (resuming its seq numbering) and start the link in the background.
@@ -42,6 +45,15 @@ pub fn start_link(
     }
     let l = &config.link;
     let trusted = TrustedKeys::from_hex(&l.trusted_keys)?;
+    if trusted.trusts_dev_key() && !paths.allow_dev_key {
+        anyhow::bail!(
+            "{}: trusted_keys lists the DEVELOPMENT signing key, whose secret is in the repository, so \
+             anyone could sign weights this robot would drive on. Provision the fleet \
+             (`terrapn-trainer provision`) and use the robot's folder as --config-dir, or pass \
+             --allow-dev-key (env TERRAPN_ALLOW_DEV_KEY=1) for a test or a demo",
+            config_dir.join("link.toml").display()
+        );
+    }
     if trusted.trusts_dev_key() {
         tracing::warn!(
             "link.toml trusts the DEVELOPMENT signing key, whose secret is in the repository: anyone \

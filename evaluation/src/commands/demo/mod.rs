@@ -3,9 +3,10 @@
 //! pushes weights back; then the robot drives scenarios 1–5 with TerraPN, plain DWA and the oracle,
 //! and a report folder gets the Table-I-style results, the pictures, the weights and the store.
 //!
-//! Its steps, one file each: [`trainer`] (the trainer process), [`watch`] (weights as they arrive),
+//! Its steps, one file each: [`fleet`] (fresh credentials for the link), [`trainer`] (the trainer process), [`watch`] (weights as they arrive),
 //! [`scenarios`] (the trials), [`report`] (the report folder).
 
+mod fleet;
 mod report;
 mod scenarios;
 mod trainer;
@@ -75,18 +76,24 @@ pub fn run(config_dir: &Path, args: DemoArgs) -> anyhow::Result<()> {
         Some(p) => p,
         None => trainer::free_port()?,
     };
-    let listen = format!("tcp/127.0.0.1:{port}");
-    let mut trainer = trainer::start(config_dir, &out, &listen)?;
+    let setup = if args.plain_link {
+        fleet::LinkSetup::plain(config_dir, port)
+    } else {
+        fleet::LinkSetup::provision(config_dir, &out, &config.link.robot_id, port)?
+    };
+    let mut trainer = trainer::start(&setup.trainer_dir, &out, &setup.listen)?;
 
     // 2. The robot: link, collection, live weights.
+    let robot_config = ConfigSet::load(&setup.robot_dir)?;
     let link = start_link(
-        &config,
-        config_dir,
+        &robot_config,
+        &setup.robot_dir,
         &LinkPaths {
             spool: out.join("spool"),
             weights_file: Some(out.join("robot-weights.tpn")),
-            connect: Some(args.connect.clone().unwrap_or_else(|| listen.clone())),
+            connect: Some(args.connect.clone().unwrap_or_else(|| setup.connect.clone())),
             zenoh_config: None,
+            allow_dev_key: !setup.secure,
         },
         terrapn_protocol::PROTOCOL_VERSION,
     )?;
@@ -112,6 +119,8 @@ pub fn run(config_dir: &Path, args: DemoArgs) -> anyhow::Result<()> {
     report::write(&report::ReportInputs {
         config: &config,
         config_dir,
+        robot_dir: &setup.robot_dir,
+        secure_link: setup.secure,
         out: &out,
         trials: plan.trials,
         minutes: plan.minutes,
@@ -144,7 +153,7 @@ fn remove_stale_outputs(out: &Path) {
     ] {
         let _ = std::fs::remove_file(out.join(stale));
     }
-    for stale in ["checkpoint", "spool", "costmaps"] {
+    for stale in ["checkpoint", "spool", "costmaps", "fleet"] {
         let _ = std::fs::remove_dir_all(out.join(stale));
     }
 }

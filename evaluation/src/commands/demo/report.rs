@@ -12,6 +12,10 @@ use terrapn_onboard::collect::CollectSummary;
 pub struct ReportInputs<'a> {
     pub config: &'a ConfigSet,
     pub config_dir: &'a Path,
+    /// The robot's provisioned config folder: its trusted key verifies the kept weights.
+    pub robot_dir: &'a Path,
+    /// Whether the link was mutual TLS with fresh credentials (else plain TCP, development key).
+    pub secure_link: bool,
     pub out: &'a Path,
     pub trials: usize,
     pub minutes: f64,
@@ -65,7 +69,11 @@ pub fn write(r: &ReportInputs) -> anyhow::Result<()> {
         "label_coverage": r.collected.label_coverage,
         "unacked": r.unacked,
         "weights_versions": r.arrivals.iter().map(|(v, _)| v).collect::<Vec<_>>(),
-        "first_weights_version": first_weights_version(r.config, &r.out.join("weights-first.tpn")),
+        "first_weights_version": ConfigSet::load(r.robot_dir)
+            .ok()
+            .and_then(|robot| first_weights_version(&robot, &r.out.join("weights-first.tpn"))),
+        "link": if r.secure_link { "mutual TLS, access control, fresh credentials" } else { "plain TCP, development key" },
+        "robot_config": r.robot_dir.display().to_string(),
         "final_weights_version": r.final_version,
         "seconds": r.seconds,
         "out": r.out.display().to_string(),

@@ -1,0 +1,79 @@
+//! The main job's link, secure by default: at start it provisions a fresh one-robot fleet into
+//! `<out>/fleet/` (`terrapn-trainer provision`: a CA, certificates, the trainer's signing key,
+//! mutual TLS and the access-control policy), so no secret of the repository signs the weights the
+//! robot drives on, and the secure configuration is what every main-job run tests. `--plain-link`
+//! keeps the old plain-TCP link on the development key, as an explicit option.
+
+use super::trainer::trainer_binary;
+use anyhow::Context;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+pub struct LinkSetup {
+    /// `--config-dir` of the trainer process.
+    pub trainer_dir: PathBuf,
+    /// The config folder the robot's link starts from (its identity, trusted key, session).
+    pub robot_dir: PathBuf,
+    pub listen: String,
+    pub connect: String,
+    /// Mutual TLS with fresh credentials (`false`: plain TCP and the development key).
+    pub secure: bool,
+}
+
+impl LinkSetup {
+    pub fn plain(config_dir: &Path, port: u16) -> Self {
+        let endpoint = format!("tcp/127.0.0.1:{port}");
+        Self {
+            trainer_dir: config_dir.to_path_buf(),
+            robot_dir: config_dir.to_path_buf(),
+            listen: endpoint.clone(),
+            connect: endpoint,
+            secure: false,
+        }
+    }
+
+    /// Provision `<out>/fleet/` afresh for `robot`, the trainer on 127.0.0.1:`port`.
+    pub fn provision(config_dir: &Path, out: &Path, robot: &str, port: u16) -> anyhow::Result<Self> {
+        let fleet = out.join("fleet");
+        if fleet.exists() {
+            std::fs::remove_dir_all(&fleet)
+                .with_context(|| format!("removing the old {}", fleet.display()))?;
+        }
+        let (listen, connect) = (format!("tls/127.0.0.1:{port}"), format!("tls/127.0.0.1:{port}"));
+        let output = Command::new(trainer_binary()?)
+            .arg("--config-dir")
+            .arg(config_dir)
+            .args([
+                "provision",
+                "--fleet",
+                "demo",
+                "--robots",
+                robot,
+                "--listen",
+                &listen,
+                "--connect",
+                &connect,
+            ])
+            .arg("--out")
+            .arg(&fleet)
+            .output()
+            .context("running terrapn-trainer provision")?;
+        if !output.status.success() {
+            anyhow::bail!(
+                "provisioning the demo's fleet: {}",
+                String::from_utf8_lossy(&output.stderr).trim()
+            );
+        }
+        eprintln!(
+            "[demo] link: mutual TLS with fresh credentials and access control ({})",
+            fleet.display()
+        );
+        Ok(Self {
+            trainer_dir: fleet.join("trainer"),
+            robot_dir: fleet.join(robot),
+            listen,
+            connect,
+            secure: true,
+        })
+    }
+}
