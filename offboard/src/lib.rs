@@ -3,6 +3,7 @@
 
 pub mod commands;
 pub mod provision;
+pub mod router;
 pub mod serve;
 pub mod store;
 pub mod training;

@@ -130,6 +130,17 @@ enum Command {
         listen: String,
         #[arg(long, default_value = "tls/localhost:7448")]
         connect: String,
+        /// A site router between robots and trainer (`OUT/router/`, run with `router`): the policy is
+        /// enforced there and the trainer is one of its clients.
+        #[arg(long)]
+        router: bool,
+    },
+    /// Run a site's Zenoh router (`<config-dir>/zenoh/router.json5`, e.g. `OUT/router/` from
+    /// `provision --router`) until SIGINT/SIGTERM.
+    Router {
+        /// Listen endpoint (overrides the session file's).
+        #[arg(long)]
+        listen: Option<String>,
     },
 }
 
@@ -312,6 +323,14 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         Command::CheckConfig => terrapn_offboard::check_config(dir),
+        Command::Router { listen } => runtime()?.block_on(async {
+            let (tx, rx) = tokio::sync::watch::channel(false);
+            tokio::spawn(async move {
+                wait_for_stop_signal().await;
+                let _ = tx.send(true);
+            });
+            terrapn_offboard::router::run(&dir.join("zenoh/router.json5"), listen.as_deref(), rx).await
+        }),
         Command::Provision {
             robots,
             out,
@@ -319,6 +338,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             trainer_hosts,
             listen,
             connect,
+            router,
         } => {
             let p = terrapn_offboard::provision::provision(&terrapn_offboard::provision::FleetSpec {
                 fleet,
@@ -328,6 +348,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 trainer_hosts,
                 listen,
                 connect,
+                router,
             })?;
             println!("{}", serde_json::to_string_pretty(&p)?);
             Ok(())

@@ -52,6 +52,9 @@ pub struct FleetSpec {
     pub listen: String,
     /// Where robots connect (a `tls/…` locator naming one of `trainer_hosts`).
     pub connect: String,
+    /// A site router between robots and trainer: `<out>/router/` listens on `listen` (at
+    /// `trainer_hosts`) and enforces the policy; the trainer is its client.
+    pub router: bool,
 }
 
 /// What was written.
@@ -141,6 +144,68 @@ fn write_session(
     write_public(&dir.join("zenoh").join(name), &text)
 }
 
+/// The session that listens for the robots (mutual TLS, the policy): the trainer's own, or a site
+/// router's with the trainer as its client; and the trainer's tools' client session.
+fn write_listening_sessions(
+    spec: &FleetSpec,
+    out: &Path,
+    ca: &FleetCa,
+    trainer_dir: &Path,
+    trainer_tls: &[String; 3],
+) -> Result<(), ProvisionError> {
+    let listener = |tls: &[String; 3]| {
+        json!({
+            "mode": "router",
+            "listen": { "endpoints": [spec.listen] },
+            "scouting": { "multicast": { "enabled": false } },
+            "transport": { "link": { "tls": {
+                "root_ca_certificate": tls[0],
+                "listen_certificate": tls[1],
+                "listen_private_key": tls[2],
+                "enable_mtls": true,
+            } } },
+            "access_control": acl::access_control(&spec.robots),
+        })
+    };
+    if spec.router {
+        let router_dir = out.join("router");
+        let tls = write_tls(
+            &router_dir,
+            "router",
+            &ca.cert_pem,
+            &ca.issue("router", &spec.trainer_hosts)?,
+        )?;
+        write_session(
+            &router_dir,
+            "router.json5",
+            &listener(&tls),
+            "The site router: mutual TLS, the fleet's access control.",
+        )?;
+        let trainer = client_session(&spec.connect, trainer_tls);
+        write_session(
+            trainer_dir,
+            "trainer.json5",
+            &trainer,
+            "The trainer as a client of the site router, with its certificate.",
+        )?;
+    } else {
+        let router = listener(trainer_tls);
+        write_session(
+            trainer_dir,
+            "trainer.json5",
+            &router,
+            "The trainer's router: mutual TLS, the fleet's access control.",
+        )?;
+    }
+    let tools = client_session(&spec.connect, trainer_tls);
+    write_session(
+        trainer_dir,
+        "client.json5",
+        &tools,
+        "The trainer's tools (`publish`) as a client with the trainer's certificate.",
+    )
+}
+
 /// Make the fleet's secrets and config folders.
 pub fn provision(spec: &FleetSpec) -> Result<Provisioned, ProvisionError> {
     check_spec(spec)?;
@@ -169,32 +234,7 @@ pub fn provision(spec: &FleetSpec) -> Result<Provisioned, ProvisionError> {
     let link = trainer_dir.join("link.toml");
     set_toml_line(&link, "trusted_keys", Some(&trusted))?;
     set_toml_line(&link, "signing_key", Some("\"keys/trainer.key\""))?;
-    let router = json!({
-        "mode": "router",
-        "listen": { "endpoints": [spec.listen] },
-        "scouting": { "multicast": { "enabled": false } },
-        "transport": { "link": { "tls": {
-            "root_ca_certificate": tls[0],
-            "listen_certificate": tls[1],
-            "listen_private_key": tls[2],
-            "enable_mtls": true,
-        } } },
-        "access_control": acl::access_control(&spec.robots),
-    });
-    write_session(
-        &trainer_dir,
-        "trainer.json5",
-        &router,
-        "The trainer's router: mutual TLS, the fleet's access control.",
-    )?;
-    let tools = client_session(&spec.connect, &tls);
-    write_session(
-        &trainer_dir,
-        "client.json5",
-        &tools,
-        "The trainer's tools (`publish`) as a client with the trainer's certificate.",
-    )?;
-
+    write_listening_sessions(spec, &out, &ca, &trainer_dir, &tls)?;
     let mut robot_dirs = Vec::new();
     for robot in &spec.robots {
         let dir = out.join(robot);
@@ -236,6 +276,7 @@ mod tests {
             trainer_hosts: vec!["localhost".into(), "127.0.0.1".into()],
             listen: "tls/127.0.0.1:7448".into(),
             connect: "tls/localhost:7448".into(),
+            router: false,
         }
     }
 
@@ -277,6 +318,23 @@ mod tests {
         );
         let again = provision(&spec(&out, &["r3"])).expect_err("never over an existing fleet");
         assert!(matches!(again, ProvisionError::NotEmpty(_)), "{again}");
+    }
+
+    #[test]
+    fn with_a_site_router_the_router_listens_and_the_trainer_is_its_client() {
+        let tmp = tempfile::tempdir().expect("tmp");
+        let mut sp = spec(&tmp.path().join("fleet"), &["r1"]);
+        sp.router = true;
+        let p = provision(&sp).expect("provision");
+        let mode = |file: &Path| {
+            let c = crate::zenoh_config(file, "connect/endpoints", None).expect("zenoh takes it");
+            c.get_json("mode").expect("mode").trim_matches('"').to_string()
+        };
+        let router = tmp.path().join("fleet/router/zenoh/router.json5");
+        assert_eq!(mode(&router), "router");
+        let c = zenoh::Config::from_file(&router).expect("router file");
+        assert!(c.get_json("access_control/enabled").expect("acl") == "true");
+        assert_eq!(mode(&p.trainer_dir.join("zenoh/trainer.json5")), "client");
     }
 
     #[test]

@@ -5,10 +5,11 @@
 //! - Weights latency: K signed weights of the real model size published one by one; the time from
 //!   `put` to the robot having verified and swapped them in.
 //!
-//! With `--secure` both sides use the TLS + user/password session files (`config/zenoh/*-secure.json5`,
+//! With `--fleet` both sides run on a freshly provisioned fleet (mutual TLS, access control: what the
+//! main job uses). With `--secure` both sides use the TLS + user/password session files (`config/zenoh/*-secure.json5`,
 //! development certificates for localhost; run from the repository root, where their paths point).
 //!
-//!     cargo run --release -p terrapn-tests --bin link-bench -- [--samples N] [--weights K] [--secure]
+//!     cargo run --release -p terrapn-tests --bin link-bench -- [--samples N] [--weights K] [--secure | --fleet]
 
 use std::time::{Duration, Instant};
 use terrapn_core::stats::median;
@@ -32,22 +33,27 @@ fn main() -> anyhow::Result<()> {
     let samples = arg("--samples", 20_000);
     let weights = arg("--weights", 30);
     let secure = std::env::args().any(|a| a == "--secure");
-    let (endpoint, trainer_file, robot_file) = if secure {
-        (
-            "tls/localhost",
-            "config/zenoh/trainer-secure.json5",
-            "config/zenoh/robot-secure.json5",
-        )
-    } else {
-        (
-            "tcp/127.0.0.1",
-            "config/zenoh/trainer.json5",
-            "config/zenoh/robot.json5",
-        )
-    };
+    let fleet = std::env::args().any(|a| a == "--fleet");
     let root = terrapn_tests::harness::repo_root();
     let tmp = tempfile::tempdir()?;
     let port = terrapn_tests::harness::free_port();
+    let sessions = if fleet {
+        provision_bench_fleet(&root, tmp.path(), port)?
+    } else {
+        let (endpoint, suffix) = if secure {
+            ("tls/localhost", "-secure")
+        } else {
+            ("tcp/127.0.0.1", "")
+        };
+        let robot = root.join(format!("config/zenoh/robot{suffix}.json5"));
+        Sessions {
+            endpoint,
+            trainer: root.join(format!("config/zenoh/trainer{suffix}.json5")),
+            publisher: robot.clone(),
+            robot,
+        }
+    };
+    let endpoint = sessions.endpoint;
     let signer = WeightsSigner::from_file(&root.join("config/keys/dev-trainer.key"))?;
     let trusted = TrustedKeys::from_hex(&[signer.public_hex()])?;
 
@@ -57,7 +63,7 @@ fn main() -> anyhow::Result<()> {
         .build()?;
     let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
     let opts = ServeOptions {
-        zenoh_config: root.join(trainer_file),
+        zenoh_config: sessions.trainer.clone(),
         listen: Some(format!("{endpoint}:{port}")),
         store: tmp.path().join("store.sqlite"),
         trusted: trusted.clone(),
@@ -74,7 +80,7 @@ fn main() -> anyhow::Result<()> {
     let link = Link::start(
         LinkOptions {
             robot_id: "bench".into(),
-            zenoh_config: root.join(robot_file),
+            zenoh_config: sessions.robot.clone(),
             connect: Some(format!("{endpoint}:{port}")),
             trusted,
             weights_file: tmp.path().join("weights.tpn"),
@@ -116,7 +122,7 @@ fn main() -> anyhow::Result<()> {
     let mut bytes_len = 0;
     client_rt.block_on(async {
         let mut config = terrapn_offboard::zenoh_config(
-            &root.join(robot_file),
+            &sessions.publisher,
             "connect/endpoints",
             Some(&format!("{endpoint}:{port}")),
         )?;
@@ -158,6 +164,7 @@ fn main() -> anyhow::Result<()> {
         "{}",
         serde_json::json!({
             "secure": secure,
+            "fleet": fleet,
             "samples": samples,
             "samples_unacked": unacked,
             "append_s": (appended * 1000.0).round() / 1000.0,
@@ -171,4 +178,39 @@ fn main() -> anyhow::Result<()> {
         })
     );
     Ok(())
+}
+
+/// The session files each side uses.
+struct Sessions {
+    endpoint: &'static str,
+    trainer: std::path::PathBuf,
+    robot: std::path::PathBuf,
+    /// Who publishes the weights: under the fleet's policy only the trainer's certificate may.
+    publisher: std::path::PathBuf,
+}
+
+/// `--fleet`: a provisioned one-robot fleet (mutual TLS, the access-control policy at the trainer),
+/// the secure configuration the main job runs on.
+fn provision_bench_fleet(
+    root: &std::path::Path,
+    tmp: &std::path::Path,
+    port: u16,
+) -> anyhow::Result<Sessions> {
+    let endpoint = format!("tls/127.0.0.1:{port}");
+    let p = terrapn_offboard::provision::provision(&terrapn_offboard::provision::FleetSpec {
+        fleet: "bench".into(),
+        robots: vec!["bench".into()],
+        out: tmp.join("fleet"),
+        base_config: root.join("config"),
+        trainer_hosts: vec!["127.0.0.1".into()],
+        listen: endpoint.clone(),
+        connect: endpoint,
+        router: false,
+    })?;
+    Ok(Sessions {
+        endpoint: "tls/127.0.0.1",
+        trainer: p.trainer_dir.join("zenoh/trainer.json5"),
+        robot: p.robot_dirs[0].1.join("zenoh/robot.json5"),
+        publisher: p.trainer_dir.join("zenoh/client.json5"),
+    })
 }
