@@ -355,3 +355,44 @@ pub fn collected_store(config_dir: &Path, minutes: f64, dir: &Path) -> PathBuf {
     assert!(status.success(), "import failed");
     store
 }
+
+/// `terrapn-trainer provision` of `robots` into `<tmp>/fleet`, the trainer (or, with `router`, a
+/// site router) on tls/127.0.0.1:`port`. Returns the fleet folder.
+pub fn provision_fleet(tmp: &Path, robots: &str, port: u16, router: bool) -> PathBuf {
+    let dir = tmp.join("fleet");
+    let endpoint = format!("tls/127.0.0.1:{port}");
+    let mut cmd = Command::new(bin("terrapn-trainer"));
+    cmd.current_dir(repo_root())
+        .args(["provision", "--robots", robots, "--out"])
+        .arg(&dir)
+        .args(["--listen", &endpoint, "--connect", &endpoint]);
+    if router {
+        cmd.arg("--router");
+    }
+    let out = cmd.output().expect("provision");
+    assert!(
+        out.status.success(),
+        "provision: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    dir
+}
+
+/// Publish a weights file to `robot` with a provisioned fleet's trainer credentials (its tools'
+/// session, `fleet/trainer/zenoh/client.json5`).
+pub fn publish_as_fleet_trainer(fleet: &Path, file: &Path, robot: &str) {
+    let out = Command::new(bin("terrapn-trainer"))
+        .current_dir(repo_root())
+        .arg("--config-dir")
+        .arg(fleet.join("trainer"))
+        .args(["publish", "--weights"])
+        .arg(file)
+        .args(["--robot-id", robot])
+        .output()
+        .expect("publish");
+    assert!(
+        out.status.success(),
+        "publish: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

@@ -3,32 +3,16 @@
 //! its own certificate). One robot is SIGKILLed and the router restarted mid-run: the others go on,
 //! every robot's samples are stored under its own id with none missing, and weights reach all.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Duration;
-use terrapn_tests::harness::{bin, free_port, repo_root, serial, store_stats, weights, Proc};
+use terrapn_tests::harness::{
+    free_port, provision_fleet, publish_as_fleet_trainer, serial, store_stats, weights, Proc,
+};
 
 const ROBOTS: [&str; 3] = ["r1", "r2", "r3"];
 
 fn sleep(s: f64) {
     std::thread::sleep(Duration::from_secs_f64(s));
-}
-
-fn provision(tmp: &Path, port: u16) -> PathBuf {
-    let dir = tmp.join("fleet");
-    let endpoint = format!("tls/127.0.0.1:{port}");
-    let out = std::process::Command::new(bin("terrapn-trainer"))
-        .current_dir(repo_root())
-        .args(["provision", "--router", "--robots", &ROBOTS.join(","), "--out"])
-        .arg(&dir)
-        .args(["--listen", &endpoint, "--connect", &endpoint])
-        .output()
-        .expect("provision");
-    assert!(
-        out.status.success(),
-        "provision: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    dir
 }
 
 fn start_router(fleet: &Path, logs: &Path, tag: &str) -> Proc {
@@ -59,22 +43,6 @@ fn robot(fleet: &Path, tmp: &Path, id: &str) -> Proc {
     Proc::spawn("terrapn-onboard", &args, tmp, id)
 }
 
-fn publish(fleet: &Path, file: &Path, robot: &str) {
-    let dir = fleet.join("trainer").display().to_string();
-    let out = std::process::Command::new(bin("terrapn-trainer"))
-        .current_dir(repo_root())
-        .args(["--config-dir", &dir, "publish", "--weights"])
-        .arg(file)
-        .args(["--robot-id", robot])
-        .output()
-        .expect("publish");
-    assert!(
-        out.status.success(),
-        "publish: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
-
 fn stored(store: &Path, robot: &str) -> u64 {
     store_stats(store, robot)["count"].as_u64().unwrap_or(0)
 }
@@ -84,7 +52,7 @@ fn three_robots_through_a_router_lose_nothing_when_one_dies_and_the_router_resta
     let _serial = serial();
     let tmp = tempfile::tempdir().expect("tmp");
     let port = free_port();
-    let fleet = provision(tmp.path(), port);
+    let fleet = provision_fleet(tmp.path(), &ROBOTS.join(","), port, true);
     let mut router = start_router(&fleet, tmp.path(), "router1");
     let store = tmp.path().join("store.sqlite");
     let trainer_dir = fleet.join("trainer").display().to_string();
@@ -117,7 +85,7 @@ fn three_robots_through_a_router_lose_nothing_when_one_dies_and_the_router_resta
     std::fs::write(&file, terrapn_protocol::encode(&signed).expect("encode")).expect("write");
     sleep(5.0);
     for id in ROBOTS {
-        publish(&fleet, &file, id);
+        publish_as_fleet_trainer(&fleet, &file, id);
     }
     for (id, r) in ROBOTS.iter().zip(&robots) {
         assert!(

@@ -8,7 +8,9 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 use terrapn_protocol::examples::sample_batch;
 use terrapn_protocol::{encode, keys, SampleAck};
-use terrapn_tests::harness::{bin, free_port, repo_root, serial, store_stats, weights, Proc};
+use terrapn_tests::harness::{
+    free_port, provision_fleet, publish_as_fleet_trainer, serial, store_stats, weights, Proc,
+};
 use zenoh::Wait;
 
 struct Fleet {
@@ -19,29 +21,7 @@ struct Fleet {
 impl Fleet {
     fn provision(tmp: &Path, robots: &str) -> Fleet {
         let port = free_port();
-        let dir = tmp.join("fleet");
-        let out = std::process::Command::new(bin("terrapn-trainer"))
-            .current_dir(repo_root())
-            .args([
-                "provision",
-                "--robots",
-                robots,
-                "--out",
-                &dir.display().to_string(),
-            ])
-            .args([
-                "--listen",
-                &format!("tls/127.0.0.1:{port}"),
-                "--connect",
-                &format!("tls/127.0.0.1:{port}"),
-            ])
-            .output()
-            .expect("provision");
-        assert!(
-            out.status.success(),
-            "provision: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        let dir = provision_fleet(tmp, robots, port, false);
         Fleet { dir, port }
     }
 
@@ -200,26 +180,7 @@ fn a_robots_credentials_write_only_its_own_samples() {
     assert_eq!(r2_weights.load(Ordering::Relaxed), 0, "forged weights reached r2");
 
     // The trainer's own credentials may publish weights: r2 gets them, r1 cannot listen in.
-    let weights_file = weights::good(tmp.path(), 3).display().to_string();
-    let dir = fleet.party("trainer").display().to_string();
-    let out = std::process::Command::new(bin("terrapn-trainer"))
-        .current_dir(repo_root())
-        .args([
-            "--config-dir",
-            &dir,
-            "publish",
-            "--weights",
-            &weights_file,
-            "--robot-id",
-            "r2",
-        ])
-        .output()
-        .expect("publish");
-    assert!(
-        out.status.success(),
-        "publish: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    publish_as_fleet_trainer(&fleet.dir, &weights::good(tmp.path(), 3), "r2");
     eventually(
         "the trainer's weights did not reach r2",
         Duration::from_secs(10),

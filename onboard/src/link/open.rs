@@ -28,6 +28,18 @@ pub fn start_link(
     paths: &LinkPaths,
     protocol_version: u16,
 ) -> anyhow::Result<Link> {
+    let l = &config.link;
+    // Refused before anything is touched: a robot on the development key must not even open its spool.
+    let trusted = TrustedKeys::from_hex(&l.trusted_keys)?;
+    if trusted.trusts_dev_key() && !paths.allow_dev_key {
+        anyhow::bail!(
+            "{}: trusted_keys lists the DEVELOPMENT signing key, whose secret is in the repository, so \
+             anyone could sign weights this robot would drive on. Provision the fleet \
+             (`terrapn-trainer provision`) and use the robot's folder as --config-dir, or pass \
+             --allow-dev-key (env TERRAPN_ALLOW_DEV_KEY=1) for a test or a demo",
+            config_dir.join("link.toml").display()
+        );
+    }
     let spool_dir = &paths.spool;
     let spool = Spool::open(
         spool_dir,
@@ -41,17 +53,6 @@ pub fn start_link(
             pending,
             "resuming spool {}",
             spool_dir.display()
-        );
-    }
-    let l = &config.link;
-    let trusted = TrustedKeys::from_hex(&l.trusted_keys)?;
-    if trusted.trusts_dev_key() && !paths.allow_dev_key {
-        anyhow::bail!(
-            "{}: trusted_keys lists the DEVELOPMENT signing key, whose secret is in the repository, so \
-             anyone could sign weights this robot would drive on. Provision the fleet \
-             (`terrapn-trainer provision`) and use the robot's folder as --config-dir, or pass \
-             --allow-dev-key (env TERRAPN_ALLOW_DEV_KEY=1) for a test or a demo",
-            config_dir.join("link.toml").display()
         );
     }
     if trusted.trusts_dev_key() {

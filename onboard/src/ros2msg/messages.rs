@@ -1,4 +1,4 @@
-//! The ROS 2 messages the robot records (and, later, speaks): our sensor types to and from CDR, with
+//! The ROS 2 messages the robot records and speaks on a ROS 2 graph ([`crate::ros2`]): our sensor types to and from CDR, with
 //! REP-103 units and frames. Only the fields the runtime uses come back on decode; a covariance the
 //! robot does not estimate is sent as zeros ("unknown"), and an IMU without orientation sets
 //! `orientation_covariance[0] = -1` (REP-145).
