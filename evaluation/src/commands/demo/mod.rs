@@ -24,7 +24,7 @@ use terrapn_onboard::costmap::CostMapper;
 use terrapn_onboard::link::weights::ActiveWeights;
 use terrapn_onboard::link::Link;
 use terrapn_onboard::link::{start_link, LinkPaths};
-use watch::{VersionWatch, WatchOutputs};
+use watch::{VersionRecorder, VersionWatch, WatchOutputs};
 
 /// The main job's size, from the command line (`--quick` halves it).
 struct DemoPlan {
@@ -97,11 +97,29 @@ pub fn run(config_dir: &Path, args: DemoArgs) -> anyhow::Result<()> {
         },
         terrapn_protocol::PROTOCOL_VERSION,
     )?;
-    let learning = collect_while_training(&config, config_dir, &out, &plan, &link, &mut trainer)?;
-    let active = link.weights.current();
+    let costmaps = out.join("costmaps");
+    std::fs::create_dir_all(&costmaps)?;
+    let recorder = VersionRecorder {
+        reference: watch::reference_frame(&config)?,
+        mapper: CostMapper::from_config(&config.perception),
+        out: WatchOutputs {
+            costmaps: &costmaps,
+            robot_weights: &out.join("robot-weights.tpn"),
+            first_weights: &out.join("weights-first.tpn"),
+        },
+    };
+    let mut learning =
+        collect_while_training(&config, config_dir, &out, &plan, &link, &mut trainer, &recorder)?;
+    // Shut the link first, then read the model it runs: no version can arrive after the one the
+    // report names as final, and the last arrival is recorded even if the watcher missed it.
+    let weights = link.weights.clone();
     link.shutdown();
+    let active = weights.current();
+    if let Some(w) = &active {
+        recorder.note(w, &mut learning.versions);
+    }
     drop(trainer); // SIGTERM: the trainer checkpoints its state (the training curve) and exits.
-    keep_final_weights(&out, active.as_deref(), learning.arrivals.len())?;
+    keep_final_weights(&out, active.as_deref(), learning.versions.arrivals.len())?;
 
     // 3. The scenarios.
     let (results, paths_by_scenario) = scenarios::drive(&scenarios::ScenarioRuns {
@@ -126,7 +144,7 @@ pub fn run(config_dir: &Path, args: DemoArgs) -> anyhow::Result<()> {
         minutes: plan.minutes,
         collected: &learning.collected,
         unacked: learning.unacked,
-        arrivals: &learning.arrivals,
+        arrivals: &learning.versions.arrivals,
         final_version: active.as_ref().map(|w| w.body.version),
         results: &results,
         paths_by_scenario: &paths_by_scenario,
@@ -162,8 +180,8 @@ fn remove_stale_outputs(out: &Path) {
 struct Learning {
     collected: CollectSummary,
     unacked: u64,
-    /// (version, unix ms) of each weights version as it reached the robot.
-    arrivals: Vec<(u64, u64)>,
+    /// Each weights version as it reached the robot.
+    versions: VersionWatch,
 }
 
 /// Step 2: collect in the training world while the trainer trains online, wait for the acks, train
@@ -175,23 +193,15 @@ fn collect_while_training(
     plan: &DemoPlan,
     link: &Link,
     trainer: &mut trainer::TrainerProcess,
+    recorder: &VersionRecorder,
 ) -> anyhow::Result<Learning> {
-    let costmaps = out.join("costmaps");
-    std::fs::create_dir_all(&costmaps)?;
-    let mapper = CostMapper::from_config(&config.perception);
-    let reference = watch::reference_frame(config)?;
     let versions = Mutex::new(VersionWatch { arrivals: Vec::new() });
+    let log = out.join("trainer.log");
     let stop_watch = AtomicBool::new(false);
     let world = WorldConfig::load(&config_dir.join("worlds/training.toml"), &config.surfaces)?;
     let stop = Arc::new(AtomicBool::new(false));
-    let watch_outputs = WatchOutputs {
-        costmaps: &costmaps,
-        robot_weights: &out.join("robot-weights.tpn"),
-        first_weights: &out.join("weights-first.tpn"),
-    };
-    let log = out.join("trainer.log");
     let (collected, unacked) = std::thread::scope(|s| -> anyhow::Result<_> {
-        s.spawn(|| watch::watch_versions(link, &reference, &mapper, &watch_outputs, &versions, &stop_watch));
+        s.spawn(|| watch::watch_versions(link, recorder, &versions, &stop_watch));
         eprintln!(
             "[demo] collecting {} simulated minutes in the training world (trainer trains online) ...",
             plan.minutes
@@ -224,11 +234,13 @@ fn collect_while_training(
         stop_watch.store(true, Ordering::Relaxed);
         finished
     })?;
-    let arrivals = versions.into_inner().map(|w| w.arrivals).unwrap_or_default();
+    let versions = versions
+        .into_inner()
+        .unwrap_or_else(|poisoned| poisoned.into_inner());
     Ok(Learning {
         collected,
         unacked,
-        arrivals,
+        versions,
     })
 }
 

@@ -7,6 +7,7 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 use terrapn_core::config::{ConfigSet, WorldConfig};
 use terrapn_onboard::costmap::{picture, CostMapper, Sampling};
+use terrapn_onboard::link::weights::ActiveWeights;
 use terrapn_sim::{SimOptions, Simulator};
 
 /// Weights versions as they reach the robot: time, and a cost-map picture of a reference frame.
@@ -24,46 +25,63 @@ pub struct WatchOutputs<'a> {
     pub first_weights: &'a Path,
 }
 
+/// What a version's arrival leaves behind: a cost-map picture of the reference frame, the first
+/// version's weights file, and its (version, time) in the arrivals.
+pub struct VersionRecorder<'a> {
+    pub reference: image::RgbImage,
+    pub mapper: CostMapper,
+    pub out: WatchOutputs<'a>,
+}
+
+impl VersionRecorder<'_> {
+    /// Record `w` unless it is the version last recorded. Called by the watcher while the link
+    /// runs, and once more after the link is shut down: a version that arrived between the
+    /// watcher's last look and the shutdown is the final one, and must be in the arrivals too.
+    pub fn note(&self, w: &ActiveWeights, state: &mut VersionWatch) {
+        let last = state.arrivals.last().map(|&(v, _)| v);
+        if last == Some(w.body.version) {
+            return;
+        }
+        if last.is_none() {
+            // The file holds this version or a newer one (written before the swap); the copy's own
+            // version is what `run.json` reports.
+            if let Err(e) = std::fs::copy(self.out.robot_weights, self.out.first_weights) {
+                eprintln!("[demo] cannot keep the first weights: {e}");
+            }
+        }
+        let version = w.body.version;
+        let now = terrapn_protocol::wire::now_unix_ms();
+        eprintln!(
+            "[demo] weights v{version} reached the robot (step {}, validation loss {:.4})",
+            w.body.metrics.step, w.body.metrics.val_loss
+        );
+        let map = self.mapper.build(
+            &self.reference,
+            Sampling::NonUniform,
+            Some(w.model.clone()),
+            &[[0.4, 0.0]; 25],
+        );
+        let pic = picture::overlay(
+            &self.reference,
+            &map,
+            &format!("weights v{version}, step {}", w.body.metrics.step),
+        );
+        let _ = pic.save(self.out.costmaps.join(format!("costmap-v{version:03}.png")));
+        state.arrivals.push((version, now));
+    }
+}
+
+/// Record each weights version as it reaches the robot, until `stop`.
 pub fn watch_versions(
     link: &terrapn_onboard::link::Link,
-    reference: &image::RgbImage,
-    mapper: &CostMapper,
-    out: &WatchOutputs,
+    recorder: &VersionRecorder,
     state: &Mutex<VersionWatch>,
     stop: &AtomicBool,
 ) {
-    let mut seen = 0u64;
     while !stop.load(Ordering::Relaxed) {
         if let Some(w) = link.weights.current() {
-            if w.body.version != seen {
-                if seen == 0 {
-                    // The file holds this version or a newer one (written before the swap); the
-                    // copy's own version is what `run.json` reports.
-                    if let Err(e) = std::fs::copy(out.robot_weights, out.first_weights) {
-                        eprintln!("[demo] cannot keep the first weights: {e}");
-                    }
-                }
-                seen = w.body.version;
-                let now = terrapn_protocol::wire::now_unix_ms();
-                eprintln!(
-                    "[demo] weights v{seen} reached the robot (step {}, validation loss {:.4})",
-                    w.body.metrics.step, w.body.metrics.val_loss
-                );
-                let map = mapper.build(
-                    reference,
-                    Sampling::NonUniform,
-                    Some(w.model.clone()),
-                    &[[0.4, 0.0]; 25],
-                );
-                let pic = picture::overlay(
-                    reference,
-                    &map,
-                    &format!("weights v{seen}, step {}", w.body.metrics.step),
-                );
-                let _ = pic.save(out.costmaps.join(format!("costmap-v{seen:03}.png")));
-                if let Ok(mut s) = state.lock() {
-                    s.arrivals.push((seen, now));
-                }
+            if let Ok(mut s) = state.lock() {
+                recorder.note(&w, &mut s);
             }
         }
         std::thread::sleep(Duration::from_millis(200));
