@@ -75,7 +75,7 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Per-robot figures of a store: count, min_seq, max_seq, missing, duplicates.
+    /// Per-robot figures of a store: count, missing, duplicates, and each spool epoch.
     Stats {
         #[arg(long)]
         store: PathBuf,
@@ -243,9 +243,18 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             } else {
                 for (id, s) in stats {
                     println!(
-                        "{id}: {} samples, seq {}..={}, {} missing, {} duplicates, contiguous {}",
-                        s.count, s.min_seq, s.max_seq, s.missing, s.duplicates, s.contiguous
+                        "{id}: {} samples in {} epochs, {} missing, {} duplicates",
+                        s.count,
+                        s.epochs.len(),
+                        s.missing,
+                        s.duplicates
                     );
+                    for e in &s.epochs {
+                        println!(
+                            "  epoch {}: {} samples, seq {}..={}, {} missing, contiguous {}",
+                            e.epoch, e.count, e.min_seq, e.max_seq, e.missing, e.contiguous
+                        );
+                    }
                 }
             }
             Ok(())

@@ -225,6 +225,7 @@ async fn on_samples(shared: &Arc<Shared>, session: &zenoh::Session, sample: &zen
     let bytes = sample.payload().to_bytes().into_owned();
     match decode_as::<SampleBatch>(&bytes, shared.opts.protocol_version) {
         Ok((_, batch)) if batch.robot_id == from => {
+            let epoch = batch.epoch;
             let sh = shared.clone();
             let stored = tokio::task::spawn_blocking(move || {
                 sh.store
@@ -238,6 +239,7 @@ async fn on_samples(shared: &Arc<Shared>, session: &zenoh::Session, sample: &zen
                     shared.track_robot(&from);
                     let ack = SampleAck {
                         robot_id: from.clone(),
+                        epoch,
                         contiguous_seq: contiguous,
                     };
                     if let Some(b) = shared.encode(&ack) {

@@ -1,12 +1,73 @@
-//! The trainer's sample store: SQLite in WAL mode, one row per (robot_id, seq).
+//! The trainer's sample store: SQLite in WAL mode, one row per (robot_id, epoch, seq).
 //!
-//! Inserts are `INSERT OR IGNORE` against `UNIQUE(robot_id, seq)`, so a resend after a reconnect or a
-//! robot restart never creates a duplicate. Each robot's "contiguous" seq (everything up to it stored,
-//! or below the robot's floor and so never coming) is kept in `robots` and is what gets acked.
+//! Inserts are `INSERT OR IGNORE` against `UNIQUE(robot_id, epoch, seq)`, so a resend after a
+//! reconnect or a robot restart never creates a duplicate, while a spool that started over (a new
+//! epoch, seqs from 1 again) is stored beside the old one instead of being ignored as its duplicates.
+//! Each (robot, epoch)'s "contiguous" seq (everything up to it stored, or below the spool's floor and
+//! so never coming) is kept in `robots` and is what gets acked.
+//!
+//! Stores written before epochs existed (schema 1) are migrated on open: their rows keep every
+//! field and get epoch 0, which no robot uses.
 
 use rusqlite::{params, Connection, OptionalExtension};
 use std::path::Path;
 use terrapn_protocol::{Sample, SampleBatch};
+
+/// `PRAGMA user_version` of the current schema.
+const SCHEMA_VERSION: i64 = 2;
+
+const CREATE_TABLES: &str = "CREATE TABLE IF NOT EXISTS samples (
+        robot_id TEXT NOT NULL,
+        epoch INTEGER NOT NULL,
+        seq INTEGER NOT NULL,
+        t REAL NOT NULL,
+        patch_size INTEGER NOT NULL,
+        patch BLOB NOT NULL,
+        velocities BLOB NOT NULL,
+        label BLOB NOT NULL,
+        surface TEXT,
+        received_unix_ms INTEGER NOT NULL,
+        UNIQUE (robot_id, epoch, seq)
+    );
+    CREATE TABLE IF NOT EXISTS robots (
+        robot_id TEXT NOT NULL,
+        epoch INTEGER NOT NULL,
+        contiguous INTEGER NOT NULL,
+        floor INTEGER NOT NULL,
+        PRIMARY KEY (robot_id, epoch)
+    );";
+
+/// Schema 1 → 2: the same rows under epoch 0, in one transaction (a crash leaves schema 1 intact).
+const MIGRATE_FROM_1: &str = "BEGIN;
+    ALTER TABLE samples RENAME TO samples_v1;
+    ALTER TABLE robots RENAME TO robots_v1;
+    CREATE TABLE samples (
+        robot_id TEXT NOT NULL,
+        epoch INTEGER NOT NULL,
+        seq INTEGER NOT NULL,
+        t REAL NOT NULL,
+        patch_size INTEGER NOT NULL,
+        patch BLOB NOT NULL,
+        velocities BLOB NOT NULL,
+        label BLOB NOT NULL,
+        surface TEXT,
+        received_unix_ms INTEGER NOT NULL,
+        UNIQUE (robot_id, epoch, seq)
+    );
+    CREATE TABLE robots (
+        robot_id TEXT NOT NULL,
+        epoch INTEGER NOT NULL,
+        contiguous INTEGER NOT NULL,
+        floor INTEGER NOT NULL,
+        PRIMARY KEY (robot_id, epoch)
+    );
+    INSERT INTO samples SELECT robot_id, 0, seq, t, patch_size, patch, velocities, label, surface, received_unix_ms
+        FROM samples_v1 ORDER BY rowid;
+    INSERT INTO robots SELECT robot_id, 0, contiguous, floor FROM robots_v1;
+    DROP TABLE samples_v1;
+    DROP TABLE robots_v1;
+    PRAGMA user_version = 2;
+    COMMIT;";
 
 #[derive(Debug, thiserror::Error)]
 pub enum StoreError {
@@ -16,6 +77,8 @@ pub enum StoreError {
     /// stay in the robot's spool.
     #[error("robot `{robot}` has {stored} samples stored, and {max} is its quota (trainer.toml max_samples_per_robot)")]
     Quota { robot: String, stored: u64, max: u64 },
+    #[error("store {path}: schema version {found} is newer than this trainer's ({SCHEMA_VERSION}); use a newer terrapn-trainer")]
+    NewerSchema { path: String, found: i64 },
 }
 
 pub struct Store {
@@ -27,15 +90,33 @@ pub struct Store {
     counts: std::collections::HashMap<String, u64>,
 }
 
-/// Per-robot figures of `terrapn-trainer stats`.
+/// Per-robot figures of `terrapn-trainer stats`: totals over the robot's epochs, and each epoch.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct RobotStats {
     pub count: u64,
+    /// `min_seq`, `max_seq` and `contiguous` are those of the robot's newest epoch (the one whose
+    /// first sample was stored last); `missing` and `duplicates` are sums over its epochs.
     pub min_seq: u64,
     pub max_seq: u64,
-    /// Seqs between min and max that are not stored (dropped by a full spool, or still in flight).
+    /// Seqs between min and max of an epoch that are not stored (dropped by a full spool, or still
+    /// in flight), summed over the epochs.
     pub missing: u64,
-    /// Rows sharing a (robot_id, seq): 0 unless the uniqueness rule was broken.
+    /// Rows sharing a (robot_id, epoch, seq): 0 unless the uniqueness rule was broken.
+    pub duplicates: u64,
+    pub contiguous: u64,
+    /// Oldest first (by the first row stored).
+    pub epochs: Vec<EpochStats>,
+}
+
+/// One spool epoch of a robot.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct EpochStats {
+    /// As the spool's `state` file writes it: 16 hex digits.
+    pub epoch: String,
+    pub count: u64,
+    pub min_seq: u64,
+    pub max_seq: u64,
+    pub missing: u64,
     pub duplicates: u64,
     pub contiguous: u64,
 }
@@ -74,26 +155,33 @@ impl Store {
         conn.pragma_update(None, "synchronous", "FULL").map_err(err)?;
         conn.busy_timeout(std::time::Duration::from_secs(5))
             .map_err(err)?;
-        conn.execute_batch(
-            "CREATE TABLE IF NOT EXISTS samples (
-                robot_id TEXT NOT NULL,
-                seq INTEGER NOT NULL,
-                t REAL NOT NULL,
-                patch_size INTEGER NOT NULL,
-                patch BLOB NOT NULL,
-                velocities BLOB NOT NULL,
-                label BLOB NOT NULL,
-                surface TEXT,
-                received_unix_ms INTEGER NOT NULL,
-                UNIQUE (robot_id, seq)
-            );
-            CREATE TABLE IF NOT EXISTS robots (
-                robot_id TEXT PRIMARY KEY,
-                contiguous INTEGER NOT NULL,
-                floor INTEGER NOT NULL
-            );",
-        )
-        .map_err(err)?;
+        let version: i64 = conn
+            .query_row("PRAGMA user_version", [], |r| r.get(0))
+            .map_err(err)?;
+        let has_samples: bool = conn
+            .query_row(
+                "SELECT COUNT(*) > 0 FROM sqlite_master WHERE type = 'table' AND name = 'samples'",
+                [],
+                |r| r.get(0),
+            )
+            .map_err(err)?;
+        match (version, has_samples) {
+            (v, _) if v > SCHEMA_VERSION => {
+                return Err(StoreError::NewerSchema {
+                    path: p.clone(),
+                    found: v,
+                })
+            }
+            (0, true) => {
+                tracing::info!(store = %p, "migrating the store to schema 2 (spool epochs): old rows get epoch 0");
+                conn.execute_batch(MIGRATE_FROM_1).map_err(err)?;
+            }
+            _ => {
+                conn.execute_batch(CREATE_TABLES).map_err(err)?;
+                conn.pragma_update(None, "user_version", SCHEMA_VERSION)
+                    .map_err(err)?;
+            }
+        }
         Ok(Self {
             conn,
             path: p,
@@ -147,120 +235,51 @@ impl Store {
         }
     }
 
-    /// Store a batch (ignoring seqs already stored) and return the robot's new contiguous seq.
+    /// Store a batch (ignoring seqs already stored) and return its (robot, epoch)'s new contiguous
+    /// seq: what the ack says.
     pub fn insert_batch(&mut self, batch: &SampleBatch) -> Result<u64, StoreError> {
         self.check_quota(batch)?;
+        let path = self.path.clone();
+        let err = |error| StoreError::Sqlite {
+            path: path.clone(),
+            error,
+        };
         let now = terrapn_protocol::wire::now_unix_ms() as i64;
-        let mut inserted = 0u64;
-        let tx = self.conn.transaction().map_err(|e| StoreError::Sqlite {
-            path: self.path.clone(),
-            error: e,
-        })?;
-        {
-            let mut insert = tx
-                .prepare_cached(
-                    "INSERT OR IGNORE INTO samples (robot_id, seq, t, patch_size, patch, velocities, label, surface, received_unix_ms)
-                     VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)",
-                )
-                .map_err(|e| StoreError::Sqlite { path: self.path.clone(), error: e })?;
-            for s in &batch.samples {
-                let velocities: Vec<u8> = s
-                    .velocities
-                    .iter()
-                    .flatten()
-                    .flat_map(|v| v.to_le_bytes())
-                    .collect();
-                let label: Vec<u8> = s.label.iter().flat_map(|v| v.to_le_bytes()).collect();
-                inserted += insert
-                    .execute(params![
-                        batch.robot_id,
-                        s.seq as i64,
-                        s.t,
-                        s.patch_size,
-                        s.patch_rgb,
-                        velocities,
-                        label,
-                        s.surface,
-                        now
-                    ])
-                    .map_err(|e| StoreError::Sqlite {
-                        path: self.path.clone(),
-                        error: e,
-                    })? as u64;
-            }
-        }
-        let (mut contiguous, floor): (u64, u64) = tx
+        let (robot, epoch) = (batch.robot_id.as_str(), batch.epoch as i64);
+        let tx = self.conn.transaction().map_err(err)?;
+        let inserted = insert_samples(&tx, robot, epoch, &batch.samples, now).map_err(err)?;
+        let (contiguous, floor): (u64, u64) = tx
             .query_row(
-                "SELECT contiguous, floor FROM robots WHERE robot_id = ?1",
-                [&batch.robot_id],
+                "SELECT contiguous, floor FROM robots WHERE robot_id = ?1 AND epoch = ?2",
+                params![robot, epoch],
                 |r| Ok((r.get::<_, i64>(0)? as u64, r.get::<_, i64>(1)? as u64)),
             )
             .optional()
-            .map_err(|e| StoreError::Sqlite {
-                path: self.path.clone(),
-                error: e,
-            })?
+            .map_err(err)?
             .unwrap_or((0, 1));
         let floor = floor.max(batch.floor_seq);
-        // Everything below the robot's floor is settled (acked earlier, or dropped by its spool).
-        contiguous = contiguous.max(floor.saturating_sub(1));
-        {
-            let mut next = tx
-                .prepare_cached(
-                    "SELECT seq FROM samples WHERE robot_id = ?1 AND seq > ?2 ORDER BY seq LIMIT 4096",
-                )
-                .map_err(|e| StoreError::Sqlite {
-                    path: self.path.clone(),
-                    error: e,
-                })?;
-            loop {
-                let seqs: Vec<u64> = next
-                    .query_map(params![batch.robot_id, contiguous as i64], |r| {
-                        r.get::<_, i64>(0).map(|v| v as u64)
-                    })
-                    .and_then(|rows| rows.collect())
-                    .map_err(|e| StoreError::Sqlite {
-                        path: self.path.clone(),
-                        error: e,
-                    })?;
-                let before = contiguous;
-                for seq in &seqs {
-                    if *seq == contiguous + 1 {
-                        contiguous = *seq;
-                    } else {
-                        break;
-                    }
-                }
-                if contiguous == before || seqs.len() < 4096 {
-                    break;
-                }
-            }
-        }
+        // Everything below the spool's floor is settled (acked earlier, or dropped by its spool).
+        let contiguous =
+            advance_contiguous(&tx, robot, epoch, contiguous.max(floor.saturating_sub(1))).map_err(err)?;
         tx.execute(
-            "INSERT INTO robots (robot_id, contiguous, floor) VALUES (?1, ?2, ?3)
-             ON CONFLICT(robot_id) DO UPDATE SET contiguous = excluded.contiguous, floor = excluded.floor",
-            params![batch.robot_id, contiguous as i64, floor as i64],
+            "INSERT INTO robots (robot_id, epoch, contiguous, floor) VALUES (?1, ?2, ?3, ?4)
+             ON CONFLICT(robot_id, epoch) DO UPDATE SET contiguous = excluded.contiguous, floor = excluded.floor",
+            params![robot, epoch, contiguous as i64, floor as i64],
         )
-        .map_err(|e| StoreError::Sqlite {
-            path: self.path.clone(),
-            error: e,
-        })?;
-        tx.commit().map_err(|e| StoreError::Sqlite {
-            path: self.path.clone(),
-            error: e,
-        })?;
-        if let Some(n) = self.counts.get_mut(&batch.robot_id) {
+        .map_err(err)?;
+        tx.commit().map_err(err)?;
+        if let Some(n) = self.counts.get_mut(robot) {
             *n += inserted;
         }
         Ok(contiguous)
     }
 
-    /// The robot's contiguous seq (0: nothing yet).
-    pub fn contiguous(&self, robot_id: &str) -> Result<u64, StoreError> {
+    /// The contiguous seq of a robot's epoch (0: nothing yet).
+    pub fn contiguous(&self, robot_id: &str, epoch: u64) -> Result<u64, StoreError> {
         self.conn
             .query_row(
-                "SELECT contiguous FROM robots WHERE robot_id = ?1",
-                [robot_id],
+                "SELECT contiguous FROM robots WHERE robot_id = ?1 AND epoch = ?2",
+                params![robot_id, epoch as i64],
                 |r| r.get::<_, i64>(0),
             )
             .optional()
@@ -272,39 +291,54 @@ impl Store {
         let mut stmt = self
             .conn
             .prepare(
-                "SELECT robot_id, COUNT(*), MIN(seq), MAX(seq), COUNT(*) - COUNT(DISTINCT seq)
-                 FROM samples GROUP BY robot_id ORDER BY robot_id",
+                "SELECT robot_id, epoch, COUNT(*), MIN(seq), MAX(seq), COUNT(*) - COUNT(DISTINCT seq), MIN(rowid)
+                 FROM samples GROUP BY robot_id, epoch ORDER BY robot_id, MIN(rowid)",
             )
             .map_err(|e| self.err(e))?;
-        let rows: Vec<(String, u64, u64, u64, u64)> = stmt
+        type Row = (String, i64, i64, i64, i64, i64);
+        let rows: Vec<Row> = stmt
             .query_map([], |r| {
-                Ok((
-                    r.get(0)?,
-                    r.get::<_, i64>(1)? as u64,
-                    r.get::<_, i64>(2)? as u64,
-                    r.get::<_, i64>(3)? as u64,
-                    r.get::<_, i64>(4)? as u64,
-                ))
+                Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?, r.get(5)?))
             })
             .and_then(|rows| rows.collect())
             .map_err(|e| self.err(e))?;
-        rows.into_iter()
-            .map(|(id, count, min_seq, max_seq, duplicates)| {
-                let distinct = count - duplicates;
-                let contiguous = self.contiguous(&id)?;
-                Ok((
+        let mut out: Vec<(String, RobotStats)> = Vec::new();
+        for (id, epoch, count, min_seq, max_seq, duplicates) in rows {
+            let epoch = epoch as u64;
+            let (count, min_seq, max_seq, duplicates) =
+                (count as u64, min_seq as u64, max_seq as u64, duplicates as u64);
+            let e = EpochStats {
+                epoch: format!("{epoch:016x}"),
+                count,
+                min_seq,
+                max_seq,
+                missing: (max_seq - min_seq + 1).saturating_sub(count - duplicates),
+                duplicates,
+                contiguous: self.contiguous(&id, epoch)?,
+            };
+            if out.last().is_none_or(|(last, _)| *last != id) {
+                out.push((
                     id,
                     RobotStats {
-                        count,
-                        min_seq,
-                        max_seq,
-                        missing: (max_seq - min_seq + 1).saturating_sub(distinct),
-                        duplicates,
-                        contiguous,
+                        count: 0,
+                        min_seq: 0,
+                        max_seq: 0,
+                        missing: 0,
+                        duplicates: 0,
+                        contiguous: 0,
+                        epochs: Vec::new(),
                     },
-                ))
-            })
-            .collect()
+                ));
+            }
+            if let Some((_, r)) = out.last_mut() {
+                r.count += e.count;
+                r.missing += e.missing;
+                r.duplicates += e.duplicates;
+                (r.min_seq, r.max_seq, r.contiguous) = (e.min_seq, e.max_seq, e.contiguous);
+                r.epochs.push(e);
+            }
+        }
+        Ok(out)
     }
 
     /// Up to `limit` samples stored after row `after_row`, oldest first, with their row ids. Rows
@@ -379,6 +413,74 @@ impl Store {
             .query_row("SELECT COUNT(*) FROM samples", [], |r| r.get::<_, i64>(0))
             .map(|v| v as u64)
             .map_err(|e| self.err(e))
+    }
+}
+
+/// Insert the samples of one (robot, epoch), ignoring seqs already stored; returns how many were new.
+fn insert_samples(
+    tx: &rusqlite::Transaction,
+    robot: &str,
+    epoch: i64,
+    samples: &[Sample],
+    now: i64,
+) -> rusqlite::Result<u64> {
+    let mut insert = tx.prepare_cached(
+        "INSERT OR IGNORE INTO samples (robot_id, epoch, seq, t, patch_size, patch, velocities, label, surface, received_unix_ms)
+         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10)",
+    )?;
+    let mut inserted = 0u64;
+    for s in samples {
+        let velocities: Vec<u8> = s
+            .velocities
+            .iter()
+            .flatten()
+            .flat_map(|v| v.to_le_bytes())
+            .collect();
+        let label: Vec<u8> = s.label.iter().flat_map(|v| v.to_le_bytes()).collect();
+        inserted += insert.execute(params![
+            robot,
+            epoch,
+            s.seq as i64,
+            s.t,
+            s.patch_size,
+            s.patch_rgb,
+            velocities,
+            label,
+            s.surface,
+            now
+        ])? as u64;
+    }
+    Ok(inserted)
+}
+
+/// Walk the stored seqs of a (robot, epoch) up from `contiguous` while they follow without a gap.
+fn advance_contiguous(
+    tx: &rusqlite::Transaction,
+    robot: &str,
+    epoch: i64,
+    mut contiguous: u64,
+) -> rusqlite::Result<u64> {
+    const PAGE: usize = 4096;
+    let mut next = tx.prepare_cached(
+        "SELECT seq FROM samples WHERE robot_id = ?1 AND epoch = ?2 AND seq > ?3 ORDER BY seq LIMIT 4096",
+    )?;
+    loop {
+        let seqs: Vec<u64> = next
+            .query_map(params![robot, epoch, contiguous as i64], |r| {
+                r.get::<_, i64>(0).map(|v| v as u64)
+            })?
+            .collect::<rusqlite::Result<_>>()?;
+        let before = contiguous;
+        for seq in &seqs {
+            if *seq == contiguous + 1 {
+                contiguous = *seq;
+            } else {
+                break;
+            }
+        }
+        if contiguous == before || seqs.len() < PAGE {
+            return Ok(contiguous);
+        }
     }
 }
 
@@ -494,5 +596,91 @@ mod tests {
         assert_eq!(store.insert_batch(&batch).expect("insert"), 11);
         let (_, r1) = &store.stats().expect("stats")[0];
         assert_eq!(r1.missing, 6);
+    }
+
+    #[test]
+    fn a_spool_that_starts_over_is_stored_beside_the_old_one_and_acked_in_its_own_epoch() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let mut store = Store::open(&dir.path().join("s.sqlite")).expect("open");
+        let old = batch(1, 5);
+        assert_eq!(store.insert_batch(&old).expect("old epoch"), 5);
+        // The same robot id, seqs 1..=3 again, other samples: a new spool.
+        let mut new = batch(1, 3);
+        new.epoch = old.epoch + 1;
+        for s in &mut new.samples {
+            s.label[0] = 9.0;
+        }
+        assert_eq!(
+            store.insert_batch(&new).expect("new epoch"),
+            3,
+            "acked in its own epoch"
+        );
+        assert_eq!(store.count().expect("count"), 8, "nothing ignored as a duplicate");
+        let stats = store.stats().expect("stats");
+        let (_, r1) = &stats[0];
+        assert_eq!((r1.count, r1.missing, r1.duplicates), (8, 0, 0));
+        assert_eq!(r1.epochs.len(), 2);
+        assert_eq!(
+            (r1.epochs[1].epoch.as_str(), r1.epochs[1].count, r1.contiguous),
+            (format!("{:016x}", new.epoch).as_str(), 3, 3),
+            "the robot-level figures are the newest epoch's"
+        );
+        let labels: Vec<f32> = store
+            .read_since(0, 100)
+            .expect("read")
+            .samples
+            .iter()
+            .map(|(_, s)| s.sample.label[0])
+            .collect();
+        assert_eq!(labels.iter().filter(|&&l| l == 9.0).count(), 3);
+    }
+
+    #[test]
+    fn a_store_from_before_epochs_is_migrated_with_every_row() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let path = dir.path().join("old.sqlite");
+        {
+            // Schema 1, as the trainer wrote it before epochs.
+            let conn = Connection::open(&path).expect("open");
+            conn.execute_batch(
+                "CREATE TABLE samples (robot_id TEXT NOT NULL, seq INTEGER NOT NULL, t REAL NOT NULL,
+                    patch_size INTEGER NOT NULL, patch BLOB NOT NULL, velocities BLOB NOT NULL,
+                    label BLOB NOT NULL, surface TEXT, received_unix_ms INTEGER NOT NULL,
+                    UNIQUE (robot_id, seq));
+                 CREATE TABLE robots (robot_id TEXT PRIMARY KEY, contiguous INTEGER NOT NULL, floor INTEGER NOT NULL);
+                 INSERT INTO robots VALUES ('r1', 2, 1);",
+            )
+            .expect("schema 1");
+            let s = &sample_batch("r1", 1, 2, 50).samples;
+            for x in s {
+                let v: Vec<u8> = x
+                    .velocities
+                    .iter()
+                    .flatten()
+                    .flat_map(|f| f.to_le_bytes())
+                    .collect();
+                let l: Vec<u8> = x.label.iter().flat_map(|f| f.to_le_bytes()).collect();
+                conn.execute(
+                    "INSERT INTO samples VALUES ('r1', ?1, ?2, 50, ?3, ?4, ?5, 'grass', 0)",
+                    params![x.seq as i64, x.t, x.patch_rgb, v, l],
+                )
+                .expect("row");
+            }
+        }
+        let mut store = Store::open(&path).expect("migrate");
+        let back: Vec<Sample> = store
+            .read_since(0, 10)
+            .expect("read")
+            .samples
+            .into_iter()
+            .map(|(_, s)| s.sample)
+            .collect();
+        assert_eq!(back, sample_batch("r1", 1, 2, 50).samples);
+        assert_eq!(store.contiguous("r1", 0).expect("contiguous"), 2);
+        // Reopening does not migrate twice, and new epochs go beside the old rows.
+        assert_eq!(store.insert_batch(&batch(1, 2)).expect("insert"), 2);
+        drop(store);
+        let store = Store::open(&path).expect("reopen");
+        assert_eq!(store.count().expect("count"), 4);
     }
 }

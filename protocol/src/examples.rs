@@ -2,7 +2,11 @@
 
 use crate::messages::*;
 
-/// A batch of `count` samples with n×n patches, seqs starting at `first_seq`.
+/// The epoch of the example batches.
+pub const EXAMPLE_EPOCH: u64 = 0x5eed_0001;
+
+/// A batch of `count` samples with n×n patches, seqs starting at `first_seq`, epoch
+/// [`EXAMPLE_EPOCH`].
 pub fn sample_batch(robot: &str, first_seq: u64, count: usize, n: u16) -> SampleBatch {
     let samples = (0..count as u64)
         .map(|i| {
@@ -23,6 +27,7 @@ pub fn sample_batch(robot: &str, first_seq: u64, count: usize, n: u16) -> Sample
         .collect();
     SampleBatch {
         robot_id: robot.into(),
+        epoch: EXAMPLE_EPOCH,
         floor_seq: first_seq,
         samples,
     }

@@ -79,6 +79,10 @@ impl Sample {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SampleBatch {
     pub robot_id: String,
+    /// The spool's epoch: random, nonzero, fixed for the life of one spool. Seqs are unique only
+    /// within an epoch: a robot whose spool was lost, relocated or reset (or two robots sharing one
+    /// id) starts again at seq 1 under a new epoch, which the trainer stores beside the old one.
+    pub epoch: u64,
     /// Every seq below this has been acked or dropped by the robot's full spool: the trainer may
     /// stop waiting for it.
     pub floor_seq: u64,
@@ -89,6 +93,9 @@ impl Message for SampleBatch {
     const KIND: Kind = Kind::SampleBatch;
     fn validate(&self) -> Result<(), String> {
         validate_robot_id(&self.robot_id).map_err(|e| e.to_string())?;
+        if self.epoch == 0 {
+            return Err("epoch 0 is reserved".into());
+        }
         if self.samples.len() > 1024 {
             return Err(format!(
                 "{} samples in one batch (at most 1024)",
@@ -99,10 +106,12 @@ impl Message for SampleBatch {
     }
 }
 
-/// Trainer → robot: every seq up to and including `contiguous_seq` is stored (0: none yet).
+/// Trainer → robot: every seq of `epoch` up to and including `contiguous_seq` is stored (0: none
+/// yet). A robot applies only acks of its own spool's epoch.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SampleAck {
     pub robot_id: String,
+    pub epoch: u64,
     pub contiguous_seq: u64,
 }
 

@@ -56,6 +56,7 @@ fn bad_magic_wrong_version_and_wrong_kind_are_named() {
     assert!(err.to_string().contains("protocol version"), "{err}");
     let ack = encode(&SampleAck {
         robot_id: "husky1".into(),
+        epoch: 7,
         contiguous_seq: 3,
     })
     .expect("encode");
@@ -72,6 +73,7 @@ fn bad_magic_wrong_version_and_wrong_kind_are_named() {
 fn oversize_payload_is_refused_before_decoding() {
     let mut bytes = encode(&SampleAck {
         robot_id: "husky1".into(),
+        epoch: 7,
         contiguous_seq: 3,
     })
     .expect("encode");
@@ -86,6 +88,7 @@ fn oversize_payload_is_refused_before_decoding() {
 fn trailing_bytes_are_refused() {
     let mut bytes = encode(&SampleAck {
         robot_id: "husky1".into(),
+        epoch: 7,
         contiguous_seq: 3,
     })
     .expect("encode");

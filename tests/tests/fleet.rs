@@ -114,6 +114,16 @@ fn three_robots_through_a_router_lose_nothing_when_one_dies_and_the_router_resta
         assert_eq!(s["count"], last, "{id}: every seq stored once: {s}");
         assert_eq!(s["missing"], 0, "{id}: {s}");
         assert_eq!(s["duplicates"], 0, "{id}: {s}");
+        // Under the robot's own spool epoch, and only that one.
+        let epochs: Vec<&str> = s["epochs"]
+            .as_array()
+            .map(|a| a.iter().filter_map(|e| e["epoch"].as_str()).collect())
+            .unwrap_or_default();
+        assert_eq!(
+            epochs,
+            [summary["spool_epoch"].as_str().unwrap_or("?")],
+            "{id}: {s}"
+        );
     }
     let after = [stored(&store, "r1"), stored(&store, "r2")];
     assert!(

@@ -166,6 +166,7 @@ fn a_robots_credentials_write_only_its_own_samples() {
     .expect("put");
     let ack = SampleAck {
         robot_id: "r2".into(),
+        epoch: terrapn_protocol::examples::EXAMPLE_EPOCH,
         contiguous_seq: 1_000_000,
     };
     r1.put(keys::ack("r2"), encode(&ack).expect("encode"))

@@ -407,3 +407,78 @@ fn sigterm_stops_the_run_drains_the_spool_and_reports() {
     );
     assert_exactly_once(&store, s["last_seq"].as_u64().expect("last_seq"));
 }
+
+#[test]
+fn two_spools_with_one_robot_id_lose_nothing() {
+    let _g = serial();
+    let tmp = tempfile::tempdir().expect("tmp");
+    let logs = tmp.path();
+    let store = tmp.path().join("store.sqlite");
+    let port = free_port();
+    let _trainer = start_trainer(port, &store, logs, "trainer", &[]);
+    let ep = format!("tcp/127.0.0.1:{port}");
+    // Two robots configured with one id (a copied config), or one robot whose spool was replaced:
+    // both number their samples from seq 1, at the same time, and each hears the other's acks.
+    let spools = ["spool-a", "spool-b"].map(|s| tmp.path().join(s).display().to_string());
+    let mut robots: Vec<Proc> = spools
+        .iter()
+        .enumerate()
+        .map(|(i, spool)| {
+            collect(
+                &[
+                    "--minutes",
+                    "0.3",
+                    "--connect",
+                    &ep,
+                    "--spool",
+                    spool,
+                    "--drain-timeout",
+                    "60",
+                ],
+                logs,
+                &format!("robot{i}"),
+            )
+        })
+        .collect();
+    let summaries: Vec<serde_json::Value> = robots
+        .iter_mut()
+        .map(|r| {
+            r.wait(Duration::from_secs(180));
+            r.summary()
+        })
+        .collect();
+    let mut written: Vec<(String, u64)> = Vec::new();
+    for s in &summaries {
+        assert_eq!(s["unacked"], 0, "{s}");
+        let n = s["samples_written"].as_u64().expect("samples_written");
+        assert!(n > 0, "a robot labelled nothing: {s}");
+        assert_eq!(s["last_seq"], n, "each spool numbers from 1: {s}");
+        written.push((s["spool_epoch"].as_str().expect("epoch").to_string(), n));
+    }
+    assert_ne!(written[0].0, written[1].0, "two spools drew one epoch");
+    let stats = store_stats(&store, ROBOT);
+    let total: u64 = written.iter().map(|(_, n)| n).sum();
+    assert_eq!(
+        stats["count"], total,
+        "every sample of both spools stored: {stats}"
+    );
+    assert_eq!(stats["missing"], 0, "{stats}");
+    assert_eq!(stats["duplicates"], 0, "{stats}");
+    let mut stored: Vec<(String, u64)> = stats["epochs"]
+        .as_array()
+        .expect("epochs")
+        .iter()
+        .map(|e| {
+            (
+                e["epoch"].as_str().unwrap_or("").to_string(),
+                e["count"].as_u64().unwrap_or(0),
+            )
+        })
+        .collect();
+    stored.sort();
+    written.sort();
+    assert_eq!(
+        stored, written,
+        "each spool's samples under its own epoch: {stats}"
+    );
+}

@@ -39,6 +39,7 @@ pub fn run(args: BenchProtocolArgs) -> anyhow::Result<()> {
         )?,
         encode(&SampleAck {
             robot_id: "husky1".into(),
+            epoch: 7,
             contiguous_seq: 9,
         })?,
     ];

@@ -407,6 +407,7 @@ mod tests {
             store
                 .insert_batch(&SampleBatch {
                     robot_id: "sim".into(),
+                    epoch: 1,
                     floor_seq: 1,
                     samples: chunk.to_vec(),
                 })

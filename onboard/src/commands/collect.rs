@@ -64,10 +64,10 @@ pub fn run(config_dir: &Path, args: CollectArgs) -> anyhow::Result<()> {
         }
     }
     let unacked = link.drain(Duration::from_secs_f64(args.drain_timeout));
-    let (acked, dropped, written) = link
+    let (acked, dropped, written, epoch) = link
         .spool
         .lock()
-        .map_or((0, 0, 0), |s| (s.acked(), s.dropped(), s.written()));
+        .map_or((0, 0, 0, 0), |s| (s.acked(), s.dropped(), s.written(), s.epoch()));
     let stats = link.stats.clone();
     tracing::info!(unacked, "collection over: {unacked} samples remain unacked");
     link.shutdown();
@@ -75,6 +75,7 @@ pub fn run(config_dir: &Path, args: CollectArgs) -> anyhow::Result<()> {
     if let Some(map) = out.as_object_mut() {
         map.insert("interrupted".into(), stop.load(Ordering::Relaxed).into());
         map.insert("last_seq".into(), written.into());
+        map.insert("spool_epoch".into(), format!("{epoch:016x}").into());
         map.insert("acked_seq".into(), acked.into());
         map.insert("unacked".into(), unacked.into());
         map.insert("dropped".into(), dropped.into());

@@ -170,6 +170,12 @@ async fn wire_up(
             move |sample| match decode_as::<SampleAck>(&sample.payload().to_bytes(), version) {
                 Ok((_, ack)) if ack.robot_id == robot => {
                     if let Ok(mut s) = sp.lock() {
+                        // Another spool's acks (an earlier epoch of this robot, or a second robot
+                        // with the same id) count nothing here.
+                        if ack.epoch != s.epoch() {
+                            st.count_decode_error("ack_for_other_epoch");
+                            return;
+                        }
                         if let Err(e) = s.ack(ack.contiguous_seq) {
                             tracing::error!("spool: {e}");
                         }
@@ -261,6 +267,7 @@ async fn sender(
             (
                 SampleBatch {
                     robot_id: opts.robot_id.clone(),
+                    epoch: s.epoch(),
                     floor_seq: s.floor(),
                     samples,
                 },

@@ -47,13 +47,17 @@ pub fn start_link(
         config.link.spool_max_bytes,
     )?;
     let (resumed, pending) = (spool.written(), spool.pending());
+    let epoch = format!("{:016x}", spool.epoch());
     if resumed > 0 {
         tracing::info!(
             last_seq = resumed,
             pending,
+            epoch,
             "resuming spool {}",
             spool_dir.display()
         );
+    } else {
+        tracing::info!(epoch, "spool {}", spool_dir.display());
     }
     if trusted.trusts_dev_key() {
         tracing::warn!(

@@ -31,6 +31,10 @@ impl SampleSink for Link {
         }
         true
     }
+
+    fn epoch(&self) -> u64 {
+        self.spool.lock().map_or(0, |s| s.epoch())
+    }
 }
 
 impl TelemetrySink for Link {

@@ -4,7 +4,12 @@
 //! - `samples.log`: append-only records `[0xA6][len u32][crc32 u32][seq u64][CBOR sample]`, the CRC
 //!   over length, seq and payload (records of the older format, magic 0xA5, had it over the payload
 //!   only; they are still read);
-//! - `state`: `acked`, `floor` and `dropped`, replaced atomically (write + rename).
+//! - `state`: `epoch`, `acked`, `floor` and `dropped`, replaced atomically (write + rename).
+//!
+//! The epoch is a random nonzero id drawn when a spool has no state (a new spool, or one whose state
+//! file was lost or corrupted) and written at once. Every batch carries it and acks name it: seqs
+//! are unique only within an epoch, so a spool that starts over at seq 1 is stored beside the old
+//! one instead of being acked away as duplicates of it.
 //!
 //! A sample gets its seq when it is appended, so a robot killed with SIGKILL and restarted on the same
 //! spool continues without a gap: recovery streams the log (memory bounded by one record), skips a
@@ -67,6 +72,7 @@ pub struct Spool {
     log_len: u64,
     index: VecDeque<Entry>,
     retained_bytes: u64,
+    epoch: u64,
     next_seq: u64,
     acked: u64,
     floor: u64,
@@ -89,7 +95,11 @@ impl Spool {
             }
         };
         std::fs::create_dir_all(dir).map_err(io(dir))?;
-        let (acked, floor, dropped) = read_state(&dir.join("state"));
+        let state = read_state(&dir.join("state"));
+        let (acked, floor, dropped) = match state {
+            Some(s) => (s.acked, s.floor, s.dropped),
+            None => (0, 0, 0),
+        };
         let log_path = dir.join("samples.log");
         let log = OpenOptions::new()
             .create(true)
@@ -112,6 +122,7 @@ impl Spool {
                 "spool: skipped corrupt records in the log; the records after them are kept"
             );
         }
+        let scan_had_records = !scan.records.is_empty();
         let mut index = VecDeque::new();
         let mut max_seq = 0;
         let mut retained = 0;
@@ -130,6 +141,7 @@ impl Spool {
             log_len: offset,
             index,
             retained_bytes: retained,
+            epoch: state.map_or_else(new_epoch, |s| s.epoch),
             next_seq,
             acked,
             floor: floor.max(1),
@@ -142,6 +154,15 @@ impl Spool {
         };
         spool.corrupt_skipped = spool.lost_seqs();
         spool.advance_floor();
+        if state.is_none() {
+            if scan_had_records {
+                tracing::warn!(
+                    epoch = format_args!("{:016x}", spool.epoch),
+                    "spool: no readable state beside a non-empty log: its samples are resent under a new epoch"
+                );
+            }
+            spool.write_state()?;
+        }
         Ok(spool)
     }
 
@@ -312,8 +333,8 @@ impl Spool {
     fn write_state(&self) -> Result<(), SpoolError> {
         let tmp = self.dir.join("state.tmp");
         let text = format!(
-            "acked={}\nfloor={}\ndropped={}\n",
-            self.acked, self.floor, self.dropped
+            "epoch={:016x}\nacked={}\nfloor={}\ndropped={}\n",
+            self.epoch, self.acked, self.floor, self.dropped
         );
         std::fs::write(&tmp, text).map_err(|e| self.io_err(e))?;
         std::fs::rename(&tmp, self.dir.join("state")).map_err(|e| self.io_err(e))
@@ -325,6 +346,10 @@ impl Spool {
         self.write_state()
     }
 
+    /// This spool's epoch (see the module docs).
+    pub fn epoch(&self) -> u64 {
+        self.epoch
+    }
     pub fn pending(&self) -> u64 {
         self.index.len() as u64
     }
@@ -471,15 +496,44 @@ fn next_magic(log: &File, from: u64, file_len: u64) -> std::io::Result<u64> {
     Ok(file_len)
 }
 
-fn read_state(path: &Path) -> (u64, u64, u64) {
-    let text = std::fs::read_to_string(path).unwrap_or_default();
-    let get = |key: &str| {
+/// What the `state` file holds.
+#[derive(Debug, Clone, Copy)]
+struct State {
+    epoch: u64,
+    acked: u64,
+    floor: u64,
+    dropped: u64,
+}
+
+/// The state file, if it is there and names a valid epoch. Without one the spool cannot know which
+/// epoch its acks counted in: it starts a new epoch (and resends what the log holds).
+fn read_state(path: &Path) -> Option<State> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let field = |key: &str| {
         text.lines()
             .find_map(|l| l.strip_prefix(key).and_then(|v| v.strip_prefix('=')))
-            .and_then(|v| v.trim().parse().ok())
-            .unwrap_or(0)
+            .map(str::trim)
     };
-    (get("acked"), get("floor"), get("dropped"))
+    let number = |key: &str| field(key).and_then(|v| v.parse().ok()).unwrap_or(0);
+    let epoch = field("epoch")
+        .and_then(|v| u64::from_str_radix(v, 16).ok())
+        .filter(|&e| e != 0)?;
+    Some(State {
+        epoch,
+        acked: number("acked"),
+        floor: number("floor"),
+        dropped: number("dropped"),
+    })
+}
+
+/// A random nonzero epoch (64 bits: two spools colliding is a 1-in-2^64 event).
+fn new_epoch() -> u64 {
+    loop {
+        let e: u64 = rand::random();
+        if e != 0 {
+            return e;
+        }
+    }
 }
 
 #[cfg(test)]
@@ -679,5 +733,54 @@ mod tests {
         s.ack(1_000_000).expect("ack");
         assert_eq!(s.acked(), 1);
         assert_eq!(s.append(sample(0)).expect("append"), 2);
+    }
+
+    #[test]
+    fn the_epoch_survives_a_reopen_and_a_lost_state_starts_a_new_one_keeping_the_samples() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let first = {
+            let mut s = Spool::open(dir.path(), 1000, 1 << 30).expect("open");
+            assert_ne!(s.epoch(), 0);
+            for i in 0..5 {
+                s.append(sample(i)).expect("append");
+            }
+            s.ack(2).expect("ack");
+            s.epoch()
+        };
+        let s = Spool::open(dir.path(), 1000, 1 << 30).expect("reopen");
+        assert_eq!(s.epoch(), first, "an epoch lasts as long as its spool");
+        drop(s);
+        // The state is gone: which seqs were acked, and in which epoch, is unknown.
+        std::fs::remove_file(dir.path().join("state")).expect("rm state");
+        let mut s = Spool::open(dir.path(), 1000, 1 << 30).expect("reopen without state");
+        assert_ne!(
+            s.epoch(),
+            first,
+            "a spool that lost its state must not reuse the old epoch"
+        );
+        // Nothing is given up: every sample in the log is sendable again under the new epoch.
+        let back: Vec<u64> = s
+            .read_after(0, 100)
+            .expect("read")
+            .iter()
+            .map(|x| x.seq)
+            .collect();
+        assert_eq!(back, (1..=5).collect::<Vec<_>>());
+        let epoch = s.epoch();
+        drop(s);
+        assert_eq!(
+            Spool::open(dir.path(), 1000, 1 << 30).expect("reopen").epoch(),
+            epoch,
+            "the new epoch was written at once"
+        );
+    }
+
+    #[test]
+    fn a_state_without_a_valid_epoch_is_a_lost_state() {
+        let dir = tempfile::tempdir().expect("tmp");
+        std::fs::write(dir.path().join("state"), "acked=7\nfloor=8\ndropped=0\n").expect("write");
+        let s = Spool::open(dir.path(), 1000, 1 << 30).expect("open");
+        assert_ne!(s.epoch(), 0);
+        assert_eq!(s.acked(), 0, "acks of an unknown epoch are not trusted");
     }
 }

@@ -14,6 +14,8 @@ pub trait SampleSink {
     /// cannot write for now (a full disk) leaves the rest queued; one that can never keep a sample
     /// (too large to store) logs it and drops it.
     fn append(&self, queued: &mut VecDeque<Sample>, wait: bool, taken: &mut dyn FnMut(&Sample)) -> bool;
+    /// The epoch the sink numbers samples in: seqs are unique only within it (see the spool).
+    fn epoch(&self) -> u64;
 }
 
 /// Takes the latest cycle's telemetry. A busy sink drops it: the next cycle's is newer anyway.

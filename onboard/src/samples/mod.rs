@@ -132,10 +132,13 @@ impl SampleRecorder {
     /// file, appended there under the same seq.
     fn flush(&mut self, sink: &dyn SampleSink, wait: bool) {
         let (local, robot_id, written) = (&mut self.local, &self.robot_id, &mut self.written);
+        // The local copy carries the spool's epoch, so importing it into a store that also got the
+        // samples over the link stores each sample once.
+        let epoch = if local.is_some() { sink.epoch() } else { 0 };
         sink.append(&mut self.hand_over, wait, &mut |sample| {
             *written += 1;
             if let Some(file) = local.as_mut() {
-                if let Err(e) = write_local(file, robot_id, sample) {
+                if let Err(e) = write_local(file, robot_id, epoch, sample) {
                     tracing::error!("local samples file: {e:#}");
                 }
             }
@@ -149,10 +152,16 @@ impl SampleRecorder {
 
 /// Append one sample to a local file as a length-prefixed (u32 LE) wire `SampleBatch` of one: the same
 /// bytes the link would send, so the trainer decodes them with the same checks.
-pub fn write_local(file: &mut std::fs::File, robot_id: &str, sample: &Sample) -> anyhow::Result<()> {
+pub fn write_local(
+    file: &mut std::fs::File,
+    robot_id: &str,
+    epoch: u64,
+    sample: &Sample,
+) -> anyhow::Result<()> {
     use std::io::Write;
     let batch = terrapn_protocol::SampleBatch {
         robot_id: robot_id.into(),
+        epoch,
         floor_seq: 1,
         samples: vec![sample.clone()],
     };
