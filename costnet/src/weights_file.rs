@@ -4,7 +4,8 @@
 use crate::{CostModel, CostModelError};
 use std::path::Path;
 use terrapn_protocol::{
-    check_weights, decode_as, DecodeError, SignedWeights, TrustedKeys, WeightsRejection, PROTOCOL_VERSION,
+    check_weights, decode_as, DecodeError, SignedWeights, TrustedKeys, WeightsPolicy, WeightsRejection,
+    PROTOCOL_VERSION,
 };
 
 #[derive(Debug, thiserror::Error)]
@@ -19,8 +20,12 @@ pub enum WeightsFileError {
     Model { file: String, error: CostModelError },
 }
 
-/// Read, verify and load a weights file into a ready cost model.
-pub fn load(path: &Path, trusted: &TrustedKeys) -> Result<CostModel, WeightsFileError> {
+/// Read, verify, check against `policy` and load a weights file into a ready cost model.
+pub fn load(
+    path: &Path,
+    trusted: &TrustedKeys,
+    policy: &WeightsPolicy,
+) -> Result<CostModel, WeightsFileError> {
     let file = path.display().to_string();
     let bytes = terrapn_protocol::wire::read_message_file(path, terrapn_protocol::wire::Kind::Weights)
         .map_err(|error| WeightsFileError::Io {
@@ -34,7 +39,7 @@ pub fn load(path: &Path, trusted: &TrustedKeys) -> Result<CostModel, WeightsFile
         })?;
     let body = trusted
         .verify(&signed)
-        .and_then(|body| check_weights(&body, 0).map(|_| body))
+        .and_then(|body| check_weights(&body, policy).map(|_| body))
         .map_err(|error| WeightsFileError::Rejected {
             file: file.clone(),
             error,

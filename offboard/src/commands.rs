@@ -2,13 +2,14 @@
 
 use crate::store::Store;
 use crate::training::eval::{evaluate, EvalOptions};
+use crate::training::issuer::WeightsIssuer;
 use crate::training::run::TrainingRun;
 use anyhow::Context;
 use std::collections::HashMap;
 use std::path::Path;
 use std::time::Instant;
 use terrapn_core::config::ConfigSet;
-use terrapn_protocol::{encode, TrustedKeys, WeightsSigner};
+use terrapn_protocol::{encode, TrustedKeys, WeightsPolicy};
 
 /// The velocity input's scale: the robot's limits.
 pub fn velocity_scale(config: &ConfigSet) -> [f32; 2] {
@@ -31,7 +32,7 @@ pub fn train(
     json: bool,
 ) -> anyhow::Result<()> {
     let config = ConfigSet::load(config_dir)?;
-    let signer = WeightsSigner::from_file(&config.link.signing_key_path(config_dir)?)?;
+    let issuer = WeightsIssuer::from_config(config_dir, &config)?;
     let store = open_store(store)?;
     let mut run = TrainingRun::open(config.trainer.clone(), velocity_scale(&config), checkpoint)?;
     run.refresh(&store)?;
@@ -75,7 +76,7 @@ pub fn train(
     let final_val = run.validation_loss();
     let body = run.publish_body()?;
     run.checkpoint()?;
-    let signed = signer.sign(&body).map_err(anyhow::Error::msg)?;
+    let signed = issuer.sign(body.clone(), None).map_err(anyhow::Error::msg)?;
     if let Some(parent) = out.parent() {
         std::fs::create_dir_all(parent).ok();
     }
@@ -116,7 +117,7 @@ pub fn train(
 pub fn eval(config_dir: &Path, store: &Path, weights: &Path, all: bool, json: bool) -> anyhow::Result<()> {
     let config = ConfigSet::load(config_dir)?;
     let trusted = TrustedKeys::from_hex(&config.link.trusted_keys)?;
-    let model = terrapn_costnet::weights_file::load(weights, &trusted)?;
+    let model = terrapn_costnet::weights_file::load(weights, &trusted, &WeightsPolicy::offline())?;
     let store = open_store(store)?;
     let roughness: HashMap<String, f64> = config
         .surfaces

@@ -8,6 +8,7 @@ use terrapn_core::config::ConfigSet;
 use terrapn_offboard::commands;
 use terrapn_offboard::serve::{self, ServeOptions};
 use terrapn_offboard::store::Store;
+use terrapn_offboard::training::issuer::WeightsIssuer;
 use terrapn_offboard::training::online::OnlineOptions;
 use terrapn_protocol::{TrustedKeys, WeightsSigner, PROTOCOL_VERSION};
 
@@ -191,7 +192,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     store: store.clone(),
                     config: config.trainer.clone(),
                     velocity_scale: commands::velocity_scale(&config),
-                    signer: signing_key(dir, &config)?,
+                    issuer: WeightsIssuer::from_config(dir, &config)?,
                     protocol_version,
                 })
             };
@@ -200,6 +201,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 listen,
                 store,
                 trusted,
+                fleet_id: config.link.fleet_id.clone(),
                 protocol_version,
                 heartbeat_period: Duration::from_secs_f64(config.link.heartbeat_period_s),
                 max_robots: config.trainer.max_robots as usize,
@@ -389,18 +391,6 @@ async fn wait_for_stop_signal() {
             let _ = tokio::signal::ctrl_c().await;
         }
     }
-}
-
-/// The configured signing key, with a warning when it is the development key.
-fn signing_key(dir: &std::path::Path, config: &ConfigSet) -> anyhow::Result<WeightsSigner> {
-    let signer = WeightsSigner::from_file(&config.link.signing_key_path(dir)?)?;
-    if signer.public_hex() == terrapn_protocol::signing::DEV_TRAINER_PUBLIC_KEY {
-        tracing::warn!(
-            "signing with the DEVELOPMENT key (its secret is in the repository): any robot trusting \
-             it applies weights anyone can sign. Make a fleet key with `terrapn-trainer keygen`"
-        );
-    }
-    Ok(signer)
 }
 
 /// Create `path` readable by its owner only (0600, whatever the umask), refusing to overwrite one.

@@ -16,7 +16,7 @@ use std::time::{Duration, Instant};
 use terrapn_protocol::wire::{encode_with_version, Message};
 use terrapn_protocol::{
     check_weights, decode_as, keys, DecodeError, Heartbeat, SampleAck, SampleBatch, Side, SignedWeights,
-    TrustedKeys,
+    TrustedKeys, WeightsPolicy,
 };
 
 pub struct ServeOptions {
@@ -25,6 +25,8 @@ pub struct ServeOptions {
     pub store: PathBuf,
     /// Weights this trainer will hand out as "latest" must verify against these keys.
     pub trusted: TrustedKeys,
+    /// The fleet (`link.toml` `fleet_id`): only this fleet's weights are kept as latest.
+    pub fleet_id: String,
     pub protocol_version: u16,
     pub heartbeat_period: Duration,
     /// Robot ids tracked at most (`trainer.toml` `max_robots`).
@@ -360,7 +362,21 @@ fn offer_latest(shared: &Shared, bytes: Vec<u8>) {
     let verdict = decode_as::<SignedWeights>(&bytes, shared.opts.protocol_version)
         .map_err(|e| e.to_string())
         .and_then(|(_, signed)| shared.opts.trusted.verify(&signed).map_err(|e| e.to_string()))
-        .and_then(|body| check_weights(&body, 0).map(|_| body).map_err(|e| e.to_string()));
+        .and_then(|body| {
+            let policy = WeightsPolicy {
+                fleet_id: Some(&shared.opts.fleet_id),
+                robot_id: None,
+                floor: 0,
+                now_unix_ms: Some(terrapn_protocol::wire::now_unix_ms()),
+            };
+            check_weights(&body, &policy)
+                .map_err(|e| e.to_string())
+                .and_then(|_| match &body.target_robot {
+                    // Served to every robot that asks: weights for one robot only reach it live.
+                    Some(robot) => Err(format!("v{} is for robot `{robot}` only", body.version)),
+                    None => Ok(body),
+                })
+        });
     match verdict {
         Ok(body) => {
             if let Ok(mut l) = shared.latest.lock() {

@@ -66,7 +66,7 @@ pub struct RunArgs {
     /// Zenoh session file for the trainer link (default <config-dir>/zenoh/robot.json5).
     #[arg(long)]
     pub trainer_zenoh_config: Option<PathBuf>,
-    /// Spool folder (default out/spool-<robot-id>).
+    /// Spool folder (default <link.toml state_dir>/spool-<robot-id>).
     #[arg(long)]
     pub spool: Option<PathBuf>,
     /// Stop after this many seconds (default: at the goal, or on SIGINT/SIGTERM).
@@ -97,7 +97,7 @@ pub struct CollectArgs {
     /// Zenoh session file (default <config-dir>/zenoh/robot.json5; robot-secure.json5 turns on TLS).
     #[arg(long)]
     pub zenoh_config: Option<PathBuf>,
-    /// Spool folder (default out/spool-<robot-id>). Reusing it resumes the seq numbering.
+    /// Spool folder (default <link.toml state_dir>/spool-<robot-id>). Reusing it resumes the seq numbering.
     #[arg(long)]
     pub spool: Option<PathBuf>,
     /// Where the last good weights persist (default <spool>/weights.tpn).
@@ -156,7 +156,7 @@ pub struct ReplayArgs {
     /// trainer then has the time it had, and late cycles and overruns count as on the robot.
     #[arg(long)]
     pub realtime: bool,
-    /// Spool folder (default out/spool-<robot-id>-replay).
+    /// Spool folder (default <link.toml state_dir>/spool-<robot-id>-replay).
     #[arg(long)]
     pub spool: Option<PathBuf>,
     /// Accept a link.toml that trusts the repository's DEVELOPMENT signing key (tests, demos);

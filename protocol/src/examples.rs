@@ -2,6 +2,9 @@
 
 use crate::messages::*;
 
+/// The fleet of the example weights (which never expire).
+pub const EXAMPLE_FLEET: &str = "example";
+
 /// The epoch of the example batches.
 pub const EXAMPLE_EPOCH: u64 = 0x5eed_0001;
 
@@ -44,6 +47,9 @@ pub fn weights_body(version: u64, params: usize) -> WeightsBody {
         architecture: COST_NET_ARCHITECTURE.into(),
         version,
         created_unix_ms: 1_700_000_000_000 + version,
+        fleet_id: EXAMPLE_FLEET.into(),
+        target_robot: None,
+        not_after_unix_ms: u64::MAX,
         metrics: TrainingMetrics {
             step: version * 100,
             train_loss: 0.1,

@@ -17,7 +17,7 @@ pub mod signing;
 pub mod wire;
 
 pub use messages::*;
-pub use signing::{check_weights, TrustedKeys, WeightsRejection, WeightsSigner};
+pub use signing::{check_weights, TrustedKeys, WeightsPolicy, WeightsRejection, WeightsSigner};
 pub use wire::{
     decode, decode_as, encode, peek_header, DecodeError, Header, Kind, Message, PROTOCOL_VERSION,
 };

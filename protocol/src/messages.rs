@@ -185,6 +185,15 @@ pub struct WeightsBody {
     pub architecture: String,
     pub version: u64,
     pub created_unix_ms: u64,
+    /// The fleet these weights are for (`link.toml` `fleet_id` on both sides): a robot refuses
+    /// another fleet's weights even when a key it trusts signed them.
+    pub fleet_id: String,
+    /// One robot these weights are for, or `None`: every robot of the fleet. Signed, so weights
+    /// meant for one robot cannot be replayed to another.
+    pub target_robot: Option<String>,
+    /// Refused after this time (robot clock, unix ms): a captured message cannot be replayed to a
+    /// robot that lost its high-water mark once the weights have expired.
+    pub not_after_unix_ms: u64,
     pub metrics: TrainingMetrics,
     /// Per-component robust scale of λ: the network regresses λ / scale.
     pub label_scale: [f32; 4],

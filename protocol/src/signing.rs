@@ -24,6 +24,44 @@ pub enum WeightsRejection {
     NotNewer { got: u64, current: u64 },
     #[error("tensor `{0}` has a non-finite value")]
     NonFinite(String),
+    #[error("weights for fleet `{got}`, this side is in fleet `{expected}`")]
+    WrongFleet { got: String, expected: String },
+    #[error("weights for robot `{target}`, this is `{robot}`")]
+    WrongTarget { target: String, robot: String },
+    #[error("weights expired at {not_after_unix_ms} (unix ms), now is {now_unix_ms}")]
+    Expired {
+        not_after_unix_ms: u64,
+        now_unix_ms: u64,
+    },
+}
+
+/// What a receiver requires of authentic weights besides a known architecture and finite values.
+/// `None` skips a check: offline tools read old weights of any fleet.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct WeightsPolicy<'a> {
+    pub fleet_id: Option<&'a str>,
+    /// The receiving robot: weights targeted at another robot are refused.
+    pub robot_id: Option<&'a str>,
+    /// Versions at or below this are refused (the robot's high-water mark).
+    pub floor: u64,
+    pub now_unix_ms: Option<u64>,
+}
+
+impl<'a> WeightsPolicy<'a> {
+    /// Signature, architecture and finiteness only: for evaluating weights offline.
+    pub fn offline() -> Self {
+        Self::default()
+    }
+
+    /// Everything a robot checks before it drives on weights.
+    pub fn robot(fleet_id: &'a str, robot_id: &'a str, floor: u64) -> Self {
+        Self {
+            fleet_id: Some(fleet_id),
+            robot_id: Some(robot_id),
+            floor,
+            now_unix_ms: Some(crate::wire::now_unix_ms()),
+        }
+    }
 }
 
 impl WeightsRejection {
@@ -36,6 +74,9 @@ impl WeightsRejection {
             WeightsRejection::ArchitectureMismatch { .. } => "architecture_mismatch",
             WeightsRejection::NotNewer { .. } => "not_newer",
             WeightsRejection::NonFinite(_) => "non_finite",
+            WeightsRejection::WrongFleet { .. } => "wrong_fleet",
+            WeightsRejection::WrongTarget { .. } => "wrong_target",
+            WeightsRejection::Expired { .. } => "expired",
         }
     }
 }
@@ -171,19 +212,21 @@ impl TrustedKeys {
 }
 
 /// The checks after authentication: architecture, version, finiteness and tensor layout.
-pub fn check_weights(body: &WeightsBody, current_version: u64) -> Result<(), WeightsRejection> {
+pub fn check_weights(body: &WeightsBody, policy: &WeightsPolicy) -> Result<(), WeightsRejection> {
     if body.architecture != COST_NET_ARCHITECTURE {
         return Err(WeightsRejection::ArchitectureMismatch {
             got: body.architecture.clone(),
             expected: COST_NET_ARCHITECTURE.into(),
         });
     }
-    if body.version <= current_version {
+    // Before the scope: the periodic query's repeat of the running version stays a quiet NotNewer.
+    if body.version <= policy.floor {
         return Err(WeightsRejection::NotNewer {
             got: body.version,
-            current: current_version,
+            current: policy.floor,
         });
     }
+    check_scope(body, policy)?;
     let scalars = body
         .label_scale
         .iter()
@@ -205,6 +248,31 @@ pub fn check_weights(body: &WeightsBody, current_version: u64) -> Result<(), Wei
         if values.iter().any(|v| !v.is_finite()) {
             return Err(WeightsRejection::NonFinite(t.name.clone()));
         }
+    }
+    Ok(())
+}
+
+/// Fleet, target and expiry.
+fn check_scope(body: &WeightsBody, policy: &WeightsPolicy) -> Result<(), WeightsRejection> {
+    if let Some(fleet) = policy.fleet_id.filter(|f| *f != body.fleet_id) {
+        return Err(WeightsRejection::WrongFleet {
+            got: body.fleet_id.clone(),
+            expected: fleet.into(),
+        });
+    }
+    if let (Some(target), Some(robot)) = (&body.target_robot, policy.robot_id) {
+        if target != robot {
+            return Err(WeightsRejection::WrongTarget {
+                target: target.clone(),
+                robot: robot.into(),
+            });
+        }
+    }
+    if let Some(now) = policy.now_unix_ms.filter(|&now| now > body.not_after_unix_ms) {
+        return Err(WeightsRejection::Expired {
+            not_after_unix_ms: body.not_after_unix_ms,
+            now_unix_ms: now,
+        });
     }
     Ok(())
 }

@@ -1,6 +1,6 @@
 //! Hand-broken payloads give typed errors; arbitrary bytes never panic; weights checks catch tampering.
 
-use crate::examples::{sample_batch, weights_body};
+use crate::examples::{sample_batch, weights_body, EXAMPLE_FLEET};
 use crate::wire::{encode_with_version, HEADER_LEN};
 use crate::*;
 use proptest::prelude::*;
@@ -144,7 +144,7 @@ fn good_weights_verify_and_pass_the_checks() {
     let (_, back) = decode::<SignedWeights>(&bytes).expect("decode");
     let body = trusted.verify(&back).expect("verify");
     assert_eq!(body, weights_body(3, 1000));
-    check_weights(&body, 2).expect("newer, finite, right architecture");
+    check_weights(&body, &floor(2)).expect("newer, finite, right architecture");
 }
 
 #[test]
@@ -171,20 +171,61 @@ fn tampered_weights_are_rejected_with_their_reason() {
         .verify(&signer.sign(&nan).expect("sign"))
         .expect("authentic");
     assert_eq!(
-        check_weights(&body, 1),
+        check_weights(&body, &floor(1)),
         Err(WeightsRejection::NonFinite("b".into()))
     );
 
     let mut other = weights_body(5, 100);
     other.architecture = "resnet50".into();
     assert!(matches!(
-        check_weights(&other, 1),
+        check_weights(&other, &floor(1)),
         Err(WeightsRejection::ArchitectureMismatch { .. })
     ));
     assert!(matches!(
-        check_weights(&weights_body(2, 100), 2),
+        check_weights(&weights_body(2, 100), &floor(2)),
         Err(WeightsRejection::NotNewer { .. })
     ));
+}
+
+fn floor(floor: u64) -> WeightsPolicy<'static> {
+    WeightsPolicy {
+        floor,
+        ..WeightsPolicy::offline()
+    }
+}
+
+#[test]
+fn weights_for_another_fleet_another_robot_or_past_their_expiry_are_refused() {
+    let mut body = weights_body(3, 100);
+    body.not_after_unix_ms = 2_000;
+    body.target_robot = Some("r1".into());
+    let policy = |fleet, robot, now| WeightsPolicy {
+        fleet_id: Some(fleet),
+        robot_id: Some(robot),
+        floor: 0,
+        now_unix_ms: Some(now),
+    };
+    check_weights(&body, &policy(EXAMPLE_FLEET, "r1", 1_999)).expect("in scope, in time");
+    check_weights(&body, &policy(EXAMPLE_FLEET, "r1", 2_000)).expect("valid through not_after");
+    assert_eq!(
+        check_weights(&body, &policy("other", "r1", 1_000)),
+        Err(WeightsRejection::WrongFleet {
+            got: EXAMPLE_FLEET.into(),
+            expected: "other".into()
+        })
+    );
+    assert_eq!(
+        check_weights(&body, &policy(EXAMPLE_FLEET, "r2", 1_000)).map_err(|e| e.label()),
+        Err("wrong_target")
+    );
+    assert_eq!(
+        check_weights(&body, &policy(EXAMPLE_FLEET, "r1", 2_001)).map_err(|e| e.label()),
+        Err("expired")
+    );
+    // Fleet-wide weights reach every robot of the fleet; offline tools check none of it.
+    body.target_robot = None;
+    check_weights(&body, &policy(EXAMPLE_FLEET, "r2", 1_000)).expect("fleet-wide");
+    check_weights(&body, &WeightsPolicy::offline()).expect("offline");
 }
 
 /// Fixed seed: the same 2 000 inputs on every run, so a failure reproduces and a pass means the same

@@ -235,8 +235,15 @@ pub mod weights {
         path
     }
 
+    /// A body stamped for the shipped config's fleet, valid for a day.
     pub fn body(version: u64) -> WeightsBody {
-        costnet_body(version, version)
+        let config =
+            terrapn_core::config::ConfigSet::load(&super::repo_root().join("config")).expect("config");
+        WeightsBody {
+            fleet_id: config.link.fleet_id,
+            not_after_unix_ms: terrapn_protocol::wire::now_unix_ms() + 86_400_000,
+            ..costnet_body(version, version)
+        }
     }
 
     pub fn good(dir: &Path, version: u64) -> PathBuf {
@@ -268,6 +275,45 @@ pub mod weights {
         write(
             dir,
             &format!("nan-v{version}.tpn"),
+            &dev_signer().sign(&b).expect("sign"),
+        )
+    }
+
+    /// Signed with the trusted key, but for another fleet.
+    pub fn other_fleet(dir: &Path, version: u64) -> PathBuf {
+        let b = WeightsBody {
+            fleet_id: "some-other-fleet".into(),
+            ..body(version)
+        };
+        write(
+            dir,
+            &format!("fleet-v{version}.tpn"),
+            &dev_signer().sign(&b).expect("sign"),
+        )
+    }
+
+    /// Signed with the trusted key, but expired a minute ago.
+    pub fn expired(dir: &Path, version: u64) -> PathBuf {
+        let b = WeightsBody {
+            not_after_unix_ms: terrapn_protocol::wire::now_unix_ms() - 60_000,
+            ..body(version)
+        };
+        write(
+            dir,
+            &format!("expired-v{version}.tpn"),
+            &dev_signer().sign(&b).expect("sign"),
+        )
+    }
+
+    /// Signed with the trusted key, for `robot` only.
+    pub fn for_robot(dir: &Path, version: u64, robot: &str) -> PathBuf {
+        let b = WeightsBody {
+            target_robot: Some(robot.into()),
+            ..body(version)
+        };
+        write(
+            dir,
+            &format!("for-{robot}-v{version}.tpn"),
             &dev_signer().sign(&b).expect("sign"),
         )
     }

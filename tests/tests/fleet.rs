@@ -80,7 +80,15 @@ fn three_robots_through_a_router_lose_nothing_when_one_dies_and_the_router_resta
     // tools through the router.
     let key = fleet.join("trainer/keys/trainer.key");
     let signer = terrapn_protocol::WeightsSigner::from_file(&key).expect("fleet key");
-    let signed = signer.sign(&weights::body(1)).expect("sign");
+    let fleet_id = terrapn_core::config::ConfigSet::load(&fleet.join("trainer"))
+        .expect("trainer config")
+        .link
+        .fleet_id;
+    let body = terrapn_protocol::WeightsBody {
+        fleet_id,
+        ..weights::body(1)
+    };
+    let signed = signer.sign(&body).expect("sign");
     let file = tmp.path().join("fleet-v1.tpn");
     std::fs::write(&file, terrapn_protocol::encode(&signed).expect("encode")).expect("write");
     sleep(5.0);

@@ -190,6 +190,10 @@ fn bad_weights_are_rejected_and_the_robot_keeps_driving_on_its_model() {
     publish(port, &weights::wrong_hash(dir, 3), ROBOT);
     publish(port, &weights::nan(dir, 4), ROBOT);
     publish(port, &weights::other_architecture(dir, 5), ROBOT);
+    // Authentic, newer, but not for this robot or no longer valid.
+    publish(port, &weights::other_fleet(dir, 2), ROBOT);
+    publish(port, &weights::expired(dir, 3), ROBOT);
+    publish(port, &weights::for_robot(dir, 4, "another-robot"), ROBOT);
     sleep(1.0);
     publish(port, &weights::good(dir, 6), ROBOT);
     assert!(
@@ -210,10 +214,13 @@ fn bad_weights_are_rejected_and_the_robot_keeps_driving_on_its_model() {
         "hash_mismatch",
         "non_finite",
         "architecture_mismatch",
+        "wrong_fleet",
+        "expired",
+        "wrong_target",
     ] {
         assert_eq!(rejected[reason], 1, "{reason} in {rejected}");
     }
-    // The loop ran on through the four rejections: it drove on v1 and then on v6.
+    // The loop ran on through the seven rejections: it drove on v1 and then on v6.
     assert_eq!(s["model_versions_seen"], serde_json::json!([1, 6]), "{s}");
     // A robot that starts late gets the latest good weights by asking.
     let late_spool = dir.join("late-spool").display().to_string();

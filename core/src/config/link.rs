@@ -7,12 +7,19 @@ use serde::Deserialize;
 pub struct LinkConfig {
     /// This robot's id (a key-expression chunk: A–Z, a–z, 0–9, '-', '_').
     pub robot_id: String,
+    /// The fleet: the trainer stamps it into the weights it signs, a robot refuses weights of any
+    /// other (same characters as `robot_id`).
+    pub fleet_id: String,
     /// Public keys (hex) whose weights the robot accepts.
     pub trusted_keys: Vec<String>,
     /// The trainer's signing key file, relative to the config folder. Only the trainer has one: a
     /// robot's config (`terrapn-trainer provision`) leaves it out.
     #[serde(default)]
     pub signing_key: Option<String>,
+    /// Where the robot keeps its state by default (spool, last good weights, the weights high-water
+    /// mark): relative to the config folder, or absolute. Never the working directory, so a robot
+    /// started from another folder still finds its spool and its anti-rollback mark.
+    pub state_dir: String,
     /// Spool bounds: when either is reached, the oldest unacked sample is dropped (and counted).
     pub spool_max_samples: u64,
     pub spool_max_bytes: u64,
@@ -29,6 +36,15 @@ pub struct LinkConfig {
 }
 
 impl LinkConfig {
+    /// The default spool folder of this robot (`<state_dir>/spool-<robot_id><suffix>`).
+    pub fn default_spool(&self, config_dir: &std::path::Path, suffix: &str) -> std::path::PathBuf {
+        let dir = config_dir
+            .canonicalize()
+            .unwrap_or_else(|_| config_dir.to_path_buf());
+        dir.join(&self.state_dir)
+            .join(format!("spool-{}{suffix}", self.robot_id))
+    }
+
     /// The signing key file, for the trainer's commands.
     pub fn signing_key_path(&self, config_dir: &std::path::Path) -> Result<std::path::PathBuf, ConfigError> {
         match &self.signing_key {
@@ -44,18 +60,16 @@ impl LinkConfig {
 
 impl Validate for LinkConfig {
     fn validate(&self, c: &Check) -> Result<(), ConfigError> {
-        let id_ok = !self.robot_id.is_empty()
-            && self.robot_id.len() <= 64
-            && self
-                .robot_id
-                .chars()
-                .all(|ch| ch.is_ascii_alphanumeric() || ch == '-' || ch == '_');
-        c.rule(
-            "robot_id",
-            &self.robot_id,
-            id_ok,
-            "1–64 characters of A–Z, a–z, 0–9, '-', '_'",
-        )?;
+        let id_ok = |id: &str| {
+            !id.is_empty()
+                && id.len() <= 64
+                && id
+                    .chars()
+                    .all(|ch| ch.is_ascii_alphanumeric() || ch == '-' || ch == '_')
+        };
+        let rule = "1–64 characters of A–Z, a–z, 0–9, '-', '_'";
+        c.rule("robot_id", &self.robot_id, id_ok(&self.robot_id), rule)?;
+        c.rule("fleet_id", &self.fleet_id, id_ok(&self.fleet_id), rule)?;
         for (i, k) in self.trusted_keys.iter().enumerate() {
             let ok = k.len() == 64 && k.chars().all(|ch| ch.is_ascii_hexdigit());
             c.rule(
@@ -65,6 +79,12 @@ impl Validate for LinkConfig {
                 "64 hex digits (an ed25519 public key)",
             )?;
         }
+        c.rule(
+            "state_dir",
+            &self.state_dir,
+            !self.state_dir.is_empty(),
+            "a folder path",
+        )?;
         if let Some(key) = &self.signing_key {
             c.rule("signing_key", key, !key.is_empty(), "a key file path")?;
         }

@@ -150,3 +150,23 @@ fn missing_file_names_the_file() {
     let msg = ConfigSet::load(tmp.path()).expect_err("empty folder").to_string();
     assert!(msg.contains("robot.toml") && msg.contains("cannot read"), "{msg}");
 }
+
+#[test]
+fn the_default_spool_lives_under_the_config_folder_not_the_working_directory() {
+    let set = ConfigSet::load(&config_dir()).unwrap_or_else(|e| panic!("{e}"));
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .canonicalize()
+        .expect("repo");
+    // The shipped state_dir is "../out", next to the config folder.
+    assert_eq!(
+        set.link.default_spool(&config_dir(), "-replay"),
+        repo.join("config/../out/spool-husky1-replay")
+    );
+    let mut absolute = set.link.clone();
+    absolute.state_dir = "/var/lib/terrapn".into();
+    assert_eq!(
+        absolute.default_spool(&config_dir(), ""),
+        Path::new("/var/lib/terrapn/spool-husky1")
+    );
+}

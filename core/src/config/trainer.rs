@@ -5,6 +5,8 @@ use serde::Deserialize;
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TrainerConfig {
+    /// Weights the trainer signs expire this many days after they are signed (`not_after`).
+    pub weights_valid_days: f64,
     pub batch_size: u32,
     pub learning_rate: f64,
     /// Training starts once the store holds this many samples ...
@@ -48,6 +50,7 @@ pub struct TrainerConfig {
 
 impl Validate for TrainerConfig {
     fn validate(&self, c: &Check) -> Result<(), ConfigError> {
+        c.range_open_low("weights_valid_days", self.weights_valid_days, 0.0, 3650.0)?;
         c.int_range("batch_size", self.batch_size.into(), 1, 4096)?;
         c.range_open_low("learning_rate", self.learning_rate, 0.0, 1.0)?;
         c.int_range("min_samples", self.min_samples.into(), 1, 10_000_000)?;

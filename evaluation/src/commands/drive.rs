@@ -45,7 +45,7 @@ pub fn run(config_dir: &Path, args: RunArgs) -> anyhow::Result<()> {
             let spool = args
                 .spool
                 .clone()
-                .unwrap_or_else(|| format!("out/spool-{}", config.link.robot_id).into());
+                .unwrap_or_else(|| config.link.default_spool(&config.dir, ""));
             let link = start_link(
                 &config,
                 config_dir,

@@ -24,6 +24,8 @@ use terrapn_protocol::WeightsSigner;
 pub enum ProvisionError {
     #[error("robot id `{0}`: {1}")]
     RobotId(String, String),
+    #[error("--fleet `{0}`: {1}")]
+    FleetId(String, String),
     #[error("robot id `{0}` is given twice (or is `trainer`, `ca`): each robot needs its own folder")]
     Duplicate(String),
     #[error("{0} exists and is not empty: provisioning never overwrites credentials")]
@@ -87,6 +89,8 @@ fn write_private(path: &Path, text: &str) -> Result<(), ProvisionError> {
 }
 
 fn check_spec(spec: &FleetSpec) -> Result<(), ProvisionError> {
+    // The fleet id is a key-expression-safe name, like a robot id (link.toml checks both alike).
+    validate_robot_id(&spec.fleet).map_err(|e| ProvisionError::FleetId(spec.fleet.clone(), e.to_string()))?;
     let mut seen = std::collections::HashSet::from(["trainer".to_string(), "ca".to_string()]);
     for r in &spec.robots {
         validate_robot_id(r).map_err(|e| ProvisionError::RobotId(r.clone(), e.to_string()))?;
@@ -232,6 +236,8 @@ pub fn provision(spec: &FleetSpec) -> Result<Provisioned, ProvisionError> {
         ),
     )?;
     let link = trainer_dir.join("link.toml");
+    let fleet_id = format!("\"{}\"", spec.fleet);
+    set_toml_line(&link, "fleet_id", Some(&fleet_id))?;
     set_toml_line(&link, "trusted_keys", Some(&trusted))?;
     set_toml_line(&link, "signing_key", Some("\"keys/trainer.key\""))?;
     write_listening_sessions(spec, &out, &ca, &trainer_dir, &tls)?;
@@ -242,6 +248,8 @@ pub fn provision(spec: &FleetSpec) -> Result<Provisioned, ProvisionError> {
         let tls = write_tls(&dir, robot, &ca.cert_pem, &ca.issue(robot, &[])?)?;
         let link = dir.join("link.toml");
         set_toml_line(&link, "robot_id", Some(&format!("\"{robot}\"")))?;
+        set_toml_line(&link, "fleet_id", Some(&fleet_id))?;
+        set_toml_line(&link, "state_dir", Some("\"state\""))?;
         set_toml_line(&link, "trusted_keys", Some(&trusted))?;
         set_toml_line(&link, "signing_key", None)?;
         write_session(
@@ -287,6 +295,7 @@ mod tests {
         let p = provision(&spec(&out, &["r1", "r2"])).expect("provision");
         let trainer = terrapn_core::config::ConfigSet::load(&p.trainer_dir).expect("trainer config");
         assert_eq!(trainer.link.trusted_keys, vec![p.trainer_public_key.clone()]);
+        assert_eq!(trainer.link.fleet_id, "test");
         let key = trainer
             .link
             .signing_key_path(&p.trainer_dir)
@@ -296,6 +305,10 @@ mod tests {
         for (robot, dir) in &p.robot_dirs {
             let c = terrapn_core::config::ConfigSet::load(dir).expect("robot config");
             assert_eq!(&c.link.robot_id, robot);
+            assert_eq!(
+                c.link.fleet_id, "test",
+                "the trainer's weights are for this fleet"
+            );
             assert_eq!(c.link.trusted_keys, vec![p.trainer_public_key.clone()]);
             assert!(c.link.signing_key.is_none(), "robots hold no signing key");
             let session = dir.join("zenoh/robot.json5");

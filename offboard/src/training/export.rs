@@ -99,6 +99,10 @@ pub fn weights_body(
         architecture: COST_NET_ARCHITECTURE.into(),
         version,
         created_unix_ms: terrapn_protocol::wire::now_unix_ms(),
+        // Stamped by the issuer when it signs (`issuer.rs`).
+        fleet_id: String::new(),
+        target_robot: None,
+        not_after_unix_ms: 0,
         metrics,
         label_scale: trainer.label_scale,
         cost_weights,

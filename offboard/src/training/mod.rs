@@ -4,6 +4,7 @@
 //! - [`trainer`]: the network, Adam, the L1 loss, checkpoint files;
 //! - [`calibrate`]: label scale, cost calibration, novelty prototypes;
 //! - [`export`]: trainer state → `WeightsBody`;
+//! - [`issuer`]: the body stamped with fleet, target and expiry, and signed;
 //! - [`run`]: when to validate, publish, checkpoint (shared by `serve` and `train`);
 //! - [`online`]: the training thread inside `serve`;
 //! - [`metrics`] and [`eval`]: `terrapn-trainer eval`.
@@ -12,6 +13,7 @@ pub mod calibrate;
 pub mod dataset;
 pub mod eval;
 pub mod export;
+pub mod issuer;
 pub mod metrics;
 pub mod online;
 pub mod run;

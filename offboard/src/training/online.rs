@@ -5,6 +5,7 @@
 //! the async side through a bounded channel of 4: if the link falls behind, the thread skips that
 //! publication (the next one supersedes it) rather than wait.
 
+use super::issuer::WeightsIssuer;
 use super::run::{RunError, TrainingRun};
 use crate::store::Store;
 use std::path::PathBuf;
@@ -13,7 +14,6 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use terrapn_core::config::TrainerConfig;
 use terrapn_protocol::wire::encode_with_version;
-use terrapn_protocol::WeightsSigner;
 
 /// What the progress line shows.
 #[derive(Debug, Clone, Copy, Default)]
@@ -40,7 +40,7 @@ pub struct OnlineOptions {
     pub checkpoint_dir: PathBuf,
     pub config: TrainerConfig,
     pub velocity_scale: [f32; 2],
-    pub signer: WeightsSigner,
+    pub issuer: WeightsIssuer,
     pub protocol_version: u16,
 }
 
@@ -144,7 +144,7 @@ fn run(
             match run.publish_body() {
                 Ok(body) => {
                     let version = body.version;
-                    let msg = opts.signer.sign(&body).and_then(|signed| {
+                    let msg = opts.issuer.sign(body, None).and_then(|signed| {
                         encode_with_version(&signed, opts.protocol_version).map_err(|e| e.to_string())
                     });
                     match msg {
@@ -221,7 +221,7 @@ mod tests {
                 .expect("config")
                 .trainer,
             velocity_scale: [0.6, 1.0],
-            signer: WeightsSigner::generate(),
+            issuer: WeightsIssuer::new(WeightsSigner::generate(), "test", Duration::from_secs(60)),
             protocol_version: terrapn_protocol::PROTOCOL_VERSION,
         };
         let (tx, _rx) = tokio::sync::mpsc::channel(4);

@@ -17,7 +17,7 @@ pub fn run(config_dir: &Path, args: CollectArgs) -> anyhow::Result<()> {
     let spool_dir = args
         .spool
         .clone()
-        .unwrap_or_else(|| format!("out/spool-{}", config.link.robot_id).into());
+        .unwrap_or_else(|| config.link.default_spool(&config.dir, ""));
     let link = start_link(
         &config,
         config_dir,

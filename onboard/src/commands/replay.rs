@@ -23,7 +23,7 @@ pub fn run(config_dir: &Path, args: ReplayArgs) -> anyhow::Result<()> {
                 spool: args
                     .spool
                     .clone()
-                    .unwrap_or_else(|| format!("out/spool-{}-replay", config.link.robot_id).into()),
+                    .unwrap_or_else(|| config.link.default_spool(&config.dir, "-replay")),
                 weights_file: None,
                 connect: Some(connect.clone()),
                 zenoh_config: args.zenoh_config.clone(),

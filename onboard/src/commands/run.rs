@@ -73,7 +73,7 @@ fn trainer_link(config: &ConfigSet, config_dir: &Path, args: &RunArgs) -> anyhow
     let spool = args
         .spool
         .clone()
-        .unwrap_or_else(|| format!("out/spool-{}", config.link.robot_id).into());
+        .unwrap_or_else(|| config.link.default_spool(&config.dir, ""));
     let paths = LinkPaths {
         spool,
         weights_file: None,

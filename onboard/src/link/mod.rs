@@ -27,6 +27,8 @@ use terrapn_protocol::{
 /// What the link needs to start.
 pub struct LinkOptions {
     pub robot_id: String,
+    /// The fleet whose weights this robot applies (`link.toml` `fleet_id`).
+    pub fleet_id: String,
     /// The robot's Zenoh session file (`config/zenoh/robot.json5`).
     pub zenoh_config: PathBuf,
     /// Overrides the file's `connect/endpoints`.
@@ -82,8 +84,7 @@ impl Link {
         let opts = Arc::new(opts);
         weights::load_persisted(
             &opts.weights_file,
-            opts.protocol_version,
-            &opts.trusted,
+            &weights::Receiver::of(&opts),
             &weights,
             &stats,
         );

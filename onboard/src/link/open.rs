@@ -69,6 +69,7 @@ pub fn start_link(
     Link::start(
         LinkOptions {
             robot_id: l.robot_id.clone(),
+            fleet_id: l.fleet_id.clone(),
             zenoh_config: paths
                 .zenoh_config
                 .clone()

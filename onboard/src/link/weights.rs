@@ -12,7 +12,9 @@ use std::sync::{Arc, RwLock};
 use std::time::Duration;
 use terrapn_costnet::CostModel;
 use terrapn_protocol::wire::now_unix_ms;
-use terrapn_protocol::{check_weights, decode_as, keys, SignedWeights, TrustedKeys, WeightsBody};
+use terrapn_protocol::{
+    check_weights, decode_as, keys, SignedWeights, TrustedKeys, WeightsBody, WeightsPolicy,
+};
 
 /// Weights that passed every check, and the cost model built from them.
 #[derive(Debug)]
@@ -48,16 +50,36 @@ impl WeightsSlot {
     }
 }
 
-/// Verify and apply raw weights bytes. On any failure the current model stays and the reason is logged.
+/// Who receives weights: what they must be signed by and stamped for.
+#[derive(Clone, Copy)]
+pub struct Receiver<'a> {
+    pub protocol_version: u16,
+    pub trusted: &'a TrustedKeys,
+    pub fleet_id: &'a str,
+    pub robot_id: &'a str,
+}
+
+impl<'a> Receiver<'a> {
+    pub fn of(opts: &'a LinkOptions) -> Self {
+        Self {
+            protocol_version: opts.protocol_version,
+            trusted: &opts.trusted,
+            fleet_id: &opts.fleet_id,
+            robot_id: &opts.robot_id,
+        }
+    }
+}
+
+/// Verify and apply raw weights bytes. On any failure the current model stays and the reason is
+/// logged and counted (`older`, `wrong_fleet`, `wrong_target`, `expired`, ...).
 pub fn accept(
     bytes: &[u8],
-    version: u16,
-    trusted: &TrustedKeys,
+    receiver: &Receiver,
     slot: &WeightsSlot,
     stats: &LinkStats,
     persist: Option<&Path>,
 ) -> bool {
-    let (header, signed) = match decode_as::<SignedWeights>(bytes, version) {
+    let (header, signed) = match decode_as::<SignedWeights>(bytes, receiver.protocol_version) {
         Ok(x) => x,
         Err(e) => {
             report_decode_error(stats, "weights", &e);
@@ -67,9 +89,11 @@ pub fn accept(
     };
     let current = slot.version();
     let floor = slot.high_water();
-    let verdict = trusted
+    let policy = WeightsPolicy::robot(receiver.fleet_id, receiver.robot_id, floor);
+    let verdict = receiver
+        .trusted
         .verify(&signed)
-        .and_then(|body| check_weights(&body, floor).map(|_| body));
+        .and_then(|body| check_weights(&body, &policy).map(|_| body));
     let verdict = verdict.map(|body| {
         let model = CostModel::from_body(&body);
         (body, model)
@@ -154,16 +178,10 @@ fn read_high_water(weights_file: &Path) -> u64 {
 }
 
 /// Load the last good weights at start, through the same checks as live ones.
-pub fn load_persisted(
-    path: &Path,
-    version: u16,
-    trusted: &TrustedKeys,
-    slot: &WeightsSlot,
-    stats: &LinkStats,
-) {
+pub fn load_persisted(path: &Path, receiver: &Receiver, slot: &WeightsSlot, stats: &LinkStats) {
     match terrapn_protocol::wire::read_message_file(path, terrapn_protocol::wire::Kind::Weights) {
         Ok(bytes) => {
-            if accept(&bytes, version, trusted, slot, stats, None) {
+            if accept(&bytes, receiver, slot, stats, None) {
                 tracing::info!(
                     "loaded last good weights v{} from {}",
                     slot.version(),
@@ -193,8 +211,7 @@ pub async fn spawn(
         .callback(move |sample| {
             accept(
                 &sample.payload().to_bytes(),
-                o.protocol_version,
-                &o.trusted,
+                &Receiver::of(&o),
                 &s,
                 &st,
                 Some(&o.weights_file),
@@ -217,8 +234,7 @@ pub async fn spawn(
                 if let Ok(sample) = reply.result() {
                     accept(
                         &sample.payload().to_bytes(),
-                        opts.protocol_version,
-                        &opts.trusted,
+                        &Receiver::of(&opts),
                         &slot,
                         &stats,
                         Some(&opts.weights_file),
@@ -240,54 +256,42 @@ mod tests {
         encode(&signer.sign(&body).expect("sign")).expect("encode")
     }
 
+    fn receiver(trusted: &TrustedKeys) -> Receiver<'_> {
+        Receiver {
+            protocol_version: terrapn_protocol::PROTOCOL_VERSION,
+            trusted,
+            fleet_id: terrapn_protocol::examples::EXAMPLE_FLEET,
+            robot_id: "r1",
+        }
+    }
+
     #[test]
     fn an_older_version_is_refused_after_a_restart_even_without_the_weights_file() {
         let dir = tempfile::tempdir().expect("tmp");
         let file = dir.path().join("weights.tpn");
         let signer = WeightsSigner::generate();
         let trusted = TrustedKeys::from_hex(&[signer.public_hex()]).expect("keys");
-        let v = terrapn_protocol::PROTOCOL_VERSION;
+        let rx = receiver(&trusted);
         let (slot, stats) = (WeightsSlot::default(), LinkStats::default());
-        assert!(accept(
-            &signed(&signer, 5),
-            v,
-            &trusted,
-            &slot,
-            &stats,
-            Some(&file)
-        ));
+        assert!(accept(&signed(&signer, 5), &rx, &slot, &stats, Some(&file)));
         // A restart: the persisted weights come back at v5, and v3 (a replay) is refused.
         let (slot, stats) = (WeightsSlot::default(), LinkStats::default());
-        load_persisted(&file, v, &trusted, &slot, &stats);
+        load_persisted(&file, &rx, &slot, &stats);
         assert_eq!(slot.version(), 5);
-        assert!(!accept(
-            &signed(&signer, 3),
-            v,
-            &trusted,
-            &slot,
-            &stats,
-            Some(&file)
-        ));
+        assert!(!accept(&signed(&signer, 3), &rx, &slot, &stats, Some(&file)));
         // The weights file lost (a wiped folder, a failed write): the mark alone still refuses v3.
         std::fs::remove_file(&file).expect("rm");
         let (slot, stats) = (WeightsSlot::default(), LinkStats::default());
-        load_persisted(&file, v, &trusted, &slot, &stats);
+        load_persisted(&file, &rx, &slot, &stats);
         assert_eq!(slot.version(), 0, "no model to run");
-        assert!(!accept(
-            &signed(&signer, 3),
-            v,
-            &trusted,
-            &slot,
-            &stats,
-            Some(&file)
-        ));
+        assert!(!accept(&signed(&signer, 3), &rx, &slot, &stats, Some(&file)));
         assert!(
             stats.rejected().get("older").is_some_and(|n| *n >= 1),
             "{:?}",
             stats.rejected()
         );
         assert!(
-            accept(&signed(&signer, 6), v, &trusted, &slot, &stats, Some(&file)),
+            accept(&signed(&signer, 6), &rx, &slot, &stats, Some(&file)),
             "newer weights apply"
         );
     }

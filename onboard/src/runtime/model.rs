@@ -26,8 +26,12 @@ impl ModelSource for crate::link::weights::WeightsSlot {
 }
 
 /// A `.tpn` weights file as a cost model, its signature checked against the configured trusted keys
-/// (`link.trusted_keys`): weights from a file are as untrusted as weights from the network.
+/// (`link.trusted_keys`), its fleet, target and expiry against this robot's: weights from a file
+/// are as untrusted as weights from the network.
 pub fn load_verified(config: &ConfigSet, path: &Path) -> anyhow::Result<Arc<CostModel>> {
     let trusted = terrapn_protocol::TrustedKeys::from_hex(&config.link.trusted_keys)?;
-    Ok(Arc::new(terrapn_costnet::weights_file::load(path, &trusted)?))
+    let policy = terrapn_protocol::WeightsPolicy::robot(&config.link.fleet_id, &config.link.robot_id, 0);
+    Ok(Arc::new(terrapn_costnet::weights_file::load(
+        path, &trusted, &policy,
+    )?))
 }

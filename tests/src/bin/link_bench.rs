@@ -67,6 +67,7 @@ fn main() -> anyhow::Result<()> {
         listen: Some(format!("{endpoint}:{port}")),
         store: tmp.path().join("store.sqlite"),
         trusted: trusted.clone(),
+        fleet_id: terrapn_protocol::examples::EXAMPLE_FLEET.into(),
         protocol_version: PROTOCOL_VERSION,
         heartbeat_period: Duration::from_secs(1),
         max_robots: 16,
@@ -80,6 +81,7 @@ fn main() -> anyhow::Result<()> {
     let link = Link::start(
         LinkOptions {
             robot_id: "bench".into(),
+            fleet_id: terrapn_protocol::examples::EXAMPLE_FLEET.into(),
             zenoh_config: sessions.robot.clone(),
             connect: Some(format!("{endpoint}:{port}")),
             trusted,

@@ -130,7 +130,7 @@ pub fn first_weights_version(config: &ConfigSet, path: &Path) -> Option<u64> {
         return None;
     }
     let trusted = terrapn_protocol::TrustedKeys::from_hex(&config.link.trusted_keys).ok()?;
-    match terrapn_costnet::weights_file::load(path, &trusted) {
+    match terrapn_costnet::weights_file::load(path, &trusted, &terrapn_protocol::WeightsPolicy::offline()) {
         Ok(model) => Some(model.version),
         Err(e) => {
             eprintln!("[demo] {e}");
