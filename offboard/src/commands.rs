@@ -23,14 +23,29 @@ fn open_store(path: &Path) -> anyhow::Result<Store> {
     Ok(Store::open(path)?)
 }
 
-pub fn train(
-    config_dir: &Path,
-    store: &Path,
-    out: &Path,
-    steps: u64,
-    checkpoint: Option<&Path>,
-    json: bool,
-) -> anyhow::Result<()> {
+/// What `terrapn-trainer train` was asked for.
+pub struct TrainRequest<'a> {
+    pub store: &'a Path,
+    pub out: &'a Path,
+    pub steps: u64,
+    pub checkpoint: Option<&'a Path>,
+    /// Sign the weights for this robot only (default: the whole fleet).
+    pub target_robot: Option<&'a str>,
+    pub json: bool,
+}
+
+pub fn train(config_dir: &Path, request: &TrainRequest) -> anyhow::Result<()> {
+    let TrainRequest {
+        store,
+        out,
+        steps,
+        checkpoint,
+        target_robot,
+        json,
+    } = *request;
+    if let Some(robot) = target_robot {
+        terrapn_protocol::keys::validate_robot_id(robot).map_err(|e| anyhow::anyhow!("--for-robot: {e}"))?;
+    }
     let config = ConfigSet::load(config_dir)?;
     let issuer = WeightsIssuer::from_config(config_dir, &config)?;
     let store = open_store(store)?;
@@ -76,7 +91,9 @@ pub fn train(
     let final_val = run.validation_loss();
     let body = run.publish_body()?;
     run.checkpoint()?;
-    let signed = issuer.sign(body.clone(), None).map_err(anyhow::Error::msg)?;
+    let signed = issuer
+        .sign(body.clone(), target_robot)
+        .map_err(anyhow::Error::msg)?;
     if let Some(parent) = out.parent() {
         std::fs::create_dir_all(parent).ok();
     }
@@ -99,6 +116,7 @@ pub fn train(
         "restored_best": restored.is_some(),
         "train_loss": run.train_loss(),
         "version": body.version,
+        "target_robot": target_robot,
         "weights": out.display().to_string(),
     });
     if json {

@@ -60,6 +60,10 @@ enum Command {
         /// Resume from / write to this checkpoint folder.
         #[arg(long)]
         checkpoint: Option<PathBuf>,
+        /// Sign the weights for this robot only (they are refused by every other robot); default:
+        /// the whole fleet.
+        #[arg(long)]
+        for_robot: Option<String>,
         /// Print a JSON summary (steps, losses, timings) on stdout.
         #[arg(long)]
         json: bool,
@@ -223,8 +227,19 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             out,
             steps,
             checkpoint,
+            for_robot,
             json,
-        } => commands::train(dir, &store, &out, steps, checkpoint.as_deref(), json),
+        } => commands::train(
+            dir,
+            &commands::TrainRequest {
+                store: &store,
+                out: &out,
+                steps,
+                checkpoint: checkpoint.as_deref(),
+                target_robot: for_robot.as_deref(),
+                json,
+            },
+        ),
         Command::Eval {
             store,
             weights,

@@ -23,11 +23,15 @@ pub fn repo_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
-/// A built binary of the workspace, next to this test executable (`target/<profile>/`).
+/// A built binary of the workspace in `target/<profile>/`: beside this executable (a benchmark
+/// binary) or one folder up (a test executable in `deps/`).
 pub fn bin(name: &str) -> PathBuf {
     let exe = std::env::current_exe().expect("current exe");
-    let dir = exe.parent().and_then(Path::parent).expect("target dir");
-    let path = dir.join(name);
+    let here = exe.parent().expect("exe folder");
+    let path = [here.join(name), here.join("..").join(name)]
+        .into_iter()
+        .find(|p| p.exists())
+        .unwrap_or_else(|| here.join("..").join(name));
     assert!(
         path.exists(),
         "{} is not built: run the tests with `cargo test --release --workspace`",

@@ -246,6 +246,39 @@ fn bad_weights_are_rejected_and_the_robot_keeps_driving_on_its_model() {
         "{}",
         late.log_tail()
     );
+    // The first robot restarts on its spool: an older version, validly signed (a replay), is
+    // refused, and it drives on the v6 it persisted.
+    let mut again = collect(
+        &[
+            "--minutes",
+            "0.3",
+            "--realtime",
+            "--connect",
+            &ep,
+            "--spool",
+            &spool,
+            "--drain-timeout",
+            "5",
+        ],
+        dir,
+        "restarted",
+    );
+    assert!(
+        again.wait_for_log("loaded last good weights v6", Duration::from_secs(20)),
+        "{}",
+        again.log_tail()
+    );
+    sleep(3.0); // connected and subscribed (localhost)
+    publish(port, &weights::good(dir, 5), ROBOT);
+    again.wait(Duration::from_secs(60));
+    let s = again.summary();
+    assert!(
+        s["weights_rejected"]["older"].as_u64().unwrap_or(0) >= 1,
+        "the replayed v5 was not refused as older: {s}"
+    );
+    // v6 from its own disk at start, never v5.
+    assert_eq!(s["weights_applied"], serde_json::json!([6]), "{s}");
+    assert_eq!(s["model_versions_seen"], serde_json::json!([6]), "{s}");
 }
 
 #[test]

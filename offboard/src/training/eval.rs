@@ -12,7 +12,8 @@
 //! - `label_spearman_roughness`, `label_spearman_roughness_per_bin`: the same for the labels
 //!   themselves (σ_PC1 vs roughness): the ceiling of what any predictor of these labels can rank;
 //! - `surfaces`: per surface, the mean predicted cost and novelty distance, and `spearman_surface_means`
-//!   the rank agreement of those means with roughness.
+//!   the rank agreement of those means with roughness;
+//! - `robots`: per robot id, its samples, `held_out_loss` and `spearman_roughness`.
 
 use super::dataset::is_validation;
 use super::metrics::spearman;
@@ -50,6 +51,8 @@ pub struct EvalReport {
     pub label_spearman_roughness_per_bin: Vec<SpeedBin>,
     pub spearman_surface_means: Option<f64>,
     pub surfaces: BTreeMap<String, SurfaceFigures>,
+    /// The same figures per robot (a fleet's store holds several).
+    pub robots: BTreeMap<String, RobotFigures>,
 }
 
 pub struct EvalOptions<'a> {
@@ -62,11 +65,24 @@ pub struct EvalOptions<'a> {
     pub all_samples: bool,
 }
 
+/// Per robot of a fleet: whether the weights fit each robot's data alike.
+#[derive(Debug, Serialize)]
+pub struct RobotFigures {
+    pub samples: usize,
+    pub held_out_loss: f64,
+    pub spearman_roughness: Option<f64>,
+}
+
 /// Which figure of a prediction a correlation reads.
 type Value = fn(&Prediction) -> f64;
 
 struct Prediction {
+    robot: String,
     cost: f64,
+    /// |λ̂ − λ| per component, label units.
+    abs_err: [f64; 4],
+    /// Mean |λ̃̂ − λ̃| over the components (the training objective).
+    loss: f64,
     /// The sample's own σ_PC1.
     label_pc1: f64,
     roughness: Option<f64>,
@@ -75,10 +91,9 @@ struct Prediction {
     novelty: f64,
 }
 
-pub fn evaluate(model: &CostModel, store: &Store, opts: &EvalOptions) -> Result<EvalReport, StoreError> {
+/// The model's prediction for every evaluated sample of the store (held-out, or all).
+fn predict(model: &CostModel, store: &Store, opts: &EvalOptions) -> Result<Vec<Prediction>, StoreError> {
     let mut after = 0;
-    let mut abs_err = [0.0f64; 4];
-    let mut scaled_err = 0.0f64;
     let mut preds: Vec<Prediction> = Vec::new();
     loop {
         let read = store.read_since(after, 512)?;
@@ -110,13 +125,12 @@ pub fn evaluate(model: &CostModel, store: &Store, opts: &EvalOptions) -> Result<
             {
                 let lambda = model.cost.unscale(l);
                 let target = model.cost.scale(s.sample.label);
-                scaled_err += (0..4).map(|k| f64::from((l[k] - target[k]).abs())).sum::<f64>() / 4.0;
-                for k in 0..4 {
-                    abs_err[k] += f64::from((lambda[k] - s.sample.label[k]).abs());
-                }
                 let surface = s.sample.surface.clone();
                 preds.push(Prediction {
+                    robot: s.robot_id.clone(),
                     cost: f64::from(model.cost_of(l, *floor)),
+                    abs_err: std::array::from_fn(|k| f64::from((lambda[k] - s.sample.label[k]).abs())),
+                    loss: (0..4).map(|k| f64::from((l[k] - target[k]).abs())).sum::<f64>() / 4.0,
                     label_pc1: f64::from(s.sample.label[0]),
                     roughness: surface.as_ref().and_then(|n| opts.roughness.get(n).copied()),
                     surface,
@@ -126,40 +140,42 @@ pub fn evaluate(model: &CostModel, store: &Store, opts: &EvalOptions) -> Result<
             }
         }
         if done {
-            break;
+            return Ok(preds);
         }
     }
-    let n = preds.len().max(1) as f64;
-    let rho_of = |value: Value, subset: &[&Prediction]| {
-        let (c, r): (Vec<f64>, Vec<f64>) = subset
-            .iter()
-            .filter_map(|p| p.roughness.map(|r| (value(p), r)))
-            .unzip();
-        spearman(&c, &r)
-    };
-    let all: Vec<&Prediction> = preds.iter().collect();
-    let by_speed = |value: Value| -> Vec<SpeedBin> {
-        let bins = opts.speed_bins.max(1);
-        (0..bins)
-            .map(|b| {
-                let lo = opts.v_max * b as f64 / bins as f64;
-                let hi = opts.v_max * (b + 1) as f64 / bins as f64;
-                let last = b + 1 == bins;
-                let subset: Vec<&Prediction> =
-                    preds.iter().filter(|p| p.v >= lo && (p.v < hi || last)).collect();
-                SpeedBin {
-                    v_min: lo,
-                    v_max: hi,
-                    samples: subset.len(),
-                    spearman: rho_of(value, &subset),
-                }
-            })
-            .collect()
-    };
-    let cost: Value = |p| p.cost;
-    let label: Value = |p| p.label_pc1;
+}
+
+/// Spearman's ρ of `value` against roughness over the predictions with a known surface.
+fn rho_of(value: Value, subset: &[&Prediction]) -> Option<f64> {
+    let (c, r): (Vec<f64>, Vec<f64>) = subset
+        .iter()
+        .filter_map(|p| p.roughness.map(|r| (value(p), r)))
+        .unzip();
+    spearman(&c, &r)
+}
+
+/// ρ of `value` within each speed bin.
+fn by_speed(preds: &[Prediction], value: Value, opts: &EvalOptions) -> Vec<SpeedBin> {
+    let bins = opts.speed_bins.max(1);
+    (0..bins)
+        .map(|b| {
+            let lo = opts.v_max * b as f64 / bins as f64;
+            let hi = opts.v_max * (b + 1) as f64 / bins as f64;
+            let last = b + 1 == bins;
+            let subset: Vec<&Prediction> = preds.iter().filter(|p| p.v >= lo && (p.v < hi || last)).collect();
+            SpeedBin {
+                v_min: lo,
+                v_max: hi,
+                samples: subset.len(),
+                spearman: rho_of(value, &subset),
+            }
+        })
+        .collect()
+}
+
+fn surface_figures(preds: &[Prediction]) -> BTreeMap<String, SurfaceFigures> {
     let mut surfaces: BTreeMap<String, SurfaceFigures> = BTreeMap::new();
-    for p in &preds {
+    for p in preds {
         let (Some(name), Some(r)) = (&p.surface, p.roughness) else {
             continue;
         };
@@ -177,18 +193,87 @@ pub fn evaluate(model: &CostModel, store: &Store, opts: &EvalOptions) -> Result<
         f.mean_cost /= f.samples as f64;
         f.mean_novelty_distance /= f.samples as f64;
     }
+    surfaces
+}
+
+fn robot_figures(preds: &[Prediction]) -> BTreeMap<String, RobotFigures> {
+    let mut by_robot: BTreeMap<&str, Vec<&Prediction>> = BTreeMap::new();
+    for p in preds {
+        by_robot.entry(&p.robot).or_default().push(p);
+    }
+    by_robot
+        .into_iter()
+        .map(|(robot, mine)| {
+            let figures = RobotFigures {
+                samples: mine.len(),
+                held_out_loss: mine.iter().map(|p| p.loss).sum::<f64>() / mine.len() as f64,
+                spearman_roughness: rho_of(|p| p.cost, &mine),
+            };
+            (robot.to_string(), figures)
+        })
+        .collect()
+}
+
+pub fn evaluate(model: &CostModel, store: &Store, opts: &EvalOptions) -> Result<EvalReport, StoreError> {
+    let preds = predict(model, store, opts)?;
+    let n = preds.len().max(1) as f64;
+    let all: Vec<&Prediction> = preds.iter().collect();
+    let cost: Value = |p| p.cost;
+    let label: Value = |p| p.label_pc1;
+    let surfaces = surface_figures(&preds);
     let (means, rough): (Vec<f64>, Vec<f64>) =
         surfaces.values().map(|f| (f.mean_cost, f.roughness_gd)).unzip();
     Ok(EvalReport {
         weights_version: model.version,
         held_out_samples: preds.len(),
-        mae: abs_err.map(|e| e / n),
-        held_out_loss: scaled_err / n,
+        mae: std::array::from_fn(|k| preds.iter().map(|p| p.abs_err[k]).sum::<f64>() / n),
+        held_out_loss: preds.iter().map(|p| p.loss).sum::<f64>() / n,
         spearman_roughness: rho_of(cost, &all),
-        spearman_by_speed: by_speed(cost),
+        spearman_by_speed: by_speed(&preds, cost, opts),
         label_spearman_roughness: rho_of(label, &all),
-        label_spearman_roughness_per_bin: by_speed(label),
+        label_spearman_roughness_per_bin: by_speed(&preds, label, opts),
         spearman_surface_means: spearman(&means, &rough),
+        robots: robot_figures(&preds),
         surfaces,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use terrapn_protocol::examples::sample_batch;
+
+    #[test]
+    fn a_fleet_store_is_reported_per_robot_and_the_parts_make_the_whole() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let mut store = Store::open(&dir.path().join("s.sqlite")).expect("store");
+        store.insert_batch(&sample_batch("r1", 1, 20, 50)).expect("r1");
+        let mut r2 = sample_batch("r2", 1, 30, 50);
+        for (i, s) in r2.samples.iter_mut().enumerate() {
+            s.label[0] = 0.1 * i as f32; // r2's labels differ from r1's, so its loss does too
+        }
+        store.insert_batch(&r2).expect("r2");
+        let model = CostModel::from_body(&terrapn_costnet::examples::costnet_body(1, 1)).expect("model");
+        let roughness = HashMap::from([("grass".to_string(), 0.4)]);
+        let opts = EvalOptions {
+            validation_fraction: 0.15,
+            roughness: &roughness,
+            v_max: 0.6,
+            speed_bins: 3,
+            all_samples: true,
+        };
+        let report = evaluate(&model, &store, &opts).expect("eval");
+        let (a, b) = (&report.robots["r1"], &report.robots["r2"]);
+        assert_eq!((a.samples, b.samples, report.held_out_samples), (20, 30, 50));
+        let whole = (20.0 * a.held_out_loss + 30.0 * b.held_out_loss) / 50.0;
+        assert!(
+            (whole - report.held_out_loss).abs() < 1e-9,
+            "{whole} vs {}",
+            report.held_out_loss
+        );
+        assert!(
+            (a.held_out_loss - b.held_out_loss).abs() > 1e-6,
+            "the robots' figures are their own"
+        );
+    }
 }

@@ -90,6 +90,7 @@ pub fn run(config_dir: &Path, args: CollectArgs) -> anyhow::Result<()> {
             serde_json::to_value(stats.decode_errors())?,
         );
         map.insert("trainer_heartbeats".into(), stats.trainer_heartbeats().into());
+        map.insert("fast_resends".into(), stats.fast_resends().into());
     }
     println!("{out}");
     Ok(())

@@ -224,6 +224,9 @@ fn encode_for<T: Message>(opts: &LinkOptions, msg: &T) -> Option<Vec<u8>> {
         .ok()
 }
 
+/// Repeated acks that start a resend before the timeout (TCP uses 3 duplicate acks).
+const FAST_RESEND_AFTER_REPEATED_ACKS: u64 = 3;
+
 /// Sends unacked samples in order; goes back to the last ack when acks stall (reconnects, losses,
 /// trainer restarts). Pauses while no trainer is connected.
 async fn sender(
@@ -246,6 +249,8 @@ async fn sender(
     let mut last_sent = 0u64;
     let mut last_acked = 0u64;
     let mut last_progress = Instant::now();
+    // The ack value a fast resend was last started from: once per gap, not once per repeated ack.
+    let mut fast_resent_from = None;
     loop {
         let connected = session.info().routers_zid().await.next().is_some();
         if !connected {
@@ -278,6 +283,19 @@ async fn sender(
         if acked > last_acked {
             last_acked = acked;
             last_progress = Instant::now();
+        }
+        // Like TCP's fast retransmit: acks keep coming without moving, so the trainer is getting
+        // later batches past a hole. Resend from the hole now instead of after `resend_after`.
+        if last_sent > last_acked
+            && stats.repeated_acks() >= FAST_RESEND_AFTER_REPEATED_ACKS
+            && fast_resent_from != Some(last_acked)
+        {
+            tracing::debug!(from = last_acked + 1, "acks repeat past a gap: resending");
+            stats.count_fast_resend();
+            fast_resent_from = Some(last_acked);
+            last_sent = last_acked;
+            last_progress = Instant::now();
+            continue;
         }
         if batch.samples.is_empty() {
             if last_sent > last_acked && last_progress.elapsed() > opts.resend_after {

@@ -9,6 +9,11 @@ use std::time::Instant;
 pub struct LinkStats {
     sent: AtomicU64,
     acked: AtomicU64,
+    /// Acks in a row that did not move `acked`: the trainer is receiving later batches while one is
+    /// missing (lost on the way, e.g. in a router's forwarding). Reset by an ack that advances.
+    repeated_acks: AtomicU64,
+    /// Resends started by repeated acks rather than by the `resend_after` timeout.
+    fast_resends: AtomicU64,
     trainer_heartbeats: AtomicU64,
     decode_errors: Mutex<BTreeMap<String, u64>>,
     rejected: Mutex<BTreeMap<String, u64>>,
@@ -23,7 +28,21 @@ impl LinkStats {
         self.sent.fetch_add(n, Ordering::Relaxed);
     }
     pub fn set_acked(&self, seq: u64) {
-        self.acked.store(seq, Ordering::Relaxed);
+        let before = self.acked.swap(seq, Ordering::Relaxed);
+        if seq > before {
+            self.repeated_acks.store(0, Ordering::Relaxed);
+        } else {
+            self.repeated_acks.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+    pub fn repeated_acks(&self) -> u64 {
+        self.repeated_acks.load(Ordering::Relaxed)
+    }
+    pub fn count_fast_resend(&self) {
+        self.fast_resends.fetch_add(1, Ordering::Relaxed);
+    }
+    pub fn fast_resends(&self) -> u64 {
+        self.fast_resends.load(Ordering::Relaxed)
     }
     pub fn trainer_seen(&self) {
         self.trainer_heartbeats.fetch_add(1, Ordering::Relaxed);
@@ -75,5 +94,25 @@ impl LinkStats {
     }
     pub fn decode_errors(&self) -> BTreeMap<String, u64> {
         self.decode_errors.lock().map(|m| m.clone()).unwrap_or_default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn acks_that_do_not_advance_are_counted_until_one_does() {
+        let s = LinkStats::default();
+        s.set_acked(64);
+        assert_eq!(s.repeated_acks(), 0);
+        // Batch 65..=128 lost: the batches after it are stored, each ack still says 64.
+        for n in 1..=3 {
+            s.set_acked(64);
+            assert_eq!(s.repeated_acks(), n);
+        }
+        // The resend fills the hole.
+        s.set_acked(320);
+        assert_eq!(s.repeated_acks(), 0);
     }
 }
