@@ -6,7 +6,8 @@ use terrapn_tests::harness::{
 };
 
 fn state(ckpt: &std::path::Path) -> Option<serde_json::Value> {
-    let text = std::fs::read_to_string(ckpt.join("state.json")).ok()?;
+    let dir = terrapn_core::durable::current_generation(ckpt);
+    let text = std::fs::read_to_string(dir.join("state.json")).ok()?;
     serde_json::from_str(&text).ok()
 }
 

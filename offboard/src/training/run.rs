@@ -130,7 +130,8 @@ impl TrainingRun {
             config,
             velocity_scale,
         };
-        if let Some(dir) = checkpoint_dir {
+        if let Some(top) = checkpoint_dir {
+            let dir = &terrapn_core::durable::current_generation(top);
             let state_file = dir.join("state.json");
             if state_file.exists() {
                 let fail = |reason: String| RunError::State {
@@ -153,7 +154,7 @@ impl TrainingRun {
                 run.state = state;
                 run.resumed = true;
             }
-            run.state.version = run.state.version.max(read_published_version(dir)?);
+            run.state.version = run.state.version.max(read_published_version(top)?);
         }
         Ok(run)
     }
@@ -341,21 +342,30 @@ impl TrainingRun {
             .map_err(|e| fail(e.to_string()))
     }
 
-    /// Write the checkpoint (network, optimiser, then state.json last).
+    /// Write the checkpoint as one unit: network, optimiser and state.json into a fresh generation
+    /// folder, each file flushed, then `CURRENT` switched to it atomically (and flushed). A crash at
+    /// any point leaves `CURRENT` naming a complete earlier generation, never a mix of two.
     pub fn checkpoint(&mut self) -> Result<(), RunError> {
-        let (Some(dir), Some(trainer)) = (&self.checkpoint_dir, &self.trainer) else {
+        let (Some(top), Some(trainer)) = (&self.checkpoint_dir, &self.trainer) else {
             return Ok(());
         };
-        trainer.save(dir)?;
+        let name = format!(
+            "gen-{:010}-{}",
+            self.state.step,
+            terrapn_protocol::wire::now_unix_ms()
+        );
+        let dir = top.join(&name);
+        trainer.save(&dir)?;
         self.state.train_s = self.train_seconds();
         let file = dir.join("state.json");
-        let fail = |reason: String| RunError::State {
-            path: file.display().to_string(),
+        let fail = |path: &Path, reason: String| RunError::State {
+            path: path.display().to_string(),
             reason,
         };
-        let text = serde_json::to_string(&self.state).map_err(|e| fail(e.to_string()))?;
-        terrapn_core::durable::write_atomic(&file, text.as_bytes()).map_err(|e| fail(e.to_string()))?;
-        Ok(())
+        let text = serde_json::to_string(&self.state).map_err(|e| fail(&file, e.to_string()))?;
+        terrapn_core::durable::write_atomic(&file, text.as_bytes())
+            .map_err(|e| fail(&file, e.to_string()))?;
+        terrapn_core::durable::commit_generation(top, &name).map_err(|e| fail(top, e.to_string()))
     }
 }
 

@@ -84,7 +84,8 @@ pub fn write(r: &ReportInputs) -> anyhow::Result<()> {
 
 /// The trainer's losses over time, with the moments versions reached the robot.
 fn training_curve_picture(r: &ReportInputs) -> anyhow::Result<()> {
-    let curve = read_curve(&r.out.join("checkpoint/state.json"));
+    let curve =
+        read_curve(&terrapn_core::durable::current_generation(&r.out.join("checkpoint")).join("state.json"));
     let t0 = curve.first().map_or(0, |c| c.0);
     let samples: Vec<CurveSample> = curve
         .iter()
