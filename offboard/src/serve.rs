@@ -416,12 +416,30 @@ pub async fn publish(
         .congestion_control(zenoh::qos::CongestionControl::Block)
         .await
         .map_err(|e| anyhow::anyhow!("{e}"))?;
+    // A client session drops a put for which it knows no subscriber yet: wait until the router's
+    // declarations have arrived (the trainer's own weights subscriber is always among them).
+    let deadline = Instant::now() + Duration::from_secs(5);
+    while !publisher
+        .matching_status()
+        .await
+        .map(|m| m.matching())
+        .unwrap_or(false)
+    {
+        if Instant::now() > deadline {
+            tracing::warn!(
+                "no subscriber to {} is known yet: publishing anyway",
+                keys::weights(robot)
+            );
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
     publisher
         .put(bytes)
         .await
         .map_err(|e| anyhow::anyhow!("publishing: {e}"))
         .context("weights")?;
-    tokio::time::sleep(Duration::from_millis(300)).await;
+    tokio::time::sleep(Duration::from_millis(500)).await;
     let _ = tokio::time::timeout(Duration::from_secs(3), session.close()).await;
     Ok(())
 }

@@ -38,36 +38,21 @@ const CREATE_TABLES: &str = "CREATE TABLE IF NOT EXISTS samples (
     );";
 
 /// Schema 1 → 2: the same rows under epoch 0, in one transaction (a crash leaves schema 1 intact).
-const MIGRATE_FROM_1: &str = "BEGIN;
-    ALTER TABLE samples RENAME TO samples_v1;
-    ALTER TABLE robots RENAME TO robots_v1;
-    CREATE TABLE samples (
-        robot_id TEXT NOT NULL,
-        epoch INTEGER NOT NULL,
-        seq INTEGER NOT NULL,
-        t REAL NOT NULL,
-        patch_size INTEGER NOT NULL,
-        patch BLOB NOT NULL,
-        velocities BLOB NOT NULL,
-        label BLOB NOT NULL,
-        surface TEXT,
-        received_unix_ms INTEGER NOT NULL,
-        UNIQUE (robot_id, epoch, seq)
-    );
-    CREATE TABLE robots (
-        robot_id TEXT NOT NULL,
-        epoch INTEGER NOT NULL,
-        contiguous INTEGER NOT NULL,
-        floor INTEGER NOT NULL,
-        PRIMARY KEY (robot_id, epoch)
-    );
-    INSERT INTO samples SELECT robot_id, 0, seq, t, patch_size, patch, velocities, label, surface, received_unix_ms
-        FROM samples_v1 ORDER BY rowid;
-    INSERT INTO robots SELECT robot_id, 0, contiguous, floor FROM robots_v1;
-    DROP TABLE samples_v1;
-    DROP TABLE robots_v1;
-    PRAGMA user_version = 2;
-    COMMIT;";
+fn migrate_from_1() -> String {
+    format!(
+        "BEGIN;
+        ALTER TABLE samples RENAME TO samples_v1;
+        ALTER TABLE robots RENAME TO robots_v1;
+        {CREATE_TABLES}
+        INSERT INTO samples SELECT robot_id, 0, seq, t, patch_size, patch, velocities, label, surface, received_unix_ms
+            FROM samples_v1 ORDER BY rowid;
+        INSERT INTO robots SELECT robot_id, 0, contiguous, floor FROM robots_v1;
+        DROP TABLE samples_v1;
+        DROP TABLE robots_v1;
+        PRAGMA user_version = {SCHEMA_VERSION};
+        COMMIT;"
+    )
+}
 
 #[derive(Debug, thiserror::Error)]
 pub enum StoreError {
@@ -174,7 +159,7 @@ impl Store {
             }
             (0, true) => {
                 tracing::info!(store = %p, "migrating the store to schema 2 (spool epochs): old rows get epoch 0");
-                conn.execute_batch(MIGRATE_FROM_1).map_err(err)?;
+                conn.execute_batch(&migrate_from_1()).map_err(err)?;
             }
             _ => {
                 conn.execute_batch(CREATE_TABLES).map_err(err)?;

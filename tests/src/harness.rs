@@ -40,6 +40,16 @@ pub fn bin(name: &str) -> PathBuf {
     path
 }
 
+/// The value after `--name` on this process's command line, parsed, or `default` (benchmarks' flags).
+pub fn cli_arg(name: &str, default: u64) -> u64 {
+    let args: Vec<String> = std::env::args().collect();
+    args.iter()
+        .position(|a| a == name)
+        .and_then(|i| args.get(i + 1))
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
 /// A port that was free a moment ago.
 pub fn free_port() -> u16 {
     TcpListener::bind("127.0.0.1:0")

@@ -9,6 +9,7 @@ mod sinks;
 pub mod spool;
 mod stats;
 pub mod weights;
+pub mod window;
 
 pub use stats::LinkStats;
 pub use weights::{ActiveWeights, WeightsSlot};
@@ -23,6 +24,7 @@ use terrapn_protocol::wire::{encode_with_version, Message};
 use terrapn_protocol::{
     decode_as, keys, DecodeError, Heartbeat, SampleAck, SampleBatch, Side, Telemetry, TrustedKeys,
 };
+use window::{Resend, SendWindow};
 
 /// What the link needs to start.
 pub struct LinkOptions {
@@ -224,11 +226,8 @@ fn encode_for<T: Message>(opts: &LinkOptions, msg: &T) -> Option<Vec<u8>> {
         .ok()
 }
 
-/// Repeated acks that start a resend before the timeout (TCP uses 3 duplicate acks).
-const FAST_RESEND_AFTER_REPEATED_ACKS: u64 = 3;
-
-/// Sends unacked samples in order; goes back to the last ack when acks stall (reconnects, losses,
-/// trainer restarts). Pauses while no trainer is connected.
+/// Sends unacked samples in order; goes back to the last ack when acks repeat past a hole or stall
+/// (reconnects, losses, trainer restarts; see [`window`]). Pauses while no trainer is connected.
 async fn sender(
     session: zenoh::Session,
     opts: Arc<LinkOptions>,
@@ -246,83 +245,53 @@ async fn sender(
             return;
         }
     };
-    let mut last_sent = 0u64;
-    let mut last_acked = 0u64;
-    let mut last_progress = Instant::now();
-    // The ack value a fast resend was last started from: once per gap, not once per repeated ack.
-    let mut fast_resent_from = None;
+    let mut window = SendWindow::new(opts.resend_after, Instant::now());
     loop {
-        let connected = session.info().routers_zid().await.next().is_some();
-        if !connected {
+        if session.info().routers_zid().await.next().is_none() {
+            window.disconnected(Instant::now());
             tokio::time::sleep(Duration::from_millis(100)).await;
-            last_progress = Instant::now();
-            last_sent = last_acked;
             continue;
         }
-        let (batch, acked) = {
+        let batch = {
             let Ok(mut s) = spool.lock() else { return };
-            let acked = s.acked();
-            last_sent = last_sent.max(acked);
-            let room = (acked + opts.window)
-                .saturating_sub(last_sent)
+            window.acked(s.acked(), Instant::now());
+            match window.check_resend(stats.repeated_acks(), Instant::now()) {
+                Some(Resend::Fast) => {
+                    stats.count_fast_resend();
+                    tracing::debug!(from = s.acked() + 1, "acks repeat past a hole: resending");
+                }
+                Some(Resend::Timeout) => tracing::info!(from = s.acked() + 1, "no ack progress: resending"),
+                None => {}
+            }
+            let room = (s.acked() + opts.window)
+                .saturating_sub(window.last_sent())
                 .min(opts.batch_max as u64) as usize;
-            let samples = s.read_after(last_sent, room).unwrap_or_else(|e| {
+            let samples = s.read_after(window.last_sent(), room).unwrap_or_else(|e| {
                 tracing::error!("{e}");
                 Vec::new()
             });
-            (
-                SampleBatch {
-                    robot_id: opts.robot_id.clone(),
-                    epoch: s.epoch(),
-                    floor_seq: s.floor(),
-                    samples,
-                },
-                acked,
-            )
-        };
-        if acked > last_acked {
-            last_acked = acked;
-            last_progress = Instant::now();
-        }
-        // Like TCP's fast retransmit: acks keep coming without moving, so the trainer is getting
-        // later batches past a hole. Resend from the hole now instead of after `resend_after`.
-        if last_sent > last_acked
-            && stats.repeated_acks() >= FAST_RESEND_AFTER_REPEATED_ACKS
-            && fast_resent_from != Some(last_acked)
-        {
-            tracing::debug!(from = last_acked + 1, "acks repeat past a gap: resending");
-            stats.count_fast_resend();
-            fast_resent_from = Some(last_acked);
-            last_sent = last_acked;
-            last_progress = Instant::now();
-            continue;
-        }
-        if batch.samples.is_empty() {
-            if last_sent > last_acked && last_progress.elapsed() > opts.resend_after {
-                tracing::info!(from = last_acked + 1, "no ack progress: resending");
-                last_sent = last_acked;
-                last_progress = Instant::now();
+            SampleBatch {
+                robot_id: opts.robot_id.clone(),
+                epoch: s.epoch(),
+                floor_seq: s.floor(),
+                samples,
             }
+        };
+        let Some(last) = batch.samples.last().map(|s| s.seq) else {
             tokio::time::sleep(Duration::from_millis(10)).await;
             continue;
-        }
-        let last = batch.samples.last().map_or(last_sent, |s| s.seq);
+        };
         if let Some(bytes) = encode_for(&opts, &batch) {
             match publisher.put(bytes).await {
                 Ok(()) => {
                     stats.add_sent(batch.samples.len() as u64);
-                    last_sent = last;
+                    window.sent(last);
                 }
                 Err(e) => {
                     tracing::warn!("sending samples: {e}");
                     tokio::time::sleep(Duration::from_millis(100)).await;
                 }
             }
-        }
-        if last_sent > last_acked && last_progress.elapsed() > opts.resend_after {
-            tracing::info!(from = last_acked + 1, "no ack progress: resending");
-            last_sent = last_acked;
-            last_progress = Instant::now();
         }
     }
 }

@@ -25,14 +25,7 @@ use terrapn_protocol::examples::sample_batch;
 use terrapn_protocol::{TrustedKeys, PROTOCOL_VERSION};
 use terrapn_tests::harness::Proc;
 
-fn arg(name: &str, default: u64) -> u64 {
-    let args: Vec<String> = std::env::args().collect();
-    args.iter()
-        .position(|a| a == name)
-        .and_then(|i| args.get(i + 1))
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(default)
-}
+use terrapn_tests::harness::cli_arg as arg;
 
 fn main() -> anyhow::Result<()> {
     // The link's and trainer's warnings (resends, refusals) on stderr; RUST_LOG for more.

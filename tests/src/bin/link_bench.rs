@@ -20,14 +20,7 @@ use terrapn_onboard::link::{Link, LinkOptions};
 use terrapn_protocol::examples::sample_batch;
 use terrapn_protocol::{encode, keys, TrustedKeys, WeightsSigner, PROTOCOL_VERSION};
 
-fn arg(name: &str, default: u64) -> u64 {
-    let args: Vec<String> = std::env::args().collect();
-    args.iter()
-        .position(|a| a == name)
-        .and_then(|i| args.get(i + 1))
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(default)
-}
+use terrapn_tests::harness::cli_arg as arg;
 
 fn main() -> anyhow::Result<()> {
     let samples = arg("--samples", 20_000);
