@@ -179,6 +179,11 @@ fn read_high_water(weights_file: &Path) -> u64 {
 
 /// Load the last good weights at start, through the same checks as live ones.
 pub fn load_persisted(path: &Path, receiver: &Receiver, slot: &WeightsSlot, stats: &LinkStats) {
+    // The file may hold the mark's own version (the mark is written just before it) but nothing
+    // older: a weights file swapped for an older one is refused, like an older message.
+    let mark = read_high_water(path);
+    slot.high_water
+        .fetch_max(mark.saturating_sub(1), Ordering::Relaxed);
     match terrapn_protocol::wire::read_message_file(path, terrapn_protocol::wire::Kind::Weights) {
         Ok(bytes) => {
             if accept(&bytes, receiver, slot, stats, None) {
@@ -192,9 +197,7 @@ pub fn load_persisted(path: &Path, receiver: &Receiver, slot: &WeightsSlot, stat
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
         Err(e) => tracing::warn!("cannot read {}: {e}", path.display()),
     }
-    // After the file: the file's own version equals the mark, and must load.
-    slot.high_water
-        .fetch_max(read_high_water(path), Ordering::Relaxed);
+    slot.high_water.fetch_max(mark, Ordering::Relaxed);
 }
 
 /// Live weights (subscriber) and the latest on (re)connect (periodic query).
@@ -294,5 +297,23 @@ mod tests {
             accept(&signed(&signer, 6), &rx, &slot, &stats, Some(&file)),
             "newer weights apply"
         );
+    }
+
+    #[test]
+    fn a_weights_file_older_than_the_mark_is_refused_at_start() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let file = dir.path().join("weights.tpn");
+        let signer = WeightsSigner::generate();
+        let trusted = TrustedKeys::from_hex(&[signer.public_hex()]).expect("keys");
+        let rx = receiver(&trusted);
+        let (slot, stats) = (WeightsSlot::default(), LinkStats::default());
+        assert!(accept(&signed(&signer, 5), &rx, &slot, &stats, Some(&file)));
+        // Someone puts an older (validly signed) file in its place.
+        std::fs::write(&file, signed(&signer, 3)).expect("swap");
+        let (slot, stats) = (WeightsSlot::default(), LinkStats::default());
+        load_persisted(&file, &rx, &slot, &stats);
+        assert_eq!(slot.version(), 0, "the older file is not driven on");
+        assert_eq!(stats.rejected().get("older"), Some(&1), "{:?}", stats.rejected());
+        assert_eq!(slot.high_water(), 5);
     }
 }
