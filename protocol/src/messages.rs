@@ -11,7 +11,8 @@ pub const COST_NET_ARCHITECTURE: &str = "terrapn-costnet-v1";
 /// One labelled training sample: what the robot saw, how it was moving, and what it then felt.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Sample {
-    /// Assigned when the sample is written to the robot's spool; starts at 1 and never repeats.
+    /// Assigned when the sample is written to the robot's spool; starts at 1 and never repeats
+    /// within the spool's epoch (`SampleBatch::epoch`).
     pub seq: u64,
     /// Robot clock at the camera frame (s).
     pub t: f64,

@@ -185,7 +185,7 @@ fn a_robots_credentials_write_only_its_own_samples() {
     eventually(
         "the trainer's weights did not reach r2",
         Duration::from_secs(10),
-        || r2_weights.load(Ordering::Relaxed) >= 1,
+        || r2_weights.load(Ordering::Relaxed) == 1,
     );
     std::thread::sleep(Duration::from_millis(500));
     assert_eq!(

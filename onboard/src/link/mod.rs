@@ -56,6 +56,8 @@ pub struct Link {
     /// is unreachable (or refuses it) still drives, spooling its samples.
     session: Arc<tokio::sync::OnceCell<zenoh::Session>>,
     pub spool: Arc<Mutex<Spool>>,
+    /// The spool's epoch, fixed for its life: read without the spool's lock.
+    epoch: u64,
     pub weights: Arc<WeightsSlot>,
     pub stats: Arc<LinkStats>,
     pub telemetry: Arc<Mutex<Option<Telemetry>>>,
@@ -76,6 +78,7 @@ impl Link {
         let stats = Arc::new(LinkStats::default());
         let weights = Arc::new(WeightsSlot::default());
         let link = Link {
+            epoch: spool.epoch(),
             spool: Arc::new(Mutex::new(spool)),
             weights: weights.clone(),
             stats: stats.clone(),

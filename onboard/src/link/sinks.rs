@@ -33,7 +33,8 @@ impl SampleSink for Link {
     }
 
     fn epoch(&self) -> u64 {
-        self.spool.lock().map_or(0, |s| s.epoch())
+        // Never the spool's lock here: the control loop asks, and a compaction may hold it.
+        self.epoch
     }
 }
 
