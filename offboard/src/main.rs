@@ -140,6 +140,28 @@ enum Command {
         #[arg(long)]
         router: bool,
     },
+    /// Add robots to a fleet `provision` made: certificates from its CA (`OUT/ca/ca-key.pem`),
+    /// folders like the first robots', and the policy rewritten to let them in. Restart the trainer
+    /// (or the site router) to apply it.
+    AddRobots {
+        /// Robot ids, comma-separated.
+        #[arg(long, value_delimiter = ',', required = true)]
+        robots: Vec<String>,
+        /// The fleet folder (`provision --out`).
+        #[arg(long)]
+        out: std::path::PathBuf,
+    },
+    /// Shut robots out of a provisioned fleet for good (a stolen or retired robot): the policy drops
+    /// them, so their still-valid certificates can put and subscribe nothing, and their ids are never
+    /// issued again. Restart the trainer (or the site router) to apply it.
+    Revoke {
+        /// Robot ids, comma-separated.
+        #[arg(long, value_delimiter = ',', required = true)]
+        robots: Vec<String>,
+        /// The fleet folder (`provision --out`).
+        #[arg(long)]
+        out: std::path::PathBuf,
+    },
     /// Run a site's Zenoh router (`<config-dir>/zenoh/router.json5`, e.g. `OUT/router/` from
     /// `provision --router`) until SIGINT/SIGTERM.
     Router {
@@ -377,6 +399,18 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 router,
             })?;
             println!("{}", serde_json::to_string_pretty(&p)?);
+            Ok(())
+        }
+        Command::AddRobots { robots, out } => {
+            let added = terrapn_offboard::provision::amend::add_robots(&out, dir, &robots)?;
+            println!("{}", serde_json::json!({ "added": added }));
+            eprintln!("restart the trainer (or the site router) to apply the new policy");
+            Ok(())
+        }
+        Command::Revoke { robots, out } => {
+            terrapn_offboard::provision::amend::revoke(&out, &robots)?;
+            println!("{}", serde_json::json!({ "revoked": robots }));
+            eprintln!("restart the trainer (or the site router) to apply the new policy");
             Ok(())
         }
     }

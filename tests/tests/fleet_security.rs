@@ -1,6 +1,7 @@
 //! A provisioned fleet under attack from outside peers that speak the wire format: the trainer's
 //! router (mutual TLS, the fleet's access control) must keep out a peer without credentials, and
-//! must stop a robot's credentials from writing anything but that robot's own samples.
+//! must stop a robot's credentials from writing anything but that robot's own samples, and must
+//! follow the fleet's changes: a revoked robot shut out, a robot added later let in.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -9,7 +10,7 @@ use std::time::{Duration, Instant};
 use terrapn_protocol::examples::sample_batch;
 use terrapn_protocol::{encode, keys, SampleAck};
 use terrapn_tests::harness::{
-    free_port, provision_fleet, publish_as_fleet_trainer, serial, store_stats, weights, Proc,
+    free_port, json_command, provision_fleet, publish_as_fleet_trainer, serial, store_stats, weights, Proc,
 };
 use zenoh::Wait;
 
@@ -193,4 +194,48 @@ fn a_robots_credentials_write_only_its_own_samples() {
         0,
         "r1 listened in on r2's weights"
     );
+}
+
+#[test]
+fn a_revoked_robot_is_shut_out_and_a_robot_added_later_gets_in() {
+    let _serial = serial();
+    let tmp = tempfile::tempdir().expect("tmp");
+    let fleet = Fleet::provision(tmp.path(), "r1,r2");
+    let out = fleet.dir.display().to_string();
+    // Added first, so that the revocation's own rewrite of the policy is what shuts r2 out.
+    let added = json_command(
+        "terrapn-trainer",
+        &["add-robots", "--robots", "r3", "--out", &out],
+    );
+    assert_eq!(added["added"][0][0], "r3");
+    let revoked = json_command("terrapn-trainer", &["revoke", "--robots", "r2", "--out", &out]);
+    assert_eq!(revoked["revoked"][0], "r2");
+    let store = tmp.path().join("store.sqlite");
+    let _trainer = start_trainer(&fleet, &store, tmp.path());
+    // r2's certificate still chains to the fleet's CA, so it connects; the policy gives it nothing.
+    let peers: Vec<(&str, zenoh::Session)> = ["r1", "r2", "r3"]
+        .into_iter()
+        .map(|r| (r, fleet.peer_as(r)))
+        .collect();
+    let (r2_acks, _a) = counter(&peers[1].1, keys::ack("r2"));
+    std::thread::sleep(Duration::from_secs(1));
+    for (robot, peer) in &peers {
+        peer.put(
+            keys::samples(robot),
+            encode(&sample_batch(robot, 1, 5, 50)).expect("encode"),
+        )
+        .wait()
+        .expect("put");
+    }
+    for robot in ["r1", "r3"] {
+        eventually(
+            &format!("{robot}'s samples were not stored"),
+            Duration::from_secs(10),
+            || store_stats(&store, robot)["count"] == 5,
+        );
+    }
+    std::thread::sleep(Duration::from_secs(2));
+    let r2_stored = store_stats(&store, "r2")["count"].as_u64().unwrap_or(0);
+    assert_eq!(r2_stored, 0, "the revoked robot's samples were stored");
+    assert_eq!(r2_acks.load(Ordering::Relaxed), 0, "the revoked robot got an ack");
 }

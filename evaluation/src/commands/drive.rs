@@ -58,6 +58,9 @@ pub fn run(config_dir: &Path, args: RunArgs) -> anyhow::Result<()> {
                 },
                 terrapn_protocol::PROTOCOL_VERSION,
             )?;
+            if let (Some(model), Some(path)) = (&fixed, &args.weights) {
+                terrapn_onboard::runtime::refuse_rollback(model, path, &link)?;
+            }
             // Fixed weights win; otherwise whatever the trainer pushes (applied between frames).
             let trial = match &fixed {
                 Some(_) => run_trial(&config, &world, &FixedModel(fixed.clone()), Some(&link), &opts)?,

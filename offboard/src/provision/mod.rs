@@ -8,13 +8,18 @@
 //! - [`pki`]: the CA and the certificates (rcgen).
 //! - [`acl`]: the Zenoh access-control policy.
 //! - [`config_dirs`]: the config folder copies.
+//! - [`record`]: `fleet.json`, what was made.
+//! - [`amend`]: robots added to, or revoked from, a provisioned fleet.
 
 pub mod acl;
+pub mod amend;
 pub mod config_dirs;
 pub mod pki;
+pub mod record;
 
 use config_dirs::{copy_config, set_toml_line, CopyError};
 use pki::{Credential, FleetCa, PkiError, TRAINER_CN};
+use record::FleetRecord;
 use serde_json::json;
 use std::path::{Path, PathBuf};
 use terrapn_protocol::keys::validate_robot_id;
@@ -26,7 +31,9 @@ pub enum ProvisionError {
     RobotId(String, String),
     #[error("--fleet `{0}`: {1}")]
     FleetId(String, String),
-    #[error("robot id `{0}` is given twice (or is `trainer`, `ca`): each robot needs its own folder")]
+    #[error(
+        "robot id `{0}` is given twice (or is `trainer`, `ca`, `router`): each robot needs its own folder"
+    )]
     Duplicate(String),
     #[error("{0} exists and is not empty: provisioning never overwrites credentials")]
     NotEmpty(PathBuf),
@@ -34,6 +41,18 @@ pub enum ProvisionError {
     Pki(#[from] PkiError),
     #[error(transparent)]
     Copy(#[from] CopyError),
+    #[error("{path}: {reason}")]
+    Record { path: PathBuf, reason: String },
+    #[error("{0}: this fleet's CA key is not there (fleets provisioned before the key was kept cannot grow; provision a new one)")]
+    NoCaKey(PathBuf),
+    #[error("robot `{0}` is already in the fleet")]
+    AlreadyAdmitted(String),
+    #[error(
+        "robot `{0}` was revoked: its old certificate carries that name, so the id is never issued again"
+    )]
+    Revoked(String),
+    #[error("robot `{0}` is not in the fleet (admitted: {1})")]
+    UnknownRobot(String, String),
     #[error("{path}: {source}")]
     Io {
         path: PathBuf,
@@ -41,6 +60,14 @@ pub enum ProvisionError {
         source: std::io::Error,
     },
 }
+
+/// The CA's certificate and key inside the fleet folder. The key stays on the operator's
+/// workstation (0600, in no party's folder): it can mint any identity of the fleet.
+pub const CA_CERT: &str = "ca/ca.pem";
+pub const CA_KEY: &str = "ca/ca-key.pem";
+
+/// Folder names of a fleet that are not robots.
+const RESERVED: [&str; 3] = ["trainer", "ca", "router"];
 
 pub struct FleetSpec {
     pub fleet: String,
@@ -91,7 +118,7 @@ fn write_private(path: &Path, text: &str) -> Result<(), ProvisionError> {
 fn check_spec(spec: &FleetSpec) -> Result<(), ProvisionError> {
     // The fleet id is a key-expression-safe name, like a robot id (link.toml checks both alike).
     validate_robot_id(&spec.fleet).map_err(|e| ProvisionError::FleetId(spec.fleet.clone(), e.to_string()))?;
-    let mut seen = std::collections::HashSet::from(["trainer".to_string(), "ca".to_string()]);
+    let mut seen = std::collections::HashSet::from(RESERVED.map(String::from));
     for r in &spec.robots {
         validate_robot_id(r).map_err(|e| ProvisionError::RobotId(r.clone(), e.to_string()))?;
         if !seen.insert(r.clone()) {
@@ -215,7 +242,8 @@ pub fn provision(spec: &FleetSpec) -> Result<Provisioned, ProvisionError> {
     check_spec(spec)?;
     let out = spec.out.canonicalize().map_err(io(&spec.out))?;
     let ca = FleetCa::generate(&spec.fleet)?;
-    write_public(&out.join("ca/ca.pem"), &ca.cert_pem)?;
+    write_public(&out.join(CA_CERT), &ca.cert_pem)?;
+    write_private(&out.join(CA_KEY), &ca.key_pem())?;
     let signer = WeightsSigner::generate();
     let trusted = format!("[\"{}\"]", signer.public_hex());
 
@@ -242,40 +270,78 @@ pub fn provision(spec: &FleetSpec) -> Result<Provisioned, ProvisionError> {
     set_toml_line(&link, "signing_key", Some("\"keys/trainer.key\""))?;
     write_listening_sessions(spec, &out, &ca, &trainer_dir, &tls)?;
     let mut robot_dirs = Vec::new();
+    let fleet = RobotSetup {
+        base_config: &spec.base_config,
+        fleet_id: &spec.fleet,
+        trainer_public_key: &signer.public_hex(),
+        connect: &spec.connect,
+    };
     for robot in &spec.robots {
-        let dir = out.join(robot);
-        copy_config(&spec.base_config, &dir)?;
-        let tls = write_tls(&dir, robot, &ca.cert_pem, &ca.issue(robot, &[])?)?;
-        let link = dir.join("link.toml");
-        set_toml_line(&link, "robot_id", Some(&format!("\"{robot}\"")))?;
-        set_toml_line(&link, "fleet_id", Some(&fleet_id))?;
-        set_toml_line(&link, "state_dir", Some("\"state\""))?;
-        set_toml_line(&link, "trusted_keys", Some(&trusted))?;
-        set_toml_line(&link, "signing_key", None)?;
-        write_session(
-            &dir,
-            "robot.json5",
-            &client_session(&spec.connect, &tls),
-            &format!("Robot `{robot}`'s link: mutual TLS with its own certificate."),
-        )?;
-        robot_dirs.push((robot.clone(), dir));
+        robot_dirs.push((robot.clone(), write_robot_dir(&out, robot, &ca, &fleet)?));
     }
-    let provisioned = Provisioned {
+    let record = FleetRecord {
+        fleet: spec.fleet.clone(),
+        listen: spec.listen.clone(),
+        connect: spec.connect.clone(),
+        trainer_hosts: spec.trainer_hosts.clone(),
+        router: spec.router,
+        trainer_public_key: signer.public_hex(),
+        trainer_dir: trainer_dir.clone(),
+        robots: robot_dirs.iter().cloned().collect(),
+        revoked: Default::default(),
+    };
+    record.save(&out)?;
+    Ok(Provisioned {
         trainer_dir,
         robot_dirs,
         trainer_public_key: signer.public_hex(),
-    };
-    let summary = json!({ "fleet": spec.fleet, "listen": spec.listen, "connect": spec.connect, "provisioned": provisioned });
-    write_public(&out.join("fleet.json"), &format!("{summary:#}\n"))?;
-    Ok(provisioned)
+    })
+}
+
+/// What every robot's folder takes from its fleet.
+struct RobotSetup<'a> {
+    base_config: &'a Path,
+    fleet_id: &'a str,
+    trainer_public_key: &'a str,
+    connect: &'a str,
+}
+
+/// `<out>/<robot>/`: a copy of the base config naming the robot, trusting only the trainer's key,
+/// with the robot's own certificate and its client session.
+fn write_robot_dir(
+    out: &Path,
+    robot: &str,
+    ca: &FleetCa,
+    fleet: &RobotSetup,
+) -> Result<PathBuf, ProvisionError> {
+    let dir = out.join(robot);
+    copy_config(fleet.base_config, &dir)?;
+    let tls = write_tls(&dir, robot, &ca.cert_pem, &ca.issue(robot, &[])?)?;
+    let link = dir.join("link.toml");
+    set_toml_line(&link, "robot_id", Some(&format!("\"{robot}\"")))?;
+    set_toml_line(&link, "fleet_id", Some(&format!("\"{}\"", fleet.fleet_id)))?;
+    set_toml_line(&link, "state_dir", Some("\"state\""))?;
+    set_toml_line(
+        &link,
+        "trusted_keys",
+        Some(&format!("[\"{}\"]", fleet.trainer_public_key)),
+    )?;
+    set_toml_line(&link, "signing_key", None)?;
+    write_session(
+        &dir,
+        "robot.json5",
+        &client_session(fleet.connect, &tls),
+        &format!("Robot `{robot}`'s link: mutual TLS with its own certificate."),
+    )?;
+    Ok(dir)
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use std::os::unix::fs::PermissionsExt;
 
-    fn spec(out: &Path, robots: &[&str]) -> FleetSpec {
+    pub(crate) fn spec(out: &Path, robots: &[&str]) -> FleetSpec {
         FleetSpec {
             fleet: "test".into(),
             robots: robots.iter().map(|r| r.to_string()).collect(),

@@ -45,12 +45,19 @@ fn named(cn: &str) -> DistinguishedName {
 }
 
 impl FleetCa {
-    /// A fresh CA for `fleet`.
-    pub fn generate(fleet: &str) -> Result<Self, PkiError> {
+    /// The CA's parameters: its name is derived from the fleet's, so that a CA loaded back from its
+    /// key and certificate issues certificates whose issuer matches the first ones exactly.
+    fn params(fleet: &str) -> CertificateParams {
         let mut params = CertificateParams::default();
         params.distinguished_name = named(&format!("TerraPN fleet CA ({fleet})"));
         params.is_ca = IsCa::Ca(BasicConstraints::Constrained(0));
         params.key_usages = vec![KeyUsagePurpose::KeyCertSign, KeyUsagePurpose::CrlSign];
+        params
+    }
+
+    /// A fresh CA for `fleet`.
+    pub fn generate(fleet: &str) -> Result<Self, PkiError> {
+        let mut params = Self::params(fleet);
         validity(&mut params);
         let key = KeyPair::generate()?;
         let cert = params.self_signed(&key)?;
@@ -59,6 +66,20 @@ impl FleetCa {
             params,
             key,
         })
+    }
+
+    /// The CA of `fleet` from its certificate and private key (PEM), to issue more certificates.
+    pub fn load(fleet: &str, cert_pem: String, key_pem: &str) -> Result<Self, PkiError> {
+        Ok(Self {
+            params: Self::params(fleet),
+            key: KeyPair::from_pem(key_pem)?,
+            cert_pem,
+        })
+    }
+
+    /// The CA's private key (PEM): whoever holds it can mint any identity of the fleet.
+    pub fn key_pem(&self) -> String {
+        self.key.serialize_pem()
     }
 
     /// A certificate for `cn`, signed by the CA. `hosts` (DNS names or IP addresses) make it a TLS
@@ -141,5 +162,22 @@ mod tests {
             .len();
         assert_eq!(sans, 2);
         assert!(robot.key_pem.contains("PRIVATE KEY"));
+
+        // The same CA loaded back from its files issues certificates that chain to it just alike.
+        let again = FleetCa::load("test", ca.cert_pem.clone(), &ca.key_pem()).expect("load");
+        let later = again.issue("husky2", &[]).expect("later robot");
+        let later_pem = parse(&later.cert_pem);
+        let later_cert = later_pem.parse_x509().expect("later der");
+        assert_eq!(later_cert.issuer(), ca_cert.subject());
+        later_cert
+            .verify_signature(Some(ca_cert.public_key()))
+            .expect("signed by the first CA");
+        let other = FleetCa::generate("test").expect("another CA of the same name");
+        let stranger_pem = parse(&other.issue("husky3", &[]).expect("stranger").cert_pem);
+        let stranger = stranger_pem.parse_x509().expect("stranger der");
+        assert!(
+            stranger.verify_signature(Some(ca_cert.public_key())).is_err(),
+            "a CA with the same name but another key must not pass"
+        );
     }
 }

@@ -33,6 +33,9 @@ pub fn run(config_dir: &Path, args: ReplayArgs) -> anyhow::Result<()> {
         )?),
         None => None,
     };
+    if let (Some(model), Some(link), Some(path)) = (&fixed, &link, &args.weights) {
+        terrapn_onboard::runtime::refuse_rollback(model, path, link)?;
+    }
     let fixed_source = FixedModel(fixed.clone());
     let models: &dyn terrapn_onboard::runtime::ModelSource = match (&fixed, &link) {
         (None, Some(l)) => l.weights.as_ref(),

@@ -32,6 +32,9 @@ pub fn run(config_dir: &Path, args: RunArgs) -> anyhow::Result<()> {
         .map(|p| terrapn_onboard::runtime::load_verified(&config, p))
         .transpose()?;
     let link = trainer_link(&config, config_dir, &args)?;
+    if let (Some(model), Some(link), Some(path)) = (&fixed, &link, &args.weights) {
+        terrapn_onboard::runtime::refuse_rollback(model, path, link)?;
+    }
     let fixed_source = FixedModel(fixed.clone());
     let models: &dyn ModelSource = match (&fixed, &link) {
         (None, Some(l)) => l.weights.as_ref(),

@@ -200,6 +200,25 @@ pub fn load_persisted(path: &Path, receiver: &Receiver, slot: &WeightsSlot, stat
     slot.high_water.fetch_max(mark, Ordering::Relaxed);
 }
 
+/// A pinned model (a weights file the operator chose) below the mark is a rollback.
+#[derive(Debug, thiserror::Error)]
+#[error("weights version {version} is older than version {mark}, which this robot has already applied (its high-water mark): a rollback is refused")]
+pub struct RollbackRefused {
+    pub version: u64,
+    pub mark: u64,
+}
+
+/// Check a pinned model's version against the mark, counting a refusal as `older`. The mark's own
+/// version is the model in use, and passes.
+pub fn check_pinned(version: u64, slot: &WeightsSlot, stats: &LinkStats) -> Result<(), RollbackRefused> {
+    let mark = slot.high_water();
+    if version < mark {
+        stats.count_rejected("older");
+        return Err(RollbackRefused { version, mark });
+    }
+    Ok(())
+}
+
 /// Live weights (subscriber) and the latest on (re)connect (periodic query).
 pub async fn spawn(
     session: &zenoh::Session,
@@ -315,5 +334,31 @@ mod tests {
         assert_eq!(slot.version(), 0, "the older file is not driven on");
         assert_eq!(stats.rejected().get("older"), Some(&1), "{:?}", stats.rejected());
         assert_eq!(slot.high_water(), 5);
+    }
+
+    #[test]
+    fn a_pinned_model_below_the_mark_is_a_refused_rollback() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let file = dir.path().join("weights.tpn");
+        let signer = WeightsSigner::generate();
+        let trusted = TrustedKeys::from_hex(&[signer.public_hex()]).expect("keys");
+        let (slot, stats) = (WeightsSlot::default(), LinkStats::default());
+        assert!(accept(
+            &signed(&signer, 5),
+            &receiver(&trusted),
+            &slot,
+            &stats,
+            Some(&file)
+        ));
+        let refused = check_pinned(4, &slot, &stats).expect_err("v4 < v5");
+        assert_eq!((refused.version, refused.mark), (4, 5));
+        assert_eq!(stats.rejected().get("older"), Some(&1));
+        check_pinned(5, &slot, &stats).expect("the model in use");
+        check_pinned(7, &slot, &stats).expect("a newer one");
+        assert_eq!(
+            stats.rejected().get("older"),
+            Some(&1),
+            "only the rollback counted"
+        );
     }
 }

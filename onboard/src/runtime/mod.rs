@@ -26,6 +26,6 @@ pub mod telemetry;
 pub use behaviour::{Behaviour, CycleState, Decision, GoToGoal, GoalSpec};
 pub use control_loop::{ControlLoop, CycleOutput, LoopParts, LoopStats, SurfaceTruth};
 pub use ground::{GroundProvider, GroundSource};
-pub use model::{load_verified, FixedModel, ModelSource};
+pub use model::{load_verified, refuse_rollback, FixedModel, ModelSource};
 pub use scheduler::{run, Both, CycleObserver, NoObserver, RunEnd, RunIo};
 pub use sinks::{SampleSink, TelemetrySink};

@@ -35,3 +35,11 @@ pub fn load_verified(config: &ConfigSet, path: &Path) -> anyhow::Result<Arc<Cost
         path, &trusted, &policy,
     )?))
 }
+
+/// Fixed weights (`--weights`) beside a link: a file older than what this robot has already applied
+/// (the link's persisted high-water mark) would be the rollback the link refuses from the network,
+/// so it is refused too, and counted as `older`.
+pub fn refuse_rollback(model: &CostModel, path: &Path, link: &crate::link::Link) -> anyhow::Result<()> {
+    crate::link::weights::check_pinned(model.version, &link.weights, &link.stats)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+}
