@@ -85,6 +85,12 @@ impl Shared {
         }
     }
 
+    fn count_error(&self, label: &str) {
+        if let Ok(mut m) = self.errors.lock() {
+            *m.entry(label.to_string()).or_default() += 1;
+        }
+    }
+
     /// A batch refused at its robot's quota: counted, logged the first time for each robot.
     fn count_quota_refusal(&self, robot: &str, e: &anyhow::Error) {
         if let Ok(mut m) = self.errors.lock() {
@@ -115,24 +121,44 @@ impl Shared {
     }
 }
 
+/// Sample batches received and not yet stored, at most (about 0.5 MB each at the default
+/// `batch_max`). Zenoh hands a batch to the subscriber on its receive task: a handler that blocks
+/// there (Zenoh's own FIFO blocks when full) stops the trainer reading its socket, and a router
+/// forwarding to it closes the transport after 5 s of that. So a full queue drops the batch instead,
+/// counted as `intake full`: it was not acked, and the robot resends it from its spool.
+const INTAKE_BATCHES: usize = 64;
+
 /// The trainer's Zenoh endpoints: what robots send, and the weights queryable.
 struct Endpoints {
-    samples: zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
+    _samples: zenoh::pubsub::Subscriber<()>,
+    intake: tokio::sync::mpsc::Receiver<zenoh::sample::Sample>,
     weights_in: zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
     heartbeats_in: zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
     queryable: zenoh::query::Queryable<zenoh::handlers::FifoChannelHandler<zenoh::query::Query>>,
 }
 
 impl Endpoints {
-    async fn declare(session: &zenoh::Session) -> anyhow::Result<Self> {
+    async fn declare(session: &zenoh::Session, shared: &Arc<Shared>) -> anyhow::Result<Self> {
         let subscribe = |key: &'static str| async move {
             session
                 .declare_subscriber(key)
                 .await
                 .map_err(|e| anyhow::anyhow!("subscribing to {key}: {e}"))
         };
+        let (intake_tx, intake) = tokio::sync::mpsc::channel(INTAKE_BATCHES);
+        let sh = shared.clone();
+        let samples = session
+            .declare_subscriber(keys::ALL_SAMPLES)
+            .callback(move |sample| {
+                if intake_tx.try_send(sample).is_err() {
+                    sh.count_error("intake full");
+                }
+            })
+            .await
+            .map_err(|e| anyhow::anyhow!("subscribing to {}: {e}", keys::ALL_SAMPLES))?;
         Ok(Self {
-            samples: subscribe(keys::ALL_SAMPLES).await?,
+            _samples: samples,
+            intake,
             weights_in: subscribe(keys::ALL_WEIGHTS).await?,
             heartbeats_in: subscribe(keys::ALL_ROBOT_HEARTBEATS).await?,
             queryable: session
@@ -184,7 +210,7 @@ pub async fn run(mut opts: ServeOptions, stop: tokio::sync::watch::Receiver<bool
         errors: Mutex::new(BTreeMap::new()),
         last_version_report: Mutex::new(BTreeMap::new()),
     });
-    let ep = Endpoints::declare(&session).await?;
+    let mut ep = Endpoints::declare(&session, &shared).await?;
     let mut stop = stop;
     let mut heartbeat = tokio::time::interval(shared.opts.heartbeat_period);
     let mut progress = tokio::time::interval(Duration::from_secs(5));
@@ -192,7 +218,7 @@ pub async fn run(mut opts: ServeOptions, stop: tokio::sync::watch::Receiver<bool
     loop {
         tokio::select! {
             _ = stop.changed() => break,
-            Ok(sample) = ep.samples.recv_async() => on_samples(&shared, &session, &sample).await,
+            Some(sample) = ep.intake.recv() => on_samples(&shared, &session, &sample).await,
             Some((version, bytes)) = weights_rx.recv() => publish_weights(&shared, &session, version, bytes).await,
             Ok(sample) = ep.weights_in.recv_async() => offer_latest(&shared, sample.payload().to_bytes().into_owned()),
             Ok(sample) = ep.heartbeats_in.recv_async() => on_heartbeat(&shared, &sample),
@@ -347,8 +373,15 @@ async fn progress_line(shared: &Arc<Shared>, training: &Training) -> String {
                 progress.version
             ),
         };
+        let refused = sh.errors.lock().map(|m| m.clone()).unwrap_or_default();
+        let refused = if refused.is_empty() {
+            String::new()
+        } else {
+            let parts: Vec<String> = refused.iter().map(|(k, n)| format!("{k}: {n}")).collect();
+            format!("; refused or dropped [{}]", parts.join(", "))
+        };
         format!(
-            "stored {total} samples [{}]; {train}; latest weights v{version}",
+            "stored {total} samples [{}]; {train}; latest weights v{version}{refused}",
             per.join(", ")
         )
     })

@@ -10,7 +10,7 @@
 //!
 //! Build the workspace's binaries first (`cargo build --release --workspace --bins`).
 //!
-//!     cargo run --release -p terrapn-tests --bin fleet-bench -- [--samples N] [--robots K] [--reps R] [--keep]
+//!     cargo run --release -p terrapn-tests --bin fleet-bench -- [--samples N] [--robots K] [--reps R] [--batch-max B] [--keep]
 //!
 //! Each robot appends N samples of 50×50 patches as fast as it can; the time runs until every robot's
 //! spool is acked. Prints medians over R repetitions and their ratio as JSON.
@@ -182,6 +182,8 @@ fn start_infrastructure(
 
 fn start_link(fleet: &Provisioned, id: &str, robot_dir: &Path, dir: &Path) -> anyhow::Result<Link> {
     let spool = Spool::open(&dir.join(format!("spool-{id}")), 10_000_000, 1 << 34)?;
+    // Samples per batch; the window stays 8 batches whatever the batch size.
+    let batch_max = arg("--batch-max", 64).clamp(1, 4096);
     Link::start(
         LinkOptions {
             robot_id: id.into(),
@@ -190,8 +192,8 @@ fn start_link(fleet: &Provisioned, id: &str, robot_dir: &Path, dir: &Path) -> an
             connect: None,
             trusted: TrustedKeys::from_hex(std::slice::from_ref(&fleet.trainer_public_key))?,
             weights_file: PathBuf::from(dir).join(format!("weights-{id}.tpn")),
-            batch_max: 64,
-            window: 512,
+            batch_max: batch_max as usize,
+            window: 8 * batch_max,
             resend_after: Duration::from_secs(2),
             heartbeat_period: Duration::from_secs(1),
             telemetry_period: Duration::from_millis(500),
