@@ -20,7 +20,11 @@ pub fn add_robots(
     robots: &[String],
 ) -> Result<Vec<(String, PathBuf)>, ProvisionError> {
     let mut record = FleetRecord::load(out)?;
+    let mut seen = std::collections::HashSet::new();
     for robot in robots {
+        if !seen.insert(robot) {
+            return Err(ProvisionError::Duplicate(robot.clone()));
+        }
         validate_robot_id(robot).map_err(|e| ProvisionError::RobotId(robot.clone(), e.to_string()))?;
         if record.revoked.contains(robot) {
             return Err(ProvisionError::Revoked(robot.clone()));
@@ -152,6 +156,9 @@ mod tests {
         assert!(matches!(again, ProvisionError::Revoked(_)), "{again}");
         let twice = add_robots(&out, &sp.base_config, &["r1".into()]).expect_err("r1 is in");
         assert!(matches!(twice, ProvisionError::AlreadyAdmitted(_)), "{twice}");
+        let repeated = add_robots(&out, &sp.base_config, &["r5".into(), "r5".into()]).expect_err("r5 twice");
+        assert!(matches!(repeated, ProvisionError::Duplicate(_)), "{repeated}");
+        assert!(!out.join("r5").exists(), "nothing written for a refused request");
         let unknown = revoke(&out, &["r9".into()]).expect_err("no r9");
         assert!(matches!(unknown, ProvisionError::UnknownRobot(..)), "{unknown}");
 
