@@ -287,12 +287,18 @@ mod tests {
         }
     }
 
-    #[test]
-    fn an_older_version_is_refused_after_a_restart_even_without_the_weights_file() {
+    /// A scratch folder's weights file, a fresh signer and the keys that trust it.
+    fn scratch() -> (tempfile::TempDir, std::path::PathBuf, WeightsSigner, TrustedKeys) {
         let dir = tempfile::tempdir().expect("tmp");
         let file = dir.path().join("weights.tpn");
         let signer = WeightsSigner::generate();
         let trusted = TrustedKeys::from_hex(&[signer.public_hex()]).expect("keys");
+        (dir, file, signer, trusted)
+    }
+
+    #[test]
+    fn an_older_version_is_refused_after_a_restart_even_without_the_weights_file() {
+        let (_dir, file, signer, trusted) = scratch();
         let rx = receiver(&trusted);
         let (slot, stats) = (WeightsSlot::default(), LinkStats::default());
         assert!(accept(&signed(&signer, 5), &rx, &slot, &stats, Some(&file)));
@@ -320,10 +326,7 @@ mod tests {
 
     #[test]
     fn a_weights_file_older_than_the_mark_is_refused_at_start() {
-        let dir = tempfile::tempdir().expect("tmp");
-        let file = dir.path().join("weights.tpn");
-        let signer = WeightsSigner::generate();
-        let trusted = TrustedKeys::from_hex(&[signer.public_hex()]).expect("keys");
+        let (_dir, file, signer, trusted) = scratch();
         let rx = receiver(&trusted);
         let (slot, stats) = (WeightsSlot::default(), LinkStats::default());
         assert!(accept(&signed(&signer, 5), &rx, &slot, &stats, Some(&file)));
@@ -338,10 +341,7 @@ mod tests {
 
     #[test]
     fn a_pinned_model_below_the_mark_is_a_refused_rollback() {
-        let dir = tempfile::tempdir().expect("tmp");
-        let file = dir.path().join("weights.tpn");
-        let signer = WeightsSigner::generate();
-        let trusted = TrustedKeys::from_hex(&[signer.public_hex()]).expect("keys");
+        let (_dir, file, signer, trusted) = scratch();
         let (slot, stats) = (WeightsSlot::default(), LinkStats::default());
         assert!(accept(
             &signed(&signer, 5),
