@@ -364,13 +364,14 @@ async fn progress_line(shared: &Arc<Shared>, training: &Training) -> String {
                 progress.replay, progress.occupied_bins
             ),
             (true, true, None) => format!(
-                "step {} ({:.1}/s), train loss {:.4}, val loss {:.4}, replay {}, published v{}",
+                "step {} ({:.1}/s), train loss {:.4}, val loss {:.4}, replay {}, published v{} ({} held back)",
                 progress.step,
                 progress.steps_per_s,
                 progress.train_loss,
                 progress.val_loss,
                 progress.replay,
-                progress.version
+                progress.version,
+                progress.held_back
             ),
         };
         let refused = sh.errors.lock().map(|m| m.clone()).unwrap_or_default();

@@ -25,6 +25,8 @@ pub struct Progress {
     pub replay: usize,
     pub occupied_bins: usize,
     pub version: u64,
+    /// Publications held back: the candidate validated worse than the published network.
+    pub held_back: u64,
     pub steps_per_s: f64,
     /// Times the training failed (a store or checkpoint error) and was restarted.
     pub failures: u64,
@@ -140,6 +142,14 @@ fn run(
         {
             run.refresh(&store)?;
         }
+        if let Some(h) = report.held_back {
+            tracing::info!(
+                step = report.step,
+                candidate = h.candidate,
+                published = h.published,
+                "weights held back: the candidate validates worse than the published network"
+            );
+        }
         if report.publish_due {
             match run.publish_body() {
                 Ok(body) => {
@@ -182,6 +192,7 @@ fn update(progress: &Mutex<Progress>, run: &TrainingRun, bins: usize, steps_per_
             replay: run.data.len(),
             occupied_bins: bins,
             version: run.state.version,
+            held_back: run.state.held_back,
             steps_per_s,
             failures: p.failures,
             retry_in_s: None,

@@ -51,6 +51,9 @@ pub struct RunState {
     pub label_scale: Option<[f32; 4]>,
     pub train_s: f64,
     pub curve: Vec<CurvePoint>,
+    /// Publications held back because the candidate validated worse than the published network.
+    #[serde(default)]
+    pub held_back: u64,
 }
 
 /// The highest weights version ever handed out, kept beside the checkpoint.
@@ -75,14 +78,24 @@ fn read_published_version(dir: &Path) -> Result<u64, RunError> {
 /// Curve points kept (older ones are thinned to every other point when full).
 const MAX_CURVE_POINTS: usize = 4000;
 
+/// Both validation losses of a held-back publication, on the same split.
+#[derive(Debug, Clone, Copy)]
+pub struct HeldBack {
+    pub candidate: f32,
+    pub published: f32,
+}
+
 #[derive(Debug, Clone, Copy, Default)]
 pub struct StepReport {
     pub step: u64,
     pub train_loss: f32,
     /// Set when this step ran a validation.
     pub val_loss: Option<f32>,
-    /// Validation improved, or K steps passed since the last publication.
+    /// Validation improved, or K steps passed since the last publication, and the candidate
+    /// validates no worse than the network last published (both measured now, on one split).
     pub publish_due: bool,
+    /// A publication was due but the candidate validated worse than the published network.
+    pub held_back: Option<HeldBack>,
     pub checkpoint_due: bool,
 }
 
@@ -93,6 +106,10 @@ pub struct TrainingRun {
     trainer: Option<Trainer>,
     /// The network at its lowest validation loss so far, with that loss.
     best_net: Option<(f32, ModuleRecord)>,
+    /// The network last published by this process: a candidate must validate no worse than it.
+    /// (After a restart there is none until the first publication: the checkpoint keeps the
+    /// latest network, not the published one.)
+    published_net: Option<ModuleRecord>,
     pub state: RunState,
     checkpoint_dir: Option<PathBuf>,
     train_loss_ema: Option<f32>,
@@ -123,6 +140,7 @@ impl TrainingRun {
             train_loss_ema: None,
             last_val: f32::NAN,
             best_net: None,
+            published_net: None,
             last_published_step: 0,
             resumed: false,
             session_started: Instant::now(),
@@ -240,7 +258,21 @@ impl TrainingRun {
                 }
             }
             let k = u64::from(self.config.publish_every_steps);
-            report.publish_due = improved || step - self.last_published_step >= k;
+            if improved || step - self.last_published_step >= k {
+                match self.published_val_loss() {
+                    Some(published) if val.is_nan() || val > published => {
+                        // The periodic clock restarts: the next try is K steps on (or sooner, on
+                        // an improvement), not at every validation.
+                        self.last_published_step = step;
+                        self.state.held_back += 1;
+                        report.held_back = Some(HeldBack {
+                            candidate: val,
+                            published,
+                        });
+                    }
+                    _ => report.publish_due = true,
+                }
+            }
             self.push_curve(0);
         }
         report.checkpoint_due = step.is_multiple_of(u64::from(self.config.checkpoint_every_steps));
@@ -270,9 +302,21 @@ impl TrainingRun {
         let Some(trainer) = &self.trainer else {
             return f32::NAN;
         };
+        trainer.loss(&self.validation_items(), self.config.batch_size as usize)
+    }
+
+    /// The published network's loss on the same items as [`Self::validation_loss`] now; `None`
+    /// when nothing was published yet in this process (or its loss cannot be had: then the
+    /// candidate is not held back, as before this check existed).
+    fn published_val_loss(&self) -> Option<f32> {
+        let (trainer, record) = (self.trainer.as_ref()?, self.published_net.clone()?);
+        let loss = trainer.loss_of(record, &self.validation_items(), self.config.batch_size as usize);
+        loss.ok().filter(|l| l.is_finite())
+    }
+
+    fn validation_items(&self) -> Vec<&Item> {
         let n = (self.config.validation_batches * self.config.batch_size) as usize;
-        let items: Vec<&Item> = self.data.val.iter().rev().take(n).collect();
-        trainer.loss(&items, self.config.batch_size as usize)
+        self.data.val.iter().rev().take(n).collect()
     }
 
     fn train_seconds(&self) -> f64 {
@@ -322,6 +366,7 @@ impl TrainingRun {
         let body = export::weights_body(trainer, &self.data, &config, velocity_scale, version, metrics)
             .map_err(RunError::Export)?;
         self.state.version = version;
+        self.published_net = Some(trainer.snapshot());
         self.last_published_step = self.state.step;
         self.push_curve(version);
         Ok(body)
@@ -438,6 +483,53 @@ mod tests {
         c.validation_fraction = 0.2;
         c.seed = 11;
         c
+    }
+
+    /// Steps until one that validates, returning its report.
+    fn step_to_validation(run: &mut TrainingRun) -> StepReport {
+        loop {
+            let report = run.step();
+            if report.val_loss.is_some() {
+                return report;
+            }
+        }
+    }
+
+    #[test]
+    fn a_candidate_better_than_the_published_network_goes_out_and_a_worse_one_is_held_back() {
+        let _rng = crate::training::burn_rng_guard();
+        let dir = tempfile::tempdir().expect("tmp");
+        let store = simulated_store(&dir.path().join("s.sqlite"));
+        let mut run = TrainingRun::open(config(), [0.6, 1.0], None).expect("run");
+        run.refresh(&store).expect("refresh");
+        run.step();
+        let untrained = run.trainer.as_ref().expect("trainer").snapshot();
+        run.publish_body().expect("v1, untrained");
+        for _ in 0..80 {
+            run.step();
+        }
+        run.last_published_step = 0; // the periodic publication is due at the next validation
+        let report = step_to_validation(&mut run);
+        assert!(report.publish_due && report.held_back.is_none(), "{report:?}");
+        run.publish_body().expect("v2, trained");
+        // Measured independently of the check: the published network's loss while it was current.
+        let published = run.validation_loss();
+        // The training goes wrong: the network falls back to its untrained state.
+        run.trainer
+            .as_mut()
+            .expect("trainer")
+            .restore(untrained)
+            .expect("restore");
+        run.last_published_step = 0;
+        let report = step_to_validation(&mut run);
+        let held = report.held_back.expect("the worse candidate was held back");
+        assert!(!report.publish_due, "{report:?}");
+        assert!(
+            (held.published - published).abs() < 1e-4 * published.max(1.0),
+            "{held:?} vs {published}"
+        );
+        assert!(held.candidate > held.published, "{held:?}");
+        assert_eq!((run.state.held_back, run.state.version), (1, 2));
     }
 
     #[test]

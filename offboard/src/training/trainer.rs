@@ -107,7 +107,22 @@ impl Trainer {
 
     /// Mean absolute error on λ̃ over `items`, in inference mode, in batches of `batch`.
     pub fn loss(&self, items: &[&Item], batch: usize) -> f32 {
-        let net = self.net.valid();
+        self.loss_with(&self.net.valid(), items, batch)
+    }
+
+    /// [`Self::loss`] of a [`Self::snapshot`] (the network as it was then) on today's `items`, with
+    /// this trainer's label scale: to compare an earlier network with the current one on one split.
+    pub fn loss_of(&self, record: ModuleRecord, items: &[&Item], batch: usize) -> Result<f32, TrainerError> {
+        let net = CostNet::new(&Device::flex())
+            .try_load_record(record)
+            .map_err(|e| TrainerError::Checkpoint {
+                path: "(in-memory snapshot)".into(),
+                reason: e.to_string(),
+            })?;
+        Ok(self.loss_with(&net, items, batch))
+    }
+
+    fn loss_with(&self, net: &CostNet, items: &[&Item], batch: usize) -> f32 {
         let device = Device::flex();
         let (mut sum, mut count) = (0.0f64, 0usize);
         for chunk in items.chunks(batch.max(1)) {
