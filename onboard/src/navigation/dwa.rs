@@ -335,26 +335,31 @@ pub fn plan_in_window(req: &PlanRequest, tau: f64, p: &DwaParams) -> Option<Choi
     // The best candidate and its score; `sur` is reported for the winner only (the hot path scores
     // 231 candidates at 10 Hz, and the surface critic already read their ground).
     let mut best: Option<(Candidate, f64)> = None;
+    // Free distances depend on the arc alone, and every candidate slower than v_max / 2 is judged on
+    // the arc of its ω (`judged_curvature`): about half the candidates share one with another.
+    let mut free: Vec<(f64, f64, f64)> = Vec::new();
     for &cv in &samples(v_lo, v_hi, p.v_samples) {
         for &cw in &samples(w_lo, w_hi, p.omega_samples) {
             if !obstacles.admissible(cv, cw, p.period, decel) {
                 continue;
             }
+            let kappa = judged_curvature(cv, cw, p);
+            let (free_distance, free_distance_wide) = match free.iter().find(|f| f.0 == kappa) {
+                Some(&(_, d, w)) => (d, w),
+                None => {
+                    let d = obstacles.free_distance(kappa, p.clearance_horizon, 0.05);
+                    let w = wide.free_distance(kappa, p.clearance_horizon, 0.05);
+                    free.push((kappa, d, w));
+                    (d, w)
+                }
+            };
             let candidate = Candidate {
                 v: cv,
                 omega: cw,
                 trajectory: rollout(cv, cw, p.s_num, p.dt),
                 arc: ground_arc(cv, cw, req.goal.distance, p),
-                free_distance: obstacles.free_distance(
-                    judged_curvature(cv, cw, p),
-                    p.clearance_horizon,
-                    0.05,
-                ),
-                free_distance_wide: wide.free_distance(
-                    judged_curvature(cv, cw, p),
-                    p.clearance_horizon,
-                    0.05,
-                ),
+                free_distance,
+                free_distance_wide,
             };
             let score: f64 = critics
                 .iter()

@@ -28,6 +28,10 @@ pub struct LayerInputs<'a> {
     pub surface_aware: bool,
     /// τ's floor: ground of cost π/2 costs 1 / this per metre.
     pub tau_floor: f64,
+    /// Cells within this distance of the robot (m) get their exact cost-to-go; the search stops once
+    /// they all have it, and cells it had not finished read as unreachable. Every cell on the best
+    /// route from there to the goal is cheaper, so it is finished too. `f64::INFINITY`: every cell.
+    pub needed_radius: f64,
 }
 
 pub struct GlobalLayer {
@@ -60,6 +64,9 @@ impl GlobalLayer {
         }
         let lethal = lethal_cells(inputs, side, res, corner);
         let mut dist = vec![f64::INFINITY; n];
+        let mut settled = vec![false; n];
+        let needed = needed_cells(inputs, &lethal);
+        let mut unsettled_needed = needed.iter().filter(|&&b| b).count();
         let mut heap = BinaryHeap::new();
         let seed = |i: usize, d: f64, dist: &mut Vec<f64>, heap: &mut BinaryHeap<_>| {
             if !lethal[i] && d < dist[i] {
@@ -91,8 +98,15 @@ impl GlobalLayer {
         // Non-negative f64 bit patterns order like the values, so the heap pops the nearest cell.
         while let Some(Reverse((bits, i))) = heap.pop() {
             let d = f64::from_bits(bits);
-            if d > dist[i] {
+            if d > dist[i] || settled[i] {
                 continue;
+            }
+            settled[i] = true;
+            if needed[i] {
+                unsettled_needed -= 1;
+                if unsettled_needed == 0 {
+                    break;
+                }
             }
             let (ci, cj) = ((i % side) as i64, (i / side) as i64);
             for (di, dj, len) in NEIGHBOURS {
@@ -115,7 +129,11 @@ impl GlobalLayer {
             side,
             resolution: res,
             corner,
-            cost_to_go: dist.iter().map(|&d| d as f32).collect(),
+            cost_to_go: dist
+                .iter()
+                .zip(&settled)
+                .map(|(&d, &done)| if done { d as f32 } else { f32::INFINITY })
+                .collect(),
         }
     }
 
@@ -213,11 +231,26 @@ impl GlobalLayer {
     }
 }
 
+/// The passable cells within `needed_radius` of the robot: the search runs until each has its cost.
+fn needed_cells(inputs: &LayerInputs, lethal: &[bool]) -> Vec<bool> {
+    let (rx, ry) = inputs.robot;
+    let r2 = inputs.needed_radius * inputs.needed_radius;
+    lethal
+        .iter()
+        .enumerate()
+        .map(|(i, &wall)| {
+            let (x, y) = inputs.map.centre(i);
+            !wall && (x - rx) * (x - rx) + (y - ry) * (y - ry) <= r2
+        })
+        .collect()
+}
+
 /// Impassable cells: within `inflation` of a scan point, except where the robot stands now (it is
 /// there, so that ground is passable, and a layer that walls the robot in would steer nothing).
 fn lethal_cells(inputs: &LayerInputs, side: usize, res: f64, corner: (f64, f64)) -> Vec<bool> {
     let mut lethal = vec![false; side * side];
     let reach = (inputs.inflation / res).ceil() as i64;
+    let inflation2 = inputs.inflation * inputs.inflation;
     let cell_of = |x: f64, y: f64| {
         (
             ((x - corner.0) / res).floor() as i64,
@@ -236,7 +269,8 @@ fn lethal_cells(inputs: &LayerInputs, side: usize, res: f64, corner: (f64, f64))
                     corner.0 + (i as f64 + 0.5) * res,
                     corner.1 + (j as f64 + 0.5) * res,
                 );
-                if (x - px).hypot(y - py) <= inputs.inflation {
+                // Squared: this runs for ~50 cells around each of hundreds of scan points.
+                if (x - px) * (x - px) + (y - py) * (y - py) <= inflation2 {
                     lethal[j as usize * side + i as usize] = true;
                 }
             }
@@ -299,6 +333,7 @@ mod tests {
                 inflation: 0.3,
                 surface_aware: aware,
                 tau_floor: 0.1,
+                needed_radius: f64::INFINITY,
             },
             &cfg(),
         )
@@ -353,6 +388,51 @@ mod tests {
             None,
             "inside the wall's inflation"
         );
+    }
+
+    #[test]
+    fn stopping_once_the_robots_surroundings_are_known_changes_none_of_their_costs() {
+        let mut map = RollingCostMap::new(&cfg(), (0.0, 0.0));
+        for i in 0..map.side() * map.side() {
+            let (x, y) = map.centre(i);
+            map.observe(i, (0.7 * x.sin() * y.cos()).abs() * 1.5, 0.0);
+        }
+        let wall: Vec<(f64, f64)> = (-20..=10).map(|i| (1.0, f64::from(i) * 0.1)).collect();
+        for goal in [(2.05, 0.05), (-2.5, 1.5), (10.0, -3.0)] {
+            let full = layer(&map, goal, &wall, true);
+            let near = GlobalLayer::compute(
+                &LayerInputs {
+                    map: &map,
+                    goal,
+                    robot: (0.0, 0.0),
+                    obstacles: &wall,
+                    inflation: 0.3,
+                    surface_aware: true,
+                    tau_floor: 0.1,
+                    needed_radius: 1.0,
+                },
+                &cfg(),
+            );
+            let mut skipped = 0;
+            for i in 0..map.side() * map.side() {
+                let (x, y) = map.centre(i);
+                let (a, b) = (full.cost_to_go[i], near.cost_to_go[i]);
+                if x.hypot(y) <= 1.0 || b.is_finite() {
+                    assert_eq!(a, b, "cell ({x:.2}, {y:.2}), goal {goal:?}");
+                } else {
+                    skipped += usize::from(a.is_finite());
+                }
+            }
+            // The route from the robot is the same, cell for cell.
+            assert_eq!(
+                full.lookahead((0.05, 0.05), 3.0),
+                near.lookahead((0.05, 0.05), 3.0)
+            );
+            // A goal ahead leaves the ground behind the robot unsearched.
+            if goal == (2.05, 0.05) {
+                assert!(skipped > 0, "the search did not stop early");
+            }
+        }
     }
 
     #[test]

@@ -79,6 +79,9 @@ impl Navigator {
                 inflation: self.params.half_width + self.params.margin,
                 surface_aware: self.surface_aware,
                 tau_floor: self.params.tau_min,
+                // The critics read the layer at the robot and at arc ends; the bilinear read
+                // takes the next cell too.
+                needed_radius: self.params.arc_length() + 2.0 * self.map.resolution(),
             },
             &self.cfg,
         )

@@ -29,6 +29,19 @@ impl Footprint {
             dx.max(0.0).hypot(dy.max(0.0))
         }
     }
+
+    /// `distance(lx, ly) < threshold`, without the square root: the planner asks this of every scan
+    /// point near every pose it tries.
+    pub fn closer_than(&self, lx: f64, ly: f64, threshold: f64) -> bool {
+        let dx = lx.abs() - self.half_length;
+        let dy = ly.abs() - self.half_width;
+        if dx <= 0.0 && dy <= 0.0 {
+            dx.max(dy) < threshold
+        } else {
+            let (ox, oy) = (dx.max(0.0), dy.max(0.0));
+            threshold > 0.0 && ox * ox + oy * oy < threshold * threshold
+        }
+    }
 }
 
 /// Scan points (robot frame) in square buckets.
@@ -98,29 +111,72 @@ impl ObstacleField {
         self.origin_clearance.min(0.0)
     }
 
-    /// Whether the footprint at `pose` has a point closer than `threshold` (≤ 0: inside the margin).
-    pub fn touches(&self, pose: &Pose2, threshold: f64) -> bool {
-        let r = self.footprint.circumscribed();
-        let (cx, cy) = (pose.x, pose.y);
+    /// The points in the buckets that overlap the square of half side `radius` around (cx, cy).
+    fn near(&self, cx: f64, cy: f64, radius: f64) -> impl Iterator<Item = &(f64, f64)> + '_ {
         let range = |c: f64, m: f64, n: usize| {
-            let lo = (((c - r - m) / self.cell).floor().max(0.0) as usize).min(n);
-            let hi = (((c + r - m) / self.cell).floor() + 1.0).clamp(0.0, n as f64) as usize;
+            let lo = (((c - radius - m) / self.cell).floor().max(0.0) as usize).min(n);
+            let hi = (((c + radius - m) / self.cell).floor() + 1.0).clamp(0.0, n as f64) as usize;
             lo..hi
         };
         let (nx, ny) = self.dims;
-        for j in range(cy, self.min.1, ny) {
-            for i in range(cx, self.min.0, nx) {
-                let b = j * nx + i;
-                let bucket = &self.points[self.starts[b] as usize..self.starts[b + 1] as usize];
-                for &(x, y) in bucket {
-                    let (lx, ly) = pose.inverse_transform_point(x, y);
-                    if self.footprint.distance(lx, ly) < threshold {
-                        return true;
-                    }
-                }
+        let cols = range(cx, self.min.0, nx);
+        range(cy, self.min.1, ny).flat_map(move |j| {
+            let (a, b) = (j * nx + cols.start, j * nx + cols.end);
+            let (from, to) = if a < b {
+                (self.starts[a] as usize, self.starts[b] as usize)
+            } else {
+                (0, 0)
+            };
+            // Buckets a..b of one row are contiguous in `points`.
+            self.points[from..to].iter()
+        })
+    }
+
+    /// Whether the footprint at `pose` has a point closer than `threshold` (≤ 0: inside the margin).
+    pub fn touches(&self, pose: &Pose2, threshold: f64) -> bool {
+        let r = self.footprint.circumscribed() + threshold.max(0.0);
+        // Pose2::inverse_transform_point, with the rotation taken once per pose, not per point.
+        let (s, c) = pose.theta.sin_cos();
+        self.near(pose.x, pose.y, r).any(|&(x, y)| {
+            let (dx, dy) = (x - pose.x, y - pose.y);
+            self.footprint
+                .closer_than(c * dx + s * dy, c * dy - s * dx, threshold)
+        })
+    }
+
+    /// The signed distance from the footprint at `pose` to the nearest point, exact below `limit`
+    /// and `limit` when nothing is nearer.
+    fn clearance(&self, pose: &Pose2, limit: f64) -> f64 {
+        let (s, c) = pose.theta.sin_cos();
+        self.near(pose.x, pose.y, self.footprint.circumscribed() + limit)
+            .map(|&(x, y)| {
+                let (dx, dy) = (x - pose.x, y - pose.y);
+                self.footprint.distance(c * dx + s * dy, c * dy - s * dx)
+            })
+            .fold(limit, f64::min)
+    }
+
+    /// The first of the poses `pose(1) … pose(n)` whose footprint touches a point (closer than
+    /// `threshold`). Consecutive poses move the footprint by at most `per_step` (no point of it moves
+    /// farther): a pose with clearance d rules out the next ⌊(d − threshold) / per_step⌋ poses
+    /// without testing them, so open ground costs a few queries, not one per pose.
+    fn first_touch(
+        &self,
+        n: usize,
+        per_step: f64,
+        threshold: f64,
+        pose: impl Fn(usize) -> Pose2,
+    ) -> Option<usize> {
+        let mut k = 1;
+        while k <= n {
+            let d = self.clearance(&pose(k), SKIP_LOOKOUT);
+            if d < threshold {
+                return Some(k);
             }
+            let safe = (d - threshold - 1e-9) / per_step.max(1e-12);
+            k += 1 + safe.clamp(0.0, n as f64) as usize;
         }
-        false
+        None
     }
 
     /// How far the robot can drive along the arc of curvature `curvature` before the footprint touches
@@ -129,14 +185,16 @@ impl ObstacleField {
     pub fn free_distance(&self, curvature: f64, horizon: f64, step: f64) -> f64 {
         let threshold = self.free_threshold();
         let n = (horizon / step).ceil().max(1.0) as usize;
-        for k in 1..=n {
-            let s = (k as f64 * step).min(horizon);
-            let pose = Pose2::default().advance_arc(1.0, curvature, s);
-            if self.touches(&pose, threshold) {
-                return (s - step).max(0.0);
-            }
+        let s = |k: usize| (k as f64 * step).min(horizon);
+        // The centre moves `step` along the arc and turns by curvature · step.
+        let per_step = step * (1.0 + self.footprint.circumscribed() * curvature.abs());
+        let first = self.first_touch(n, per_step, threshold, |k| {
+            Pose2::default().advance_arc(1.0, curvature, s(k))
+        });
+        match first {
+            Some(k) => (s(k) - step).max(0.0),
+            None => horizon,
         }
-        horizon
     }
 
     /// Whether the robot, commanding (v, ω) for `period` and then braking at (`decel`, `omega_decel`),
@@ -147,12 +205,16 @@ impl ObstacleField {
         let braking = (v.abs() / decel.0.max(1e-9)).max(omega.abs() / decel.1.max(1e-9));
         let t_stop = period + 0.5 * braking;
         let n = ((v.abs() * t_stop / 0.05).max(omega.abs() * t_stop / 0.1).ceil() as usize).max(1);
-        (1..=n).all(|k| {
-            let t = t_stop * k as f64 / n as f64;
-            !self.touches(&Pose2::default().advance_arc(v, omega, t), threshold)
-        })
+        let dt = t_stop / n as f64;
+        let per_step = dt * (v.abs() + self.footprint.circumscribed() * omega.abs());
+        let pose = |k: usize| Pose2::default().advance_arc(v, omega, t_stop * k as f64 / n as f64);
+        self.first_touch(n, per_step, threshold, pose).is_none()
     }
 }
+
+/// How far beyond the footprint [`ObstacleField::first_touch`] looks for the nearest point: farther
+/// lets it skip more poses in the open, at more points per query.
+const SKIP_LOOKOUT: f64 = 0.3;
 
 #[cfg(test)]
 mod tests {
@@ -177,12 +239,63 @@ mod tests {
                 rng.gen_range(-2.0..2.0),
                 rng.gen_range(-3.0..3.0),
             );
-            let threshold = rng.gen_range(-0.2..0.0);
+            let threshold = rng.gen_range(-0.2..0.2);
             let brute = points.iter().any(|&(x, y)| {
                 let (lx, ly) = pose.inverse_transform_point(x, y);
                 FOOT.distance(lx, ly) < threshold
             });
             assert_eq!(field.touches(&pose, threshold), brute, "{pose:?} {threshold}");
+        }
+    }
+
+    #[test]
+    fn closer_than_agrees_with_the_signed_distance() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+        for _ in 0..100_000 {
+            let (x, y) = (rng.gen_range(-1.5..1.5), rng.gen_range(-1.5..1.5));
+            let t = rng.gen_range(-0.4..0.4);
+            let d = FOOT.distance(x, y);
+            if (d - t).abs() > 1e-12 {
+                assert_eq!(FOOT.closer_than(x, y, t), d < t, "({x}, {y}) d {d} t {t}");
+            }
+        }
+    }
+
+    /// The footprint at `pose` touches one of `points`, testing every point (no buckets, no skipping).
+    fn brute_touch(points: &[(f64, f64)], pose: &Pose2, threshold: f64) -> bool {
+        points.iter().any(|&(x, y)| {
+            let (lx, ly) = pose.inverse_transform_point(x, y);
+            FOOT.distance(lx, ly) < threshold
+        })
+    }
+
+    #[test]
+    fn skipping_ahead_finds_the_same_first_touch_as_testing_every_pose() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(19);
+        for _ in 0..300 {
+            // Sparse and cluttered scenes, walls and posts, some inside the margin already.
+            let points: Vec<(f64, f64)> = (0..rng.gen_range(0..120))
+                .map(|_| (rng.gen_range(-3.5..3.5), rng.gen_range(-3.5..3.5)))
+                .collect();
+            let field = ObstacleField::new(&points, FOOT, 6.0);
+            let threshold = field.free_threshold();
+            let (kappa, horizon, step): (f64, f64, f64) =
+                (rng.gen_range(-3.0..3.0), rng.gen_range(0.2..2.5), 0.05);
+            let n = (horizon / step).ceil() as usize;
+            let expected = (1..=n)
+                .map(|k| (k as f64 * step).min(horizon))
+                .find(|&s| brute_touch(&points, &Pose2::default().advance_arc(1.0, kappa, s), threshold))
+                .map_or(horizon, |s| (s - step).max(0.0));
+            let got = field.free_distance(kappa, horizon, step);
+            assert!((got - expected).abs() < 1e-12, "κ {kappa}: {got} vs {expected}");
+            let (v, w): (f64, f64) = (rng.gen_range(-0.3..1.0), rng.gen_range(-1.5..1.5));
+            let t_stop = 0.1 + 0.5 * (v.abs() / 0.5).max(w.abs() / 1.0);
+            let m = ((v.abs() * t_stop / 0.05).max(w.abs() * t_stop / 0.1).ceil() as usize).max(1);
+            let stops = (1..=m).all(|k| {
+                let pose = Pose2::default().advance_arc(v, w, t_stop * k as f64 / m as f64);
+                !brute_touch(&points, &pose, threshold)
+            });
+            assert_eq!(field.admissible(v, w, 0.1, (0.5, 1.0)), stops, "({v}, {w})");
         }
     }
 
