@@ -485,6 +485,17 @@ mod tests {
         c
     }
 
+    /// A run without checkpoints over the simulated store, ready to train. Keep the guard (burn's
+    /// generator) and the folder alive while the run is used.
+    fn ready_run() -> (std::sync::MutexGuard<'static, ()>, tempfile::TempDir, TrainingRun) {
+        let guard = crate::training::burn_rng_guard();
+        let dir = tempfile::tempdir().expect("tmp");
+        let store = simulated_store(&dir.path().join("s.sqlite"));
+        let mut run = TrainingRun::open(config(), [0.6, 1.0], None).expect("run");
+        run.refresh(&store).expect("refresh");
+        (guard, dir, run)
+    }
+
     /// Steps until one that validates, returning its report.
     fn step_to_validation(run: &mut TrainingRun) -> StepReport {
         loop {
@@ -497,11 +508,7 @@ mod tests {
 
     #[test]
     fn a_candidate_better_than_the_published_network_goes_out_and_a_worse_one_is_held_back() {
-        let _rng = crate::training::burn_rng_guard();
-        let dir = tempfile::tempdir().expect("tmp");
-        let store = simulated_store(&dir.path().join("s.sqlite"));
-        let mut run = TrainingRun::open(config(), [0.6, 1.0], None).expect("run");
-        run.refresh(&store).expect("refresh");
+        let (_rng, _dir, mut run) = ready_run();
         run.step();
         let untrained = run.trainer.as_ref().expect("trainer").snapshot();
         run.publish_body().expect("v1, untrained");
@@ -534,11 +541,7 @@ mod tests {
 
     #[test]
     fn training_on_a_small_simulated_dataset_lowers_the_validation_loss() {
-        let _rng = crate::training::burn_rng_guard();
-        let dir = tempfile::tempdir().expect("tmp");
-        let store = simulated_store(&dir.path().join("s.sqlite"));
-        let mut run = TrainingRun::open(config(), [0.6, 1.0], None).expect("run");
-        run.refresh(&store).expect("refresh");
+        let (_rng, _dir, mut run) = ready_run();
         assert!(run.readiness().ready, "{:?}", run.readiness());
         run.step();
         let before = run.validation_loss();
@@ -572,11 +575,7 @@ mod tests {
 
     #[test]
     fn restoring_the_best_puts_back_the_lowest_validation_loss_seen() {
-        let _rng = crate::training::burn_rng_guard();
-        let dir = tempfile::tempdir().expect("tmp");
-        let store = simulated_store(&dir.path().join("s.sqlite"));
-        let mut run = TrainingRun::open(config(), [0.6, 1.0], None).expect("run");
-        run.refresh(&store).expect("refresh");
+        let (_rng, _dir, mut run) = ready_run();
         run.step();
         let untrained = run.trainer.as_ref().expect("trainer").snapshot();
         // Every validation the run did, as it reported them (every 5 steps with this config).
