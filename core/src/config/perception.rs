@@ -15,6 +15,12 @@ pub struct PerceptionConfig {
     pub segmentation_scale: u32,
     /// Box blur radius (downscaled pixels) before Sobel, so texture does not split a surface.
     pub segmentation_blur_radius: u32,
+    /// The weak segmentation's gradient also sees chromaticity, not only brightness: surfaces that
+    /// differ in colour more than in brightness (concrete and grass) are split.
+    pub segmentation_colour: bool,
+    /// The watershed's ridges are the pixels above the mean of this many of the mixture's highest
+    /// components (1: the highest alone).
+    pub segmentation_ridge_components: u32,
     /// A watershed marker must cover at least this fraction of the (downscaled) image.
     pub min_marker_fraction: f64,
     /// Non-uniform (eq. 8) or uniform patch sampling for the robot's cost map.
@@ -38,6 +44,12 @@ impl Validate for PerceptionConfig {
             self.segmentation_blur_radius.into(),
             0,
             16,
+        )?;
+        c.int_range(
+            "segmentation_ridge_components",
+            self.segmentation_ridge_components.into(),
+            1,
+            self.max_gmm_components.max(1).into(),
         )?;
         c.range_open_low("min_marker_fraction", self.min_marker_fraction, 0.0, 0.5)
     }

@@ -76,6 +76,8 @@ impl CostMapper {
                 scale: p.segmentation_scale as usize,
                 min_marker_fraction: p.min_marker_fraction,
                 blur_radius: p.segmentation_blur_radius as usize,
+                colour: p.segmentation_colour,
+                ridge_components: p.segmentation_ridge_components as usize,
             },
         }
     }

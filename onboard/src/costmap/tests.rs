@@ -33,6 +33,8 @@ fn mapper() -> CostMapper {
             scale: 8,
             min_marker_fraction: 0.01,
             blur_radius: 3,
+            colour: true,
+            ridge_components: 2,
         },
     }
 }
@@ -54,48 +56,89 @@ fn coverage(grid: &Grid, boxes: &[PatchBox]) -> Vec<u32> {
     cover
 }
 
+/// The layout of a frame split at x = 325 by a surface boundary: fewer patches than uniform, every
+/// pixel covered once, small patches near the boundary and large ones far from it, and none larger
+/// than 2n across it.
+fn assert_patches_concentrate_on_the_boundary(img: &RgbImage, name: &str) {
+    let layout = mapper().layout(img, Sampling::NonUniform);
+    let uniform = sampling::uniform(&layout.grid);
+    assert!(
+        layout.boxes.len() < uniform.len(),
+        "{name}: {} patches, uniform {}",
+        layout.boxes.len(),
+        uniform.len()
+    );
+    assert!(coverage(&layout.grid, &layout.boxes).iter().all(|&c| c == 1));
+    // Boundary at x = 325 (resized 330).
+    let boundary = 325.0 / layout.grid.sx;
+    let distance = |b: &PatchBox| {
+        let (x0, x1) = (f64::from(b.x), f64::from(b.x + b.size));
+        if boundary >= x0 && boundary < x1 {
+            0.0
+        } else {
+            (boundary - x0).abs().min((boundary - x1).abs())
+        }
+    };
+    let mean_size = |near: bool| {
+        let sizes: Vec<f64> = layout
+            .boxes
+            .iter()
+            .filter(|b| (distance(b) < 60.0) == near)
+            .map(|b| f64::from(b.size))
+            .collect();
+        sizes.iter().sum::<f64>() / sizes.len().max(1) as f64
+    };
+    let (near, far) = (mean_size(true), mean_size(false));
+    assert!(
+        near < far,
+        "{name}: mean patch size near the boundary {near}, far {far}"
+    );
+    let crossing = layout.boxes.iter().filter(|b| distance(b) == 0.0);
+    assert!(
+        crossing.clone().all(|b| b.size <= 100),
+        "{name}: large patch across the boundary"
+    );
+}
+
 #[test]
 fn patches_concentrate_on_the_boundary_and_cover_every_pixel_once() {
     for (left, right) in [("asphalt", "grass"), ("concrete", "leaves")] {
-        let img = two_textures(left, right, 325);
-        let layout = mapper().layout(&img, Sampling::NonUniform);
-        let uniform = sampling::uniform(&layout.grid);
-        assert!(
-            layout.boxes.len() < uniform.len(),
-            "{left}/{right}: {} patches, uniform {}",
-            layout.boxes.len(),
-            uniform.len()
+        assert_patches_concentrate_on_the_boundary(
+            &two_textures(left, right, 325),
+            &format!("{left}/{right}"),
         );
-        assert!(coverage(&layout.grid, &layout.boxes).iter().all(|&c| c == 1));
-        // Boundary at x = 325 (resized 330): small patches near it, large ones far from it.
-        let boundary = 325.0 / layout.grid.sx;
-        let distance = |b: &PatchBox| {
-            let (x0, x1) = (f64::from(b.x), f64::from(b.x + b.size));
-            if boundary >= x0 && boundary < x1 {
-                0.0
-            } else {
-                (boundary - x0).abs().min((boundary - x1).abs())
-            }
-        };
-        let mean_size = |near: bool| {
-            let sizes: Vec<f64> = layout
-                .boxes
-                .iter()
-                .filter(|b| (distance(b) < 60.0) == near)
-                .map(|b| f64::from(b.size))
-                .collect();
-            sizes.iter().sum::<f64>() / sizes.len().max(1) as f64
-        };
-        let (near, far) = (mean_size(true), mean_size(false));
-        assert!(
-            near < far,
-            "{left}/{right}: mean patch size near the boundary {near}, far {far}"
-        );
-        let crossing = layout.boxes.iter().filter(|b| distance(b) == 0.0);
-        assert!(
-            crossing.clone().all(|b| b.size <= 100),
-            "large patch across the boundary"
-        );
+    }
+}
+
+/// Mean luma (0.299 R + 0.587 G + 0.114 B) of an image.
+fn mean_luma(img: &RgbImage) -> f64 {
+    let sum: f64 = img
+        .pixels()
+        .map(|p| 0.299 * f64::from(p[0]) + 0.587 * f64::from(p[1]) + 0.114 * f64::from(p[2]))
+        .sum();
+    sum / f64::from(img.width() * img.height())
+}
+
+/// The right half scaled in brightness so both halves have the same mean luma: only colour and
+/// texture tell the surfaces apart.
+fn two_textures_of_equal_brightness(left: &str, right: &str) -> RgbImage {
+    let (a, b) = (texture(left), texture(right));
+    let gain = mean_luma(&a) / mean_luma(&b);
+    RgbImage::from_fn(640, 480, |x, y| {
+        if x < 325 {
+            *a.get_pixel(x % a.width(), y % a.height())
+        } else {
+            let p = b.get_pixel(x % b.width(), y % b.height());
+            image::Rgb(p.0.map(|c| (f64::from(c) * gain).round().clamp(0.0, 255.0) as u8))
+        }
+    })
+}
+
+#[test]
+fn a_boundary_between_surfaces_of_equal_brightness_is_found_by_colour() {
+    for (left, right) in [("concrete", "grass"), ("asphalt", "leaves")] {
+        let img = two_textures_of_equal_brightness(left, right);
+        assert_patches_concentrate_on_the_boundary(&img, &format!("{left}/{right}, equal brightness"));
     }
 }
 
@@ -130,6 +173,8 @@ fn sweep_segmentation_params() {
                         scale,
                         min_marker_fraction: 0.01,
                         blur_radius: radius,
+                        colour: true,
+                        ridge_components: 2,
                     },
                 };
                 let t = std::time::Instant::now();
@@ -148,25 +193,33 @@ fn sweep_segmentation_params() {
 #[test]
 #[ignore = "writes a picture of the segmentation to /tmp for a person to look at"]
 fn dump_segmentation() {
-    let img = two_textures("concrete", "leaves", 325);
-    let layout = mapper().layout(&img, Sampling::NonUniform);
-    let seg = layout.segmentation.expect("seg");
-    eprintln!(
-        "regions {} thresholds {:?} boxes {}",
-        seg.regions,
-        seg.thresholds,
-        layout.boxes.len()
-    );
-    let pic = RgbImage::from_fn(seg.width as u32, seg.height as u32, |x, y| {
-        let l = seg.labels[y as usize * seg.width + x as usize] as u32;
-        image::Rgb([(l * 67 % 256) as u8, (l * 151 % 256) as u8, (l * 29 % 256) as u8])
-    });
-    pic.save("/tmp/seg.png").expect("save");
-    let (grey, w, h) = super::weak_seg::debug_gradient(&img, 4, 2);
-    let max = grey.iter().copied().fold(0.0f32, f32::max);
-    let g = image::GrayImage::from_fn(w as u32, h as u32, |x, y| {
-        image::Luma([(grey[y as usize * w + x as usize] / max * 255.0) as u8])
-    });
-    g.save("/tmp/grad.png").expect("save");
+    // Any image (e.g. a `terrapn-eval sim-preview` camera frame) with TERRAPN_SEG_IMAGE=path.
+    let img = match std::env::var("TERRAPN_SEG_IMAGE") {
+        Ok(path) => image::open(&path).expect("image").to_rgb8(),
+        Err(_) => two_textures("concrete", "leaves", 325),
+    };
+    for colour in [false, true] {
+        let mut m = mapper();
+        m.seg.colour = colour;
+        let layout = m.layout(&img, Sampling::NonUniform);
+        let seg = layout.segmentation.expect("seg");
+        eprintln!(
+            "colour {colour}: regions {} thresholds {:?} boxes {}",
+            seg.regions,
+            seg.thresholds,
+            layout.boxes.len()
+        );
+        let pic = RgbImage::from_fn(seg.width as u32, seg.height as u32, |x, y| {
+            let l = seg.labels[y as usize * seg.width + x as usize] as u32;
+            image::Rgb([(l * 67 % 256) as u8, (l * 151 % 256) as u8, (l * 29 % 256) as u8])
+        });
+        pic.save(format!("/tmp/seg-{colour}.png")).expect("save");
+        let (grad, w, h) = super::weak_seg::debug_gradient(&img, &m.seg);
+        let max = grad.iter().copied().fold(0.0f32, f32::max);
+        let g = image::GrayImage::from_fn(w as u32, h as u32, |x, y| {
+            image::Luma([(grad[y as usize * w + x as usize] / max * 255.0) as u8])
+        });
+        g.save(format!("/tmp/grad-{colour}.png")).expect("save");
+    }
     img.save("/tmp/two.png").expect("save");
 }

@@ -70,30 +70,76 @@ pub struct WeakSegParams {
     pub min_marker_fraction: f64,
     /// Box blur radius (downscaled pixels) before Sobel: wide enough to average texture away.
     pub blur_radius: usize,
+    /// The gradient also sees chromaticity, not only luma (`channels_downsampled`).
+    pub colour: bool,
+    /// How many of the mixture's highest components are ridge (`ridge_level`).
+    pub ridge_components: usize,
 }
 
-/// Grey (luma) image at 1/scale, box-averaged.
-fn grey_downsampled(image: &RgbImage, scale: usize) -> (Vec<f32>, usize, usize) {
+/// The quantised level from which a pixel is ridge: above the mean of the `ridge_components`-th
+/// highest of `k` components (never below the lowest mean, so some pixels are basins).
+///
+/// Why not only the highest component: on camera frames the highest component holds the strongest
+/// edges (the horizon, obstacles), and the step between two surfaces, blurred, lies one component
+/// lower; with the highest alone as ridge, concrete and grass flooded into one region (docs/perception.md).
+fn ridge_level(k: usize, ridge_components: usize) -> u8 {
+    let from_top = ridge_components.clamp(1, k.max(1)) - 1;
+    (k - from_top).clamp(1, usize::from(u8::MAX)) as u8
+}
+
+/// The channels the gradient is taken over, at 1/scale, box-averaged: luma, and with `colour` the
+/// chromaticity r = R/(R+G+B), g = G/(R+G+B) scaled to luma's 0..255 range.
+///
+/// Why chromaticity: two surfaces often differ in colour where their brightness is alike (grey
+/// concrete and sunlit grass), while shading, shadows and the brightness patches of one surface
+/// change brightness and barely change chromaticity. Luma stays in, for grey-on-grey boundaries
+/// (asphalt and concrete).
+fn channels_downsampled(image: &RgbImage, scale: usize, colour: bool) -> (Vec<Vec<f32>>, usize, usize) {
     let (w, h) = (image.width() as usize / scale, image.height() as usize / scale);
     let raw = image.as_raw();
     let stride = image.width() as usize * 3;
-    let mut out = vec![0.0f32; w * h];
+    let channels = if colour { 3 } else { 1 };
+    let mut out = vec![vec![0.0f32; w * h]; channels];
     let norm = 1.0 / (scale * scale) as f32;
     for y in 0..h {
         for x in 0..w {
-            let mut acc = 0u32;
+            let mut rgb = [0u32; 3];
             for dy in 0..scale {
                 let row = (y * scale + dy) * stride;
                 for dx in 0..scale {
                     let i = row + (x * scale + dx) * 3;
-                    // Integer luma: 0.299 R + 0.587 G + 0.114 B, ×256.
-                    acc += 77 * u32::from(raw[i]) + 150 * u32::from(raw[i + 1]) + 29 * u32::from(raw[i + 2]);
+                    for (c, acc) in rgb.iter_mut().enumerate() {
+                        *acc += u32::from(raw[i + c]);
+                    }
                 }
             }
-            out[y * w + x] = acc as f32 * norm / 256.0;
+            let [r, g, b] = rgb.map(|c| c as f32 * norm);
+            out[0][y * w + x] = 0.299 * r + 0.587 * g + 0.114 * b;
+            if colour {
+                let sum = r + g + b + CHROMA_DARK_FLOOR;
+                out[1][y * w + x] = 255.0 * r / sum;
+                out[2][y * w + x] = 255.0 * g / sum;
+            }
         }
     }
     (out, w, h)
+}
+
+/// Added to R+G+B (0..765) before dividing: in near-black pixels chromaticity is sensor noise, and
+/// this keeps it near zero there instead of letting it swing over the full range.
+const CHROMA_DARK_FLOOR: f32 = 30.0;
+
+/// Gradient magnitude over the channels: the root of the sum of each blurred channel's squared Sobel
+/// magnitude (a multi-channel edge strength; a boundary in any channel shows).
+fn gradient(channels: &[Vec<f32>], w: usize, h: usize, blur_radius: usize) -> Vec<f32> {
+    let mut sum = vec![0.0f32; w * h];
+    for channel in channels {
+        for (s, g) in sum.iter_mut().zip(sobel(&blur(channel, w, h, blur_radius), w, h)) {
+            *s += g * g;
+        }
+    }
+    sum.iter_mut().for_each(|s| *s = s.sqrt());
+    sum
 }
 
 /// Separable box blur of radius `r` (edges clamped): a (2r+1)² mean.
@@ -231,14 +277,14 @@ fn watershed(levels: &[u8], w: usize, h: usize, ridge: u8, min_marker: usize) ->
 }
 
 #[cfg(test)]
-pub(crate) fn debug_gradient(image: &RgbImage, scale: usize, r: usize) -> (Vec<f32>, usize, usize) {
-    let (grey, w, h) = grey_downsampled(image, scale);
-    (sobel(&blur(&grey, w, h, r), w, h), w, h)
+pub(crate) fn debug_gradient(image: &RgbImage, p: &WeakSegParams) -> (Vec<f32>, usize, usize) {
+    let (channels, w, h) = channels_downsampled(image, p.scale.max(1), p.colour);
+    (gradient(&channels, w, h, p.blur_radius), w, h)
 }
 
 pub fn segment(image: &RgbImage, p: &WeakSegParams) -> Segmentation {
     let scale = p.scale.max(1);
-    let (grey, w, h) = grey_downsampled(image, scale);
+    let (channels, w, h) = channels_downsampled(image, scale, p.colour);
     if w == 0 || h == 0 {
         return Segmentation {
             width: 1,
@@ -249,7 +295,7 @@ pub fn segment(image: &RgbImage, p: &WeakSegParams) -> Segmentation {
             thresholds: Vec::new(),
         };
     }
-    let grad = sobel(&blur(&grey, w, h, p.blur_radius), w, h);
+    let grad = gradient(&channels, w, h, p.blur_radius);
     let (x, weights, width) = gmm::histogram(&grad, HISTOGRAM_BINS);
     let thresholds = gmm::best_by_bic(&x, &weights, p.max_components, width * width / 12.0)
         .map(|m| m.means())
@@ -269,7 +315,7 @@ pub fn segment(image: &RgbImage, p: &WeakSegParams) -> Segmentation {
             thresholds,
         };
     }
-    let ridge = thresholds.len() as u8;
+    let ridge = ridge_level(thresholds.len(), p.ridge_components);
     let (labels, regions) = watershed(&levels, w, h, ridge, min_marker.max(1));
     Segmentation {
         width: w,
@@ -301,6 +347,17 @@ mod tests {
     }
 
     #[test]
+    fn the_ridge_starts_above_the_mean_of_the_chosen_component_from_the_top() {
+        // Five means: level 5 is above all of them, level 4 above the second highest.
+        assert_eq!(ridge_level(5, 1), 5);
+        assert_eq!(ridge_level(5, 2), 4);
+        assert_eq!(ridge_level(5, 5), 1);
+        // Asking for more components than there are keeps the lowest mean's basins.
+        assert_eq!(ridge_level(2, 3), 1);
+        assert_eq!(ridge_level(3, 0), 3);
+    }
+
+    #[test]
     fn a_uniform_image_is_one_region() {
         let img = RgbImage::from_pixel(640, 480, image::Rgb([120, 110, 100]));
         let seg = segment(
@@ -310,6 +367,8 @@ mod tests {
                 scale: 4,
                 min_marker_fraction: 0.01,
                 blur_radius: 2,
+                colour: true,
+                ridge_components: 2,
             },
         );
         assert_eq!(seg.regions, 1);
