@@ -15,10 +15,18 @@ fn texture(name: &str) -> RgbImage {
 
 /// 640×480: `left` texture for x < boundary, `right` beyond (tiled).
 pub(crate) fn two_textures(left: &str, right: &str, boundary: u32) -> RgbImage {
-    let (a, b) = (texture(left), texture(right));
+    two_textures_scaled(&texture(left), &texture(right), boundary, 1.0)
+}
+
+/// [`two_textures`] with the right texture's brightness multiplied by `gain`.
+fn two_textures_scaled(a: &RgbImage, b: &RgbImage, boundary: u32, gain: f64) -> RgbImage {
     RgbImage::from_fn(640, 480, |x, y| {
-        let t = if x < boundary { &a } else { &b };
-        *t.get_pixel(x % t.width(), y % t.height())
+        if x < boundary {
+            *a.get_pixel(x % a.width(), y % a.height())
+        } else {
+            let p = b.get_pixel(x % b.width(), y % b.height());
+            image::Rgb(p.0.map(|c| (f64::from(c) * gain).round().clamp(0.0, 255.0) as u8))
+        }
     })
 }
 
@@ -110,6 +118,22 @@ fn patches_concentrate_on_the_boundary_and_cover_every_pixel_once() {
     }
 }
 
+#[test]
+fn a_surface_boundary_is_found_below_a_stronger_edge() {
+    // A camera frame's horizon: sky above row 100, the ground's two surfaces below. The sky's edge
+    // is the strongest in the frame and takes the mixture's highest component; the surfaces'
+    // boundary must still split them.
+    let ground = two_textures("concrete", "grass", 325);
+    let img = RgbImage::from_fn(640, 480, |x, y| {
+        if y < 100 {
+            image::Rgb([140, 185, 235])
+        } else {
+            *ground.get_pixel(x, y)
+        }
+    });
+    assert_patches_concentrate_on_the_boundary(&img, "concrete/grass under a sky");
+}
+
 /// Mean luma (0.299 R + 0.587 G + 0.114 B) of an image.
 fn mean_luma(img: &RgbImage) -> f64 {
     let sum: f64 = img
@@ -124,14 +148,7 @@ fn mean_luma(img: &RgbImage) -> f64 {
 fn two_textures_of_equal_brightness(left: &str, right: &str) -> RgbImage {
     let (a, b) = (texture(left), texture(right));
     let gain = mean_luma(&a) / mean_luma(&b);
-    RgbImage::from_fn(640, 480, |x, y| {
-        if x < 325 {
-            *a.get_pixel(x % a.width(), y % a.height())
-        } else {
-            let p = b.get_pixel(x % b.width(), y % b.height());
-            image::Rgb(p.0.map(|c| (f64::from(c) * gain).round().clamp(0.0, 255.0) as u8))
-        }
-    })
+    two_textures_scaled(&a, &b, 325, gain)
 }
 
 #[test]
@@ -163,19 +180,14 @@ fn sweep_segmentation_params() {
         let img = two_textures(l, r, 325);
         for scale in [4usize, 8] {
             for radius in [1usize, 2, 3, 4] {
+                let base = mapper();
                 let m = CostMapper {
-                    n: 50,
-                    xi: 0.8,
-                    segment_painting: true,
-                    native_scale_crops: true,
                     seg: WeakSegParams {
-                        max_components: 5,
                         scale,
-                        min_marker_fraction: 0.01,
                         blur_radius: radius,
-                        colour: true,
-                        ridge_components: 2,
+                        ..base.seg
                     },
+                    ..base
                 };
                 let t = std::time::Instant::now();
                 let layout = m.layout(&img, Sampling::NonUniform);

@@ -1,12 +1,13 @@
-//! Weak segmentation (the paper's section IV-C): Sobel on the grey image → histogram → a Gaussian
-//! mixture whose k is chosen by BIC → the component means as thresholds → watershed → region labels.
+//! Weak segmentation (the paper's section IV-C): Sobel on the luma and chromaticity channels (the
+//! paper: the grey image) → histogram → a Gaussian mixture whose k is chosen by BIC → the component
+//! means as thresholds → watershed → region labels.
 //!
-//! It runs at 1/4 resolution (box-averaged): the regions only decide patch sizes, and averaging
-//! removes the fine texture of grass or gravel that would otherwise split one surface into many
-//! regions. The pixels above the highest threshold (the mixture's "edge" component) are the ridges;
-//! markers are the connected areas below it that cover at least `min_marker_fraction` of the image,
-//! and everything else is flooded from them in threshold order. With k = 1 there is no edge class and
-//! the frame is one region.
+//! It runs at 1/`scale` resolution (box-averaged; 8 in `perception.toml`): the regions only decide
+//! patch sizes, and averaging removes the fine texture of grass or gravel that would otherwise split
+//! one surface into many regions. The pixels above the mean of the `ridge_components`-th highest
+//! component are the ridges; markers are the connected areas below them that cover at least
+//! `min_marker_fraction` of the image, and everything else is flooded from them in threshold order.
+//! With k = 1 there are no edges and the frame is one region.
 
 use super::gmm;
 use image::RgbImage;

@@ -324,6 +324,18 @@ mod tests {
     }
 
     fn layer(map: &RollingCostMap, goal: (f64, f64), obstacles: &[(f64, f64)], aware: bool) -> GlobalLayer {
+        layer_within(map, goal, obstacles, aware, f64::INFINITY)
+    }
+
+    /// The layer of a robot at the origin whose search may stop once the cells within
+    /// `needed_radius` have their cost.
+    fn layer_within(
+        map: &RollingCostMap,
+        goal: (f64, f64),
+        obstacles: &[(f64, f64)],
+        aware: bool,
+        needed_radius: f64,
+    ) -> GlobalLayer {
         GlobalLayer::compute(
             &LayerInputs {
                 map,
@@ -333,7 +345,7 @@ mod tests {
                 inflation: 0.3,
                 surface_aware: aware,
                 tau_floor: 0.1,
-                needed_radius: f64::INFINITY,
+                needed_radius,
             },
             &cfg(),
         )
@@ -400,19 +412,7 @@ mod tests {
         let wall: Vec<(f64, f64)> = (-20..=10).map(|i| (1.0, f64::from(i) * 0.1)).collect();
         for goal in [(2.05, 0.05), (-2.5, 1.5), (10.0, -3.0)] {
             let full = layer(&map, goal, &wall, true);
-            let near = GlobalLayer::compute(
-                &LayerInputs {
-                    map: &map,
-                    goal,
-                    robot: (0.0, 0.0),
-                    obstacles: &wall,
-                    inflation: 0.3,
-                    surface_aware: true,
-                    tau_floor: 0.1,
-                    needed_radius: 1.0,
-                },
-                &cfg(),
-            );
+            let near = layer_within(&map, goal, &wall, true, 1.0);
             let mut skipped = 0;
             for i in 0..map.side() * map.side() {
                 let (x, y) = map.centre(i);

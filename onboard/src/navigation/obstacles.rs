@@ -132,27 +132,29 @@ impl ObstacleField {
         })
     }
 
+    /// [`Self::near`] the centre of `pose`, each point in the pose's frame:
+    /// `Pose2::inverse_transform_point` with the rotation taken once per pose, not per point.
+    fn near_in_frame(&self, pose: &Pose2, radius: f64) -> impl Iterator<Item = (f64, f64)> + '_ {
+        let (s, c) = pose.theta.sin_cos();
+        let (px, py) = (pose.x, pose.y);
+        self.near(px, py, radius).map(move |&(x, y)| {
+            let (dx, dy) = (x - px, y - py);
+            (c * dx + s * dy, c * dy - s * dx)
+        })
+    }
+
     /// Whether the footprint at `pose` has a point closer than `threshold` (≤ 0: inside the margin).
     pub fn touches(&self, pose: &Pose2, threshold: f64) -> bool {
         let r = self.footprint.circumscribed() + threshold.max(0.0);
-        // Pose2::inverse_transform_point, with the rotation taken once per pose, not per point.
-        let (s, c) = pose.theta.sin_cos();
-        self.near(pose.x, pose.y, r).any(|&(x, y)| {
-            let (dx, dy) = (x - pose.x, y - pose.y);
-            self.footprint
-                .closer_than(c * dx + s * dy, c * dy - s * dx, threshold)
-        })
+        self.near_in_frame(pose, r)
+            .any(|(lx, ly)| self.footprint.closer_than(lx, ly, threshold))
     }
 
     /// The signed distance from the footprint at `pose` to the nearest point, exact below `limit`
     /// and `limit` when nothing is nearer.
     fn clearance(&self, pose: &Pose2, limit: f64) -> f64 {
-        let (s, c) = pose.theta.sin_cos();
-        self.near(pose.x, pose.y, self.footprint.circumscribed() + limit)
-            .map(|&(x, y)| {
-                let (dx, dy) = (x - pose.x, y - pose.y);
-                self.footprint.distance(c * dx + s * dy, c * dy - s * dx)
-            })
+        self.near_in_frame(pose, self.footprint.circumscribed() + limit)
+            .map(|(lx, ly)| self.footprint.distance(lx, ly))
             .fold(limit, f64::min)
     }
 
@@ -240,10 +242,7 @@ mod tests {
                 rng.gen_range(-3.0..3.0),
             );
             let threshold = rng.gen_range(-0.2..0.2);
-            let brute = points.iter().any(|&(x, y)| {
-                let (lx, ly) = pose.inverse_transform_point(x, y);
-                FOOT.distance(lx, ly) < threshold
-            });
+            let brute = brute_touch(&points, &pose, threshold);
             assert_eq!(field.touches(&pose, threshold), brute, "{pose:?} {threshold}");
         }
     }
