@@ -105,9 +105,13 @@ pub struct SimVibrationArgs {
     /// Speeds to drive at (m/s), comma-separated.
     #[arg(long, value_delimiter = ',', default_values_t = [0.22, 0.45])]
     pub speeds: Vec<f64>,
-    /// Seconds of straight driving per speed (after 3 s to reach it).
+    /// Seconds of driving per speed (after 3 s to reach it).
     #[arg(long, default_value_t = 45.0)]
     pub seconds: f64,
+    /// Yaw rate (rad/s) to drive at: 0 drives straight, anything else a circle of radius v / ω, to
+    /// see what turning adds to the vibration.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub turn_rate: f64,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     #[arg(long)]

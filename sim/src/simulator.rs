@@ -9,7 +9,7 @@ use crate::sensors::imu::ImuModel;
 use crate::sensors::lidar::Lidar;
 use crate::sensors::odometry::{LidarOdometer, WheelOdometer};
 use crate::sensors::Schedule;
-use crate::tyre::TyreContact;
+use crate::tyre::{wheel_track_heading, TyreContact};
 use crate::world::World;
 use crate::{hash, SimError};
 use nalgebra::{Rotation3, Vector3};
@@ -302,11 +302,14 @@ impl Simulator {
                 .map(|(s, w)| w * profiles.height(s, x, y))
                 .sum()
         };
+        let (v, omega) = (self.truth.v, self.truth.omega);
         let mut h = [0.0; 4];
         for (k, &(px, py)) in self.wheel_points.iter().enumerate() {
             let (x, y) = pose.transform_point(px, py);
             self.truth.wheel_surfaces[k] = world.surface_at(x, y);
-            h[k] = self.tyre.height(x, y, pose.theta, blended);
+            h[k] = self
+                .tyre
+                .height(x, y, wheel_track_heading(pose.theta, v, omega, (px, py)), blended);
         }
         let mean_of = |f: fn(&terrapn_core::config::SurfaceConfig) -> f64| {
             self.truth

@@ -4,8 +4,16 @@
 //! Modelled as a Hann-weighted mean of the ground height at points along the direction of travel,
 //! spread over the contact length. The weights are symmetric, so a slope passes unchanged; the points
 //! are at most a third of the profile's shortest wavelength apart, so the average does not alias the
-//! finest bumps back in. Lateral averaging over the tyre's width is left out (the wheel's vertical
-//! motion comes from the profile along its track).
+//! finest bumps back in.
+//!
+//! The line lies along the wheel's *track* (the direction its contact point moves over the ground,
+//! [`wheel_track_heading`]), not along the body's heading. A skid-steer wheel in a turn slides
+//! sideways as well as rolling; a line along the heading then swept across the finest bumps side-on
+//! and passed them unfiltered (at 0.45 m/s and 0.5 rad/s the simulated concrete shook 4.5× more than
+//! straight, with az four times larger). A real contact patch is about as wide as it is long, so it
+//! envelops bumps in whichever direction it moves; a line along the motion keeps that at the cost
+//! of one line. Lateral averaging across the track is left out (the wheel's vertical motion comes
+//! from the profile along its track).
 
 /// Most points one contact averages (bounds the cost per physics tick).
 const MAX_POINTS: usize = 31;
@@ -57,6 +65,17 @@ impl TyreContact {
     }
 }
 
+/// Heading (rad, world frame) of the ground track of a wheel at body point `wheel` (x forward, y
+/// left, m) of a body at `heading` moving at `v` (m/s) and `omega` (rad/s): the direction of
+/// v·x̂ + ω × r. At rest the body's heading.
+pub fn wheel_track_heading(heading: f64, v: f64, omega: f64, wheel: (f64, f64)) -> f64 {
+    let (along, across) = (v - omega * wheel.1, omega * wheel.0);
+    if along.hypot(across) < 1e-9 {
+        return heading;
+    }
+    heading + across.atan2(along)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -101,5 +120,44 @@ mod tests {
         let tyre = TyreContact::new(0.0, 64.0);
         assert_eq!(tyre.points(), 1);
         assert_eq!(tyre.height(0.3, 0.0, 1.0, |x, _| x), 0.3);
+    }
+
+    #[test]
+    fn a_wheel_tracks_along_its_own_ground_velocity() {
+        use std::f64::consts::FRAC_PI_2;
+        let near = |a: f64, b: f64| (a - b).abs() < 1e-12;
+        // Straight: every wheel along the heading.
+        assert!(near(wheel_track_heading(0.3, 0.5, 0.0, (0.25, 0.28)), 0.3));
+        // Turning on the spot (ω > 0, counter-clockwise): the front-left wheel at (0.25, 0.28) moves
+        // along ω × r = (−0.28ω, 0.25ω): back and to the left.
+        let fl = wheel_track_heading(0.0, 0.0, 1.0, (0.25, 0.28));
+        assert!(near(fl, 0.25f64.atan2(-0.28)), "{fl}");
+        // A wheel on the turn's centre line, ahead of it, slides straight sideways on the spot.
+        assert!(near(wheel_track_heading(0.0, 0.0, 1.0, (0.3, 0.0)), FRAC_PI_2));
+        // Driving and turning: v − ω·y along, ω·x across (the rear-right wheel at (−0.25, −0.28)).
+        let rr = wheel_track_heading(1.0, 0.45, 0.5, (-0.25, -0.28));
+        assert!(near(rr, 1.0 + (-0.125f64).atan2(0.45 + 0.14)), "{rr}");
+        // At rest: the heading.
+        assert!(near(wheel_track_heading(-2.0, 0.0, 0.0, (0.25, 0.28)), -2.0));
+    }
+
+    /// A wheel sliding sideways over bumps shorter than the contact is not shaken by them, as when
+    /// it rolls over them; the old line along the heading passed them in full.
+    #[test]
+    fn a_wheel_sliding_sideways_envelops_short_bumps_as_one_rolling_does() {
+        let tyre = TyreContact::new(0.1, 64.0);
+        let bumps = |_: f64, y: f64| (TAU * y / 0.03).sin();
+        let sliding = wheel_track_heading(0.0, 0.0, 1.0, (0.3, 0.0));
+        let swing = |heading: f64| {
+            (0..300)
+                .map(|i| tyre.height(0.0, i as f64 * 1e-4, heading, bumps).abs())
+                .fold(0.0, f64::max)
+        };
+        assert!(swing(sliding) < 0.05, "{}", swing(sliding));
+        assert!(
+            swing(0.0) > 0.99,
+            "a line along the heading feels the bumps: {}",
+            swing(0.0)
+        );
     }
 }

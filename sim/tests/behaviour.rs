@@ -99,6 +99,12 @@ fn vibration_variance(config: &ConfigSet, surface: &str, body_v: f64, window_s: 
     s.run_for(0.2, &mut events);
     events.clear();
     s.run_for(window_s, &mut events);
+    vibration_of(&events)
+}
+
+/// Summed variance of the vibration channels (vertical acceleration, roll and pitch rate) of the IMU
+/// readings among `events`.
+fn vibration_of(events: &[SensorEvent]) -> f64 {
     let channels: Vec<[f64; 3]> = events
         .iter()
         .filter_map(|e| match e {
@@ -106,13 +112,52 @@ fn vibration_variance(config: &ConfigSet, surface: &str, body_v: f64, window_s: 
             _ => None,
         })
         .collect();
-    assert!(channels.len() > 50);
+    assert!(channels.len() > 50, "{} IMU readings", channels.len());
     (0..3)
         .map(|c| {
             let m = channels.iter().map(|x| x[c]).sum::<f64>() / channels.len() as f64;
             channels.iter().map(|x| (x[c] - m).powi(2)).sum::<f64>() / channels.len() as f64
         })
         .sum()
+}
+
+/// Variance of the vibration channels over `seconds` of a steady (v, ω) command after 3 s to settle,
+/// and the body's mean yaw rate meanwhile.
+fn vibration_under(config: &ConfigSet, surface: &str, command: (f64, f64), seconds: f64) -> (f64, f64) {
+    let mut s = sim(config, &flat_world(surface, ""), 5);
+    s.set_command(command.0, command.1);
+    let mut events = Vec::new();
+    s.run_for(3.0, &mut events);
+    events.clear();
+    let (mut yaw, mut ticks) = (0.0, 0usize);
+    let end = s.time() + seconds;
+    while s.time() < end {
+        s.step(&mut events);
+        yaw += s.truth().omega;
+        ticks += 1;
+    }
+    (vibration_of(&events), yaw / ticks.max(1) as f64)
+}
+
+/// Spinning on the spot, each wheel slides around a circle at |ω|·r (r: its distance from the
+/// centre) without rolling along it. The ground is the same in every direction, and a tyre's contact
+/// patch is about as wide as it is long, so the wheels must feel it as when rolling straight at that
+/// speed (measured: 1.04×). A contact line along the body's heading, swept side-on across the
+/// bumps, shook 12× more. The bounds leave room for the wheels following each other differently
+/// (on one circle in the spin, in two tracks when rolling).
+#[test]
+fn a_wheel_sliding_in_a_spin_feels_the_ground_as_one_rolling_at_its_speed() {
+    let config = config();
+    let r = (config.robot.wheel_base / 2.0).hypot(config.robot.track_width / 2.0);
+    let (spin, yaw) = vibration_under(&config, "grass", (0.0, 1.0), 12.0);
+    let (rolling, _) = vibration_under(&config, "grass", (yaw.abs() * r, 0.0), 12.0);
+    assert!(yaw.abs() > 0.3, "the body spins: {yaw} rad/s");
+    let ratio = spin / rolling;
+    assert!(
+        (0.5..2.0).contains(&ratio),
+        "spinning at {yaw:.2} rad/s shakes {ratio:.2}× as much as rolling at {:.2} m/s",
+        yaw.abs() * r
+    );
 }
 
 #[test]

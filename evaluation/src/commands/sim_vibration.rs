@@ -1,5 +1,6 @@
-//! `terrapn-eval sim-vibration`: what the simulated robot feels driving straight over one surface,
-//! windowed exactly as `labels --imu-csv` windows a real recording, so the two can be compared.
+//! `terrapn-eval sim-vibration`: what the simulated robot feels driving straight (or on a circle,
+//! `--turn-rate`) over one surface, windowed exactly as `labels --imu-csv` windows a real recording,
+//! so the two can be compared.
 
 use crate::cli::SimVibrationArgs;
 use std::path::Path;
@@ -19,7 +20,8 @@ struct SpeedFigures {
     median_channel_variance: [f64; 6],
 }
 
-/// A world of one surface, large enough to drive straight for `seconds` at `speed`.
+/// A world of one surface, large enough to drive straight for `seconds` at `speed` (a circle fits
+/// in its width when its radius is under 5 m).
 fn flat_world(surface: &str, length: f64) -> anyhow::Result<WorldConfig> {
     let text = format!(
         "name = \"vibration-{surface}\"\ndefault_surface = \"{surface}\"\nbounds = {{ min_x = -5.0, min_y = -5.0, max_x = {:.1}, max_y = 5.0 }}\nstart = {{ x = 0.0, y = 0.0, theta_deg = 0.0 }}\n",
@@ -28,13 +30,8 @@ fn flat_world(surface: &str, length: f64) -> anyhow::Result<WorldConfig> {
     Ok(parse_toml(&text, Path::new("sim-vibration.toml"))?)
 }
 
-fn imu_at(
-    config: &ConfigSet,
-    surface: &str,
-    speed: f64,
-    seconds: f64,
-    seed: u64,
-) -> anyhow::Result<Vec<ImuVector>> {
+fn imu_at(config: &ConfigSet, args: &SimVibrationArgs, speed: f64) -> anyhow::Result<Vec<ImuVector>> {
+    let (surface, seconds, seed) = (args.surface.as_str(), args.seconds, args.seed);
     let world = flat_world(surface, speed * (seconds + 5.0) + 5.0)?;
     let mut sim = Simulator::new(
         config,
@@ -45,7 +42,7 @@ fn imu_at(
             ..Default::default()
         },
     )?;
-    sim.set_command(speed, 0.0);
+    sim.set_command(speed, args.turn_rate);
     let mut events = Vec::new();
     sim.run_for(3.0, &mut events);
     events.clear();
@@ -74,7 +71,14 @@ pub fn run(config_dir: &Path, args: SimVibrationArgs) -> anyhow::Result<()> {
     let width = high_pass_width(config.sensors.imu.rate_hz, config.labels.vibration_highpass_hz);
     let mut out = Vec::new();
     for &speed in &args.speeds {
-        let imu = imu_at(&config, &args.surface, speed, args.seconds, args.seed)?;
+        if args.turn_rate != 0.0 && speed / args.turn_rate.abs() > 4.5 {
+            anyhow::bail!(
+                "--turn-rate {}: a circle of radius {:.1} m at {speed} m/s leaves the 10 m wide world (radius ≤ 4.5 m)",
+                args.turn_rate,
+                speed / args.turn_rate.abs()
+            );
+        }
+        let imu = imu_at(&config, &args, speed)?;
         let vibration = high_pass(&imu, width);
         let mut raw: Vec<f64> = imu
             .chunks_exact(window)
@@ -105,13 +109,15 @@ pub fn run(config_dir: &Path, args: SimVibrationArgs) -> anyhow::Result<()> {
     if args.json {
         println!(
             "{}",
-            serde_json::to_string(&serde_json::json!({ "surface": args.surface, "speeds": out }))?
+            serde_json::to_string(
+                &serde_json::json!({ "surface": args.surface, "turn_rate": args.turn_rate, "speeds": out })
+            )?
         );
         return Ok(());
     }
     println!(
-        "{} (windows of {window} IMU samples, high-pass {} Hz):",
-        args.surface, config.labels.vibration_highpass_hz
+        "{} at yaw rate {} rad/s (windows of {window} IMU samples, high-pass {} Hz):",
+        args.surface, args.turn_rate, config.labels.vibration_highpass_hz
     );
     for f in &out {
         let c = f.median_channel_variance;

@@ -11,12 +11,16 @@
 //!   |v| around the crossing), where the speed's own effect on vibration mixes in less;
 //! - `label_spearman_roughness`, `label_spearman_roughness_per_bin`: the same for the labels
 //!   themselves (σ_PC1 vs roughness): the ceiling of what any predictor of these labels can rank;
+//! - `spearman_roughness_speed_matched`, `label_spearman_roughness_speed_matched`: both ranks again
+//!   within strata of speeds no more than [`SPEED_MATCH_RATIO`] apart, averaged by samples: a
+//!   diagnostic of how much of a bin's shortfall is the speed spread inside the bin (vibration grows
+//!   as a power of speed), not a target;
 //! - `surfaces`: per surface, the mean predicted cost and novelty distance, and `spearman_surface_means`
 //!   the rank agreement of those means with roughness;
 //! - `robots`: per robot id, its samples, `held_out_loss` and `spearman_roughness`.
 
 use super::dataset::is_validation;
-use super::metrics::spearman;
+use super::metrics::{spearman, stratified_spearman, Stratified};
 use crate::store::{Store, StoreError};
 use serde::Serialize;
 use std::collections::{BTreeMap, HashMap};
@@ -49,6 +53,8 @@ pub struct EvalReport {
     pub spearman_by_speed: Vec<SpeedBin>,
     pub label_spearman_roughness: Option<f64>,
     pub label_spearman_roughness_per_bin: Vec<SpeedBin>,
+    pub spearman_roughness_speed_matched: Option<Stratified>,
+    pub label_spearman_roughness_speed_matched: Option<Stratified>,
     pub spearman_surface_means: Option<f64>,
     pub surfaces: BTreeMap<String, SurfaceFigures>,
     /// The same figures per robot (a fleet's store holds several).
@@ -72,6 +78,11 @@ pub struct RobotFigures {
     pub held_out_loss: f64,
     pub spearman_roughness: Option<f64>,
 }
+
+/// Speeds within 5 % of each other share a stratum of the speed-matched ranks: any power law v^k of
+/// the speed then moves the vibration by at most 1.05^k (1.19 at k = 3.6, the simulator's), below the
+/// 2–4.5× that separates neighbouring surfaces.
+pub const SPEED_MATCH_RATIO: f64 = 1.05;
 
 /// Which figure of a prediction a correlation reads.
 type Value = fn(&Prediction) -> f64;
@@ -154,6 +165,15 @@ fn rho_of(value: Value, subset: &[&Prediction]) -> Option<f64> {
     spearman(&c, &r)
 }
 
+/// ρ of `value` within strata of nearly equal speed (see [`SPEED_MATCH_RATIO`]).
+fn speed_matched(preds: &[Prediction], value: Value) -> Option<Stratified> {
+    let known: Vec<&Prediction> = preds.iter().filter(|p| p.roughness.is_some()).collect();
+    let values: Vec<f64> = known.iter().map(|p| value(p)).collect();
+    let rough: Vec<f64> = known.iter().filter_map(|p| p.roughness).collect();
+    let speeds: Vec<f64> = known.iter().map(|p| p.v).collect();
+    stratified_spearman(&values, &rough, &speeds, SPEED_MATCH_RATIO)
+}
+
 /// ρ of `value` within each speed bin.
 fn by_speed(preds: &[Prediction], value: Value, opts: &EvalOptions) -> Vec<SpeedBin> {
     let bins = opts.speed_bins.max(1);
@@ -232,6 +252,8 @@ pub fn evaluate(model: &CostModel, store: &Store, opts: &EvalOptions) -> Result<
         spearman_by_speed: by_speed(&preds, cost, opts),
         label_spearman_roughness: rho_of(label, &all),
         label_spearman_roughness_per_bin: by_speed(&preds, label, opts),
+        spearman_roughness_speed_matched: speed_matched(&preds, cost),
+        label_spearman_roughness_speed_matched: speed_matched(&preds, label),
         spearman_surface_means: spearman(&means, &rough),
         robots: robot_figures(&preds),
         surfaces,
@@ -274,6 +296,44 @@ mod tests {
         assert!(
             (a.held_out_loss - b.held_out_loss).abs() > 1e-6,
             "the robots' figures are their own"
+        );
+    }
+
+    fn prediction(label: f64, roughness: Option<f64>, v: f64) -> Prediction {
+        Prediction {
+            robot: "r".into(),
+            cost: 0.0,
+            abs_err: [0.0; 4],
+            loss: 0.0,
+            label_pc1: label,
+            roughness,
+            surface: None,
+            v,
+            novelty: 0.0,
+        }
+    }
+
+    /// Two speeds, three surfaces each; the label ranks the surfaces at each speed but the slow rough
+    /// surface feels less than the fast smooth one. Samples of unknown ground are left out.
+    #[test]
+    fn speed_matched_ranks_compare_samples_of_one_speed_only() {
+        let mut preds = Vec::new();
+        for (v, scale) in [(0.2, 1.0), (0.4, 10.0)] {
+            for _ in 0..2 {
+                for r in [1.0, 2.0, 3.0] {
+                    preds.push(prediction(r * scale, Some(r), v));
+                }
+            }
+            preds.push(prediction(-100.0, None, v));
+        }
+        let label: Value = |p| p.label_pc1;
+        let m = speed_matched(&preds, label).expect("matched");
+        assert_eq!((m.samples, m.strata), (12, 2));
+        assert!((m.rho - 1.0).abs() < 1e-12, "{m:?}");
+        let all: Vec<&Prediction> = preds.iter().collect();
+        assert!(
+            rho_of(label, &all).expect("pooled") < 0.9,
+            "speed mixes in when pooled"
         );
     }
 }

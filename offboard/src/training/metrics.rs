@@ -37,6 +37,56 @@ pub fn spearman(a: &[f64], b: &[f64]) -> Option<f64> {
     pearson(&ranks(a), &ranks(b))
 }
 
+/// Spearman's ρ with one nuisance variable held (nearly) fixed: the points are grouped into strata of
+/// `key` whose values lie within a factor `ratio` of each other (log-spaced: `⌊ln key / ln ratio⌋`),
+/// ρ is taken within every stratum of at least [`MIN_STRATUM`] points where it is defined, and the
+/// strata's ρ are averaged weighted by their points.
+///
+/// Why: the speed bins of `eval` are wide (0.2 m/s) and vibration grows as a power of speed, so a
+/// rank within one bin mixes speed into roughness. Within ±`ratio` any power law v^k changes by at
+/// most ratio^k, which separates "the labels do not carry the ground" from "the bin is too wide".
+pub fn stratified_spearman(a: &[f64], b: &[f64], key: &[f64], ratio: f64) -> Option<Stratified> {
+    if a.len() != b.len() || a.len() != key.len() || ratio.is_nan() || ratio <= 1.0 {
+        return None;
+    }
+    let mut strata: std::collections::BTreeMap<i64, (Vec<f64>, Vec<f64>)> = Default::default();
+    for ((&x, &y), &k) in a.iter().zip(b).zip(key) {
+        if k > 0.0 && k.is_finite() {
+            let s = strata.entry((k.ln() / ratio.ln()).floor() as i64).or_default();
+            s.0.push(x);
+            s.1.push(y);
+        }
+    }
+    let (mut sum, mut points, mut used) = (0.0, 0usize, 0usize);
+    for (x, y) in strata.values().filter(|(x, _)| x.len() >= MIN_STRATUM) {
+        if let Some(rho) = spearman(x, y) {
+            sum += rho * x.len() as f64;
+            points += x.len();
+            used += 1;
+        }
+    }
+    (points > 0).then(|| Stratified {
+        rho: sum / points as f64,
+        samples: points,
+        strata: used,
+        ratio,
+    })
+}
+
+/// Fewest points a stratum needs to count in [`stratified_spearman`].
+pub const MIN_STRATUM: usize = 5;
+
+/// A within-strata rank correlation and what it covers.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Stratified {
+    pub rho: f64,
+    /// Points in the strata that counted (the rest sat in strata too small or constant).
+    pub samples: usize,
+    pub strata: usize,
+    /// The strata's width: their keys lie within this factor of each other.
+    pub ratio: f64,
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -54,5 +104,38 @@ mod tests {
     #[test]
     fn ties_share_their_average_rank() {
         assert_eq!(ranks(&[5.0, 1.0, 5.0, 3.0]), vec![3.5, 1.0, 3.5, 2.0]);
+    }
+
+    /// Label = roughness × v⁴ at 14 speeds 5 % apart over 0.2–0.4 m/s (one of eval's bins): across the
+    /// bin the speed's factor of 12 swamps the roughness ratios (1.33–1.5); at one speed it cannot.
+    #[test]
+    fn holding_speed_fixed_recovers_a_ranking_that_speed_hides() {
+        let (mut label, mut rough, mut speed) = (vec![], vec![], vec![]);
+        for i in 0..200 {
+            let r = [1.0, 1.5, 2.0, 3.0][i % 4];
+            let v = 0.2 * 1.05f64.powf(((i / 4) % 14) as f64 + 0.5);
+            label.push(r * v.powi(4));
+            rough.push(r);
+            speed.push(v);
+        }
+        let pooled = spearman(&label, &rough).expect("pooled");
+        let matched = stratified_spearman(&label, &rough, &speed, 1.05).expect("matched");
+        assert!(pooled < 0.6, "speed mixes in across the bin: {pooled}");
+        // Each speed sits in its own stratum, where the label is roughness times one constant.
+        assert!((matched.rho - 1.0).abs() < 1e-12, "{matched:?}");
+        assert_eq!((matched.samples, matched.strata), (200, 14));
+    }
+
+    #[test]
+    fn strata_weigh_by_their_points_and_small_ones_are_left_out() {
+        // Stratum A (speed 1.0): 6 points ranked perfectly; stratum B (speed 2.0): 5 points reversed;
+        // stratum C (speed 4.0): 2 points, too few to count.
+        let a = [1., 2., 3., 4., 5., 6., 5., 4., 3., 2., 1., 1., 2.];
+        let b = [1., 2., 3., 4., 5., 6., 1., 2., 3., 4., 5., 1., 2.];
+        let key = [1., 1., 1., 1., 1., 1., 2., 2., 2., 2., 2., 4., 4.];
+        let s = stratified_spearman(&a, &b, &key, 1.1).expect("strata");
+        assert_eq!((s.samples, s.strata), (11, 2));
+        assert!((s.rho - (6.0 - 5.0) / 11.0).abs() < 1e-12, "{s:?}");
+        assert_eq!(stratified_spearman(&a, &b, &key, 1.0), None);
     }
 }

@@ -6,8 +6,10 @@ use image::RgbImage;
 
 /// The n×n box at the centre of `b`: a larger patch's input at the camera's own scale. The network
 /// learns from n×n crops at native resolution; a 4n box averaged down to n shows its texture 4×
-/// finer and blurred, which the network has never seen, while eq. 8 guarantees that one region fills
-/// most of the box, its centre included.
+/// finer and blurred, which the network has never seen. Eq. 8 only says that one region fills more
+/// than ξ of the box, so the centre can lie on a minority strip: measured on `bench`'s 120 frames, in
+/// 24 of 10 322 2n / 4n boxes. Choosing the crop with the most of the dominant region instead was
+/// tried and changed no fidelity figure (boundary error identical, MAE +0.0002), so the centre stays.
 pub fn centre_crop(b: &PatchBox, n: u32) -> PatchBox {
     let inset = b.size.saturating_sub(n) / 2;
     PatchBox {
