@@ -12,15 +12,16 @@
 //! - `label_spearman_roughness`, `label_spearman_roughness_per_bin`: the same for the labels
 //!   themselves (σ_PC1 vs roughness): the ceiling of what any predictor of these labels can rank;
 //! - `spearman_roughness_speed_matched`, `label_spearman_roughness_speed_matched`: both ranks again
-//!   within strata of speeds no more than [`SPEED_MATCH_RATIO`] apart, averaged by samples: a
-//!   diagnostic of how much of a bin's shortfall is the speed spread inside the bin (vibration grows
-//!   as a power of speed), not a target;
+//!   within strata of speeds no more than [`SPEED_MATCH_RATIO`] apart, averaged by samples; the
+//!   `*_motion_matched` pair also holds the mean |ω| within [`YAW_RATE_MATCH_WIDTH`]. Diagnostics of
+//!   how much of a bin's shortfall is the maneuver inside the bin (vibration grows as a power of
+//!   speed, and with the turn), not targets;
 //! - `surfaces`: per surface, the mean predicted cost and novelty distance, and `spearman_surface_means`
 //!   the rank agreement of those means with roughness;
 //! - `robots`: per robot id, its samples, `held_out_loss` and `spearman_roughness`.
 
 use super::dataset::is_validation;
-use super::metrics::{spearman, stratified_spearman, Stratified};
+use super::metrics::{log_stratum, spearman, stratified_spearman, Stratified};
 use crate::store::{Store, StoreError};
 use serde::Serialize;
 use std::collections::{BTreeMap, HashMap};
@@ -55,6 +56,8 @@ pub struct EvalReport {
     pub label_spearman_roughness_per_bin: Vec<SpeedBin>,
     pub spearman_roughness_speed_matched: Option<Stratified>,
     pub label_spearman_roughness_speed_matched: Option<Stratified>,
+    pub spearman_roughness_motion_matched: Option<Stratified>,
+    pub label_spearman_roughness_motion_matched: Option<Stratified>,
     pub spearman_surface_means: Option<f64>,
     pub surfaces: BTreeMap<String, SurfaceFigures>,
     /// The same figures per robot (a fleet's store holds several).
@@ -84,6 +87,10 @@ pub struct RobotFigures {
 /// 2–4.5× that separates neighbouring surfaces.
 pub const SPEED_MATCH_RATIO: f64 = 1.05;
 
+/// Mean |ω| (rad/s) within this of each other share a stratum of the motion-matched ranks: a tenth of
+/// the collection's ±1 rad/s.
+pub const YAW_RATE_MATCH_WIDTH: f64 = 0.1;
+
 /// Which figure of a prediction a correlation reads.
 type Value = fn(&Prediction) -> f64;
 
@@ -99,6 +106,8 @@ struct Prediction {
     roughness: Option<f64>,
     surface: Option<String>,
     v: f64,
+    /// Mean |ω| of the velocity history around the crossing (rad/s).
+    yaw_rate: f64,
     novelty: f64,
 }
 
@@ -146,6 +155,7 @@ fn predict(model: &CostModel, store: &Store, opts: &EvalOptions) -> Result<Vec<P
                     roughness: surface.as_ref().and_then(|n| opts.roughness.get(n).copied()),
                     surface,
                     v: s.sample.speed(),
+                    yaw_rate: mean_yaw_rate(&s.sample.velocities),
                     novelty: f64::from(*novelty),
                 });
             }
@@ -165,13 +175,28 @@ fn rho_of(value: Value, subset: &[&Prediction]) -> Option<f64> {
     spearman(&c, &r)
 }
 
-/// ρ of `value` within strata of nearly equal speed (see [`SPEED_MATCH_RATIO`]).
-fn speed_matched(preds: &[Prediction], value: Value) -> Option<Stratified> {
+fn mean_yaw_rate(velocities: &[[f32; 2]]) -> f64 {
+    velocities.iter().map(|v| f64::from(v[1].abs())).sum::<f64>() / velocities.len().max(1) as f64
+}
+
+/// ρ of `value` within strata of nearly equal speed (see [`SPEED_MATCH_RATIO`]) and, with
+/// `hold_turn`, nearly equal mean |ω| ([`YAW_RATE_MATCH_WIDTH`]).
+fn matched(preds: &[Prediction], value: Value, hold_turn: bool) -> Option<Stratified> {
     let known: Vec<&Prediction> = preds.iter().filter(|p| p.roughness.is_some()).collect();
     let values: Vec<f64> = known.iter().map(|p| value(p)).collect();
     let rough: Vec<f64> = known.iter().filter_map(|p| p.roughness).collect();
-    let speeds: Vec<f64> = known.iter().map(|p| p.v).collect();
-    stratified_spearman(&values, &rough, &speeds, SPEED_MATCH_RATIO)
+    let strata: Vec<Option<(i64, i64)>> = known
+        .iter()
+        .map(|p| {
+            let turn = if hold_turn {
+                (p.yaw_rate / YAW_RATE_MATCH_WIDTH).floor() as i64
+            } else {
+                0
+            };
+            log_stratum(p.v, SPEED_MATCH_RATIO).map(|v| (v, turn))
+        })
+        .collect();
+    stratified_spearman(&values, &rough, &strata)
 }
 
 /// ρ of `value` within each speed bin.
@@ -252,8 +277,10 @@ pub fn evaluate(model: &CostModel, store: &Store, opts: &EvalOptions) -> Result<
         spearman_by_speed: by_speed(&preds, cost, opts),
         label_spearman_roughness: rho_of(label, &all),
         label_spearman_roughness_per_bin: by_speed(&preds, label, opts),
-        spearman_roughness_speed_matched: speed_matched(&preds, cost),
-        label_spearman_roughness_speed_matched: speed_matched(&preds, label),
+        spearman_roughness_speed_matched: matched(&preds, cost, false),
+        label_spearman_roughness_speed_matched: matched(&preds, label, false),
+        spearman_roughness_motion_matched: matched(&preds, cost, true),
+        label_spearman_roughness_motion_matched: matched(&preds, label, true),
         spearman_surface_means: spearman(&means, &rough),
         robots: robot_figures(&preds),
         surfaces,
@@ -299,7 +326,7 @@ mod tests {
         );
     }
 
-    fn prediction(label: f64, roughness: Option<f64>, v: f64) -> Prediction {
+    fn prediction(label: f64, roughness: Option<f64>, v: f64, yaw_rate: f64) -> Prediction {
         Prediction {
             robot: "r".into(),
             cost: 0.0,
@@ -309,25 +336,30 @@ mod tests {
             roughness,
             surface: None,
             v,
+            yaw_rate,
             novelty: 0.0,
         }
+    }
+
+    /// Surfaces of roughness 1, 2, 3, twice each, under each (speed, yaw rate, label scale): the label
+    /// is roughness × scale.
+    fn surfaces_under(conditions: [(f64, f64, f64); 2]) -> Vec<Prediction> {
+        conditions
+            .iter()
+            .flat_map(|&(v, yaw_rate, scale)| {
+                [1.0, 2.0, 3.0, 1.0, 2.0, 3.0].map(|r| prediction(r * scale, Some(r), v, yaw_rate))
+            })
+            .collect()
     }
 
     /// Two speeds, three surfaces each; the label ranks the surfaces at each speed but the slow rough
     /// surface feels less than the fast smooth one. Samples of unknown ground are left out.
     #[test]
     fn speed_matched_ranks_compare_samples_of_one_speed_only() {
-        let mut preds = Vec::new();
-        for (v, scale) in [(0.2, 1.0), (0.4, 10.0)] {
-            for _ in 0..2 {
-                for r in [1.0, 2.0, 3.0] {
-                    preds.push(prediction(r * scale, Some(r), v));
-                }
-            }
-            preds.push(prediction(-100.0, None, v));
-        }
+        let mut preds = surfaces_under([(0.2, 0.0, 1.0), (0.4, 0.0, 10.0)]);
+        preds.extend([0.2, 0.4].map(|v| prediction(-100.0, None, v, 0.0)));
         let label: Value = |p| p.label_pc1;
-        let m = speed_matched(&preds, label).expect("matched");
+        let m = matched(&preds, label, false).expect("matched");
         assert_eq!((m.samples, m.strata), (12, 2));
         assert!((m.rho - 1.0).abs() < 1e-12, "{m:?}");
         let all: Vec<&Prediction> = preds.iter().collect();
@@ -335,5 +367,19 @@ mod tests {
             rho_of(label, &all).expect("pooled") < 0.9,
             "speed mixes in when pooled"
         );
+    }
+
+    /// At one speed, turning (|ω| 0.5) multiplies the label by 10: the smooth surface turning outranks
+    /// the rough one driven straight. Holding the speed alone cannot see it; holding the turn too
+    /// ranks each stratum perfectly.
+    #[test]
+    fn motion_matched_ranks_also_hold_the_turn() {
+        let preds = surfaces_under([(0.45, 0.02, 1.0), (0.45, 0.52, 10.0)]);
+        let label: Value = |p| p.label_pc1;
+        let speed = matched(&preds, label, false).expect("speed");
+        let motion = matched(&preds, label, true).expect("motion");
+        assert_eq!((speed.strata, motion.strata), (1, 2));
+        assert!(speed.rho < 0.9, "{speed:?}");
+        assert!((motion.rho - 1.0).abs() < 1e-12, "{motion:?}");
     }
 }

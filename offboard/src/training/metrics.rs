@@ -37,28 +37,28 @@ pub fn spearman(a: &[f64], b: &[f64]) -> Option<f64> {
     pearson(&ranks(a), &ranks(b))
 }
 
-/// Spearman's ρ with one nuisance variable held (nearly) fixed: the points are grouped into strata of
-/// `key` whose values lie within a factor `ratio` of each other (log-spaced: `⌊ln key / ln ratio⌋`),
-/// ρ is taken within every stratum of at least [`MIN_STRATUM`] points where it is defined, and the
-/// strata's ρ are averaged weighted by their points.
+/// Spearman's ρ with nuisance variables held (nearly) fixed: the points are grouped by their stratum
+/// (`None`: left out), ρ is taken within every stratum of at least [`MIN_STRATUM`] points where it is
+/// defined, and the strata's ρ are averaged weighted by their points.
 ///
-/// Why: the speed bins of `eval` are wide (0.2 m/s) and vibration grows as a power of speed, so a
-/// rank within one bin mixes speed into roughness. Within ±`ratio` any power law v^k changes by at
-/// most ratio^k, which separates "the labels do not carry the ground" from "the bin is too wide".
-pub fn stratified_spearman(a: &[f64], b: &[f64], key: &[f64], ratio: f64) -> Option<Stratified> {
-    if a.len() != b.len() || a.len() != key.len() || ratio.is_nan() || ratio <= 1.0 {
+/// Why: the speed bins of `eval` are wide (0.2 m/s) and vibration grows as a power of speed and with
+/// the turn, so a rank within one bin mixes the maneuver into roughness. Ranking only among samples
+/// of one speed (and yaw rate) separates "the labels do not carry the ground" from "the bin mixes
+/// maneuvers".
+pub fn stratified_spearman<K: Ord + Copy>(a: &[f64], b: &[f64], strata: &[Option<K>]) -> Option<Stratified> {
+    if a.len() != b.len() || a.len() != strata.len() {
         return None;
     }
-    let mut strata: std::collections::BTreeMap<i64, (Vec<f64>, Vec<f64>)> = Default::default();
-    for ((&x, &y), &k) in a.iter().zip(b).zip(key) {
-        if k > 0.0 && k.is_finite() {
-            let s = strata.entry((k.ln() / ratio.ln()).floor() as i64).or_default();
-            s.0.push(x);
-            s.1.push(y);
+    let mut groups: std::collections::BTreeMap<K, (Vec<f64>, Vec<f64>)> = Default::default();
+    for ((&x, &y), k) in a.iter().zip(b).zip(strata) {
+        if let Some(k) = k {
+            let g = groups.entry(*k).or_default();
+            g.0.push(x);
+            g.1.push(y);
         }
     }
     let (mut sum, mut points, mut used) = (0.0, 0usize, 0usize);
-    for (x, y) in strata.values().filter(|(x, _)| x.len() >= MIN_STRATUM) {
+    for (x, y) in groups.values().filter(|(x, _)| x.len() >= MIN_STRATUM) {
         if let Some(rho) = spearman(x, y) {
             sum += rho * x.len() as f64;
             points += x.len();
@@ -69,8 +69,14 @@ pub fn stratified_spearman(a: &[f64], b: &[f64], key: &[f64], ratio: f64) -> Opt
         rho: sum / points as f64,
         samples: points,
         strata: used,
-        ratio,
     })
+}
+
+/// The log-spaced stratum of a positive `value`: values in one stratum lie within a factor `ratio`
+/// of each other (`⌊ln value / ln ratio⌋`). `None` for a value ≤ 0 or not finite, or a ratio ≤ 1.
+pub fn log_stratum(value: f64, ratio: f64) -> Option<i64> {
+    (value > 0.0 && value.is_finite() && ratio > 1.0 && ratio.is_finite())
+        .then(|| (value.ln() / ratio.ln()).floor() as i64)
 }
 
 /// Fewest points a stratum needs to count in [`stratified_spearman`].
@@ -83,8 +89,6 @@ pub struct Stratified {
     /// Points in the strata that counted (the rest sat in strata too small or constant).
     pub samples: usize,
     pub strata: usize,
-    /// The strata's width: their keys lie within this factor of each other.
-    pub ratio: f64,
 }
 
 #[cfg(test)]
@@ -119,7 +123,8 @@ mod tests {
             speed.push(v);
         }
         let pooled = spearman(&label, &rough).expect("pooled");
-        let matched = stratified_spearman(&label, &rough, &speed, 1.05).expect("matched");
+        let strata: Vec<_> = speed.iter().map(|&v| log_stratum(v, 1.05)).collect();
+        let matched = stratified_spearman(&label, &rough, &strata).expect("matched");
         assert!(pooled < 0.6, "speed mixes in across the bin: {pooled}");
         // Each speed sits in its own stratum, where the label is roughness times one constant.
         assert!((matched.rho - 1.0).abs() < 1e-12, "{matched:?}");
@@ -133,9 +138,15 @@ mod tests {
         let a = [1., 2., 3., 4., 5., 6., 5., 4., 3., 2., 1., 1., 2.];
         let b = [1., 2., 3., 4., 5., 6., 1., 2., 3., 4., 5., 1., 2.];
         let key = [1., 1., 1., 1., 1., 1., 2., 2., 2., 2., 2., 4., 4.];
-        let s = stratified_spearman(&a, &b, &key, 1.1).expect("strata");
+        let strata: Vec<_> = key.iter().map(|&k| log_stratum(k, 1.1)).collect();
+        let s = stratified_spearman(&a, &b, &strata).expect("strata");
         assert_eq!((s.samples, s.strata), (11, 2));
         assert!((s.rho - (6.0 - 5.0) / 11.0).abs() < 1e-12, "{s:?}");
-        assert_eq!(stratified_spearman(&a, &b, &key, 1.0), None);
+        assert_eq!(log_stratum(1.0, 1.0), None);
+        assert_eq!(log_stratum(0.0, 1.1), None);
+        assert_eq!(
+            (log_stratum(2.0, 1.1), log_stratum(4.0, 1.1)),
+            (Some(7), Some(14))
+        );
     }
 }
