@@ -20,6 +20,16 @@ pub struct LabelsConfig {
     pub odometry_window_s: f64,
     pub min_moving_speed: f64,
     pub stationary: StationaryPolicy,
+    /// A window over which the wheel-odometry speed changes by more than this (m/s, max − min) is a
+    /// maneuver, not the ground, and is skipped (0 = keep every window, as the paper does). An
+    /// acceleration starting or ending inside the window is a step in the accelerometer that the
+    /// high-pass lets through. Absent from a file: 0 (config folders from before the key load as
+    /// they did).
+    #[serde(default)]
+    pub max_speed_change: f64,
+    /// The same for the yaw rate (rad/s, max − min): a turn starting or ending inside the window.
+    #[serde(default)]
+    pub max_yaw_rate_change: f64,
     pub crossing_radius: f64,
     pub crossing_timeout_s: f64,
     pub max_pending: u32,
@@ -31,6 +41,8 @@ impl Validate for LabelsConfig {
         c.range("vibration_highpass_hz", self.vibration_highpass_hz, 0.0, 20.0)?;
         c.range_open_low("odometry_window_s", self.odometry_window_s, 0.0, 60.0)?;
         c.range("min_moving_speed", self.min_moving_speed, 0.0, 5.0)?;
+        c.range("max_speed_change", self.max_speed_change, 0.0, 10.0)?;
+        c.range("max_yaw_rate_change", self.max_yaw_rate_change, 0.0, 20.0)?;
         c.range_open_low("crossing_radius", self.crossing_radius, 0.0, 5.0)?;
         c.range_open_low("crossing_timeout_s", self.crossing_timeout_s, 0.0, 600.0)?;
         c.int_range("max_pending", self.max_pending.into(), 1, 100_000)

@@ -46,7 +46,19 @@ pub struct AlignerStats {
     pub emitted: u64,
     pub never_crossed: u64,
     pub stationary_skipped: u64,
+    /// Windows over which the speed or the yaw rate changed by more than `labels.toml` allows.
+    pub maneuver_skipped: u64,
     pub dropped_full: u64,
+}
+
+/// What one crossing's windows give.
+struct WindowLabel {
+    label: [f32; 4],
+    /// (Nearly) standing still or turning in place.
+    stationary: bool,
+    /// The speed or the yaw rate changed within the IMU window ([`Aligner::maneuver_at`]).
+    maneuver: bool,
+    velocities: Vec<[f32; 2]>,
 }
 
 struct Pending {
@@ -187,8 +199,16 @@ impl Aligner {
         while let Some(p) = self.pending.pop_front() {
             match p.crossed {
                 Some(tc) if now >= tc + wait => {
-                    if let Some((label, stationary, velocities)) = self.label_at(tc) {
-                        if stationary && self.cfg.stationary == StationaryPolicy::Skip {
+                    if let Some(w) = self.label_at(tc) {
+                        let WindowLabel {
+                            label,
+                            stationary,
+                            maneuver,
+                            velocities,
+                        } = w;
+                        if maneuver {
+                            self.stats.maneuver_skipped += 1;
+                        } else if stationary && self.cfg.stationary == StationaryPolicy::Skip {
                             self.stats.stationary_skipped += 1;
                         } else {
                             self.stats.emitted += 1;
@@ -210,9 +230,9 @@ impl Aligner {
         out
     }
 
-    /// λ for the windows centred on `tc`, whether the robot was (nearly) standing still, and the
-    /// velocity history centred on `tc`.
-    fn label_at(&self, tc: f64) -> Option<([f32; 4], bool, Vec<[f32; 2]>)> {
+    /// λ for the windows centred on `tc`, whether the robot was (nearly) standing still or
+    /// maneuvering, and the velocity history centred on `tc`.
+    fn label_at(&self, tc: f64) -> Option<WindowLabel> {
         let (pc1, pc2) = self.vibration_at(tc)?;
         let h = self.cfg.odometry_window_s / 2.0;
         let o0 = nearest(&self.odom, tc - h, |o| o.t)?;
@@ -226,11 +246,40 @@ impl Aligner {
         );
         let speeds: Vec<f64> = self.odom.range(lo..hi).map(|o| o.v.abs()).collect();
         let mean_speed = speeds.iter().sum::<f64>() / speeds.len().max(1) as f64;
-        Some((
-            [pc1 as f32, pc2 as f32, de as f32, te as f32],
-            mean_speed < self.cfg.min_moving_speed,
-            self.velocities_around(tc)?,
-        ))
+        Some(WindowLabel {
+            label: [pc1 as f32, pc2 as f32, de as f32, te as f32],
+            stationary: mean_speed < self.cfg.min_moving_speed,
+            maneuver: self.maneuver_at(tc),
+            velocities: self.velocities_around(tc)?,
+        })
+    }
+
+    /// Whether the wheel-odometry speed or yaw rate changed (max − min) by more than
+    /// `max_speed_change` / `max_yaw_rate_change` over the IMU window centred on `tc`.
+    ///
+    /// Why: the high-pass removes a maneuver's slow part, but an acceleration or a turn that starts or
+    /// ends inside the window is a step in the accelerometer and gyro, and a step passes any
+    /// high-pass. On the main job's collection such windows read up to 13× the vibration of the same
+    /// ground driven steadily, and ranked the surfaces far worse (`docs/labels.md`).
+    fn maneuver_at(&self, tc: f64) -> bool {
+        let half = f64::from(self.cfg.imu_window) / 2.0 / self.imu_rate;
+        let (lo, hi) = (
+            self.odom.partition_point(|o| o.t < tc - half),
+            self.odom.partition_point(|o| o.t <= tc + half),
+        );
+        let spread = |f: fn(&WheelOdometry) -> f64| {
+            let (min, max) = self
+                .odom
+                .range(lo..hi)
+                .map(f)
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+                    (a.min(x), b.max(x))
+                });
+            (max - min).max(0.0)
+        };
+        let exceeds = |limit: f64, change: f64| limit > 0.0 && change > limit;
+        exceeds(self.cfg.max_speed_change, spread(|o| o.v))
+            || exceeds(self.cfg.max_yaw_rate_change, spread(|o| o.omega))
     }
 
     /// σ_PC1, σ_PC2 of the vibration in the IMU window centred on `tc`; `None` until the window and
@@ -285,5 +334,91 @@ fn nearest<T>(buf: &VecDeque<T>, t: f64, time: impl Fn(&T) -> f64) -> Option<&T>
     match (before, after) {
         (Some(b), Some(a)) => Some(if t - time(b) <= time(a) - t { b } else { a }),
         (b, a) => b.or(a),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn labels_config(max_speed_change: f64) -> LabelsConfig {
+        LabelsConfig {
+            imu_window: 150,
+            vibration_highpass_hz: 1.0,
+            odometry_window_s: 1.2,
+            min_moving_speed: 0.05,
+            stationary: StationaryPolicy::Skip,
+            max_speed_change,
+            max_yaw_rate_change: 0.1,
+            crossing_radius: 0.3,
+            crossing_timeout_s: 12.0,
+            max_pending: 16,
+        }
+    }
+
+    /// Drive along x at `speed(t)` for 8 s (IMU at 100 Hz, odometry at 50 Hz, a lidar pose with each)
+    /// over a patch whose ground is 2 m ahead: what the aligner emits, and its stats.
+    fn drive_over_a_patch(cfg: &LabelsConfig, speed: impl Fn(f64) -> f64) -> (usize, AlignerStats) {
+        let mut a = Aligner::new(
+            cfg,
+            100.0,
+            VelocityHistory {
+                count: 25,
+                period: 0.1,
+            },
+        );
+        a.add_patch(PatchCandidate {
+            t: 0.0,
+            patch_rgb: Vec::new(),
+            ground: (2.0, 0.0),
+            surface: None,
+        });
+        let (mut x, mut emitted) = (0.0, 0);
+        for i in 0..800 {
+            let t = f64::from(i) * 0.01;
+            x += speed(t) * 0.01;
+            let wobble = if i % 2 == 0 { 0.1 } else { -0.1 };
+            a.push_imu(ImuSample {
+                t,
+                gyro: [0.0; 3],
+                accel: [0.0, 0.0, 9.81 + wobble],
+            });
+            if i % 2 == 0 {
+                let pose = Pose2 {
+                    x,
+                    y: 0.0,
+                    theta: 0.0,
+                };
+                let v = speed(t);
+                a.push_odom(WheelOdometry {
+                    t,
+                    pose,
+                    v,
+                    omega: 0.0,
+                    wheel_speeds: [v, v],
+                });
+                a.push_lidar(LidarOdometry { t, pose });
+            }
+            emitted += a.poll(t).len();
+        }
+        (emitted, a.stats)
+    }
+
+    #[test]
+    fn a_window_with_a_speed_change_is_skipped_as_a_maneuver_and_a_steady_one_is_labelled() {
+        let cfg = labels_config(0.05);
+        // Steady 0.5 m/s: the patch's ground (2 m) is crossed at 4 s, its windows are steady.
+        let (emitted, stats) = drive_over_a_patch(&cfg, |_| 0.5);
+        assert_eq!((emitted, stats.maneuver_skipped), (1, 0), "{stats:?}");
+        // 0.5 m/s, then 0.4 from 3.8 s: the crossing (~4 s) is within 0.75 s of the change.
+        let braking = |t: f64| if t < 3.8 { 0.5 } else { 0.4 };
+        let (emitted, stats) = drive_over_a_patch(&cfg, braking);
+        assert_eq!((emitted, stats.maneuver_skipped), (0, 1), "{stats:?}");
+        // A change well before the window (at 2 s) does not count.
+        let (emitted, _) = drive_over_a_patch(&cfg, |t| if t < 2.0 { 0.6 } else { 0.5 });
+        assert_eq!(emitted, 1);
+        // max_speed_change = 0 keeps every window, as the paper does.
+        let (emitted, stats) = drive_over_a_patch(&labels_config(0.0), braking);
+        assert_eq!((emitted, stats.maneuver_skipped), (1, 0), "{stats:?}");
     }
 }
