@@ -20,14 +20,14 @@ pub struct LabelsConfig {
     pub odometry_window_s: f64,
     pub min_moving_speed: f64,
     pub stationary: StationaryPolicy,
-    /// A window over which the wheel-odometry speed changes by more than this (m/s, max − min) is a
-    /// maneuver, not the ground, and is skipped (0 = keep every window, as the paper does). An
-    /// acceleration starting or ending inside the window is a step in the accelerometer that the
-    /// high-pass lets through. Absent from a file: 0 (config folders from before the key load as
+    /// A window whose wheel-odometry speed strays further than this (m/s) from its least-squares
+    /// line over the window is a maneuver, not the ground, and is skipped (0 = keep every window, as
+    /// the paper does). An acceleration starting or ending inside the window is a step in the
+    /// accelerometer that the high-pass lets through. Absent from a file: 0 (config folders from before the key load as
     /// they did).
     #[serde(default)]
     pub max_speed_change: f64,
-    /// The same for the yaw rate (rad/s, max − min): a turn starting or ending inside the window.
+    /// The same for the yaw rate (rad/s): a turn starting or ending inside the window.
     #[serde(default)]
     pub max_yaw_rate_change: f64,
     pub crossing_radius: f64,

@@ -254,32 +254,23 @@ impl Aligner {
         })
     }
 
-    /// Whether the wheel-odometry speed or yaw rate changed (max − min) by more than
-    /// `max_speed_change` / `max_yaw_rate_change` over the IMU window centred on `tc`.
+    /// Whether the wheel-odometry speed or yaw rate kinked over the IMU window centred on `tc`: its
+    /// largest distance from the least-squares line through the window's readings is above
+    /// `max_speed_change` / `max_yaw_rate_change`.
     ///
     /// Why: the high-pass removes a maneuver's slow part, but an acceleration or a turn that starts or
     /// ends inside the window is a step in the accelerometer and gyro, and a step passes any
-    /// high-pass. On the main job's collection such windows read up to 13× the vibration of the same
-    /// ground driven steadily, and ranked the surfaces far worse (`docs/labels.md`).
+    /// high-pass. A steady ramp or a smooth sweep (a slow serpentine) stays near its line and is kept;
+    /// a corner in v(t) or ω(t) does not (`docs/labels.md`).
     fn maneuver_at(&self, tc: f64) -> bool {
         let half = f64::from(self.cfg.imu_window) / 2.0 / self.imu_rate;
         let (lo, hi) = (
             self.odom.partition_point(|o| o.t < tc - half),
             self.odom.partition_point(|o| o.t <= tc + half),
         );
-        let spread = |f: fn(&WheelOdometry) -> f64| {
-            let (min, max) = self
-                .odom
-                .range(lo..hi)
-                .map(f)
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
-                    (a.min(x), b.max(x))
-                });
-            (max - min).max(0.0)
-        };
-        let exceeds = |limit: f64, change: f64| limit > 0.0 && change > limit;
-        exceeds(self.cfg.max_speed_change, spread(|o| o.v))
-            || exceeds(self.cfg.max_yaw_rate_change, spread(|o| o.omega))
+        let window: Vec<&WheelOdometry> = self.odom.range(lo..hi).collect();
+        let exceeds = |limit: f64, f: fn(&WheelOdometry) -> f64| limit > 0.0 && off_line(&window, f) > limit;
+        exceeds(self.cfg.max_speed_change, |o| o.v) || exceeds(self.cfg.max_yaw_rate_change, |o| o.omega)
     }
 
     /// σ_PC1, σ_PC2 of the vibration in the IMU window centred on `tc`; `None` until the window and
@@ -324,6 +315,26 @@ impl Aligner {
             })
             .collect()
     }
+}
+
+/// The largest distance of `value` from its least-squares line in time over `readings` (0 for fewer
+/// than three).
+fn off_line(readings: &[&WheelOdometry], value: fn(&WheelOdometry) -> f64) -> f64 {
+    if readings.len() < 3 {
+        return 0.0;
+    }
+    let n = readings.len() as f64;
+    let (mt, mv) = readings
+        .iter()
+        .fold((0.0, 0.0), |(t, v), o| (t + o.t / n, v + value(o) / n));
+    let (cov, var) = readings.iter().fold((0.0, 0.0), |(c, s), o| {
+        (c + (o.t - mt) * (value(o) - mv), s + (o.t - mt).powi(2))
+    });
+    let slope = if var > 0.0 { cov / var } else { 0.0 };
+    readings
+        .iter()
+        .map(|o| (value(o) - mv - slope * (o.t - mt)).abs())
+        .fold(0.0, f64::max)
 }
 
 /// The reading nearest to `t` in a time-ordered buffer (binary search: this runs every cycle).
@@ -405,7 +416,7 @@ mod tests {
     }
 
     #[test]
-    fn a_window_with_a_speed_change_is_skipped_as_a_maneuver_and_a_steady_one_is_labelled() {
+    fn a_window_with_a_speed_step_is_skipped_as_a_maneuver_and_a_steady_or_ramping_one_is_labelled() {
         let cfg = labels_config(0.05);
         // Steady 0.5 m/s: the patch's ground (2 m) is crossed at 4 s, its windows are steady.
         let (emitted, stats) = drive_over_a_patch(&cfg, |_| 0.5);
@@ -416,6 +427,9 @@ mod tests {
         assert_eq!((emitted, stats.maneuver_skipped), (0, 1), "{stats:?}");
         // A change well before the window (at 2 s) does not count.
         let (emitted, _) = drive_over_a_patch(&cfg, |t| if t < 2.0 { 0.6 } else { 0.5 });
+        assert_eq!(emitted, 1);
+        // A steady ramp through the window (0.3 → 0.6 m/s over 8 s) stays on its line: kept.
+        let (emitted, _) = drive_over_a_patch(&cfg, |t| 0.3 + 0.0375 * t);
         assert_eq!(emitted, 1);
         // max_speed_change = 0 keeps every window, as the paper does.
         let (emitted, stats) = drive_over_a_patch(&labels_config(0.0), braking);
