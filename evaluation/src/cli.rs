@@ -32,6 +32,9 @@ pub enum Command {
     /// Drive straight over one simulated surface and print σ_PC1 windowed like `labels --imu-csv`,
     /// to compare the simulator with a real recording.
     SimVibration(SimVibrationArgs),
+    /// How well perfect labels (steady drives at each sample's own speed and turn) would rank the
+    /// ground within each speed bin of a collection's samples file: the ceiling of the per-bin label rank.
+    LabelBound(LabelBoundArgs),
     /// Time encoding/decoding and push hostile inputs (≥ 1 000 000 by default) through the decoders.
     BenchProtocol(BenchProtocolArgs),
     /// Compute the self-supervised labels on a real recording (BorealTC IMU CSV, or a CARMEN log).
@@ -112,6 +115,29 @@ pub struct SimVibrationArgs {
     /// see what turning adds to the vibration.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub turn_rate: f64,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct LabelBoundArgs {
+    /// A samples file written by `terrapn-onboard collect --samples-file`.
+    #[arg(long)]
+    pub samples: PathBuf,
+    /// Speeds of the steady-drive grid: v_max / N, 2 v_max / N, ..., v_max.
+    #[arg(long, default_value_t = 12, value_parser = clap::value_parser!(u32).range(2..=100))]
+    pub speed_steps: u32,
+    /// Yaw rates of the grid: 0, ω_max / N, ..., ω_max.
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=100))]
+    pub turn_steps: u32,
+    /// Seconds of each steady drive (after 3 s to reach it).
+    #[arg(long, default_value_t = 20.0)]
+    pub seconds: f64,
+    /// Speed bins over [0, v_max], as `terrapn-trainer eval` reports them.
+    #[arg(long, default_value_t = 3)]
+    pub speed_bins: usize,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     #[arg(long)]

@@ -25,6 +25,7 @@ fn main() -> std::process::ExitCode {
         Command::SimPreview(args) => commands::sim_preview::run(dir, args),
         Command::SimBench(args) => commands::sim_bench::run(dir, args),
         Command::SimVibration(args) => commands::sim_vibration::run(dir, args),
+        Command::LabelBound(args) => commands::label_bound::run(dir, args),
         Command::BenchProtocol(args) => commands::bench_protocol::run(args),
         Command::Labels(args) => commands::labels::run(dir, args),
         Command::BenchCostnet { runs, json } => commands::bench_costnet::run(json, runs),

@@ -326,26 +326,19 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Import { file, store } => {
             let bytes = std::fs::read(&file).with_context(|| format!("reading {}", file.display()))?;
             let mut store = Store::open(&store)?;
-            let (mut stored, mut bad, mut at) = (0u64, 0u64, 0usize);
-            while at + 4 <= bytes.len() {
-                let len =
-                    u32::from_le_bytes([bytes[at], bytes[at + 1], bytes[at + 2], bytes[at + 3]]) as usize;
-                let Some(msg) = bytes.get(at + 4..at + 4 + len) else {
-                    eprintln!("{}: truncated record at byte {at}: stopping", file.display());
-                    break;
-                };
-                match terrapn_protocol::decode::<terrapn_protocol::SampleBatch>(msg) {
-                    Ok((_, batch)) => {
-                        store.insert_batch(&batch)?;
-                        stored += batch.samples.len() as u64;
-                    }
-                    Err(e) => {
-                        bad += 1;
-                        eprintln!("{}: record at byte {at}: {e}", file.display());
-                    }
-                }
-                at += 4 + len;
+            let read = terrapn_protocol::samples_file::read_samples_file(&bytes);
+            let mut stored = 0u64;
+            for batch in &read.batches {
+                store.insert_batch(batch)?;
+                stored += batch.samples.len() as u64;
             }
+            for (at, e) in &read.bad {
+                eprintln!("{}: record at byte {at}: {e}", file.display());
+            }
+            if let Some(at) = read.truncated_at {
+                eprintln!("{}: truncated record at byte {at}: stopping", file.display());
+            }
+            let bad = read.bad.len();
             println!(
                 "imported {stored} samples ({bad} bad records) from {}",
                 file.display()

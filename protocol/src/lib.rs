@@ -11,6 +11,7 @@
 pub mod examples;
 pub mod keys;
 pub mod messages;
+pub mod samples_file;
 #[cfg(feature = "zenoh")]
 pub mod session;
 pub mod signing;

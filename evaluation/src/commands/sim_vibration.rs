@@ -30,8 +30,22 @@ fn flat_world(surface: &str, length: f64) -> anyhow::Result<WorldConfig> {
     Ok(parse_toml(&text, Path::new("sim-vibration.toml"))?)
 }
 
-fn imu_at(config: &ConfigSet, args: &SimVibrationArgs, speed: f64) -> anyhow::Result<Vec<ImuVector>> {
-    let (surface, seconds, seed) = (args.surface.as_str(), args.seconds, args.seed);
+/// One steady drive over one surface: `speed` (m/s) at `turn_rate` (rad/s) for `seconds` after 3 s
+/// to reach it.
+pub struct SteadyDrive<'a> {
+    pub surface: &'a str,
+    pub speed: f64,
+    pub turn_rate: f64,
+    pub seconds: f64,
+    pub seed: u64,
+}
+
+/// Largest circle radius (m) a steady drive fits in its world.
+pub const MAX_TURN_RADIUS: f64 = 4.5;
+
+/// The IMU readings of a steady drive, as `[ax, ay, az, wx, wy, wz]`.
+pub fn imu_at(config: &ConfigSet, drive: &SteadyDrive) -> anyhow::Result<Vec<ImuVector>> {
+    let (surface, seconds, seed, speed) = (drive.surface, drive.seconds, drive.seed, drive.speed);
     let world = flat_world(surface, speed * (seconds + 5.0) + 5.0)?;
     let mut sim = Simulator::new(
         config,
@@ -42,7 +56,7 @@ fn imu_at(config: &ConfigSet, args: &SimVibrationArgs, speed: f64) -> anyhow::Re
             ..Default::default()
         },
     )?;
-    sim.set_command(speed, args.turn_rate);
+    sim.set_command(speed, drive.turn_rate);
     let mut events = Vec::new();
     sim.run_for(3.0, &mut events);
     events.clear();
@@ -58,6 +72,15 @@ fn imu_at(config: &ConfigSet, args: &SimVibrationArgs, speed: f64) -> anyhow::Re
         .collect())
 }
 
+/// σ_PC1 of each label window of `imu` after the labels' high-pass, as the labeller computes it.
+pub fn vibration_pc1(config: &ConfigSet, imu: &[ImuVector]) -> Vec<f64> {
+    let width = high_pass_width(config.sensors.imu.rate_hz, config.labels.vibration_highpass_hz);
+    high_pass(imu, width)
+        .chunks_exact(config.labels.imu_window as usize)
+        .map(|w| principal_variances(w).0)
+        .collect()
+}
+
 pub fn run(config_dir: &Path, args: SimVibrationArgs) -> anyhow::Result<()> {
     let config = ConfigSet::load(config_dir)?;
     if config.surfaces.find(&args.surface).is_none() {
@@ -68,26 +91,28 @@ pub fn run(config_dir: &Path, args: SimVibrationArgs) -> anyhow::Result<()> {
         );
     }
     let window = config.labels.imu_window as usize;
-    let width = high_pass_width(config.sensors.imu.rate_hz, config.labels.vibration_highpass_hz);
     let mut out = Vec::new();
     for &speed in &args.speeds {
-        if args.turn_rate != 0.0 && speed / args.turn_rate.abs() > 4.5 {
+        if args.turn_rate != 0.0 && speed / args.turn_rate.abs() > MAX_TURN_RADIUS {
             anyhow::bail!(
-                "--turn-rate {}: a circle of radius {:.1} m at {speed} m/s leaves the 10 m wide world (radius ≤ 4.5 m)",
+                "--turn-rate {}: a circle of radius {:.1} m at {speed} m/s leaves the 10 m wide world (radius ≤ {MAX_TURN_RADIUS} m)",
                 args.turn_rate,
                 speed / args.turn_rate.abs()
             );
         }
-        let imu = imu_at(&config, &args, speed)?;
-        let vibration = high_pass(&imu, width);
+        let drive = SteadyDrive {
+            surface: &args.surface,
+            speed,
+            turn_rate: args.turn_rate,
+            seconds: args.seconds,
+            seed: args.seed,
+        };
+        let imu = imu_at(&config, &drive)?;
         let mut raw: Vec<f64> = imu
             .chunks_exact(window)
             .map(|w| principal_variances(w).0)
             .collect();
-        let mut filtered: Vec<f64> = vibration
-            .chunks_exact(window)
-            .map(|w| principal_variances(w).0)
-            .collect();
+        let mut filtered = vibration_pc1(&config, &imu);
         let median_channel_variance = std::array::from_fn(|c| {
             let mut v: Vec<f64> = imu
                 .chunks_exact(window)

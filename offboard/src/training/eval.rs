@@ -9,6 +9,11 @@
 //!   velocity history) and the ground-truth roughness of the surface it was recorded on;
 //! - `spearman_by_speed`: the same within bins of the speed the label was felt at (the sample's mean
 //!   |v| around the crossing), where the speed's own effect on vibration mixes in less;
+//! - `spearman_by_speed_at_bin_speed`: the same bins, but every patch of a bin costed at one velocity
+//!   history (the bin's middle speed, straight), as the planner costs all the patches of a frame at
+//!   the robot's one velocity: whether the network ranks the ground at a speed, free of the spread of
+//!   speeds inside the bin (vibration grows about as v^3.6 in the simulator, so a 2× spread of speed
+//!   in a bin moves a label further than the 2–4.5× that separates neighbouring surfaces);
 //! - `label_spearman_roughness`, `label_spearman_roughness_per_bin`: the same for the labels
 //!   themselves (σ_PC1 vs roughness): the ceiling of what any predictor of these labels can rank;
 //! - `spearman_roughness_speed_matched`, `label_spearman_roughness_speed_matched`: both ranks again
@@ -52,6 +57,7 @@ pub struct EvalReport {
     pub held_out_loss: f64,
     pub spearman_roughness: Option<f64>,
     pub spearman_by_speed: Vec<SpeedBin>,
+    pub spearman_by_speed_at_bin_speed: Vec<SpeedBin>,
     pub label_spearman_roughness: Option<f64>,
     pub label_spearman_roughness_per_bin: Vec<SpeedBin>,
     pub spearman_roughness_speed_matched: Option<Stratified>,
@@ -97,6 +103,8 @@ type Value = fn(&Prediction) -> f64;
 struct Prediction {
     robot: String,
     cost: f64,
+    /// The cost at its speed bin's reference velocity history (see [`reference_history`]).
+    cost_at_bin_speed: f64,
     /// |λ̂ − λ| per component, label units.
     abs_err: [f64; 4],
     /// Mean |λ̃̂ − λ̃| over the components (the training objective).
@@ -138,17 +146,23 @@ fn predict(model: &CostModel, store: &Store, opts: &EvalOptions) -> Result<Vec<P
                 .flat_map(|s| velocity_input(&s.sample.velocities, model.velocity_scale))
                 .collect();
             let scaled = model.scaled_lambda_each(&features, &vel);
-            for ((s, l), (floor, novelty)) in held
+            let at_bin_speed: Vec<Vec<f32>> = (0..opts.speed_bins.max(1))
+                .map(|b| model.costs(&features, &reference_history(b, opts)))
+                .collect();
+            for (i, ((s, l), (floor, novelty))) in held
                 .iter()
                 .zip(scaled)
                 .zip(features.novelty_floor.iter().zip(&features.novelty_distance))
+                .enumerate()
             {
                 let lambda = model.cost.unscale(l);
                 let target = model.cost.scale(s.sample.label);
                 let surface = s.sample.surface.clone();
+                let bin = speed_bin(s.sample.speed(), opts);
                 preds.push(Prediction {
                     robot: s.robot_id.clone(),
                     cost: f64::from(model.cost_of(l, *floor)),
+                    cost_at_bin_speed: at_bin_speed[bin].get(i).map_or(f64::NAN, |&c| f64::from(c)),
                     abs_err: std::array::from_fn(|k| f64::from((lambda[k] - s.sample.label[k]).abs())),
                     loss: (0..4).map(|k| f64::from((l[k] - target[k]).abs())).sum::<f64>() / 4.0,
                     label_pc1: f64::from(s.sample.label[0]),
@@ -199,15 +213,31 @@ fn matched(preds: &[Prediction], value: Value, hold_turn: bool) -> Option<Strati
     stratified_spearman(&values, &rough, &strata)
 }
 
+/// The speed bin of `v` (m/s): `speed_bins` equal bins over [0, v_max], faster speeds in the last.
+fn speed_bin(v: f64, opts: &EvalOptions) -> usize {
+    let bins = opts.speed_bins.max(1);
+    ((v / opts.v_max * bins as f64).floor().max(0.0) as usize).min(bins - 1)
+}
+
+/// Bin `b`'s edges (m/s).
+fn bin_edges(b: usize, opts: &EvalOptions) -> (f64, f64) {
+    let bins = opts.speed_bins.max(1) as f64;
+    (opts.v_max * b as f64 / bins, opts.v_max * (b + 1) as f64 / bins)
+}
+
+/// The velocity history every patch of bin `b` is costed at for `spearman_by_speed_at_bin_speed`:
+/// driving straight at the bin's middle speed the whole history.
+fn reference_history(b: usize, opts: &EvalOptions) -> Vec<[f32; 2]> {
+    let (lo, hi) = bin_edges(b, opts);
+    vec![[((lo + hi) / 2.0) as f32, 0.0]; VELOCITIES]
+}
+
 /// ρ of `value` within each speed bin.
 fn by_speed(preds: &[Prediction], value: Value, opts: &EvalOptions) -> Vec<SpeedBin> {
-    let bins = opts.speed_bins.max(1);
-    (0..bins)
+    (0..opts.speed_bins.max(1))
         .map(|b| {
-            let lo = opts.v_max * b as f64 / bins as f64;
-            let hi = opts.v_max * (b + 1) as f64 / bins as f64;
-            let last = b + 1 == bins;
-            let subset: Vec<&Prediction> = preds.iter().filter(|p| p.v >= lo && (p.v < hi || last)).collect();
+            let (lo, hi) = bin_edges(b, opts);
+            let subset: Vec<&Prediction> = preds.iter().filter(|p| speed_bin(p.v, opts) == b).collect();
             SpeedBin {
                 v_min: lo,
                 v_max: hi,
@@ -275,6 +305,7 @@ pub fn evaluate(model: &CostModel, store: &Store, opts: &EvalOptions) -> Result<
         held_out_loss: preds.iter().map(|p| p.loss).sum::<f64>() / n,
         spearman_roughness: rho_of(cost, &all),
         spearman_by_speed: by_speed(&preds, cost, opts),
+        spearman_by_speed_at_bin_speed: by_speed(&preds, |p| p.cost_at_bin_speed, opts),
         label_spearman_roughness: rho_of(label, &all),
         label_spearman_roughness_per_bin: by_speed(&preds, label, opts),
         spearman_roughness_speed_matched: matched(&preds, cost, false),
@@ -292,6 +323,22 @@ mod tests {
     use super::*;
     use terrapn_protocol::examples::sample_batch;
 
+    /// The example samples' one surface, and its roughness.
+    fn grass_only() -> HashMap<String, f64> {
+        HashMap::from([("grass".to_string(), 0.4)])
+    }
+
+    /// Every sample of the store, in eval's three bins over [0, 0.6] m/s.
+    fn every_sample(roughness: &HashMap<String, f64>) -> EvalOptions<'_> {
+        EvalOptions {
+            validation_fraction: 0.15,
+            roughness,
+            v_max: 0.6,
+            speed_bins: 3,
+            all_samples: true,
+        }
+    }
+
     #[test]
     fn a_fleet_store_is_reported_per_robot_and_the_parts_make_the_whole() {
         let dir = tempfile::tempdir().expect("tmp");
@@ -303,14 +350,8 @@ mod tests {
         }
         store.insert_batch(&r2).expect("r2");
         let model = CostModel::from_body(&terrapn_costnet::examples::costnet_body(1, 1)).expect("model");
-        let roughness = HashMap::from([("grass".to_string(), 0.4)]);
-        let opts = EvalOptions {
-            validation_fraction: 0.15,
-            roughness: &roughness,
-            v_max: 0.6,
-            speed_bins: 3,
-            all_samples: true,
-        };
+        let roughness = grass_only();
+        let opts = every_sample(&roughness);
         let report = evaluate(&model, &store, &opts).expect("eval");
         let (a, b) = (&report.robots["r1"], &report.robots["r2"]);
         assert_eq!((a.samples, b.samples, report.held_out_samples), (20, 30, 50));
@@ -330,6 +371,7 @@ mod tests {
         Prediction {
             robot: "r".into(),
             cost: 0.0,
+            cost_at_bin_speed: 0.0,
             abs_err: [0.0; 4],
             loss: 0.0,
             label_pc1: label,
@@ -381,5 +423,37 @@ mod tests {
         assert_eq!((speed.strata, motion.strata), (1, 2));
         assert!(speed.rho < 0.9, "{speed:?}");
         assert!((motion.rho - 1.0).abs() < 1e-12, "{motion:?}");
+    }
+
+    /// Three samples of one patch: two in the 0.2–0.4 m/s bin at different speeds, one driving
+    /// straight at 0.5 m/s, the 0.4–0.6 bin's middle. Costed at their own velocity the first two
+    /// differ; at their bin's speed they are equal, and the third's cost at its bin's speed is its own.
+    #[test]
+    fn costs_at_a_bins_speed_ignore_the_speed_inside_the_bin() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let mut store = Store::open(&dir.path().join("s.sqlite")).expect("store");
+        let mut batch = sample_batch("r1", 1, 3, PATCH as u16);
+        let patch = batch.samples[0].patch_rgb.clone();
+        for (s, v) in batch.samples.iter_mut().zip([0.22_f32, 0.38, 0.5]) {
+            s.patch_rgb = patch.clone();
+            s.velocities = vec![[v, if v < 0.45 { 0.4 } else { 0.0 }]; VELOCITIES];
+        }
+        store.insert_batch(&batch).expect("insert");
+        let model = CostModel::from_body(&terrapn_costnet::examples::costnet_body(1, 1)).expect("model");
+        let roughness = grass_only();
+        let opts = every_sample(&roughness);
+        let preds = predict(&model, &store, &opts).expect("predict");
+        let [slow, fast, straight] = [0, 1, 2].map(|i| &preds[i]);
+        assert!(
+            (slow.cost - fast.cost).abs() > 1e-6,
+            "the example network must feel the speed for this test to mean anything"
+        );
+        assert_eq!(slow.cost_at_bin_speed, fast.cost_at_bin_speed);
+        assert!(
+            (straight.cost_at_bin_speed - straight.cost).abs() < 1e-6,
+            "{} vs {}",
+            straight.cost_at_bin_speed,
+            straight.cost
+        );
     }
 }

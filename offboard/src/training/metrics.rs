@@ -1,41 +1,6 @@
 //! Rank correlation and error figures for `terrapn-trainer eval`.
 
-/// Ranks (1-based) with ties given their average rank.
-fn ranks(values: &[f64]) -> Vec<f64> {
-    let mut order: Vec<usize> = (0..values.len()).collect();
-    order.sort_by(|&a, &b| values[a].total_cmp(&values[b]));
-    let mut ranks = vec![0.0; values.len()];
-    let mut i = 0;
-    while i < order.len() {
-        let mut j = i;
-        while j + 1 < order.len() && values[order[j + 1]] == values[order[i]] {
-            j += 1;
-        }
-        let rank = (i + j) as f64 / 2.0 + 1.0;
-        for &k in &order[i..=j] {
-            ranks[k] = rank;
-        }
-        i = j + 1;
-    }
-    ranks
-}
-
-fn pearson(a: &[f64], b: &[f64]) -> Option<f64> {
-    let n = a.len() as f64;
-    if a.len() < 2 || a.len() != b.len() {
-        return None;
-    }
-    let (ma, mb) = (a.iter().sum::<f64>() / n, b.iter().sum::<f64>() / n);
-    let cov: f64 = a.iter().zip(b).map(|(x, y)| (x - ma) * (y - mb)).sum();
-    let va: f64 = a.iter().map(|x| (x - ma).powi(2)).sum();
-    let vb: f64 = b.iter().map(|y| (y - mb).powi(2)).sum();
-    (va > 0.0 && vb > 0.0).then(|| cov / (va * vb).sqrt())
-}
-
-/// Spearman's ρ (ties averaged); `None` with fewer than 2 points or a constant input.
-pub fn spearman(a: &[f64], b: &[f64]) -> Option<f64> {
-    pearson(&ranks(a), &ranks(b))
-}
+pub use terrapn_core::stats::spearman;
 
 /// Spearman's ρ with nuisance variables held (nearly) fixed: the points are grouped by their stratum
 /// (`None`: left out), ρ is taken within every stratum of at least [`MIN_STRATUM`] points where it is
@@ -94,21 +59,6 @@ pub struct Stratified {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn spearman_of_hand_computed_cases() {
-        assert_eq!(spearman(&[1.0, 2.0, 3.0], &[10.0, 20.0, 35.0]), Some(1.0));
-        assert_eq!(spearman(&[1.0, 2.0, 3.0], &[3.0, 2.0, 1.0]), Some(-1.0));
-        // x ranks 1 2 3 4 5, y ranks 2 1 4 3 5: d² = 1+1+1+1+0 = 4, ρ = 1 − 6·4/(5·24) = 0.8
-        let r = spearman(&[1.0, 2.0, 3.0, 4.0, 5.0], &[2.0, 1.0, 4.0, 3.0, 5.0]).expect("rho");
-        assert!((r - 0.8).abs() < 1e-12, "{r}");
-        assert_eq!(spearman(&[1.0, 1.0], &[1.0, 2.0]), None);
-    }
-
-    #[test]
-    fn ties_share_their_average_rank() {
-        assert_eq!(ranks(&[5.0, 1.0, 5.0, 3.0]), vec![3.5, 1.0, 3.5, 2.0]);
-    }
 
     /// Label = roughness × v⁴ at 14 speeds 5 % apart over 0.2–0.4 m/s (one of eval's bins): across the
     /// bin the speed's factor of 12 swamps the roughness ratios (1.33–1.5); at one speed it cannot.
