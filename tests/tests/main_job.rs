@@ -161,6 +161,13 @@ fn the_main_job_learns_over_a_faulty_link_and_writes_its_report() {
         la <= MAX_LOSS_RATIO * lb,
         "held-out loss v{first} {lb} → v{last} {la}: the final weights did not learn"
     );
+    // The report's learned-cost figures are those of the final weights, as this test's own eval reads them.
+    let learned = &run["learned_cost"];
+    assert_eq!(learned["weights_version"], last, "{run}");
+    let reported = learned["held_out_loss"]
+        .as_f64()
+        .expect("run.json learned_cost.held_out_loss");
+    assert!((reported - la).abs() < 1e-9, "report {reported} vs eval {la}");
 
     // The report: every file, every method with every figure.
     let results = read_json(&out.join("results.json"));

@@ -133,8 +133,18 @@ pub fn run(config_dir: &Path, args: DemoArgs) -> anyhow::Result<()> {
         record_dir: plan.record.as_deref(),
     })?;
 
-    // 4. The report.
+    // 4. The report, with the trainer's own figures for the final weights.
+    let learned = trainer::eval_figures(
+        &setup.robot_dir,
+        &out.join("store.sqlite"),
+        &out.join("weights.tpn"),
+    )
+    .map_err(|e| format!("{e:#}"));
+    if let Err(e) = &learned {
+        eprintln!("[demo] no learned-cost figures for the report: {e}");
+    }
     report::write(&report::ReportInputs {
+        learned: &learned,
         config: &config,
         config_dir,
         robot_dir: &setup.robot_dir,

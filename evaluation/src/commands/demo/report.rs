@@ -27,6 +27,72 @@ pub struct ReportInputs<'a> {
     pub results: &'a Results,
     pub paths_by_scenario: &'a [(u32, Vec<MethodPath>)],
     pub seconds: f64,
+    /// `terrapn-trainer eval --json` of the final weights on the held-out samples, or why not.
+    pub learned: &'a Result<serde_json::Value, String>,
+}
+
+/// A list of speed bins' `spearman` as "a / b / c" ("–" where undefined).
+fn bins_text(bins: &serde_json::Value) -> String {
+    bins.as_array()
+        .map(|b| {
+            b.iter()
+                .map(|x| {
+                    x["spearman"]
+                        .as_f64()
+                        .map_or("–".to_string(), |r| format!("{r:.2}"))
+                })
+                .collect::<Vec<_>>()
+                .join(" / ")
+        })
+        .unwrap_or_else(|| "–".to_string())
+}
+
+/// The bins' edges as "0.00–0.20 / 0.20–0.40 / … m/s".
+fn bin_edges_text(bins: &serde_json::Value) -> String {
+    let edges: Vec<String> = bins
+        .as_array()
+        .map(|b| {
+            b.iter()
+                .map(|x| {
+                    let (lo, hi) = (
+                        x["v_min"].as_f64().unwrap_or(f64::NAN),
+                        x["v_max"].as_f64().unwrap_or(f64::NAN),
+                    );
+                    format!("{lo:.2}–{hi:.2}")
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    format!("{} m/s", edges.join(" / "))
+}
+
+/// The report's section on how the final weights rank the ground (`docs/training.md` explains each
+/// figure).
+fn learned_cost_section(learned: &Result<serde_json::Value, String>) -> String {
+    let e = match learned {
+        Ok(e) => e,
+        Err(why) => return format!("Learned cost figures: not available ({why}).\n"),
+    };
+    let num = |k: &str| e[k].as_f64().map_or("–".to_string(), |x| format!("{x:.3}"));
+    format!(
+        "Learned cost on the {} held-out samples (`terrapn-trainer eval`, weights v{}):\n\n\
+         | figure | value |\n|---|---|\n\
+         | Spearman(cost, roughness) | {} |\n\
+         | … per speed bin {}, at each sample's own velocity | {} |\n\
+         | … per speed bin, every patch at the bin's middle speed (as the planner costs a frame) | {} |\n\
+         | labels' own Spearman per speed bin | {} |\n\
+         | held-out loss | {} |\n\
+         | Spearman of the per-surface mean costs | {} |\n",
+        e["held_out_samples"],
+        e["weights_version"],
+        num("spearman_roughness"),
+        bin_edges_text(&e["spearman_by_speed"]),
+        bins_text(&e["spearman_by_speed"]),
+        bins_text(&e["spearman_by_speed_at_bin_speed"]),
+        bins_text(&e["label_spearman_roughness_per_bin"]),
+        num("held_out_loss"),
+        num("spearman_surface_means"),
+    )
 }
 
 pub fn write(r: &ReportInputs) -> anyhow::Result<()> {
@@ -46,7 +112,7 @@ pub fn write(r: &ReportInputs) -> anyhow::Result<()> {
     let md = format!(
         "# TerraPN-rs main job\n\n{} trials per scenario and method; {} simulated minutes of collection; \
          {} weights versions reached the robot (final v{}); {:.0} s in all.\n\n{}\n\n\
-         ![training curve](training-curve.png)\n\n\
+         ![training curve](training-curve.png)\n\n{}\n\
          Labelled samples per surface and speed at the crossing:\n\n{}\n{}\n",
         r.trials,
         r.minutes,
@@ -54,6 +120,7 @@ pub fn write(r: &ReportInputs) -> anyhow::Result<()> {
         r.final_version.unwrap_or(0),
         r.seconds,
         report::markdown_table(r.results, &names),
+        learned_cost_section(r.learned),
         r.collected.label_coverage.as_ref().map_or_else(String::new, |c| c.table()),
         r.paths_by_scenario
             .iter()
@@ -75,6 +142,7 @@ pub fn write(r: &ReportInputs) -> anyhow::Result<()> {
         "link": if r.secure_link { "mutual TLS, access control, fresh credentials" } else { "plain TCP, development key" },
         "robot_config": r.robot_dir.display().to_string(),
         "final_weights_version": r.final_version,
+        "learned_cost": r.learned.as_ref().ok(),
         "seconds": r.seconds,
         "out": r.out.display().to_string(),
     });

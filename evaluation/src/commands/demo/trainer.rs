@@ -77,6 +77,35 @@ pub fn trainer_binary() -> anyhow::Result<PathBuf> {
     Ok(path)
 }
 
+/// `terrapn-trainer eval --json` of `weights` on the held-out samples of `store`, verified with the
+/// trusted keys of `config_dir`: the learned cost's own figures for the report. Run after `start`,
+/// which found (or built) the trainer beside this binary.
+pub fn eval_figures(config_dir: &Path, store: &Path, weights: &Path) -> anyhow::Result<serde_json::Value> {
+    let trainer_bin = std::env::current_exe()
+        .context("locating this binary")?
+        .with_file_name("terrapn-trainer");
+    let out = Command::new(&trainer_bin)
+        .arg("--config-dir")
+        .arg(config_dir)
+        .args(["eval", "--json", "--store"])
+        .arg(store)
+        .arg("--weights")
+        .arg(weights)
+        .stdin(Stdio::null())
+        .output()
+        .with_context(|| format!("running {} eval", trainer_bin.display()))?;
+    if !out.status.success() {
+        let err = String::from_utf8_lossy(&out.stderr);
+        let tail: Vec<&str> = err.lines().rev().take(3).collect();
+        anyhow::bail!(
+            "terrapn-trainer eval failed ({}): {}",
+            out.status,
+            tail.into_iter().rev().collect::<Vec<_>>().join(" / ")
+        );
+    }
+    serde_json::from_slice(&out.stdout).context("terrapn-trainer eval printed no JSON")
+}
+
 pub fn free_port() -> anyhow::Result<u16> {
     Ok(std::net::TcpListener::bind("127.0.0.1:0")?.local_addr()?.port())
 }
