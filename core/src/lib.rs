@@ -17,4 +17,5 @@ pub mod durable;
 pub mod geometry;
 pub mod robot_io;
 pub mod sensors;
+pub mod speed_bins;
 pub mod stats;

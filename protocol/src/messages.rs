@@ -39,6 +39,14 @@ impl Sample {
         self.velocities.iter().map(|v| f64::from(v[0].abs())).sum::<f64>() / self.velocities.len() as f64
     }
 
+    /// The turn the label was felt in: mean |ω| of the velocity history (0 without one).
+    pub fn mean_yaw_rate(&self) -> f64 {
+        if self.velocities.is_empty() {
+            return 0.0;
+        }
+        self.velocities.iter().map(|v| f64::from(v[1].abs())).sum::<f64>() / self.velocities.len() as f64
+    }
+
     pub fn validate(&self) -> Result<(), String> {
         let n = usize::from(self.patch_size);
         if !(8..=512).contains(&n) {

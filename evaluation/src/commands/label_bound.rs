@@ -13,6 +13,7 @@ use crate::cli::LabelBoundArgs;
 use std::collections::BTreeMap;
 use std::path::Path;
 use terrapn_core::config::ConfigSet;
+use terrapn_core::speed_bins::SpeedBins;
 use terrapn_core::stats::{median, spearman};
 use terrapn_protocol::samples_file::read_samples_file;
 use terrapn_protocol::Sample;
@@ -100,16 +101,6 @@ struct BinBound {
     ideal_straight: Option<f64>,
 }
 
-fn mean_abs(sample: &Sample, component: usize) -> f64 {
-    let n = sample.velocities.len().max(1) as f64;
-    sample
-        .velocities
-        .iter()
-        .map(|v| f64::from(v[component].abs()))
-        .sum::<f64>()
-        / n
-}
-
 /// A sample of a surface whose roughness is known.
 struct KnownSample<'a> {
     roughness: f64,
@@ -131,7 +122,7 @@ fn known_samples<'a>(samples: &'a [Sample], config: &ConfigSet) -> Vec<KnownSamp
                 roughness: surface.roughness_gd,
                 label: f64::from(s.label[0]),
                 speed: s.speed(),
-                yaw_rate: mean_abs(s, 1),
+                yaw_rate: s.mean_yaw_rate(),
                 surface: name,
             })
         })
@@ -165,18 +156,11 @@ pub fn run(config_dir: &Path, args: LabelBoundArgs) -> anyhow::Result<()> {
             tables.insert(name, steady_table(&config, name, &args)?);
         }
     }
-    let bins = args.speed_bins.max(1);
-    let v_max = config.robot.v_max;
+    let bins = SpeedBins::new(config.robot.v_max, args.speed_bins);
     let mut out = Vec::new();
-    for b in 0..bins {
-        let (lo, hi) = (
-            v_max * b as f64 / bins as f64,
-            v_max * (b + 1) as f64 / bins as f64,
-        );
-        let inside: Vec<_> = known
-            .iter()
-            .filter(|k| k.speed >= lo && (k.speed < hi || b + 1 == bins))
-            .collect();
+    for b in 0..bins.bins {
+        let (lo, hi) = bins.edges(b);
+        let inside: Vec<_> = known.iter().filter(|k| bins.bin_of(k.speed) == b).collect();
         let rough: Vec<f64> = inside.iter().map(|k| k.roughness).collect();
         let rho = |f: &dyn Fn(&KnownSample) -> f64| {
             spearman(&inside.iter().map(|k| f(k)).collect::<Vec<_>>(), &rough)

@@ -30,6 +30,7 @@ use super::metrics::{log_stratum, spearman, stratified_spearman, Stratified};
 use crate::store::{Store, StoreError};
 use serde::Serialize;
 use std::collections::{BTreeMap, HashMap};
+use terrapn_core::speed_bins::SpeedBins;
 use terrapn_costnet::model::velocity_input;
 use terrapn_costnet::{CostModel, PATCH, VELOCITIES};
 
@@ -146,30 +147,35 @@ fn predict(model: &CostModel, store: &Store, opts: &EvalOptions) -> Result<Vec<P
                 .flat_map(|s| velocity_input(&s.sample.velocities, model.velocity_scale))
                 .collect();
             let scaled = model.scaled_lambda_each(&features, &vel);
-            let at_bin_speed: Vec<Vec<f32>> = (0..opts.speed_bins.max(1))
-                .map(|b| model.costs(&features, &reference_history(b, opts)))
+            let bins = speed_bins(opts);
+            let reference: Vec<f32> = held
+                .iter()
+                .flat_map(|s| {
+                    let history = reference_history(bins, bins.bin_of(s.sample.speed()));
+                    velocity_input(&history, model.velocity_scale)
+                })
                 .collect();
-            for (i, ((s, l), (floor, novelty))) in held
+            let at_bin_speed = model.scaled_lambda_each(&features, &reference);
+            for (((s, l), reference), (floor, novelty)) in held
                 .iter()
                 .zip(scaled)
+                .zip(at_bin_speed)
                 .zip(features.novelty_floor.iter().zip(&features.novelty_distance))
-                .enumerate()
             {
                 let lambda = model.cost.unscale(l);
                 let target = model.cost.scale(s.sample.label);
                 let surface = s.sample.surface.clone();
-                let bin = speed_bin(s.sample.speed(), opts);
                 preds.push(Prediction {
                     robot: s.robot_id.clone(),
                     cost: f64::from(model.cost_of(l, *floor)),
-                    cost_at_bin_speed: at_bin_speed[bin].get(i).map_or(f64::NAN, |&c| f64::from(c)),
+                    cost_at_bin_speed: f64::from(model.cost_of(reference, *floor)),
                     abs_err: std::array::from_fn(|k| f64::from((lambda[k] - s.sample.label[k]).abs())),
                     loss: (0..4).map(|k| f64::from((l[k] - target[k]).abs())).sum::<f64>() / 4.0,
                     label_pc1: f64::from(s.sample.label[0]),
                     roughness: surface.as_ref().and_then(|n| opts.roughness.get(n).copied()),
                     surface,
                     v: s.sample.speed(),
-                    yaw_rate: mean_yaw_rate(&s.sample.velocities),
+                    yaw_rate: s.sample.mean_yaw_rate(),
                     novelty: f64::from(*novelty),
                 });
             }
@@ -187,10 +193,6 @@ fn rho_of(value: Value, subset: &[&Prediction]) -> Option<f64> {
         .filter_map(|p| p.roughness.map(|r| (value(p), r)))
         .unzip();
     spearman(&c, &r)
-}
-
-fn mean_yaw_rate(velocities: &[[f32; 2]]) -> f64 {
-    velocities.iter().map(|v| f64::from(v[1].abs())).sum::<f64>() / velocities.len().max(1) as f64
 }
 
 /// ρ of `value` within strata of nearly equal speed (see [`SPEED_MATCH_RATIO`]) and, with
@@ -213,31 +215,25 @@ fn matched(preds: &[Prediction], value: Value, hold_turn: bool) -> Option<Strati
     stratified_spearman(&values, &rough, &strata)
 }
 
-/// The speed bin of `v` (m/s): `speed_bins` equal bins over [0, v_max], faster speeds in the last.
-fn speed_bin(v: f64, opts: &EvalOptions) -> usize {
-    let bins = opts.speed_bins.max(1);
-    ((v / opts.v_max * bins as f64).floor().max(0.0) as usize).min(bins - 1)
-}
-
-/// Bin `b`'s edges (m/s).
-fn bin_edges(b: usize, opts: &EvalOptions) -> (f64, f64) {
-    let bins = opts.speed_bins.max(1) as f64;
-    (opts.v_max * b as f64 / bins, opts.v_max * (b + 1) as f64 / bins)
+/// eval's speed bins.
+fn speed_bins(opts: &EvalOptions) -> SpeedBins {
+    SpeedBins::new(opts.v_max, opts.speed_bins)
 }
 
 /// The velocity history every patch of bin `b` is costed at for `spearman_by_speed_at_bin_speed`:
 /// driving straight at the bin's middle speed the whole history.
-fn reference_history(b: usize, opts: &EvalOptions) -> Vec<[f32; 2]> {
-    let (lo, hi) = bin_edges(b, opts);
+fn reference_history(bins: SpeedBins, b: usize) -> Vec<[f32; 2]> {
+    let (lo, hi) = bins.edges(b);
     vec![[((lo + hi) / 2.0) as f32, 0.0]; VELOCITIES]
 }
 
 /// ρ of `value` within each speed bin.
 fn by_speed(preds: &[Prediction], value: Value, opts: &EvalOptions) -> Vec<SpeedBin> {
-    (0..opts.speed_bins.max(1))
+    let bins = speed_bins(opts);
+    (0..bins.bins)
         .map(|b| {
-            let (lo, hi) = bin_edges(b, opts);
-            let subset: Vec<&Prediction> = preds.iter().filter(|p| speed_bin(p.v, opts) == b).collect();
+            let (lo, hi) = bins.edges(b);
+            let subset: Vec<&Prediction> = preds.iter().filter(|p| bins.bin_of(p.v) == b).collect();
             SpeedBin {
                 v_min: lo,
                 v_max: hi,

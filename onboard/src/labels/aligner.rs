@@ -240,11 +240,7 @@ impl Aligner {
         let l0 = nearest(&self.lidar, tc - h, |l| l.t)?;
         let l1 = nearest(&self.lidar, tc + h, |l| l.t)?;
         let (de, te) = odometry_error((l0.pose, l1.pose), (o0.pose, o1.pose));
-        let (lo, hi) = (
-            self.odom.partition_point(|o| o.t < tc - h),
-            self.odom.partition_point(|o| o.t <= tc + h),
-        );
-        let speeds: Vec<f64> = self.odom.range(lo..hi).map(|o| o.v.abs()).collect();
+        let speeds: Vec<f64> = self.odom_around(tc, h).map(|o| o.v.abs()).collect();
         let mean_speed = speeds.iter().sum::<f64>() / speeds.len().max(1) as f64;
         Some(WindowLabel {
             label: [pc1 as f32, pc2 as f32, de as f32, te as f32],
@@ -263,14 +259,20 @@ impl Aligner {
     /// high-pass. A steady ramp or a smooth sweep (a slow serpentine) stays near its line and is kept;
     /// a corner in v(t) or ω(t) does not (`docs/labels.md`).
     fn maneuver_at(&self, tc: f64) -> bool {
+        if self.cfg.max_speed_change <= 0.0 && self.cfg.max_yaw_rate_change <= 0.0 {
+            return false;
+        }
         let half = f64::from(self.cfg.imu_window) / 2.0 / self.imu_rate;
-        let (lo, hi) = (
-            self.odom.partition_point(|o| o.t < tc - half),
-            self.odom.partition_point(|o| o.t <= tc + half),
-        );
-        let window: Vec<&WheelOdometry> = self.odom.range(lo..hi).collect();
+        let window: Vec<&WheelOdometry> = self.odom_around(tc, half).collect();
         let exceeds = |limit: f64, f: fn(&WheelOdometry) -> f64| limit > 0.0 && off_line(&window, f) > limit;
         exceeds(self.cfg.max_speed_change, |o| o.v) || exceeds(self.cfg.max_yaw_rate_change, |o| o.omega)
+    }
+
+    /// The wheel-odometry readings within `half` seconds of `tc`.
+    fn odom_around(&self, tc: f64, half: f64) -> impl Iterator<Item = &WheelOdometry> {
+        let lo = self.odom.partition_point(|o| o.t < tc - half);
+        let hi = self.odom.partition_point(|o| o.t <= tc + half);
+        self.odom.range(lo..hi)
     }
 
     /// σ_PC1, σ_PC2 of the vibration in the IMU window centred on `tc`; `None` until the window and

@@ -3,6 +3,7 @@
 //! network that the first is rougher. The table makes such a confound visible.
 
 use std::collections::BTreeMap;
+use terrapn_core::speed_bins::SpeedBins;
 
 /// Labelled samples per surface and per speed bin (equal bins over [0, v_max], the last one closed).
 #[derive(Debug, Clone, serde::Serialize)]
@@ -22,12 +23,7 @@ impl SurfaceSpeedCoverage {
     }
 
     pub fn bin_of(&self, speed: f64) -> usize {
-        let b = (speed / self.v_max * self.bins as f64).floor();
-        if b.is_finite() {
-            (b.max(0.0) as usize).min(self.bins - 1)
-        } else {
-            0
-        }
+        SpeedBins::new(self.v_max, self.bins).bin_of(speed)
     }
 
     pub fn add(&mut self, surface: &str, speed: f64) {
@@ -50,10 +46,11 @@ impl SurfaceSpeedCoverage {
 
     /// A markdown table: one row per surface, one column per speed bin.
     pub fn table(&self) -> String {
-        let width = self.v_max / self.bins as f64;
+        let bins = SpeedBins::new(self.v_max, self.bins);
         let mut s = String::from("| surface |");
         for b in 0..self.bins {
-            s += &format!(" {:.2}–{:.2} m/s |", b as f64 * width, (b + 1) as f64 * width);
+            let (lo, hi) = bins.edges(b);
+            s += &format!(" {lo:.2}–{hi:.2} m/s |");
         }
         s += "\n|---|";
         s += &"---:|".repeat(self.bins);
