@@ -5,6 +5,7 @@
 //! Its own crate, so that what needs only the wire messages (`terrapn-protocol`: a bridge, a viewer)
 //! does not compile a neural-network framework.
 
+pub mod folded;
 pub mod model;
 pub mod net;
 pub mod tensors;

@@ -4,6 +4,7 @@
 //! The image stream runs once per patch ([`CostModel::features`]); the head is cheap, so the same
 //! features can be scored at any velocity ([`CostModel::costs`]).
 
+use super::folded::FoldedImageStream;
 use super::net::{CostNet, IMAGE_FEATURES, PATCH, VELOCITIES};
 use super::tensors::{self, TensorError};
 use burn::prelude::*;
@@ -143,6 +144,8 @@ impl ImageFeatures {
 /// A ready-to-run cost model.
 pub struct CostModel {
     net: CostNet,
+    /// The image stream with its batch norms folded in: what [`CostModel::features`] runs.
+    image_stream: FoldedImageStream,
     device: Device,
     pub version: u64,
     pub cost: CostFunction,
@@ -242,6 +245,7 @@ impl CostModel {
             _ => None,
         };
         Ok(Self {
+            image_stream: FoldedImageStream::new(&net),
             net,
             device,
             version: body.version,
@@ -270,7 +274,7 @@ impl CostModel {
             TensorData::new(patch_input(patches), [count, 3, PATCH, PATCH]),
             &self.device,
         );
-        let tensor = self.net.image_features(input);
+        let tensor = self.image_stream.forward(input);
         let (novelty_distance, novelty_floor) = match &self.novelty {
             Some(novelty) => {
                 let values = tensor.clone().into_data().try_to_vec::<f32>().unwrap_or_default();

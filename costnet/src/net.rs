@@ -49,6 +49,11 @@ impl ResidualBlock {
         }
     }
 
+    /// (conv 1, BN 1, conv 2, BN 2), for [`crate::folded`].
+    pub(crate) fn layers(&self) -> (&Conv2d, &BatchNorm, &Conv2d, &BatchNorm) {
+        (&self.c1, &self.b1, &self.c2, &self.b2)
+    }
+
     fn forward(&self, x: Tensor<4>) -> Tensor<4> {
         let y = relu(self.b1.forward(self.c1.forward(x.clone())));
         let y = self.b2.forward(self.c2.forward(y));
@@ -70,6 +75,11 @@ impl Down {
             b: BatchNormConfig::new(c_out).init(dev),
         }
     }
+    /// (conv, BN), for [`crate::folded`].
+    pub(crate) fn layers(&self) -> (&Conv2d, &BatchNorm) {
+        (&self.c, &self.b)
+    }
+
     fn forward(&self, x: Tensor<4>) -> Tensor<4> {
         relu(self.b.forward(self.c.forward(x)))
     }
@@ -94,6 +104,19 @@ pub struct CostNet {
     head_fc2: Linear,
 }
 
+/// The image stream's layers, in order, for [`crate::folded`].
+pub(crate) struct ImageLayers<'a> {
+    pub stem: &'a Down,
+    pub block1: &'a ResidualBlock,
+    pub down1: &'a Down,
+    pub block2: &'a ResidualBlock,
+    pub block3: &'a ResidualBlock,
+    pub down2: &'a Down,
+    pub block4: &'a ResidualBlock,
+    pub fc: &'a Linear,
+    pub fc_bn: &'a BatchNorm,
+}
+
 /// Width of the image features the head takes.
 pub const IMAGE_FEATURES: usize = 64;
 
@@ -116,6 +139,20 @@ impl CostNet {
             vel_bn: BatchNormConfig::new(32).init(dev),
             head_fc1: LinearConfig::new(IMAGE_FEATURES + 32, 64).init(dev),
             head_fc2: LinearConfig::new(64, 4).init(dev),
+        }
+    }
+
+    pub(crate) fn image_layers(&self) -> ImageLayers<'_> {
+        ImageLayers {
+            stem: &self.stem,
+            block1: &self.block1,
+            down1: &self.down1,
+            block2: &self.block2,
+            block3: &self.block3,
+            down2: &self.down2,
+            block4: &self.block4,
+            fc: &self.image_fc,
+            fc_bn: &self.image_bn,
         }
     }
 

@@ -2,6 +2,7 @@
 
 use super::median;
 use std::time::Instant;
+use terrapn_costnet::folded::FoldedImageStream;
 use terrapn_costnet::{CostNet, PATCH, VELOCITIES};
 
 pub fn run(json: bool, runs: usize) -> anyhow::Result<()> {
@@ -31,6 +32,28 @@ pub fn run(json: bool, runs: usize) -> anyhow::Result<()> {
             .collect();
         median(&mut ms)
     };
+    let folded = FoldedImageStream::new(&net);
+    // Plain and folded alternate run by run, so that a change of machine speed hits both alike.
+    let stream = |b: usize| -> (f64, f64) {
+        let p: Vec<f32> = (0..b * 3 * PATCH * PATCH)
+            .map(|i| ((i * 37) % 255) as f32 / 255.0)
+            .collect();
+        let patches = Tensor::<4>::from_data(TensorData::new(p, [b, 3, PATCH, PATCH]), &dev);
+        let timed = |fold: bool| {
+            let t = Instant::now();
+            let out = if fold {
+                folded.forward(patches.clone())
+            } else {
+                net.image_features(patches.clone())
+            };
+            let _ = std::hint::black_box(out.into_data());
+            t.elapsed().as_secs_f64() * 1e3
+        };
+        let (mut plain, mut fold): (Vec<f64>, Vec<f64>) =
+            (0..runs).map(|_| (timed(false), timed(true))).unzip();
+        (median(&mut plain), median(&mut fold))
+    };
+    let ((plain_130, folded_130), (plain_46, folded_46)) = (stream(130), stream(46));
     let uniform = time(130, false);
     let half = time(60, false);
     let head = time(130, true);
@@ -38,12 +61,17 @@ pub fn run(json: bool, runs: usize) -> anyhow::Result<()> {
         "patches_130_ms": (uniform * 100.0).round() / 100.0,
         "patches_60_ms": (half * 100.0).round() / 100.0,
         "head_only_130_ms": (head * 100.0).round() / 100.0,
+        "image_stream_130_ms": (plain_130 * 100.0).round() / 100.0,
+        "image_stream_folded_130_ms": (folded_130 * 100.0).round() / 100.0,
+        "image_stream_46_ms": (plain_46 * 100.0).round() / 100.0,
+        "image_stream_folded_46_ms": (folded_46 * 100.0).round() / 100.0,
         "runs": runs,
     });
     if json {
         println!("{report}");
     } else {
         println!("median over {runs} runs: 130 patches {uniform:.2} ms, 60 patches {half:.2} ms, head only (130) {head:.2} ms");
+        println!("image stream, batch norms as layers / folded: 130 patches {plain_130:.2} / {folded_130:.2} ms, 46 patches {plain_46:.2} / {folded_46:.2} ms");
     }
     Ok(())
 }

@@ -114,7 +114,7 @@ impl CostMapper {
         let segmentation_ms = t0.elapsed().as_secs_f64() * 1e3;
         let owners = sampling::cell_owners(&layout.grid, &layout.boxes);
         let painting = match (&layout.segmentation, self.segment_painting) {
-            (Some(seg), true) => Some(SegmentPainting::new(&layout.grid, &layout.boxes, seg)),
+            (Some(seg), true) => Some(SegmentPainting::new(&layout.grid, &layout.boxes, seg, self.xi)),
             _ => None,
         };
         let mut timings = Timings {

@@ -1,0 +1,191 @@
+//! The image stream for inference, with every batch norm folded into the layer before it.
+//!
+//! At inference a batch norm is a fixed per-channel affine map, y = s·(x − μ) + β with
+//! s = γ / √(σ² + ε), so it folds into the conv (or linear layer) that feeds it: w' = s·w,
+//! b' = s·(b − μ) + β. On the Flex CPU backend each batch norm is another full pass over an
+//! activation, and the network's eleven of them cost about as much as the small convs they follow;
+//! folding removes those passes and changes the result only by float rounding. Built once per
+//! weights version, from the loaded [`CostNet`]; training keeps the unfolded network.
+
+use super::net::{CostNet, Down, ResidualBlock};
+use burn::nn::conv::Conv2d;
+use burn::nn::{BatchNorm, Linear};
+use burn::prelude::*;
+use burn::tensor::activation::relu;
+use burn::tensor::module::conv2d;
+use burn::tensor::ops::ConvOptions;
+
+/// A 3×3 conv with its batch norm folded in (padding 1).
+#[derive(Debug, Clone)]
+struct FoldedConv {
+    weight: Tensor<4>,
+    bias: Tensor<1>,
+    stride: usize,
+}
+
+/// The per-channel scale s and shift (β − s·μ) a batch norm applies at inference.
+fn affine_of(bn: &BatchNorm) -> (Tensor<1>, Tensor<1>) {
+    let scale = bn.gamma.val() / bn.running_var.value().add_scalar(bn.epsilon).sqrt();
+    let shift = bn.beta.val() - scale.clone() * bn.running_mean.value();
+    (scale, shift)
+}
+
+impl FoldedConv {
+    fn new(conv: &Conv2d, bn: &BatchNorm) -> Self {
+        let (scale, shift) = affine_of(bn);
+        let weight = conv.weight.val();
+        let [out, _, _, _] = weight.dims();
+        let bias = match &conv.bias {
+            Some(b) => b.val() * scale.clone() + shift,
+            None => shift,
+        };
+        Self {
+            weight: weight * scale.reshape([out, 1, 1, 1]),
+            bias,
+            stride: conv.stride[0],
+        }
+    }
+
+    fn forward(&self, x: Tensor<4>) -> Tensor<4> {
+        let options = ConvOptions::new([self.stride; 2], [1, 1], [1, 1], 1);
+        conv2d(x, self.weight.clone(), Some(self.bias.clone()), options)
+    }
+}
+
+#[derive(Debug, Clone)]
+struct FoldedBlock {
+    c1: FoldedConv,
+    c2: FoldedConv,
+}
+
+impl FoldedBlock {
+    fn new(block: &ResidualBlock) -> Self {
+        let (c1, b1, c2, b2) = block.layers();
+        Self {
+            c1: FoldedConv::new(c1, b1),
+            c2: FoldedConv::new(c2, b2),
+        }
+    }
+
+    fn forward(&self, x: Tensor<4>) -> Tensor<4> {
+        let y = relu(self.c1.forward(x.clone()));
+        relu(self.c2.forward(y) + x)
+    }
+}
+
+fn folded_down(down: &Down) -> FoldedConv {
+    let (c, b) = down.layers();
+    FoldedConv::new(c, b)
+}
+
+/// The image stream of a [`CostNet`], batch norms folded; same input and output as
+/// [`CostNet::image_features`].
+#[derive(Debug, Clone)]
+pub struct FoldedImageStream {
+    stem: FoldedConv,
+    block1: FoldedBlock,
+    down1: FoldedConv,
+    block2: FoldedBlock,
+    block3: FoldedBlock,
+    down2: FoldedConv,
+    block4: FoldedBlock,
+    /// image_fc with image_bn folded in: [in, out] weight and [out] bias.
+    fc_weight: Tensor<2>,
+    fc_bias: Tensor<1>,
+}
+
+fn folded_linear(fc: &Linear, bn: &BatchNorm) -> (Tensor<2>, Tensor<2>) {
+    let (scale, shift) = affine_of(bn);
+    let weight = fc.weight.val();
+    let [_, out] = weight.dims();
+    let bias = match &fc.bias {
+        Some(b) => b.val() * scale.clone() + shift,
+        None => shift,
+    };
+    (weight * scale.reshape([1, out]), bias.reshape([1, out]))
+}
+
+impl FoldedImageStream {
+    pub fn new(net: &CostNet) -> Self {
+        let parts = net.image_layers();
+        let (fc_weight, fc_bias) = folded_linear(parts.fc, parts.fc_bn);
+        let [_, out] = fc_bias.dims();
+        Self {
+            stem: folded_down(parts.stem),
+            block1: FoldedBlock::new(parts.block1),
+            down1: folded_down(parts.down1),
+            block2: FoldedBlock::new(parts.block2),
+            block3: FoldedBlock::new(parts.block3),
+            down2: folded_down(parts.down2),
+            block4: FoldedBlock::new(parts.block4),
+            fc_weight,
+            fc_bias: fc_bias.reshape([out]),
+        }
+    }
+
+    /// Patches [B, 3, 50, 50] (RGB in [0, 1]) → image features [B, 64].
+    pub fn forward(&self, patches: Tensor<4>) -> Tensor<2> {
+        let x = relu(self.stem.forward(patches));
+        let x = self.block1.forward(relu(self.down1.forward(x)));
+        let x = self.block3.forward(self.block2.forward(x));
+        let x = self.block4.forward(relu(self.down2.forward(x)));
+        let [b, c, _, _] = x.dims();
+        let pooled = x.mean_dim(3).mean_dim(2).reshape([b, c]);
+        let out = self.fc_bias.dims()[0];
+        relu(pooled.matmul(self.fc_weight.clone()) + self.fc_bias.clone().reshape([1, out]))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::net::PATCH;
+
+    /// A network whose batch norms hold non-trivial statistics: a few training-mode forward passes
+    /// on an autodiff device move the running mean and variance away from 0 and 1.
+    fn trained_net(dev: &Device) -> CostNet {
+        let train_dev = dev.clone().autodiff();
+        train_dev.seed(3);
+        let net = CostNet::new(&train_dev);
+        for k in 0..4 {
+            let values: Vec<f32> = (0..6 * 3 * PATCH * PATCH)
+                .map(|i| (((i * 31 + k * 17) % 251) as f32 / 251.0) * (1.0 + k as f32))
+                .collect();
+            let x = Tensor::<4>::from_data(TensorData::new(values, [6, 3, PATCH, PATCH]), &train_dev);
+            let _ = net.image_features(x);
+        }
+        net.valid()
+    }
+
+    #[test]
+    fn the_folded_stream_gives_the_networks_features() {
+        let dev = Device::flex();
+        let net = trained_net(&dev);
+        let values: Vec<f32> = (0..5 * 3 * PATCH * PATCH)
+            .map(|i| ((i * 53) % 255) as f32 / 255.0)
+            .collect();
+        let x = Tensor::<4>::from_data(TensorData::new(values, [5, 3, PATCH, PATCH]), &dev);
+        let reference: Vec<f32> = net
+            .image_features(x.clone())
+            .into_data()
+            .try_to_vec::<f32>()
+            .unwrap();
+        let folded: Vec<f32> = FoldedImageStream::new(&net)
+            .forward(x)
+            .into_data()
+            .try_to_vec::<f32>()
+            .unwrap();
+        assert_eq!(reference.len(), folded.len());
+        let scale = reference.iter().map(|v| v.abs()).fold(0.0f32, f32::max);
+        assert!(scale > 0.0, "the reference features are all zero");
+        let worst = reference
+            .iter()
+            .zip(&folded)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0f32, f32::max);
+        assert!(
+            worst <= 1e-4 * scale,
+            "largest difference {worst} (features up to {scale})"
+        );
+    }
+}
