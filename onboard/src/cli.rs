@@ -83,8 +83,9 @@ pub struct RunArgs {
 #[cfg(feature = "sim")]
 #[derive(Debug, Args)]
 pub struct CollectArgs {
-    #[arg(long, default_value = "config/worlds/training.toml")]
-    pub world: PathBuf,
+    /// The world to drive in (default <config-dir>/worlds/training.toml).
+    #[arg(long)]
+    pub world: Option<PathBuf>,
     /// Simulated minutes to collect.
     #[arg(long, default_value_t = 6.0)]
     pub minutes: f64,

@@ -84,7 +84,7 @@ fn drive(config: &ConfigSet, world: &WorldConfig, seconds: f64, seed: u64) -> (C
 #[test]
 fn six_minutes_in_the_training_world_cover_the_velocity_grid_and_stay_inside() {
     let config = config();
-    let world = WorldConfig::load(&config.dir.join("worlds/training.toml"), &config.surfaces)
+    let world = WorldConfig::load(&ConfigSet::training_world(&config.dir), &config.surfaces)
         .unwrap_or_else(|e| panic!("{e}"));
     let (coverage, _, _) = drive(&config, &world, 360.0, 3);
     let covered = coverage.fraction_covered(5);

@@ -116,7 +116,7 @@ mod tests {
     fn robot(until: f64) -> SharedSim {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config");
         let config = ConfigSet::load(&dir).expect("config");
-        let world = WorldConfig::load(&dir.join("worlds/training.toml"), &config.surfaces).expect("world");
+        let world = WorldConfig::load(&ConfigSet::training_world(&dir), &config.surfaces).expect("world");
         let opts = SimOptions {
             render_camera: false,
             ..Default::default()

@@ -65,9 +65,15 @@ impl ConfigSet {
         Ok(set)
     }
 
+    /// The world a config folder trains in: `<dir>/worlds/training.toml`, so that a copied or
+    /// relocated config folder brings its own world, whatever the working directory.
+    pub fn training_world(dir: &Path) -> PathBuf {
+        dir.join("worlds/training.toml")
+    }
+
     /// The worlds a config folder ships: the training world, then scenarios 1–5.
     pub fn shipped_worlds(dir: &Path) -> Vec<PathBuf> {
-        let mut v = vec![dir.join("worlds/training.toml")];
+        let mut v = vec![Self::training_world(dir)];
         v.extend((1..=5).map(|i| dir.join(format!("scenarios/scenario-{i}.toml"))));
         v
     }

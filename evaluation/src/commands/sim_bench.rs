@@ -44,7 +44,7 @@ pub fn run(config_dir: &Path, args: SimBenchArgs) -> anyhow::Result<()> {
     let render_p90 = render_ms[(frames * 9 / 10).min(frames - 1)];
 
     // Whole simulator: every sensor, camera frames included, while driving a varied pattern.
-    let world = WorldConfig::load(&config_dir.join("worlds/training.toml"), &config.surfaces)?;
+    let world = WorldConfig::load(&ConfigSet::training_world(config_dir), &config.surfaces)?;
     let mut sim = Simulator::new(
         &config,
         &world,

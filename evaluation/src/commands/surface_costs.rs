@@ -45,7 +45,7 @@ fn quantile(mut v: Vec<f32>, q: f64) -> f32 {
 
 /// Centre-bottom patches of `views` camera frames over ground made only of `surface`.
 pub fn surface_patches(config: &ConfigSet, surface: &str, views: usize) -> anyhow::Result<Vec<Vec<u8>>> {
-    let mut world = WorldConfig::load(&config.dir.join("worlds/training.toml"), &config.surfaces)?;
+    let mut world = WorldConfig::load(&ConfigSet::training_world(&config.dir), &config.surfaces)?;
     world.name = format!("only-{surface}");
     world.default_surface = surface.to_string();
     world.regions.clear();

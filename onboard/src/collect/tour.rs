@@ -134,7 +134,11 @@ mod tests {
     fn every_stop_lies_on_its_surface_clear_of_obstacles() {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config");
         let config = terrapn_core::config::ConfigSet::load(&dir).expect("config");
-        let world = WorldConfig::load(&dir.join("worlds/training.toml"), &config.surfaces).expect("world");
+        let world = WorldConfig::load(
+            &terrapn_core::config::ConfigSet::training_world(&dir),
+            &config.surfaces,
+        )
+        .expect("world");
         let sim = terrapn_sim::world::World::new(&config, &world).expect("world");
         let tour = surface_tour(&world);
         let mut seen: Vec<&str> = tour

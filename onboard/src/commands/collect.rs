@@ -13,7 +13,11 @@ pub fn run(config_dir: &Path, args: CollectArgs) -> anyhow::Result<()> {
         config.link.robot_id = id.clone();
     }
     terrapn_protocol::keys::validate_robot_id(&config.link.robot_id)?;
-    let world = WorldConfig::load(&args.world, &config.surfaces)?;
+    let world_path = args
+        .world
+        .clone()
+        .unwrap_or_else(|| ConfigSet::training_world(&config.dir));
+    let world = WorldConfig::load(&world_path, &config.surfaces)?;
     let spool_dir = args
         .spool
         .clone()

@@ -208,7 +208,7 @@ fn collect_while_training(
     let versions = Mutex::new(VersionWatch { arrivals: Vec::new() });
     let log = out.join("trainer.log");
     let stop_watch = AtomicBool::new(false);
-    let world = WorldConfig::load(&config_dir.join("worlds/training.toml"), &config.surfaces)?;
+    let world = WorldConfig::load(&ConfigSet::training_world(config_dir), &config.surfaces)?;
     let stop = Arc::new(AtomicBool::new(false));
     let (collected, unacked) = std::thread::scope(|s| -> anyhow::Result<_> {
         s.spawn(|| watch::watch_versions(link, recorder, &versions, &stop_watch));

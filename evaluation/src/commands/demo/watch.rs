@@ -91,7 +91,7 @@ pub fn watch_versions(
 /// A camera frame with several surfaces in view: the training world seen from its start, turned
 /// toward the asphalt/grass corner.
 pub fn reference_frame(config: &ConfigSet) -> anyhow::Result<image::RgbImage> {
-    let world = WorldConfig::load(&config.dir.join("worlds/training.toml"), &config.surfaces)?;
+    let world = WorldConfig::load(&ConfigSet::training_world(&config.dir), &config.surfaces)?;
     let sim = Simulator::new(
         config,
         &world,
