@@ -195,7 +195,9 @@ const UNLABELLED: u16 = u16::MAX;
 const HISTOGRAM_BINS: usize = 48;
 
 /// Meyer's flooding on quantised levels: markers keep their labels, every other pixel takes the label
-/// of the first marker whose flood reaches it, lowest level first.
+/// of the first marker whose flood reaches it, lowest level first. The label travels with the queue
+/// entry, so where two floods meet, the one that queued a pixel first keeps it. A fixed neighbour
+/// order would hand it to whichever flood lies to its left.
 fn watershed(levels: &[u8], w: usize, h: usize, ridge: u8, min_marker: usize) -> (Vec<u16>, usize) {
     let n = levels.len();
     let mut labels = vec![UNLABELLED; n];
@@ -239,38 +241,32 @@ fn watershed(levels: &[u8], w: usize, h: usize, ridge: u8, min_marker: usize) ->
         return (vec![0; n], 1);
     }
     let max_level = usize::from(levels.iter().copied().max().unwrap_or(0));
-    let mut queues: Vec<VecDeque<usize>> = vec![VecDeque::new(); max_level + 1];
+    // Each queued pixel carries the label of the flood that reached it first.
+    let mut queues: Vec<VecDeque<(usize, u16)>> = vec![VecDeque::new(); max_level + 1];
     let mut queued = vec![false; n];
     for i in 0..n {
         if labels[i] != UNLABELLED {
             for j in neighbours(i).into_iter().flatten() {
                 if labels[j] == UNLABELLED && !queued[j] {
                     queued[j] = true;
-                    queues[usize::from(levels[j])].push_back(j);
+                    queues[usize::from(levels[j])].push_back((j, labels[i]));
                 }
             }
         }
     }
     let mut level = 0;
     while level <= max_level {
-        let Some(i) = queues[level].pop_front() else {
+        let Some((i, label)) = queues[level].pop_front() else {
             level += 1;
             continue;
         };
-        // Take the label of a labelled neighbour.
-        let label = neighbours(i)
-            .into_iter()
-            .flatten()
-            .map(|j| labels[j])
-            .find(|&l| l != UNLABELLED)
-            .unwrap_or(0);
         labels[i] = label;
         for j in neighbours(i).into_iter().flatten() {
             if labels[j] == UNLABELLED && !queued[j] {
                 queued[j] = true;
                 // Never flood back to a lower level than the current one.
                 let l = usize::from(levels[j]).max(level);
-                queues[l].push_back(j);
+                queues[l].push_back((j, label));
             }
         }
     }
@@ -345,6 +341,51 @@ mod tests {
             assert!((0..5).all(|x| labels[y * w + x] == labels[0]));
             assert!((6..w).all(|x| labels[y * w + x] == labels[w - 1]));
         }
+    }
+
+    /// A ridge band 6 px wide along a diagonal, all at one level, between two basins. Both floods
+    /// climb into it from their sides at the same pace, so each takes about half of it.
+    #[test]
+    fn two_floods_share_a_diagonal_ridge_band() {
+        let (w, h) = (24usize, 24usize);
+        let offset = |i: usize| (i % w) as i64 - (i / w) as i64;
+        let in_band = |i: usize| (-3..=2).contains(&offset(i));
+        let levels: Vec<u8> = (0..w * h).map(|i| if in_band(i) { 5 } else { 0 }).collect();
+        let (labels, regions) = watershed(&levels, w, h, 2, 1);
+        assert_eq!(regions, 2);
+        let above_right = labels[w - 1];
+        let below_left = labels[(h - 1) * w];
+        assert_ne!(above_right, below_left);
+        let band: Vec<u16> = (0..w * h).filter(|&i| in_band(i)).map(|i| labels[i]).collect();
+        let share = band.iter().filter(|&&l| l == below_left).count() as f64 / band.len() as f64;
+        assert!(
+            (0.3..=0.7).contains(&share),
+            "the basin below-left took {:.0} % of the band",
+            share * 100.0
+        );
+    }
+
+    /// 3 × 3 levels, markers B at the top right and A at the bottom left, the rest a ridge of 9 except
+    /// a pass of 3 below B and of 4 right of A, both next to the corner pixel p (level 5):
+    ///
+    /// ```text
+    /// 9 9 B
+    /// 9 9 3
+    /// A 4 p
+    /// ```
+    /// B's flood reaches p's neighbour at level 3, A's at level 4, so B queues p first and p is B's.
+    /// Labelling p by its first labelled neighbour in a fixed left, right, up, down order (an earlier
+    /// version) gave it to A, the flood that came later.
+    #[test]
+    fn a_pixel_takes_the_label_of_the_flood_that_queued_it_first() {
+        let levels = vec![9, 9, 0, 9, 9, 3, 0, 4, 5];
+        let (labels, regions) = watershed(&levels, 3, 3, 2, 1);
+        assert_eq!(regions, 2);
+        let (b, a) = (labels[2], labels[6]);
+        assert_ne!(a, b);
+        assert_eq!(labels[5], b, "the pass below B");
+        assert_eq!(labels[7], a, "the pass right of A");
+        assert_eq!(labels[8], b, "the corner, reached by B's flood first");
     }
 
     #[test]
