@@ -89,9 +89,9 @@ pub struct FoldedImageStream {
     block3: FoldedBlock,
     down2: FoldedConv,
     block4: FoldedBlock,
-    /// image_fc with image_bn folded in: [in, out] weight and [out] bias.
+    /// image_fc with image_bn folded in: [in, out] weight and [1, out] bias (broadcast over the batch).
     fc_weight: Tensor<2>,
-    fc_bias: Tensor<1>,
+    fc_bias: Tensor<2>,
 }
 
 fn folded_linear(fc: &Linear, bn: &BatchNorm) -> (Tensor<2>, Tensor<2>) {
@@ -109,7 +109,6 @@ impl FoldedImageStream {
     pub fn new(net: &CostNet) -> Self {
         let parts = net.image_layers();
         let (fc_weight, fc_bias) = folded_linear(parts.fc, parts.fc_bn);
-        let [_, out] = fc_bias.dims();
         Self {
             stem: folded_down(parts.stem),
             block1: FoldedBlock::new(parts.block1),
@@ -119,7 +118,7 @@ impl FoldedImageStream {
             down2: folded_down(parts.down2),
             block4: FoldedBlock::new(parts.block4),
             fc_weight,
-            fc_bias: fc_bias.reshape([out]),
+            fc_bias,
         }
     }
 
@@ -131,8 +130,7 @@ impl FoldedImageStream {
         let x = self.block4.forward(relu(self.down2.forward(x)));
         let [b, c, _, _] = x.dims();
         let pooled = x.mean_dim(3).mean_dim(2).reshape([b, c]);
-        let out = self.fc_bias.dims()[0];
-        relu(pooled.matmul(self.fc_weight.clone()) + self.fc_bias.clone().reshape([1, out]))
+        relu(pooled.matmul(self.fc_weight.clone()) + self.fc_bias.clone())
     }
 }
 

@@ -10,12 +10,15 @@ pub fn run(json: bool, runs: usize) -> anyhow::Result<()> {
     let dev = Device::flex();
     dev.seed(1);
     let net = CostNet::new(&dev);
-    let time = |b: usize, head_only: bool| -> f64 {
+    let patches = |b: usize| {
         let p: Vec<f32> = (0..b * 3 * PATCH * PATCH)
             .map(|i| ((i * 37) % 255) as f32 / 255.0)
             .collect();
+        Tensor::<4>::from_data(TensorData::new(p, [b, 3, PATCH, PATCH]), &dev)
+    };
+    let time = |b: usize, head_only: bool| -> f64 {
         let v: Vec<f32> = (0..b * 2 * VELOCITIES).map(|i| (i % 7) as f32 * 0.1).collect();
-        let patches = Tensor::<4>::from_data(TensorData::new(p, [b, 3, PATCH, PATCH]), &dev);
+        let patches = patches(b);
         let vel = Tensor::<2>::from_data(TensorData::new(v, [b, 2 * VELOCITIES]), &dev);
         let features = net.image_features(patches.clone());
         let mut ms: Vec<f64> = (0..runs)
@@ -35,10 +38,7 @@ pub fn run(json: bool, runs: usize) -> anyhow::Result<()> {
     let folded = FoldedImageStream::new(&net);
     // Plain and folded alternate run by run, so that a change of machine speed hits both alike.
     let stream = |b: usize| -> (f64, f64) {
-        let p: Vec<f32> = (0..b * 3 * PATCH * PATCH)
-            .map(|i| ((i * 37) % 255) as f32 / 255.0)
-            .collect();
-        let patches = Tensor::<4>::from_data(TensorData::new(p, [b, 3, PATCH, PATCH]), &dev);
+        let patches = patches(b);
         let timed = |fold: bool| {
             let t = Instant::now();
             let out = if fold {

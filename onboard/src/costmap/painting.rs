@@ -119,39 +119,32 @@ impl SegmentPainting {
 mod tests {
     use super::*;
 
-    /// A 200 × 100 frame with n = 50 (4 × 2 cells), labels at scale 10: region 0 for x < 70, region 1
-    /// from x = 70 on.
-    fn scene() -> (Grid, Vec<PatchBox>, Segmentation) {
-        let grid = Grid::new(200, 100, 50);
-        let (w, h) = (20usize, 10usize);
-        let labels = (0..w * h)
-            .map(|i| {
-                let x = i % w;
-                u16::from(x >= 7)
-            })
-            .collect();
+    /// A `w`·10 × 100 frame (n = 50), labels at scale 10: region 0 left of label column `split`,
+    /// region 1 from there; one 2n box every 100 px.
+    fn split_scene(width: u32, split: usize) -> (Grid, Vec<PatchBox>, Segmentation) {
+        let grid = Grid::new(width, 100, 50);
+        let (w, h) = (width as usize / 10, 10usize);
         let seg = Segmentation {
             width: w,
             height: h,
             scale: 10,
-            labels,
+            labels: (0..w * h).map(|i| u16::from(i % w >= split)).collect(),
             regions: 2,
             thresholds: vec![],
         };
-        // Two 2n boxes: the left one 70 % region 0, the right one all region 1.
-        let boxes = vec![
-            PatchBox {
-                x: 0,
+        let boxes = (0..width / 100)
+            .map(|k| PatchBox {
+                x: 100 * k,
                 y: 0,
                 size: 100,
-            },
-            PatchBox {
-                x: 100,
-                y: 0,
-                size: 100,
-            },
-        ];
+            })
+            .collect();
         (grid, boxes, seg)
+    }
+
+    /// A 200 × 100 frame: the left box 70 % region 0 (x < 70), the right one all region 1.
+    fn scene() -> (Grid, Vec<PatchBox>, Segmentation) {
+        split_scene(200, 7)
     }
 
     #[test]
@@ -165,28 +158,11 @@ mod tests {
         assert_eq!(p.box_for(&seg, 1, 150.0, 20.0), 1);
     }
 
-    /// A 300 × 100 frame (6 × 2 cells of n = 50), labels at scale 10, region 0 for x < 170 and
-    /// region 1 from there: box 0 (x 0–100) is pure region 0, box 1 (x 100–200) is 70 % region 0 and
-    /// so mixed at ξ = 0.8, box 2 (x 200–300) is pure region 1.
+    /// A 300 × 100 frame, region 0 for x < 170 and region 1 from there: box 0 (x 0–100) is pure
+    /// region 0, box 1 (x 100–200) is 70 % region 0 and so mixed at ξ = 0.8, box 2 (x 200–300) is
+    /// pure region 1.
     fn three_boxes() -> (Grid, Vec<PatchBox>, Segmentation) {
-        let grid = Grid::new(300, 100, 50);
-        let (w, h) = (30usize, 10usize);
-        let seg = Segmentation {
-            width: w,
-            height: h,
-            scale: 10,
-            labels: (0..w * h).map(|i| u16::from(i % w >= 17)).collect(),
-            regions: 2,
-            thresholds: vec![],
-        };
-        let boxes = (0..3)
-            .map(|k| PatchBox {
-                x: 100 * k,
-                y: 0,
-                size: 100,
-            })
-            .collect();
-        (grid, boxes, seg)
+        split_scene(300, 17)
     }
 
     #[test]
