@@ -51,7 +51,10 @@ pub struct LinkOptions {
 }
 
 pub struct Link {
-    runtime: tokio::runtime::Runtime,
+    /// Taken only by [`Drop`], which shuts it down with a bound: a plain runtime drop waits for
+    /// every task, and one still opening a session to an unreachable trainer never ends (an error
+    /// that returned early through a caller's `?` then hung the process instead of being printed).
+    runtime: Option<tokio::runtime::Runtime>,
     /// Set once the Zenoh session is open. Opening happens in the background: a robot whose trainer
     /// is unreachable (or refuses it) still drives, spooling its samples.
     session: Arc<tokio::sync::OnceCell<zenoh::Session>>,
@@ -84,7 +87,7 @@ impl Link {
             stats: stats.clone(),
             telemetry: Arc::new(Mutex::new(None)),
             session: Arc::new(tokio::sync::OnceCell::new()),
-            runtime,
+            runtime: Some(runtime),
         };
         let opts = Arc::new(opts);
         weights::load_persisted(
@@ -94,7 +97,7 @@ impl Link {
             &stats,
         );
         let (cell, spool, telemetry) = (link.session.clone(), link.spool.clone(), link.telemetry.clone());
-        link.runtime.spawn(async move {
+        link.runtime().spawn(async move {
             let session = match zenoh::open(config).await {
                 Ok(s) => s,
                 Err(e) => {
@@ -125,7 +128,7 @@ impl Link {
     pub fn connected(&self) -> bool {
         match self.session.get() {
             Some(s) => self
-                .runtime
+                .runtime()
                 .block_on(async { s.info().routers_zid().await.next().is_some() }),
             None => false,
         }
@@ -143,19 +146,35 @@ impl Link {
         }
     }
 
-    /// Close the session (bounded: a lossy link can make a close hang) and stop the runtime.
+    fn runtime(&self) -> &tokio::runtime::Runtime {
+        self.runtime
+            .as_ref()
+            .expect("the runtime is taken only when the link is dropped")
+    }
+
+    /// Sync the spool, close the session and stop the runtime; dropping the link does the same.
     pub fn shutdown(self) {
+        drop(self);
+    }
+}
+
+impl Drop for Link {
+    /// Bounded throughout: a lossy link can make a close hang, and a session still opening holds a
+    /// runtime worker until it connects.
+    fn drop(&mut self) {
         if let Ok(mut s) = self.spool.lock() {
             if let Err(e) = s.sync() {
                 tracing::error!("spool: {e}");
             }
         }
+        let Some(runtime) = self.runtime.take() else {
+            return;
+        };
         if let Some(session) = self.session.get().cloned() {
-            let _ = self
-                .runtime
+            let _ = runtime
                 .block_on(async { tokio::time::timeout(Duration::from_secs(3), session.close()).await });
         }
-        self.runtime.shutdown_timeout(Duration::from_secs(2));
+        runtime.shutdown_timeout(Duration::from_secs(2));
     }
 }
 
