@@ -115,6 +115,10 @@ pub struct CollectArgs {
     /// Seconds per maneuver (rectangle, serpentine, random; slow then fast) before the next.
     #[arg(long, default_value_t = 30.0)]
     pub maneuver_s: f64,
+    /// Transit speeds as fractions of v_max, each held for 1.5 m in turn (e.g. 0.75,0.25,0.5: every
+    /// surface crossed gets every speed); each in [0.05, 1].
+    #[arg(long, value_delimiter = ',', default_value = "0.75", value_parser = transit_speed)]
+    pub transit_speeds: Vec<f64>,
     /// Record the collection's sensors and commands here (MCAP, about 9 MB per second of camera).
     #[arg(long)]
     pub record: Option<PathBuf>,
@@ -166,4 +170,20 @@ pub struct ReplayArgs {
     pub allow_dev_key: bool,
     #[arg(long)]
     pub json: bool,
+}
+
+/// One `--transit-speeds` entry: a fraction of v_max in the driver's range.
+#[cfg(feature = "sim")]
+fn transit_speed(s: &str) -> Result<f64, String> {
+    let (lo, hi) = terrapn_onboard::collect::maneuvers::TRANSIT_SPEED_RANGE;
+    let f: f64 = s
+        .trim()
+        .parse()
+        .map_err(|e| format!("--transit-speeds: {s:?} is not a number ({e})"))?;
+    if !(lo..=hi).contains(&f) {
+        return Err(format!(
+            "--transit-speeds: {f} is outside [{lo}, {hi}] (fractions of robot.toml's v_max)"
+        ));
+    }
+    Ok(f)
 }

@@ -56,6 +56,12 @@ pub struct Driver {
     maneuvers_here: usize,
     transit: Option<(f64, f64)>,
     transit_since: f64,
+    /// Transit speeds as fractions of v_max, each held for [`TRANSIT_SPEED_LEG_M`] in turn.
+    transit_speeds: Vec<f64>,
+    /// Distance driven in transits so far (picks the speed, [`TRANSIT_SPEED_LEG_M`]), and where the
+    /// last transit cycle was (`None` between transits, so maneuvering is not counted).
+    transit_travelled: f64,
+    transit_last: Option<(f64, f64)>,
     /// Transits given up because the stop was not reached within [`TRANSIT_TIMEOUT_S`].
     pub transits_abandoned: u64,
 }
@@ -67,8 +73,34 @@ pub struct Driver {
 pub const SLOW_DURATION_FACTOR: f64 = 2.0;
 
 /// A stop not reached within this long (blocked, or the way round too long) is skipped: the tour goes
-/// on instead of steering at it for the rest of the collection.
+/// on instead of steering at it for the rest of the collection. This is for transits at
+/// [`DEFAULT_TRANSIT_SPEED`]; slower ones get proportionally longer.
 pub const TRANSIT_TIMEOUT_S: f64 = 90.0;
+
+/// The transit speed, as a fraction of v_max, when `collect --transit-speeds` names none other.
+pub const DEFAULT_TRANSIT_SPEED: f64 = 0.75;
+
+/// Transit speeds (fractions of v_max) are checked against this range: above v_max the driver could
+/// not follow, and at 0 a transit would never arrive.
+pub const TRANSIT_SPEED_RANGE: (f64, f64) = (0.05, 1.0);
+
+/// Travel at one transit speed before the next (m): equal distance labels about as many patches at
+/// each speed, and a stretch this long holds several IMU windows at a steady speed.
+pub const TRANSIT_SPEED_LEG_M: f64 = 1.5;
+
+/// The transits' average speed (m/s) while heading at their stop: with equal distance at each of
+/// `fractions` (of v_max), their harmonic mean.
+pub fn mean_transit_speed(v_max: f64, fractions: &[f64]) -> f64 {
+    if fractions.is_empty() {
+        return v_max * DEFAULT_TRANSIT_SPEED;
+    }
+    let n = fractions.len() as f64;
+    v_max * n
+        / fractions
+            .iter()
+            .map(|f| 1.0 / f.max(TRANSIT_SPEED_RANGE.0))
+            .sum::<f64>()
+}
 
 /// Each kind slow, then fast: with two maneuvers per stop of a surface tour, every surface gets both
 /// speed ranges at every visit (a fixed order of all slow ones, then all fast ones, gave one surface
@@ -103,8 +135,24 @@ impl Driver {
             maneuvers_here: 0,
             transit: None,
             transit_since: 0.0,
+            transit_speeds: vec![DEFAULT_TRANSIT_SPEED],
+            transit_travelled: 0.0,
+            transit_last: None,
             transits_abandoned: 0,
         }
+    }
+
+    /// Drive transits at these speeds (fractions of v_max, each in [`TRANSIT_SPEED_RANGE`]), each
+    /// held for [`TRANSIT_SPEED_LEG_M`] of travel in turn. Transits are the collection's long straight
+    /// drives at a held speed, its cleanest labels; at the one default speed they fill the fast bin
+    /// alone, and the slower bins get only the maneuvers' turning, speed-changing samples. Changing
+    /// by distance, not by transit, gives every surface a transit crosses every speed (a speed per
+    /// transit gave each stretch of ground one). Empty keeps the default.
+    pub fn with_transit_speeds(mut self, fractions: &[f64]) -> Self {
+        if !fractions.is_empty() {
+            self.transit_speeds = fractions.to_vec();
+        }
+        self
     }
 
     /// Tour `waypoints` in order (and again), `maneuvers_per_stop` maneuvers at each.
@@ -119,16 +167,20 @@ impl Driver {
         let (x, y) = self.transit?;
         if pose.distance_to(x, y) < 1.0 {
             self.transit = None;
+            self.transit_last = None;
             return None;
         }
-        if t - self.transit_since > TRANSIT_TIMEOUT_S {
+        let fraction = self.transit_speed_fraction(pose);
+        let mean = mean_transit_speed(1.0, &self.transit_speeds);
+        if t - self.transit_since > TRANSIT_TIMEOUT_S * DEFAULT_TRANSIT_SPEED / mean {
             self.transit = None;
+            self.transit_last = None;
             self.transits_abandoned += 1;
             return None;
         }
         let err = normalize_angle((y - pose.y).atan2(x - pose.x) - pose.theta);
         let v = if err.abs() < 0.4 {
-            0.45 * self.v_max / 0.6
+            fraction * self.v_max
         } else {
             0.05
         };
@@ -136,6 +188,19 @@ impl Driver {
             v.min(self.v_max),
             (1.5 * err).clamp(-self.omega_max, self.omega_max),
         ))
+    }
+
+    /// Advance the transit odometer to `pose`; the speed fraction of the leg it is now in.
+    fn transit_speed_fraction(&mut self, pose: &Pose2) -> f64 {
+        if let Some((x, y)) = self.transit_last {
+            self.transit_travelled += pose.distance_to(x, y);
+        }
+        self.transit_last = Some((pose.x, pose.y));
+        let leg = (self.transit_travelled / TRANSIT_SPEED_LEG_M) as usize;
+        self.transit_speeds
+            .get(leg % self.transit_speeds.len().max(1))
+            .copied()
+            .unwrap_or(DEFAULT_TRANSIT_SPEED)
     }
 
     fn limits(&self, range: Range) -> (f64, f64) {
@@ -374,5 +439,72 @@ impl Coverage {
             1,
         );
         img
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn driver() -> Driver {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config");
+        let config = terrapn_core::config::ConfigSet::load(&dir).expect("config");
+        let bounds = Bounds {
+            min_x: -100.0,
+            max_x: 100.0,
+            min_y: -100.0,
+            max_y: 100.0,
+        };
+        Driver::new(DwaParams::new(&config.robot, &config.navigation), bounds, 8.0, 1)
+            .with_waypoints(vec![(50.0, 0.0)], 1)
+            .with_transit_speeds(&[0.75, 0.25, 0.5])
+    }
+
+    /// Driving straight at a stop 50 m ahead, the commanded speed steps through the fractions of
+    /// v_max leg by leg: 0.75 for the first 1.5 m, then 0.25, 0.5, 0.75 again, ... (by hand from
+    /// the distance driven, not from the driver's own odometer).
+    #[test]
+    fn a_transit_holds_each_speed_for_one_leg_in_turn() {
+        let mut d = driver();
+        d.transit = Some((50.0, 0.0));
+        let v_max = d.v_max;
+        let mut x = 0.0;
+        let mut t = 0.0;
+        let mut legs_seen = std::collections::BTreeSet::new();
+        while x < 9.0 {
+            let pose = Pose2 {
+                x,
+                y: 0.0,
+                theta: 0.0,
+            };
+            let (v, w, mode) = d.command(t, &pose, (0.0, 0.0), &[]);
+            assert_eq!(mode, Mode::Transit);
+            assert!(w.abs() < 1e-9, "heading straight at the stop, yet ω = {w}");
+            // Sample away from the leg boundaries, where the odometer's step decides the leg.
+            let into_leg = x % 1.5;
+            if (0.05..1.45).contains(&into_leg) {
+                let leg = (x / 1.5) as usize;
+                let wanted = [0.75, 0.25, 0.5][leg % 3] * v_max;
+                assert!(
+                    (v - wanted).abs() < 1e-9,
+                    "at {x:.2} m: v = {v}, leg {leg} wants {wanted}"
+                );
+                legs_seen.insert(leg);
+            }
+            x += 0.02;
+            t += 0.1;
+        }
+        assert_eq!(legs_seen.len(), 6, "legs {legs_seen:?}");
+    }
+
+    /// The time-average transit speed at equal distance per speed: by hand, 1.5 m at each of 0.45,
+    /// 0.15 and 0.30 m/s takes 3.33 + 10 + 5 = 18.33 s for 4.5 m, 0.2455 m/s.
+    #[test]
+    fn the_mean_transit_speed_is_distance_over_time() {
+        assert!(
+            (mean_transit_speed(0.6, &[0.75, 0.25, 0.5]) - 4.5 / (1.5 / 0.45 + 1.5 / 0.15 + 1.5 / 0.30))
+                .abs()
+                < 1e-9
+        );
     }
 }

@@ -17,7 +17,7 @@ use maneuvers::{Coverage, Driver, SLOW_DURATION_FACTOR};
 #[cfg(feature = "sim")]
 pub use sim_run::run;
 use terrapn_core::config::{ConfigSet, WorldConfig};
-use tour::{maneuver_seconds, surface_tour};
+use tour::{maneuver_seconds, planned_transit_speed, surface_tour};
 
 /// One slow and one fast maneuver at every stop of the tour.
 const MANEUVERS_PER_STOP: usize = 2;
@@ -32,6 +32,9 @@ pub struct CollectOptions {
     pub seed: u64,
     /// Record the run's sensors and commands here (MCAP).
     pub record: Option<std::path::PathBuf>,
+    /// Transit speeds, fractions of v_max (empty: [`maneuvers::DEFAULT_TRANSIT_SPEED`]); see
+    /// [`Driver::with_transit_speeds`].
+    pub transit_speeds: Vec<f64>,
 }
 
 /// What a run did, printed as JSON at its end.
@@ -79,8 +82,8 @@ pub fn collection_behaviour(
     // A stop's slow maneuver counts SLOW_DURATION_FACTOR fast ones.
     let units_per_stop = SLOW_DURATION_FACTOR + (MANEUVERS_PER_STOP - 1) as f64;
     let maneuver_s = maneuver_seconds(
-        (world.start.x, world.start.y),
         &stops,
+        planned_transit_speed(config.robot.v_max, &opts.transit_speeds),
         units_per_stop,
         opts.minutes * 60.0,
         opts.maneuver_s,
@@ -91,7 +94,8 @@ pub fn collection_behaviour(
         maneuver_s,
         opts.seed ^ 0xC011,
     )
-    .with_waypoints(tour, MANEUVERS_PER_STOP);
+    .with_waypoints(tour, MANEUVERS_PER_STOP)
+    .with_transit_speeds(&opts.transit_speeds);
     let behaviour = Collect {
         driver,
         coverage: Coverage::new(6, 7, config.robot.v_max, config.robot.omega_max),

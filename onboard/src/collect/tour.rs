@@ -96,31 +96,35 @@ pub fn surface_tour(world: &WorldConfig) -> Vec<(f64, f64)> {
     tour
 }
 
-/// Transit speed the tour plans with (the driver's straight-line transit speed, less turning).
-const PLANNED_TRANSIT_SPEED: f64 = 0.35;
+/// Share of a transit's time spent heading at the stop (the rest turns toward it almost on the
+/// spot): 0.35 m/s planned for the 0.45 m/s that transits used to drive.
+const TRANSIT_HEADING_SHARE: f64 = 0.35 / 0.45;
 /// Shortest maneuver worth driving (s): a rectangle leg or a serpentine period takes this long.
 pub const MIN_MANEUVER_S: f64 = 8.0;
 
+/// The transit speed a tour is planned with: the driver's, less its turning toward each stop.
+pub fn planned_transit_speed(v_max: f64, fractions: &[f64]) -> f64 {
+    crate::collect::maneuvers::mean_transit_speed(v_max, fractions) * TRANSIT_HEADING_SHARE
+}
+
 /// Seconds per (fast) maneuver so that the whole tour fits in `total_s`: `wanted` when there is time,
 /// less when the stops and the transits between them would not fit (never below
-/// [`MIN_MANEUVER_S`]). `units_per_stop` counts a stop's maneuvers in fast-maneuver durations. With
-/// the full 30 s per maneuver, 6 minutes over five surfaces ended before the last one: that surface
-/// got no samples but those driven over in transit.
+/// [`MIN_MANEUVER_S`]). `stops` starts where the robot stands; `units_per_stop` counts a stop's
+/// maneuvers in fast-maneuver durations. With the full 30 s per maneuver, 6 minutes over five
+/// surfaces ended before the last one: that surface got no samples but those driven over in transit.
 pub fn maneuver_seconds(
-    start: (f64, f64),
-    tour: &[(f64, f64)],
+    stops: &[(f64, f64)],
+    transit_speed: f64,
     units_per_stop: f64,
     total_s: f64,
     wanted: f64,
 ) -> f64 {
-    let mut length = 0.0;
-    let mut at = start;
-    for &p in tour {
-        length += (p.0 - at.0).hypot(p.1 - at.1);
-        at = p;
-    }
-    let units = tour.len().max(1) as f64 * units_per_stop.max(1.0);
-    let available = total_s - length / PLANNED_TRANSIT_SPEED;
+    let length: f64 = stops
+        .windows(2)
+        .map(|w| (w[1].0 - w[0].0).hypot(w[1].1 - w[0].1))
+        .sum();
+    let units = stops.len().max(1) as f64 * units_per_stop.max(1.0);
+    let available = total_s - length / transit_speed.max(1e-3);
     (available / units).clamp(MIN_MANEUVER_S, wanted.max(MIN_MANEUVER_S))
 }
 
@@ -165,16 +169,16 @@ mod tests {
 
     #[test]
     fn maneuvers_shrink_so_the_tour_fits_its_time() {
-        // Two stops 7 m apart from the start, then 7 m back: 14 m of transit = 40 s at 0.35 m/s.
-        let tour = [(7.0, 0.0), (0.0, 0.0)];
-        // 200 s: (200 − 40) / 4 maneuvers = 40 s each, capped at the wanted 30 s.
-        assert_eq!(maneuver_seconds((0.0, 0.0), &tour, 2.0, 200.0, 30.0), 30.0);
-        // 120 s: (120 − 40) / 4 = 20 s.
-        assert!((maneuver_seconds((0.0, 0.0), &tour, 2.0, 120.0, 30.0) - 20.0).abs() < 1e-9);
+        // From the start, a stop 7 m away, then 7 m back: 14 m of transit = 40 s at 0.35 m/s, and
+        // three stops of two maneuvers each.
+        let stops = [(0.0, 0.0), (7.0, 0.0), (0.0, 0.0)];
+        // 200 s: (200 − 40) / 6 maneuvers = 26.7 s each.
+        assert!((maneuver_seconds(&stops, 0.35, 2.0, 200.0, 30.0) - 160.0 / 6.0).abs() < 1e-9);
+        // 400 s: (400 − 40) / 6 = 60 s, capped at the wanted 30 s.
+        assert_eq!(maneuver_seconds(&stops, 0.35, 2.0, 400.0, 30.0), 30.0);
+        // Half the speed doubles the transit time: (200 − 80) / 6 = 20 s.
+        assert!((maneuver_seconds(&stops, 0.175, 2.0, 200.0, 30.0) - 20.0).abs() < 1e-9);
         // Too little time: never below the shortest useful maneuver.
-        assert_eq!(
-            maneuver_seconds((0.0, 0.0), &tour, 2.0, 30.0, 30.0),
-            MIN_MANEUVER_S
-        );
+        assert_eq!(maneuver_seconds(&stops, 0.35, 2.0, 30.0, 30.0), MIN_MANEUVER_S);
     }
 }

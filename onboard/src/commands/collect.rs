@@ -47,6 +47,7 @@ pub fn run(config_dir: &Path, args: CollectArgs) -> anyhow::Result<()> {
             realtime: args.realtime,
             seed: args.seed,
             record: args.record.clone(),
+            transit_speeds: args.transit_speeds.clone(),
         },
         &stop,
     )?;

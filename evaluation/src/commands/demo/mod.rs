@@ -223,6 +223,7 @@ fn collect_while_training(
             realtime: false,
             seed: 1,
             record: plan.record.as_ref().map(|d| d.join("collect.mcap")),
+            transit_speeds: Vec::new(),
         };
         let summary = collect::run(config, &world, link, &collect_opts, &stop);
         // The watcher must stop on every path out of the scope, or the scope never ends.
