@@ -115,7 +115,7 @@ pub struct CollectArgs {
     /// Seconds per maneuver (rectangle, serpentine, random; slow then fast) before the next.
     #[arg(long, default_value_t = 30.0)]
     pub maneuver_s: f64,
-    /// Transit speeds as fractions of v_max, each held for 1.5 m in turn (e.g. 0.75,0.25,0.5: every
+    /// Transit speeds as fractions of v_max, each held for 1.5 m in turn (0.75,0.25,0.5: every
     /// surface crossed gets every speed); each in [0.05, 1].
     #[arg(long, value_delimiter = ',', default_value = "0.75", value_parser = transit_speed)]
     pub transit_speeds: Vec<f64>,

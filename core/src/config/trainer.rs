@@ -28,6 +28,9 @@ pub struct TrainerConfig {
     pub label_scale_percentile: f64,
     /// Calibration: raw costs at these percentiles of the training labels map to 0 and π/2.
     pub calibration_percentiles: [f64; 2],
+    /// ... of the training labels felt at this speed (m/s) or faster: the cost's scale is the
+    /// cruising robot's, whatever mix of speeds the collection drove.
+    pub calibration_min_speed: f64,
     /// Novelty prototypes: k-means centres of the training data's image features.
     pub novelty_prototypes: u32,
     /// A patch further from every prototype than this percentile of the training distances is novel ...
@@ -85,6 +88,7 @@ impl Validate for TrainerConfig {
         let [lo, hi] = self.calibration_percentiles;
         c.range("calibration_percentiles[0]", lo, 0.0, 100.0)?;
         c.range("calibration_percentiles[1]", hi, lo + 1.0, 100.0)?;
+        c.range("calibration_min_speed", self.calibration_min_speed, 0.0, 10.0)?;
         c.int_range("novelty_prototypes", self.novelty_prototypes.into(), 0, 1024)?;
         c.range_open_low(
             "novelty_radius_percentile",

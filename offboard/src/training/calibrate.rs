@@ -29,8 +29,44 @@ pub fn label_scale<'a>(items: impl Iterator<Item = &'a Item> + Clone, p: f64) ->
     })
 }
 
-/// Raw costs of the training labels at the two percentiles map to 0 and π/2.
+/// Fewest labels at cruising speed the calibration is fitted on; with fewer it takes every label.
+pub const MIN_CALIBRATION_LABELS: usize = 50;
+
+/// How the cost's 0 and π/2 are fitted: raw costs at `percentiles` of the training labels felt at
+/// `min_speed` (m/s) or faster map to 0 and π/2.
+#[derive(Debug, Clone, Copy)]
+pub struct CalibrationFit {
+    pub label_scale: [f32; 4],
+    pub cost_weights: [f32; 4],
+    pub percentiles: [f64; 2],
+    pub min_speed: f32,
+}
+
+/// Fit the calibration on the labels felt at cruising speed. Over every label, its ends moved with
+/// the speeds the collection happened to drive: vibration grows steeply with speed, so a collection
+/// with many slow samples put the low percentile at a slow label, and smooth ground at cruising
+/// speed then cost 0.4 rad instead of ≈ 0 (the planner circled). Fewer than
+/// [`MIN_CALIBRATION_LABELS`] fast labels: every label.
 pub fn calibration<'a>(
+    items: impl Iterator<Item = &'a Item> + Clone,
+    fit: &CalibrationFit,
+) -> CostCalibration {
+    let fast = items.clone().filter(|i| i.speed >= fit.min_speed).count();
+    let min_speed = if fast >= MIN_CALIBRATION_LABELS {
+        fit.min_speed
+    } else {
+        f32::NEG_INFINITY
+    };
+    raw_percentiles(
+        items.filter(|i| i.speed >= min_speed),
+        fit.label_scale,
+        fit.cost_weights,
+        fit.percentiles,
+    )
+}
+
+/// Raw costs of `items`' labels at the two percentiles map to 0 and π/2.
+fn raw_percentiles<'a>(
     items: impl Iterator<Item = &'a Item>,
     label_scale: [f32; 4],
     cost_weights: [f32; 4],
@@ -140,6 +176,55 @@ pub fn kmeans(
 mod tests {
     use super::*;
     use rand::SeedableRng;
+
+    fn item(sigma: f32, speed: f32) -> Item {
+        Item {
+            patch: Vec::new(),
+            velocities: Vec::new(),
+            label: [sigma, 0.0, 0.0, 0.0],
+            command: [speed, 0.0],
+            speed,
+            surface: None,
+        }
+    }
+
+    /// 100 slow labels of σ = 0.01 and `fast` labels σ = 1 + i / 99 at 0.45 m/s.
+    fn slow_and_fast(fast: usize) -> Vec<Item> {
+        let mut items: Vec<Item> = (0..100).map(|_| item(0.01, 0.1)).collect();
+        items.extend((0..fast).map(|i| item(1.0 + i as f32 / 99.0, 0.45)));
+        items
+    }
+
+    /// With a label [σ, 0, 0, 0], scale s and weight 1 the raw cost is asinh(σ / s) (by hand from
+    /// c = sqrt(λ̃ᵀWλ̃)); the fast labels' 2nd percentile is σ = 1 + 1.98 / 99 = 1.02, their 98th
+    /// 1 + 97.02 / 99 = 1.98.
+    #[test]
+    fn the_calibration_is_fitted_on_the_labels_felt_at_cruising_speed() {
+        let s = 0.5f32;
+        let fit = CalibrationFit {
+            label_scale: [s, 1.0, 1.0, 1.0],
+            cost_weights: [1.0, 1.0, 0.5, 0.5],
+            percentiles: [2.0, 98.0],
+            min_speed: 0.35,
+        };
+        let items = slow_and_fast(100);
+        let c = calibration(items.iter(), &fit);
+        assert!((c.c_low - (1.02f32 / s).asinh()).abs() < 1e-4, "{c:?}");
+        assert!((c.c_high - (1.98f32 / s).asinh()).abs() < 1e-4, "{c:?}");
+        // Over every label (min_speed 0) the low end is a slow label's: what moved with the mix.
+        let all = calibration(
+            items.iter(),
+            &CalibrationFit {
+                min_speed: 0.0,
+                ..fit
+            },
+        );
+        assert!((all.c_low - (0.01f32 / s).asinh()).abs() < 1e-4, "{all:?}");
+        // Too few fast labels: every label, not a percentile of a handful.
+        let few = slow_and_fast(MIN_CALIBRATION_LABELS - 1);
+        let c = calibration(few.iter(), &fit);
+        assert!((c.c_low - (0.01f32 / s).asinh()).abs() < 1e-4, "{c:?}");
+    }
 
     #[test]
     fn percentiles_interpolate() {

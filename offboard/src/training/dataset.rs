@@ -20,6 +20,8 @@ pub struct Item {
     pub label: [f32; 4],
     /// The latest commanded (v, ω) of the history (unscaled): speed bins.
     pub command: [f32; 2],
+    /// Mean |v| of the history (m/s, unscaled): the speed the label was felt at.
+    pub speed: f32,
     pub surface: Option<String>,
 }
 
@@ -93,11 +95,13 @@ impl Dataset {
                     continue;
                 }
                 let command = s.velocities.last().copied().unwrap_or([0.0, 0.0]);
+                let speed = s.speed() as f32;
                 let item = Item {
                     velocities: velocity_input(&s.velocities, self.velocity_scale),
                     patch: s.patch_rgb,
                     label: s.label,
                     command,
+                    speed,
                     surface: s.surface,
                 };
                 if is_validation(&stored.robot_id, s.seq, self.validation_fraction) {

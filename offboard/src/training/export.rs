@@ -31,9 +31,12 @@ pub fn weights_body(
     let cost_weights = cost_weights(config);
     let calibration = calibrate::calibration(
         data.train.iter(),
-        trainer.label_scale,
-        cost_weights,
-        config.calibration_percentiles,
+        &calibrate::CalibrationFit {
+            label_scale: trainer.label_scale,
+            cost_weights,
+            percentiles: config.calibration_percentiles,
+            min_speed: config.calibration_min_speed as f32,
+        },
     );
     let mut novelty = NoveltyParams {
         radius: 0.0,

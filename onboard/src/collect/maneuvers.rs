@@ -74,11 +74,17 @@ pub const SLOW_DURATION_FACTOR: f64 = 2.0;
 
 /// A stop not reached within this long (blocked, or the way round too long) is skipped: the tour goes
 /// on instead of steering at it for the rest of the collection. This is for transits at
-/// [`DEFAULT_TRANSIT_SPEED`]; slower ones get proportionally longer.
+/// [`TIMEOUT_TRANSIT_SPEED`]; slower ones get proportionally longer.
 pub const TRANSIT_TIMEOUT_S: f64 = 90.0;
 
-/// The transit speed, as a fraction of v_max, when `collect --transit-speeds` names none other.
-pub const DEFAULT_TRANSIT_SPEED: f64 = 0.75;
+/// The transit speed (fraction of v_max) [`TRANSIT_TIMEOUT_S`] is for: 0.45 m/s at v_max 0.6, the
+/// default single speed.
+pub const TIMEOUT_TRANSIT_SPEED: f64 = 0.75;
+
+/// The transit speeds (fractions of v_max) when `collect --transit-speeds` names none other: one.
+/// Three (0.75, 0.25, 0.5) give every speed bin straight, steady driving on every surface a transit
+/// crosses, but are not the default yet (`docs/labels.md`, "Transits at three speeds").
+pub const DEFAULT_TRANSIT_SPEEDS: [f64; 1] = [TIMEOUT_TRANSIT_SPEED];
 
 /// Transit speeds (fractions of v_max) are checked against this range: above v_max the driver could
 /// not follow, and at 0 a transit would never arrive.
@@ -92,7 +98,7 @@ pub const TRANSIT_SPEED_LEG_M: f64 = 1.5;
 /// `fractions` (of v_max), their harmonic mean.
 pub fn mean_transit_speed(v_max: f64, fractions: &[f64]) -> f64 {
     if fractions.is_empty() {
-        return v_max * DEFAULT_TRANSIT_SPEED;
+        return mean_transit_speed(v_max, &DEFAULT_TRANSIT_SPEEDS);
     }
     let n = fractions.len() as f64;
     v_max * n
@@ -135,7 +141,7 @@ impl Driver {
             maneuvers_here: 0,
             transit: None,
             transit_since: 0.0,
-            transit_speeds: vec![DEFAULT_TRANSIT_SPEED],
+            transit_speeds: DEFAULT_TRANSIT_SPEEDS.to_vec(),
             transit_travelled: 0.0,
             transit_last: None,
             transits_abandoned: 0,
@@ -172,7 +178,7 @@ impl Driver {
         }
         let fraction = self.transit_speed_fraction(pose);
         let mean = mean_transit_speed(1.0, &self.transit_speeds);
-        if t - self.transit_since > TRANSIT_TIMEOUT_S * DEFAULT_TRANSIT_SPEED / mean {
+        if t - self.transit_since > TRANSIT_TIMEOUT_S * TIMEOUT_TRANSIT_SPEED / mean {
             self.transit = None;
             self.transit_last = None;
             self.transits_abandoned += 1;
@@ -200,7 +206,7 @@ impl Driver {
         self.transit_speeds
             .get(leg % self.transit_speeds.len().max(1))
             .copied()
-            .unwrap_or(DEFAULT_TRANSIT_SPEED)
+            .unwrap_or(TIMEOUT_TRANSIT_SPEED)
     }
 
     fn limits(&self, range: Range) -> (f64, f64) {

@@ -32,7 +32,7 @@ pub struct CollectOptions {
     pub seed: u64,
     /// Record the run's sensors and commands here (MCAP).
     pub record: Option<std::path::PathBuf>,
-    /// Transit speeds, fractions of v_max (empty: [`maneuvers::DEFAULT_TRANSIT_SPEED`]); see
+    /// Transit speeds, fractions of v_max (empty: [`maneuvers::DEFAULT_TRANSIT_SPEEDS`]); see
     /// [`Driver::with_transit_speeds`].
     pub transit_speeds: Vec<f64>,
 }
