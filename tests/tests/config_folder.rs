@@ -61,6 +61,14 @@ fn a_collection_that_fails_after_the_link_started_exits_with_the_error() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .expect("run terrapn-onboard");
+    // Read stderr as it comes: a child blocked on a full pipe would look hung.
+    let mut pipe = child.stderr.take().expect("stderr piped");
+    let reader = std::thread::spawn(move || {
+        use std::io::Read;
+        let mut text = String::new();
+        let _ = pipe.read_to_string(&mut text);
+        text
+    });
     let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
     let status = loop {
         if let Some(status) = child.try_wait().expect("wait") {
@@ -72,11 +80,7 @@ fn a_collection_that_fails_after_the_link_started_exits_with_the_error() {
         }
         std::thread::sleep(std::time::Duration::from_millis(100));
     };
-    let mut stderr = String::new();
-    if let Some(mut pipe) = child.stderr.take() {
-        use std::io::Read;
-        let _ = pipe.read_to_string(&mut stderr);
-    }
+    let stderr = reader.join().unwrap_or_default();
     assert!(!status.success(), "collect without textures succeeded");
     assert!(
         stderr.contains("no-such-textures"),

@@ -95,7 +95,8 @@ pub const TRANSIT_SPEED_RANGE: (f64, f64) = (0.05, 1.0);
 pub const TRANSIT_SPEED_LEG_M: f64 = 1.5;
 
 /// The transits' average speed (m/s) while heading at their stop: with equal distance at each of
-/// `fractions` (of v_max), their harmonic mean.
+/// `fractions` (of v_max, clamped into [`TRANSIT_SPEED_RANGE`] as the driver clamps them), their
+/// harmonic mean.
 pub fn mean_transit_speed(v_max: f64, fractions: &[f64]) -> f64 {
     if fractions.is_empty() {
         return mean_transit_speed(v_max, &DEFAULT_TRANSIT_SPEEDS);
@@ -104,7 +105,7 @@ pub fn mean_transit_speed(v_max: f64, fractions: &[f64]) -> f64 {
     v_max * n
         / fractions
             .iter()
-            .map(|f| 1.0 / f.max(TRANSIT_SPEED_RANGE.0))
+            .map(|f| 1.0 / f.clamp(TRANSIT_SPEED_RANGE.0, TRANSIT_SPEED_RANGE.1))
             .sum::<f64>()
 }
 
@@ -153,10 +154,12 @@ impl Driver {
     /// drives at a held speed, its cleanest labels; at the one default speed they fill the fast bin
     /// alone, and the slower bins get only the maneuvers' turning, speed-changing samples. Changing
     /// by distance, not by transit, gives every surface a transit crosses every speed (a speed per
-    /// transit gave each stretch of ground one). Empty keeps the default.
+    /// transit gave each stretch of ground one). Empty keeps the default; each is clamped into the
+    /// range, so the speeds driven are the ones the tour was planned with.
     pub fn with_transit_speeds(mut self, fractions: &[f64]) -> Self {
         if !fractions.is_empty() {
-            self.transit_speeds = fractions.to_vec();
+            let (lo, hi) = TRANSIT_SPEED_RANGE;
+            self.transit_speeds = fractions.iter().map(|f| f.clamp(lo, hi)).collect();
         }
         self
     }
