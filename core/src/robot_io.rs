@@ -76,6 +76,8 @@ pub enum CommandReason {
     Plan,
     /// A data-collection maneuver (or the planner steering it around an obstacle).
     Maneuver,
+    /// Backing out of a dead end the planner found no forward way out of.
+    Recovery,
     Stop(StopReason),
 }
 

@@ -214,7 +214,7 @@ fn goal_behaviour(
             surface_aware: method != EvalMethod::Dwa,
             start: Pose2::new(start.x, start.y, start.theta_deg.to_radians()),
         },
-        &config.navigation.rolling_map,
+        &config.navigation,
         DwaParams::new(&config.robot, &config.navigation),
     ))
 }

@@ -25,7 +25,7 @@ pub use error::ConfigError;
 pub use labels::{LabelsConfig, StationaryPolicy};
 pub use link::LinkConfig;
 pub use load::{load_toml, parse_toml, ConfigSet, Validate};
-pub use navigation::{LocalisationConfig, NavigationConfig, RollingMapConfig};
+pub use navigation::{LocalisationConfig, NavigationConfig, RecoveryConfig, RollingMapConfig};
 pub use perception::PerceptionConfig;
 pub use robot::{Footprint, RobotConfig};
 pub use ros2::{is_ros_name, Ros2Config, Ros2Distro, Ros2Frames, Ros2Topics};

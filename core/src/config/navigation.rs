@@ -56,6 +56,9 @@ pub struct NavigationConfig {
     pub safety_margin: f64,
     /// A sensor older than this many control periods makes the watchdog stop the robot.
     pub stale_after_periods: f64,
+    /// Backing out of a dead end (older config folders without the table get the defaults).
+    #[serde(default)]
+    pub recovery: RecoveryConfig,
 }
 
 impl Validate for NavigationConfig {
@@ -80,7 +83,46 @@ impl Validate for NavigationConfig {
         c.range("heading_lookahead_m", self.heading_lookahead_m, 0.0, 100.0)?;
         self.rolling_map.validate(c)?;
         self.localisation.validate(c)?;
+        self.recovery.validate(c)?;
         c.range("stale_after_periods", self.stale_after_periods, 1.0, 100.0)
+    }
+}
+
+/// `[recovery]`: nav2's back-up recovery. The planner samples forward speeds only (the paper's
+/// window), so a robot whose every forward arc is blocked, such as a bar's end just ahead of a front
+/// corner, would stand still until its time ran out. After `no_progress_s` within `progress_m` of
+/// one spot it reverses `backup_m` at `backup_speed`, as long as the scan says the way back is clear,
+/// and hands back to the planner.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RecoveryConfig {
+    /// Seconds without progress before the robot backs up (0: never).
+    pub no_progress_s: f64,
+    /// Moving this far from where the wait began counts as progress (m).
+    pub progress_m: f64,
+    /// How far one back-up reverses (m).
+    pub backup_m: f64,
+    /// Reversing speed (m/s).
+    pub backup_speed: f64,
+}
+
+impl Default for RecoveryConfig {
+    fn default() -> Self {
+        Self {
+            no_progress_s: 6.0,
+            progress_m: 0.15,
+            backup_m: 0.3,
+            backup_speed: 0.1,
+        }
+    }
+}
+
+impl RecoveryConfig {
+    fn validate(&self, c: &Check) -> Result<(), ConfigError> {
+        c.range("recovery.no_progress_s", self.no_progress_s, 0.0, 600.0)?;
+        c.range_open_low("recovery.progress_m", self.progress_m, 0.0, 10.0)?;
+        c.range("recovery.backup_m", self.backup_m, 0.0, 5.0)?;
+        c.range_open_low("recovery.backup_speed", self.backup_speed, 0.0, 2.0)
     }
 }
 

@@ -170,3 +170,25 @@ fn the_default_spool_lives_under_the_config_folder_not_the_working_directory() {
         Path::new("/var/lib/terrapn/spool-husky1")
     );
 }
+
+#[test]
+fn a_recovery_that_never_moves_is_refused_and_an_old_folder_without_one_loads() {
+    let tmp = broken_copy("navigation.toml", |t| {
+        t.replace("backup_speed = 0.1 ", "backup_speed = 0.0 ")
+    });
+    let msg = ConfigSet::load(tmp.path()).expect_err("zero speed").to_string();
+    assert!(
+        msg.contains("navigation.toml") && msg.contains("`recovery.backup_speed`") && msg.contains("(0, 2]"),
+        "{msg}"
+    );
+    // A folder written before the table existed: the defaults, which back up after 6 s.
+    let tmp = broken_copy("navigation.toml", |t| {
+        let start = t.find("[recovery]").expect("the shipped file has the table");
+        let end = t[start..].find("\n\n").map_or(t.len(), |e| start + e + 2);
+        format!("{}{}", &t[..start], &t[end..])
+    });
+    let text = std::fs::read_to_string(tmp.path().join("navigation.toml")).expect("read");
+    assert!(!text.contains("backup"), "{text}");
+    let config = ConfigSet::load(tmp.path()).expect("loads without [recovery]");
+    assert_eq!(config.navigation.recovery.no_progress_s, 6.0);
+}

@@ -381,4 +381,4 @@ pub fn plan_in_window(req: &PlanRequest, tau: f64, p: &DwaParams) -> Option<Choi
 }
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;

@@ -1,6 +1,7 @@
 //! Cost map → planner → command: the planner ([`dwa`]) and its critics ([`critics`]), the scan points
 //! it keeps clear of ([`obstacles`]), the ground costs it reads ([`ground`]), the remembered cost map
-//! and its global layer ([`rolling_map`], [`global_layer`]), and the sensor watchdog ([`watchdog`]).
+//! and its global layer ([`rolling_map`], [`global_layer`]), backing out of dead ends
+//! ([`recovery`]), and the sensor watchdog ([`watchdog`]).
 //! The planner on a real robot's scans is checked in `terrapn-evaluation`'s datasets.
 
 pub mod critics;
@@ -9,5 +10,6 @@ pub mod global_layer;
 pub mod ground;
 pub mod navigator;
 pub mod obstacles;
+pub mod recovery;
 pub mod rolling_map;
 pub mod watchdog;

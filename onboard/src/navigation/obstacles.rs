@@ -3,6 +3,12 @@
 //!
 //! Distances are from a point to the footprint rectangle inflated by the safety margin: positive
 //! outside, negative inside.
+//!
+//! A point already inside the margin (the robot was pushed, or a scan point came in) may not come
+//! any closer, and every other point may not enter it: each point has its own floor. One floor for
+//! all points, the nearest point's depth, let the robot approach every other point to that depth;
+//! with fresh range noise every scan the nearest point was a different low reading each cycle, and
+//! the robot crept through the margin into a bar it faced (scenario 5, 186 contacts in one trial).
 
 use terrapn_core::geometry::Pose2;
 
@@ -44,6 +50,16 @@ impl Footprint {
     }
 }
 
+/// A scan point (robot frame) and how close the footprint may come to it: 0 (the margin's edge), or
+/// its depth inside the margin now when it is already there, so that moving away stays possible and
+/// moving closer does not.
+#[derive(Debug, Clone, Copy, Default)]
+struct Point {
+    x: f64,
+    y: f64,
+    floor: f64,
+}
+
 /// Scan points (robot frame) in square buckets.
 pub struct ObstacleField {
     footprint: Footprint,
@@ -52,31 +68,29 @@ pub struct ObstacleField {
     dims: (usize, usize),
     /// Bucket b holds `points[starts[b]..starts[b + 1]]`.
     starts: Vec<u32>,
-    points: Vec<(f64, f64)>,
-    /// Smallest distance of any point to the footprint at the origin (∞ without points).
-    origin_clearance: f64,
+    points: Vec<Point>,
 }
 
 impl ObstacleField {
     /// Points farther than `reach` from the robot are dropped: no pose the planner asks about can touch
     /// them (the caller adds the footprint's size to its look-ahead).
     pub fn new(points: &[(f64, f64)], footprint: Footprint, reach: f64) -> Self {
-        let near: Vec<(f64, f64)> = points
+        let near: Vec<Point> = points
             .iter()
-            .copied()
-            .filter(|&(x, y)| x.is_finite() && y.is_finite() && x.hypot(y) <= reach)
+            .filter(|&&(x, y)| x.is_finite() && y.is_finite() && x.hypot(y) <= reach)
+            .map(|&(x, y)| Point {
+                x,
+                y,
+                floor: footprint.distance(x, y).min(0.0),
+            })
             .collect();
-        let origin_clearance = near
-            .iter()
-            .map(|&(x, y)| footprint.distance(x, y))
-            .fold(f64::INFINITY, f64::min);
         let cell = 0.25;
         let min = (-reach, -reach);
         let side = ((2.0 * reach / cell).ceil() as usize).clamp(1, 4096);
         let dims = (side, side);
-        let bucket_of = |&(x, y): &(f64, f64)| {
-            let i = (((x - min.0) / cell) as usize).min(side - 1);
-            let j = (((y - min.1) / cell) as usize).min(side - 1);
+        let bucket_of = |p: &Point| {
+            let i = (((p.x - min.0) / cell) as usize).min(side - 1);
+            let j = (((p.y - min.1) / cell) as usize).min(side - 1);
             j * side + i
         };
         let mut counts = vec![0u32; side * side + 1];
@@ -87,7 +101,7 @@ impl ObstacleField {
             counts[b] += counts[b - 1];
         }
         let mut fill = counts.clone();
-        let mut sorted = vec![(0.0, 0.0); near.len()];
+        let mut sorted = vec![Point::default(); near.len()];
         for p in &near {
             let b = bucket_of(p);
             sorted[fill[b] as usize] = *p;
@@ -100,19 +114,11 @@ impl ObstacleField {
             dims,
             starts: counts,
             points: sorted,
-            origin_clearance,
         }
     }
 
-    /// How deep a pose may be inside the margin and still count as free: 0 normally; when the robot
-    /// already stands inside the margin (a scan point drifted in), as deep as it stands now, so that
-    /// moving away stays possible and moving deeper does not.
-    pub fn free_threshold(&self) -> f64 {
-        self.origin_clearance.min(0.0)
-    }
-
     /// The points in the buckets that overlap the square of half side `radius` around (cx, cy).
-    fn near(&self, cx: f64, cy: f64, radius: f64) -> impl Iterator<Item = &(f64, f64)> + '_ {
+    fn near(&self, cx: f64, cy: f64, radius: f64) -> impl Iterator<Item = &Point> + '_ {
         let range = |c: f64, m: f64, n: usize| {
             let lo = (((c - radius - m) / self.cell).floor().max(0.0) as usize).min(n);
             let hi = (((c + radius - m) / self.cell).floor() + 1.0).clamp(0.0, n as f64) as usize;
@@ -132,50 +138,45 @@ impl ObstacleField {
         })
     }
 
-    /// [`Self::near`] the centre of `pose`, each point in the pose's frame:
+    /// [`Self::near`] the centre of `pose`, each point in the pose's frame with its floor:
     /// `Pose2::inverse_transform_point` with the rotation taken once per pose, not per point.
-    fn near_in_frame(&self, pose: &Pose2, radius: f64) -> impl Iterator<Item = (f64, f64)> + '_ {
+    fn near_in_frame(&self, pose: &Pose2, radius: f64) -> impl Iterator<Item = (f64, f64, f64)> + '_ {
         let (s, c) = pose.theta.sin_cos();
         let (px, py) = (pose.x, pose.y);
-        self.near(px, py, radius).map(move |&(x, y)| {
-            let (dx, dy) = (x - px, y - py);
-            (c * dx + s * dy, c * dy - s * dx)
+        self.near(px, py, radius).map(move |p| {
+            let (dx, dy) = (p.x - px, p.y - py);
+            (c * dx + s * dy, c * dy - s * dx, p.floor)
         })
     }
 
-    /// Whether the footprint at `pose` has a point closer than `threshold` (≤ 0: inside the margin).
+    /// Whether the footprint at `pose` has a point closer than `threshold` (≤ 0: inside the margin),
+    /// floors aside: a plain geometric test.
     pub fn touches(&self, pose: &Pose2, threshold: f64) -> bool {
         let r = self.footprint.circumscribed() + threshold.max(0.0);
         self.near_in_frame(pose, r)
-            .any(|(lx, ly)| self.footprint.closer_than(lx, ly, threshold))
+            .any(|(lx, ly, _)| self.footprint.closer_than(lx, ly, threshold))
     }
 
-    /// The signed distance from the footprint at `pose` to the nearest point, exact below `limit`
-    /// and `limit` when nothing is nearer.
-    fn clearance(&self, pose: &Pose2, limit: f64) -> f64 {
+    /// How much closer the footprint at `pose` could come to its nearest point before it breaks that
+    /// point's floor (negative: broken), exact below `limit` and `limit` when nothing is nearer.
+    fn slack(&self, pose: &Pose2, limit: f64) -> f64 {
         self.near_in_frame(pose, self.footprint.circumscribed() + limit)
-            .map(|(lx, ly)| self.footprint.distance(lx, ly))
+            .map(|(lx, ly, floor)| self.footprint.distance(lx, ly) - floor)
             .fold(limit, f64::min)
     }
 
-    /// The first of the poses `pose(1) … pose(n)` whose footprint touches a point (closer than
-    /// `threshold`). Consecutive poses move the footprint by at most `per_step` (no point of it moves
-    /// farther): a pose with clearance d rules out the next ⌊(d − threshold) / per_step⌋ poses
-    /// without testing them, so open ground costs a few queries, not one per pose.
-    fn first_touch(
-        &self,
-        n: usize,
-        per_step: f64,
-        threshold: f64,
-        pose: impl Fn(usize) -> Pose2,
-    ) -> Option<usize> {
+    /// The first of the poses `pose(1) … pose(n)` whose footprint breaks a point's floor.
+    /// Consecutive poses move the footprint by at most `per_step` (no point of it moves farther): a
+    /// pose with slack d rules out the next ⌊d / per_step⌋ poses without testing them, so open ground
+    /// costs a few queries, not one per pose.
+    fn first_touch(&self, n: usize, per_step: f64, pose: impl Fn(usize) -> Pose2) -> Option<usize> {
         let mut k = 1;
         while k <= n {
-            let d = self.clearance(&pose(k), SKIP_LOOKOUT);
-            if d < threshold {
+            let d = self.slack(&pose(k), SKIP_LOOKOUT);
+            if d < 0.0 {
                 return Some(k);
             }
-            let safe = (d - threshold - 1e-9) / per_step.max(1e-12);
+            let safe = (d - 1e-9) / per_step.max(1e-12);
             k += 1 + safe.clamp(0.0, n as f64) as usize;
         }
         None
@@ -185,12 +186,11 @@ impl ObstacleField {
     /// a point, up to `horizon` (m), in steps of `step`. It depends on the arc, not on the speed it is
     /// driven at: a slow candidate is no safer than a fast one on the same arc (Fox et al. 1997).
     pub fn free_distance(&self, curvature: f64, horizon: f64, step: f64) -> f64 {
-        let threshold = self.free_threshold();
         let n = (horizon / step).ceil().max(1.0) as usize;
         let s = |k: usize| (k as f64 * step).min(horizon);
         // The centre moves `step` along the arc and turns by curvature · step.
         let per_step = step * (1.0 + self.footprint.circumscribed() * curvature.abs());
-        let first = self.first_touch(n, per_step, threshold, |k| {
+        let first = self.first_touch(n, per_step, |k| {
             Pose2::default().advance_arc(1.0, curvature, s(k))
         });
         match first {
@@ -203,14 +203,13 @@ impl ObstacleField {
     /// stops before the footprint touches a point. Braking both proportionally keeps the arc, so the
     /// poses are those of constant (v, ω) up to the stopping time.
     pub fn admissible(&self, v: f64, omega: f64, period: f64, decel: (f64, f64)) -> bool {
-        let threshold = self.free_threshold();
         let braking = (v.abs() / decel.0.max(1e-9)).max(omega.abs() / decel.1.max(1e-9));
         let t_stop = period + 0.5 * braking;
         let n = ((v.abs() * t_stop / 0.05).max(omega.abs() * t_stop / 0.1).ceil() as usize).max(1);
         let dt = t_stop / n as f64;
         let per_step = dt * (v.abs() + self.footprint.circumscribed() * omega.abs());
         let pose = |k: usize| Pose2::default().advance_arc(v, omega, t_stop * k as f64 / n as f64);
-        self.first_touch(n, per_step, threshold, pose).is_none()
+        self.first_touch(n, per_step, pose).is_none()
     }
 }
 
@@ -268,6 +267,16 @@ mod tests {
         })
     }
 
+    /// The footprint at `pose` comes closer to some point than the floor rule allows: closer than 0,
+    /// or, for a point inside the margin at the origin, closer than it is there. Every point, no
+    /// buckets, no skipping.
+    fn brute_breaks_a_floor(points: &[(f64, f64)], pose: &Pose2) -> bool {
+        points.iter().any(|&(x, y)| {
+            let (lx, ly) = pose.inverse_transform_point(x, y);
+            FOOT.distance(lx, ly) < FOOT.distance(x, y).min(0.0)
+        })
+    }
+
     #[test]
     fn skipping_ahead_finds_the_same_first_touch_as_testing_every_pose() {
         let mut rng = rand::rngs::StdRng::seed_from_u64(19);
@@ -277,13 +286,12 @@ mod tests {
                 .map(|_| (rng.gen_range(-3.5..3.5), rng.gen_range(-3.5..3.5)))
                 .collect();
             let field = ObstacleField::new(&points, FOOT, 6.0);
-            let threshold = field.free_threshold();
             let (kappa, horizon, step): (f64, f64, f64) =
                 (rng.gen_range(-3.0..3.0), rng.gen_range(0.2..2.5), 0.05);
             let n = (horizon / step).ceil() as usize;
             let expected = (1..=n)
                 .map(|k| (k as f64 * step).min(horizon))
-                .find(|&s| brute_touch(&points, &Pose2::default().advance_arc(1.0, kappa, s), threshold))
+                .find(|&s| brute_breaks_a_floor(&points, &Pose2::default().advance_arc(1.0, kappa, s)))
                 .map_or(horizon, |s| (s - step).max(0.0));
             let got = field.free_distance(kappa, horizon, step);
             assert!((got - expected).abs() < 1e-12, "κ {kappa}: {got} vs {expected}");
@@ -292,7 +300,7 @@ mod tests {
             let m = ((v.abs() * t_stop / 0.05).max(w.abs() * t_stop / 0.1).ceil() as usize).max(1);
             let stops = (1..=m).all(|k| {
                 let pose = Pose2::default().advance_arc(v, w, t_stop * k as f64 / m as f64);
-                !brute_touch(&points, &pose, threshold)
+                !brute_breaks_a_floor(&points, &pose)
             });
             assert_eq!(field.admissible(v, w, 0.1, (0.5, 1.0)), stops, "({v}, {w})");
         }

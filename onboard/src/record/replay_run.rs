@@ -75,7 +75,7 @@ pub fn replay(config: &ConfigSet, opts: &ReplayOptions) -> anyhow::Result<Replay
             surface_aware: planner == Method::Terrapn,
             start: Pose2::new(start[0], start[1], start[2]),
         },
-        &config.navigation.rolling_map,
+        &config.navigation,
         DwaParams::new(&config.robot, &config.navigation),
     );
     let mut lp = ControlLoop::new(

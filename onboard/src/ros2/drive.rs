@@ -70,7 +70,7 @@ pub fn drive(config: &ConfigSet, opts: DriveOptions) -> anyhow::Result<DriveOutc
             // The rolling map re-centres on the robot once odometry arrives.
             start: Pose2::default(),
         },
-        &config.navigation.rolling_map,
+        &config.navigation,
         DwaParams::new(&config.robot, &config.navigation),
     );
     let mut behaviour = PublishingCostmap {

@@ -4,8 +4,9 @@
 use crate::navigation::dwa::{DwaParams, Method};
 use crate::navigation::ground::GroundCost;
 use crate::navigation::navigator::{NavInputs, Navigator};
+use crate::navigation::recovery::Recovery;
 use crate::navigation::rolling_map::RollingCostMap;
-use terrapn_core::config::RollingMapConfig;
+use terrapn_core::config::NavigationConfig;
 use terrapn_core::geometry::{CameraModel, Pose2};
 use terrapn_core::robot_io::{CommandReason, StopReason};
 use terrapn_core::sensors::{GoalPose, WheelOdometry};
@@ -61,6 +62,9 @@ pub trait Behaviour {
 /// and arriving is judged on where the robot truly is.
 pub struct GoToGoal {
     navigator: Navigator,
+    /// Backs the robot out when the planner has found no way forward for a while.
+    recovery: Recovery,
+    params: DwaParams,
     method: Method,
     goal: (f64, f64),
     stop_radius: f64,
@@ -81,9 +85,16 @@ impl GoToGoal {
     /// The fraction of the goal's tolerance at which the robot stops.
     const STOP_FRACTION: f64 = 0.75;
 
-    pub fn new(spec: &GoalSpec, rolling_map: &RollingMapConfig, params: DwaParams) -> Self {
+    pub fn new(spec: &GoalSpec, navigation: &NavigationConfig, params: DwaParams) -> Self {
         Self {
-            navigator: Navigator::new(rolling_map, params, spec.start, spec.surface_aware),
+            navigator: Navigator::new(
+                &navigation.rolling_map,
+                params.clone(),
+                spec.start,
+                spec.surface_aware,
+            ),
+            recovery: Recovery::new(&navigation.recovery),
+            params,
             method: spec.method,
             goal: spec.goal,
             stop_radius: spec.tolerance * Self::STOP_FRACTION,
@@ -110,6 +121,17 @@ impl Behaviour for GoToGoal {
     fn decide(&mut self, s: &CycleState) -> Decision {
         if let (true, Some(view)) = (s.fresh_view, s.view) {
             self.navigator.observe(&s.pose, view, s.camera, s.odom.v, s.t);
+        }
+        let backups = self.recovery.backups;
+        if let Some((v, omega)) = self.recovery.step(s.t, &s.pose, s.points, &self.params) {
+            if self.recovery.backups > backups {
+                tracing::info!(t = s.t, x = s.pose.x, y = s.pose.y, "no progress: backing up");
+            }
+            return Decision::Drive {
+                v,
+                omega,
+                reason: CommandReason::Recovery,
+            };
         }
         let choice = self.navigator.plan(&NavInputs {
             method: self.method,
@@ -163,7 +185,7 @@ mod tests {
         };
         let mut b = GoToGoal::new(
             &spec,
-            &config.navigation.rolling_map,
+            &config.navigation,
             DwaParams::new(&config.robot, &config.navigation),
         );
         let here = Pose2::new(3.0, 4.0, 0.0);

@@ -4,6 +4,7 @@
 
 use super::*;
 use rand::{Rng, SeedableRng};
+use std::f64::consts::FRAC_PI_4;
 
 pub(crate) fn params() -> DwaParams {
     DwaParams {
@@ -223,12 +224,51 @@ struct Drive {
     reached: bool,
     collided: bool,
     distance: f64,
+    cycles: u32,
 }
 
-/// Plan at 10 Hz with plain DWA and its obstacles-only global layer, and follow each command exactly
-/// (unicycle, the window keeps it reachable) toward a goal in the world frame, for up to `seconds`.
+/// Plan at 10 Hz with plain DWA and its obstacles-only global layer, backing up as the runtime's
+/// `GoToGoal` does when there is no way forward, and follow each command exactly (unicycle, the window
+/// keeps it reachable) toward a goal in the world frame, for up to `seconds`. Each scan is one period
+/// old, as a lidar's at 10 Hz can be.
 fn drive(start: Pose2, goal: (f64, f64), discs: &[Disc], seconds: f64) -> Drive {
     let p = params();
+    drive_in(
+        &Trip::new(start, goal, seconds),
+        |pose| scan(pose, discs),
+        |pose| discs.iter().any(|d| footprint_hits(pose, &p, d)),
+    )
+}
+
+/// Where a closed-loop drive starts and ends, how long it may take, and how it backs out.
+struct Trip {
+    start: Pose2,
+    goal: (f64, f64),
+    seconds: f64,
+    recovery: terrapn_core::config::RecoveryConfig,
+}
+
+impl Trip {
+    /// With the shipped recovery.
+    fn new(start: Pose2, goal: (f64, f64), seconds: f64) -> Self {
+        Self {
+            start,
+            goal,
+            seconds,
+            recovery: Default::default(),
+        }
+    }
+}
+
+/// [`drive`] in any world: `scan` gives the scan points (robot frame) at a true pose, `hits` whether
+/// the true footprint at a pose overlaps an obstacle.
+fn drive_in(
+    trip: &Trip,
+    mut scan: impl FnMut(&Pose2) -> Vec<(f64, f64)>,
+    hits: impl Fn(&Pose2) -> bool,
+) -> Drive {
+    let p = params();
+    let (start, goal) = (trip.start, trip.goal);
     let map_cfg = terrapn_core::config::RollingMapConfig {
         resolution_m: 0.15,
         size_m: 21.0,
@@ -237,32 +277,42 @@ fn drive(start: Pose2, goal: (f64, f64), discs: &[Disc], seconds: f64) -> Drive 
         unknown_cost: 0.6,
     };
     let mut nav = crate::navigation::navigator::Navigator::new(&map_cfg, p.clone(), start, false);
+    let mut recovery = crate::navigation::recovery::Recovery::new(&trip.recovery);
     let (mut pose, mut v, mut w) = (start, 0.0, 0.0);
+    let mut scanned_at = start;
     let mut out = Drive {
         reached: false,
         collided: false,
         distance: 0.0,
+        cycles: 0,
     };
-    for _ in 0..(seconds / p.period) as usize {
+    for _ in 0..(trip.seconds / p.period) as usize {
         if pose.distance_to(goal.0, goal.1) < 0.3 {
             out.reached = true;
             break;
         }
-        let points = scan(&pose, discs);
-        let choice = nav.plan(&crate::navigation::navigator::NavInputs {
-            method: Method::Dwa,
-            pose,
-            v,
-            omega: w,
-            goal,
-            points: &points,
-            view: None,
-        });
-        (v, w) = choice.map_or((0.0, 0.0), |c| (c.v, c.omega));
+        let points = scan(&scanned_at);
+        scanned_at = pose;
+        let t = out.cycles as f64 * p.period;
+        out.cycles += 1;
+        (v, w) = match recovery.step(t, &pose, &points, &p) {
+            Some(back) => back,
+            None => nav
+                .plan(&crate::navigation::navigator::NavInputs {
+                    method: Method::Dwa,
+                    pose,
+                    v,
+                    omega: w,
+                    goal,
+                    points: &points,
+                    view: None,
+                })
+                .map_or((0.0, 0.0), |c| (c.v, c.omega)),
+        };
         let next = pose.advance_arc(v, w, p.period);
         out.distance += next.distance_to(pose.x, pose.y);
         pose = next;
-        out.collided |= discs.iter().any(|d| footprint_hits(&pose, &p, d));
+        out.collided |= hits(&pose);
     }
     out
 }
@@ -415,4 +465,185 @@ fn ground_beyond_the_goal_does_not_turn_the_robot_away_from_it() {
     assert!((approach_speed(&Goal::at(0.2, 0.0), &p) - 0.15).abs() < 1e-12);
     assert!((approach_speed(&Goal::at(1.0, 0.0), &p) - 0.3).abs() < 1e-12);
     assert_eq!(approach_speed(&Goal::toward(0.0), &p), p.v_max);
+}
+
+/// A rectangular obstacle: a bar like scenario 5's, whose ends are corners the beams rarely hit.
+#[derive(Debug, Clone, Copy)]
+struct Bar {
+    x: f64,
+    y: f64,
+    half_length: f64,
+    half_width: f64,
+    yaw: f64,
+}
+
+impl Bar {
+    /// Range along the unit ray from (ox, oy) to the bar: the slab method in the bar's own frame.
+    fn ray(&self, (ox, oy): (f64, f64), (dx, dy): (f64, f64)) -> Option<f64> {
+        let (s, c) = self.yaw.sin_cos();
+        let (px, py) = (ox - self.x, oy - self.y);
+        let slabs = [
+            (c * px + s * py, c * dx + s * dy, self.half_length),
+            (c * py - s * px, c * dy - s * dx, self.half_width),
+        ];
+        let (mut near, mut far) = (f64::NEG_INFINITY, f64::INFINITY);
+        for (o, d, h) in slabs {
+            if d.abs() < 1e-12 {
+                if o.abs() > h {
+                    return None;
+                }
+                continue;
+            }
+            let (a, b) = ((-h - o) / d, (h - o) / d);
+            near = near.max(a.min(b));
+            far = far.min(a.max(b));
+        }
+        (near <= far && near > 0.0).then_some(near)
+    }
+
+    /// Whether the true footprint at `pose` overlaps the bar: the separating-axis test over the four
+    /// edge directions of the two rectangles.
+    fn overlaps(&self, pose: &Pose2, p: &DwaParams) -> bool {
+        let rects = [
+            (pose.x, pose.y, pose.theta, p.half_length, p.half_width),
+            (self.x, self.y, self.yaw, self.half_length, self.half_width),
+        ];
+        let reach = |(_, _, t, hl, hw): (f64, f64, f64, f64, f64), (ax, ay): (f64, f64)| {
+            hl * (t.cos() * ax + t.sin() * ay).abs() + hw * (t.cos() * ay - t.sin() * ax).abs()
+        };
+        rects.iter().all(|&(_, _, theta, _, _)| {
+            [theta, theta + FRAC_PI_2].iter().all(|a| {
+                let axis = (a.cos(), a.sin());
+                let gap = ((rects[1].0 - rects[0].0) * axis.0 + (rects[1].1 - rects[0].1) * axis.1).abs();
+                gap <= reach(rects[0], axis) + reach(rects[1], axis)
+            })
+        })
+    }
+}
+
+/// A 360-beam scan of the bars from `pose` (robot frame), each range with Gaussian noise of `sigma`:
+/// the simulated lidar's noise model.
+fn noisy_scan(pose: &Pose2, bars: &[Bar], sigma: f64, rng: &mut rand::rngs::StdRng) -> Vec<(f64, f64)> {
+    let noise = rand_distr::Normal::new(0.0, sigma).expect("a valid sigma");
+    (0..360)
+        .filter_map(|i| {
+            let a = f64::from(i).to_radians();
+            let dir = ((pose.theta + a).cos(), (pose.theta + a).sin());
+            let range = bars
+                .iter()
+                .filter_map(|b| b.ray((pose.x, pose.y), dir))
+                .fold(f64::INFINITY, f64::min);
+            let r = range + rand_distr::Distribution::sample(&noise, rng);
+            (range < 10.0).then(|| (r * a.cos(), r * a.sin()))
+        })
+        .collect()
+}
+
+#[test]
+fn noisy_scans_of_a_thin_bar_across_the_way_never_let_the_robot_creep_into_it() {
+    // Scenario 5 had the robot press a footprint corner against a bar's end for a minute: each cycle
+    // re-measured how deep it already stood inside the margin, with fresh noise, and let it go that
+    // deep. The bars here lie across the way to the goal at random angles; the ranges are as noisy as
+    // the simulated lidar's (1 cm).
+    let p = params();
+    let mut rng = rand::rngs::StdRng::seed_from_u64(5);
+    let mut collided = Vec::new();
+    let mut reached = 0;
+    for case in 0..24 {
+        let bar = Bar {
+            x: rng.gen_range(1.8..2.6),
+            y: rng.gen_range(-0.8..0.8),
+            half_length: rng.gen_range(0.6..1.0),
+            half_width: 0.075,
+            yaw: rng.gen_range(-1.2..1.2),
+        };
+        let start = Pose2::new(0.0, 0.0, rng.gen_range(-0.4..0.4));
+        let goal = (5.0, rng.gen_range(-1.0..1.0));
+        let mut noise = rand::rngs::StdRng::seed_from_u64(100 + case);
+        let d = drive_in(
+            &Trip::new(start, goal, 40.0),
+            |pose| noisy_scan(pose, &[bar], 0.01, &mut noise),
+            |pose| bar.overlaps(pose, &p),
+        );
+        if d.collided {
+            collided.push((case, bar));
+        }
+        reached += usize::from(d.reached);
+    }
+    assert!(
+        collided.is_empty(),
+        "{} drives touched the bar: {collided:?}",
+        collided.len()
+    );
+    // A planner that stands still never touches anything either.
+    assert!(reached >= 18, "only {reached} of 24 drives reached the goal");
+}
+
+#[test]
+fn a_bar_end_just_ahead_of_a_corner_is_never_touched_whatever_the_noise() {
+    // The trap scenario 5 set: the goal lies ahead and to the left, the end of a bar 6 cm ahead of
+    // the footprint's front edge, on its right half. Driving on, or turning left, sweeps that part
+    // of the front edge into the bar, and the planner cannot reverse: it must hold the margin, with
+    // fresh noise every scan, until the recovery backs it out and it goes round.
+    let p = params();
+    let bar = Bar {
+        x: p.half_length + 0.06 + 0.075,
+        y: -0.25 - 0.8,
+        half_length: 0.8,
+        half_width: 0.075,
+        yaw: -FRAC_PI_2,
+    };
+    assert!(
+        !bar.overlaps(&Pose2::new(0.059, 0.0, 0.0), &p) && bar.overlaps(&Pose2::new(0.061, 0.0, 0.0), &p)
+    );
+    for seed in 0..6 {
+        // Without the recovery the robot can only hold its ground: for a minute, every scan noisy.
+        let mut held = Trip::new(Pose2::default(), (3.0, 1.0), 60.0);
+        held.recovery.no_progress_s = 0.0;
+        let mut noise = rand::rngs::StdRng::seed_from_u64(seed);
+        let d = drive_in(
+            &held,
+            |pose| noisy_scan(pose, &[bar], 0.01, &mut noise),
+            |pose| bar.overlaps(pose, &p),
+        );
+        assert!(
+            !d.collided,
+            "seed {seed}: the robot crept into the bar ({} m driven)",
+            d.distance
+        );
+        // With it, the robot backs out and goes round.
+        let d = drive_in(
+            &Trip::new(Pose2::default(), (3.0, 1.0), 60.0),
+            |pose| noisy_scan(pose, &[bar], 0.01, &mut noise),
+            |pose| bar.overlaps(pose, &p),
+        );
+        assert!(!d.collided, "seed {seed}: touched the bar on the way round");
+        assert!(
+            d.reached,
+            "seed {seed}: still in the trap after 60 s ({} m driven)",
+            d.distance
+        );
+    }
+}
+
+#[test]
+fn the_bar_truth_agrees_with_hand_worked_cases() {
+    let p = params();
+    let bar = Bar {
+        x: 2.0,
+        y: 0.0,
+        half_length: 0.5,
+        half_width: 0.1,
+        yaw: FRAC_PI_2,
+    };
+    // Across the x axis: the near face is at x = 1.9.
+    assert!((bar.ray((0.0, 0.0), (1.0, 0.0)).expect("hit") - 1.9).abs() < 1e-12);
+    assert!(bar.ray((0.0, 0.0), (0.0, 1.0)).is_none());
+    // The footprint's front edge (half length 0.495) reaches x = 1.9 when the centre is at 1.405.
+    assert!(!bar.overlaps(&Pose2::new(1.40, 0.0, 0.0), &p));
+    assert!(bar.overlaps(&Pose2::new(1.41, 0.0, 0.0), &p));
+    // Turned 45° the corner leads: it sits 0.495·cos45 + 0.335·sin45 = 0.587 ahead of the centre.
+    let ahead = 0.495 * FRAC_PI_4.cos() + 0.335 * FRAC_PI_4.sin();
+    assert!(!bar.overlaps(&Pose2::new(1.9 - ahead - 0.005, 0.0, FRAC_PI_4), &p));
+    assert!(bar.overlaps(&Pose2::new(1.9 - ahead + 0.005, 0.0, FRAC_PI_4), &p));
 }
