@@ -50,11 +50,12 @@ impl CostFunction {
             .sqrt()
     }
 
-    /// The calibrated cost in [0, π/2]: never normalised per frame.
+    /// The calibrated cost in [0, π/2] (never normalised per frame): linear from c_low to c_high,
+    /// bending near each end into a tail that keeps the order ([`soft_unit`]).
     pub fn calibrated(&self, raw: f32) -> f32 {
         let CostCalibration { c_low, c_high } = self.calibration;
         let span = (c_high - c_low).max(1e-6);
-        FRAC_PI_2 * ((raw - c_low) / span).clamp(0.0, 1.0)
+        FRAC_PI_2 * soft_unit((raw - c_low) / span)
     }
 
     /// λ from the network's λ̃.
@@ -65,6 +66,29 @@ impl CostFunction {
     /// λ̃ from a label λ: what the network is trained to output.
     pub fn scale(&self, label: [f32; 4]) -> [f32; 4] {
         scale_label(label, self.label_scale)
+    }
+}
+
+/// The share of the cost range at each end where the calibration bends into a tail instead of a
+/// clamp. A clamp tied every raw cost below c_low at 0: with the calibration fitted at cruising speed,
+/// every patch a slow robot saw cost 0, so a slowed robot could not tell grass from concrete, and
+/// ties pulled the slowest speed bin's held-out rank down (0.38). The tails keep the order; at the ends of the
+/// calibration they differ from the clamp by CALIBRATION_TAIL / 2 of the range (0.04 rad).
+pub const CALIBRATION_TAIL: f32 = 0.05;
+
+/// x on [t, 1 − t] (t = [`CALIBRATION_TAIL`]); below t the hyperbola t² / (2t − x), above 1 − t its
+/// mirror 1 − t² / (x − 1 + 2t): continuous with slope 1 at the joins, strictly increasing, and
+/// inside (0, 1) for every finite x. NaN maps to 0, the infinities to the ends.
+pub fn soft_unit(x: f32) -> f32 {
+    let t = CALIBRATION_TAIL;
+    if x.is_nan() {
+        0.0
+    } else if x < t {
+        t * t / (2.0 * t - x)
+    } else if x > 1.0 - t {
+        1.0 - t * t / (x - 1.0 + 2.0 * t)
+    } else {
+        x
     }
 }
 
@@ -330,5 +354,57 @@ impl CostModel {
             .zip(&features.novelty_floor)
             .map(|(l, floor)| self.cost_of(l, *floor))
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_soft_calibration_is_the_line_inside_and_keeps_the_order_beyond() {
+        let t = CALIBRATION_TAIL;
+        // Hand-derived: the line between the joins; at the calibration's ends t/2 inside them; the
+        // infinities at the ends.
+        for x in [t, 0.2, 0.5, 0.8, 1.0 - t] {
+            assert!((soft_unit(x) - x).abs() < 1e-6, "{x}");
+        }
+        assert!((soft_unit(0.0) - t / 2.0).abs() < 1e-7);
+        assert!((soft_unit(1.0) - (1.0 - t / 2.0)).abs() < 1e-6);
+        assert_eq!(soft_unit(f32::NEG_INFINITY), 0.0);
+        assert_eq!(soft_unit(f32::INFINITY), 1.0);
+        assert_eq!(soft_unit(f32::NAN), 0.0);
+        // Slope 1 on both sides of each join (one-sided difference quotients).
+        let h = 1e-3;
+        for join in [t, 1.0 - t] {
+            let left = (soft_unit(join) - soft_unit(join - h)) / h;
+            let right = (soft_unit(join + h) - soft_unit(join)) / h;
+            assert!(
+                (left - 1.0).abs() < 0.05 && (right - 1.0).abs() < 0.05,
+                "{join}: {left} {right}"
+            );
+        }
+        // Strictly increasing and inside (0, 1) far beyond either end: a clamp would tie these.
+        let xs: Vec<f32> = (-400..=400).map(|i| i as f32 * 0.025).collect();
+        for w in xs.windows(2) {
+            let (a, b) = (soft_unit(w[0]), soft_unit(w[1]));
+            assert!(a < b && a > 0.0 && b < 1.0, "{} → {a}, {} → {b}", w[0], w[1]);
+        }
+    }
+
+    #[test]
+    fn costs_below_the_calibration_keep_their_order() {
+        let f = CostFunction {
+            label_scale: [1.0; 4],
+            cost_weights: [1.0; 4],
+            calibration: CostCalibration {
+                c_low: 1.0,
+                c_high: 3.0,
+            },
+        };
+        // Raw 2 is the middle: π/4. Raw 0.2 and 0.6 are both below c_low, and stay apart and in order.
+        assert!((f.calibrated(2.0) - FRAC_PI_2 / 2.0).abs() < 1e-6);
+        let (a, b) = (f.calibrated(0.2), f.calibrated(0.6));
+        assert!(0.0 < a && a < b && b < FRAC_PI_2 * CALIBRATION_TAIL, "{a} {b}");
     }
 }

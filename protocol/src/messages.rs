@@ -140,7 +140,9 @@ pub struct TrainingMetrics {
     pub samples: u64,
 }
 
-/// Maps c = sqrt(λ̃ᵀWλ̃) into [0, π/2]: c' = π/2 · clamp((c − c_low)/(c_high − c_low), 0, 1).
+/// Maps c = sqrt(λ̃ᵀWλ̃) into [0, π/2]: c' = π/2 · s((c − c_low)/(c_high − c_low)), s the identity
+/// between 0.05 and 0.95 with order-keeping tails beyond (`terrapn_costnet::model::soft_unit`; a
+/// clamp to [0, 1] before 2026-12-18).
 /// Calibrated once on training data and shipped with the weights: never normalised per frame.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct CostCalibration {
