@@ -51,9 +51,30 @@ pub fn spearman(a: &[f64], b: &[f64]) -> Option<f64> {
     pearson(&ranks(a), &ranks(b))
 }
 
+/// Fisher's z variance factor for Spearman's ρ (Fieller, Hartley & Pearson 1957): var z ≈ 1.06/(n − 3).
+const SPEARMAN_Z_VARIANCE: f64 = 1.06;
+
+/// The standard normal's 97.5th percentile: a two-sided 95 % interval.
+const Z_975: f64 = 1.959_963_984_540_054;
+
+/// The 95 % interval of a Spearman ρ measured on `n` independent pairs (Fisher's z with the
+/// variance of [`SPEARMAN_Z_VARIANCE`]); `None` below 4 pairs or for a non-finite ρ. Why: a speed
+/// bin holds 40–200 held-out samples, and two networks trained on one store differed by more than
+/// a goal's margin in one bin; the interval says whether a figure can tell a goal met from one
+/// missed. Samples that share an IMU window or a stretch of ground are not independent, so read it
+/// as the least the figure is uncertain by.
+pub fn spearman_interval95(rho: f64, n: usize) -> Option<[f64; 2]> {
+    if n < 4 || !rho.is_finite() {
+        return None;
+    }
+    let z = rho.clamp(-1.0, 1.0).atanh();
+    let half = Z_975 * (SPEARMAN_Z_VARIANCE / (n - 3) as f64).sqrt();
+    Some([(z - half).tanh(), (z + half).tanh()])
+}
+
 #[cfg(test)]
 mod tests {
-    use super::{median, ranks, spearman};
+    use super::{median, ranks, spearman, spearman_interval95};
 
     #[test]
     fn odd_even_and_empty() {
@@ -75,5 +96,54 @@ mod tests {
     #[test]
     fn ties_share_their_average_rank() {
         assert_eq!(ranks(&[5.0, 1.0, 5.0, 3.0]), vec![3.5, 1.0, 3.5, 2.0]);
+    }
+
+    #[test]
+    fn the_interval_matches_a_hand_computation() {
+        // ρ = 0.75, n = 42: z = atanh 0.75 = 0.97296, half = 1.95996·sqrt(1.06/39) = 0.32313,
+        // tanh(0.64983) = 0.57156, tanh(1.29609) = 0.86071 (Python's math module, by hand).
+        let [lo, hi] = spearman_interval95(0.75, 42).expect("interval");
+        assert!(
+            (lo - 0.571_556).abs() < 1e-5 && (hi - 0.860_710).abs() < 1e-5,
+            "{lo} {hi}"
+        );
+        assert_eq!(spearman_interval95(0.5, 3), None);
+        assert_eq!(spearman_interval95(f64::NAN, 50), None);
+        assert_eq!(spearman_interval95(1.0, 50), Some([1.0, 1.0]));
+    }
+
+    /// Independent of the formula: pairs drawn from a bivariate normal of correlation r have the
+    /// population Spearman ρ = (6/π)·asin(r/2) (Pearson 1907), so about 95 % of intervals measured
+    /// on fresh draws must hold it. A 32-bit xorshift with Box–Muller keeps the test free of crates.
+    #[test]
+    fn about_95_percent_of_intervals_hold_the_true_rank_correlation() {
+        let mut state = 0x9e37_79b9_u32;
+        let mut uniform = move || {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            (f64::from(state) + 0.5) / 4_294_967_296.0
+        };
+        let mut normal = move || {
+            let (u, v) = (uniform(), uniform());
+            (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+        };
+        let (r, n, trials) = (0.7_f64, 50, 600);
+        let truth = 6.0 / std::f64::consts::PI * (r / 2.0).asin();
+        let mut held = 0;
+        for _ in 0..trials {
+            let (a, b): (Vec<f64>, Vec<f64>) = (0..n)
+                .map(|_| {
+                    let (x, e) = (normal(), normal());
+                    (x, r * x + (1.0 - r * r).sqrt() * e)
+                })
+                .unzip();
+            let rho = spearman(&a, &b).expect("rho");
+            let [lo, hi] = spearman_interval95(rho, n).expect("interval");
+            held += usize::from(lo <= truth && truth <= hi);
+        }
+        let coverage = held as f64 / trials as f64;
+        // 600 trials at 95 %: the binomial's standard deviation is 0.9 %; 3.5 σ either side.
+        assert!((0.918..=0.982).contains(&coverage), "coverage {coverage}");
     }
 }

@@ -15,7 +15,10 @@
 //!   speeds inside the bin (vibration grows about as v^3.6 in the simulator, so a 2× spread of speed
 //!   in a bin moves a label further than the 2–4.5× that separates neighbouring surfaces);
 //! - `label_spearman_roughness`, `label_spearman_roughness_per_bin`: the same for the labels
-//!   themselves (σ_PC1 vs roughness): the ceiling of what any predictor of these labels can rank;
+//!   themselves (σ_PC1 vs roughness): what a predictor that reproduced each label would rank at (one
+//!   that averages their noise over like ground can rank higher, and at one speed has);
+//! - `spearman_ci95` in every bin: the 95 % interval of its ρ as if its samples were independent
+//!   (`terrapn_core::stats::spearman_interval95`), the least the figure is uncertain by;
 //! - `spearman_roughness_speed_matched`, `label_spearman_roughness_speed_matched`: both ranks again
 //!   within strata of speeds no more than [`SPEED_MATCH_RATIO`] apart, averaged by samples; the
 //!   `*_motion_matched` pair also holds the mean |ω| within [`YAW_RATE_MATCH_WIDTH`]. Diagnostics of
@@ -31,6 +34,7 @@ use crate::store::{Store, StoreError};
 use serde::Serialize;
 use std::collections::{BTreeMap, HashMap};
 use terrapn_core::speed_bins::SpeedBins;
+use terrapn_core::stats::spearman_interval95;
 use terrapn_costnet::model::velocity_input;
 use terrapn_costnet::{CostModel, PATCH, VELOCITIES};
 
@@ -40,6 +44,10 @@ pub struct SpeedBin {
     pub v_max: f64,
     pub samples: usize,
     pub spearman: Option<f64>,
+    /// The 95 % interval of `spearman` as if its samples were independent
+    /// (`terrapn_core::stats::spearman_interval95`): at the bins' 40–200 samples it spans ±0.1–0.3,
+    /// so one figure near a goal cannot say it is met.
+    pub spearman_ci95: Option<[f64; 2]>,
 }
 
 #[derive(Debug, Serialize)]
@@ -234,11 +242,14 @@ fn by_speed(preds: &[Prediction], value: Value, opts: &EvalOptions) -> Vec<Speed
         .map(|b| {
             let (lo, hi) = bins.edges(b);
             let subset: Vec<&Prediction> = preds.iter().filter(|p| bins.bin_of(p.v) == b).collect();
+            let spearman = rho_of(value, &subset);
+            let ranked = subset.iter().filter(|p| p.roughness.is_some()).count();
             SpeedBin {
                 v_min: lo,
                 v_max: hi,
                 samples: subset.len(),
-                spearman: rho_of(value, &subset),
+                spearman,
+                spearman_ci95: spearman.and_then(|r| spearman_interval95(r, ranked)),
             }
         })
         .collect()

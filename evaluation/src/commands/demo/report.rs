@@ -31,19 +31,23 @@ pub struct ReportInputs<'a> {
     pub learned: &'a Result<serde_json::Value, String>,
 }
 
-/// A list of speed bins' `spearman` as "a / b / c" ("–" where undefined).
+/// One speed bin's `spearman` as "0.63 (0.41–0.78)", its 95 % interval in brackets where known
+/// ("–" where undefined): at 40–200 samples a bin's figure alone overstates what it can tell.
+fn bin_text(bin: &serde_json::Value) -> String {
+    let Some(rho) = bin["spearman"].as_f64() else {
+        return "–".to_string();
+    };
+    let end = |i: usize| bin["spearman_ci95"].get(i).and_then(|v| v.as_f64());
+    match (end(0), end(1)) {
+        (Some(lo), Some(hi)) => format!("{rho:.2} ({lo:.2}–{hi:.2})"),
+        _ => format!("{rho:.2}"),
+    }
+}
+
+/// A list of speed bins' figures as "a / b / c" ([`bin_text`]).
 fn bins_text(bins: &serde_json::Value) -> String {
     bins.as_array()
-        .map(|b| {
-            b.iter()
-                .map(|x| {
-                    x["spearman"]
-                        .as_f64()
-                        .map_or("–".to_string(), |r| format!("{r:.2}"))
-                })
-                .collect::<Vec<_>>()
-                .join(" / ")
-        })
+        .map(|b| b.iter().map(bin_text).collect::<Vec<_>>().join(" / "))
         .unwrap_or_else(|| "–".to_string())
 }
 
@@ -196,4 +200,20 @@ fn read_curve(path: &Path) -> Vec<(u64, f64, f64, u64)> {
                 .collect()
         })
         .unwrap_or_default()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::bins_text;
+
+    #[test]
+    fn bins_read_with_their_intervals_and_undefined_ones_as_a_dash() {
+        let bins = serde_json::json!([
+            {"spearman": 0.634, "spearman_ci95": [0.412, 0.781]},
+            {"spearman": 0.5},
+            {"spearman": null, "spearman_ci95": null},
+        ]);
+        assert_eq!(bins_text(&bins), "0.63 (0.41–0.78) / 0.50 / –");
+        assert_eq!(bins_text(&serde_json::Value::Null), "–");
+    }
 }
