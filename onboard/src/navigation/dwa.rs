@@ -146,6 +146,15 @@ impl DwaParams {
         }
     }
 
+    /// The braking (linear, angular) the admissibility test counts on: `braking_fraction` of the
+    /// acceleration limits. One place, so the planner and the back-up recovery judge alike.
+    pub fn braking_decel(&self) -> (f64, f64) {
+        (
+            self.braking_fraction * self.accel_max,
+            self.braking_fraction * self.omega_accel_max,
+        )
+    }
+
     /// Length of the ground arc every candidate is judged on: what the full-speed trajectory covers.
     pub fn arc_length(&self) -> f64 {
         self.v_max * f64::from(self.s_num) * self.dt
@@ -328,10 +337,7 @@ pub fn plan_in_window(req: &PlanRequest, tau: f64, p: &DwaParams) -> Option<Choi
         v_now: req.v,
     };
     let critics = critics::critics_for(req.method, p);
-    let decel = (
-        p.braking_fraction * p.accel_max,
-        p.braking_fraction * p.omega_accel_max,
-    );
+    let decel = p.braking_decel();
     // The best candidate and its score; `sur` is reported for the winner only (the hot path scores
     // 231 candidates at 10 Hz, and the surface critic already read their ground).
     let mut best: Option<(Candidate, f64)> = None;

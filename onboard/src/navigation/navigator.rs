@@ -44,6 +44,11 @@ impl Navigator {
     }
 
     /// Fuse a new view of the ground, seen from `pose` at time `t`.
+    /// The planner's parameters (footprint, margin, braking), for whatever else judges motion.
+    pub fn params(&self) -> &DwaParams {
+        &self.params
+    }
+
     /// The rolling cost map fused so far.
     pub fn map(&self) -> &RollingCostMap {
         &self.map

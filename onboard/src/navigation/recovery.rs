@@ -74,11 +74,7 @@ impl Recovery {
 fn way_back_is_clear(points: &[(f64, f64)], p: &DwaParams, v: f64) -> bool {
     let footprint = p.footprint();
     let reach = footprint.circumscribed() + v.abs() * (p.period + 1.0) + 0.5;
-    let decel = (
-        p.braking_fraction * p.accel_max,
-        p.braking_fraction * p.omega_accel_max,
-    );
-    ObstacleField::new(points, footprint, reach).admissible(v, 0.0, p.period, decel)
+    ObstacleField::new(points, footprint, reach).admissible(v, 0.0, p.period, p.braking_decel())
 }
 
 #[cfg(test)]

@@ -64,7 +64,6 @@ pub struct GoToGoal {
     navigator: Navigator,
     /// Backs the robot out when the planner has found no way forward for a while.
     recovery: Recovery,
-    params: DwaParams,
     method: Method,
     goal: (f64, f64),
     stop_radius: f64,
@@ -87,14 +86,8 @@ impl GoToGoal {
 
     pub fn new(spec: &GoalSpec, navigation: &NavigationConfig, params: DwaParams) -> Self {
         Self {
-            navigator: Navigator::new(
-                &navigation.rolling_map,
-                params.clone(),
-                spec.start,
-                spec.surface_aware,
-            ),
+            navigator: Navigator::new(&navigation.rolling_map, params, spec.start, spec.surface_aware),
             recovery: Recovery::new(&navigation.recovery),
-            params,
             method: spec.method,
             goal: spec.goal,
             stop_radius: spec.tolerance * Self::STOP_FRACTION,
@@ -123,7 +116,10 @@ impl Behaviour for GoToGoal {
             self.navigator.observe(&s.pose, view, s.camera, s.odom.v, s.t);
         }
         let backups = self.recovery.backups;
-        if let Some((v, omega)) = self.recovery.step(s.t, &s.pose, s.points, &self.params) {
+        if let Some((v, omega)) = self
+            .recovery
+            .step(s.t, &s.pose, s.points, self.navigator.params())
+        {
             if self.recovery.backups > backups {
                 tracing::info!(t = s.t, x = s.pose.x, y = s.pose.y, "no progress: backing up");
             }
