@@ -26,7 +26,8 @@ pub struct TrainerConfig {
     pub cost_weights: [f64; 4],
     /// The label scale of each λ component is this percentile of |λ| on the training split.
     pub label_scale_percentile: f64,
-    /// Calibration: raw costs at these percentiles of the training labels map to 0 and π/2.
+    /// Calibration: raw costs at these percentiles of the training labels are the ends, 0 and π/2, of
+    /// the calibration line (with soft tails near each end).
     pub calibration_percentiles: [f64; 2],
     /// ... of the training labels felt at this speed (m/s) or faster: the cost's scale is the
     /// cruising robot's, whatever mix of speeds the collection drove.

@@ -33,7 +33,8 @@ pub fn label_scale<'a>(items: impl Iterator<Item = &'a Item> + Clone, p: f64) ->
 pub const MIN_CALIBRATION_LABELS: usize = 50;
 
 /// How the cost's 0 and π/2 are fitted: raw costs at `percentiles` of the training labels felt at
-/// `min_speed` (m/s) or faster map to 0 and π/2.
+/// `min_speed` (m/s) or faster set the calibration line's ends, 0 and π/2 (the cost bends into
+/// order-keeping tails near each end: `terrapn_costnet::model::soft_unit`).
 #[derive(Debug, Clone, Copy)]
 pub struct CalibrationFit {
     pub label_scale: [f32; 4],
@@ -65,7 +66,7 @@ pub fn calibration<'a>(
     )
 }
 
-/// Raw costs of `items`' labels at the two percentiles map to 0 and π/2.
+/// Raw costs of `items`' labels at the two percentiles: the calibration line's ends, 0 and π/2.
 fn raw_percentiles<'a>(
     items: impl Iterator<Item = &'a Item>,
     label_scale: [f32; 4],
