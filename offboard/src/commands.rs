@@ -72,7 +72,7 @@ pub fn train(config_dir: &Path, request: &TrainRequest) -> anyhow::Result<()> {
     let mut step_ms = Vec::with_capacity(steps as usize);
     for _ in 0..steps {
         let t = Instant::now();
-        let report = run.step();
+        let report = run.step()?;
         step_ms.push(t.elapsed().as_secs_f64() * 1e3);
         if report.checkpoint_due {
             run.checkpoint()?;

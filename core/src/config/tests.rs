@@ -192,3 +192,23 @@ fn a_recovery_that_never_moves_is_refused_and_an_old_folder_without_one_loads() 
     let config = ConfigSet::load(tmp.path()).expect("loads without [recovery]");
     assert_eq!(config.navigation.recovery.no_progress_s, 6.0);
 }
+
+#[test]
+fn a_weight_average_that_never_moves_is_refused_and_an_old_folder_without_the_key_loads() {
+    let tmp = broken_copy("trainer.toml", |t| {
+        t.replace("weight_average_decay = 0.99 ", "weight_average_decay = 1.0 ")
+    });
+    let msg = ConfigSet::load(tmp.path()).expect_err("decay 1").to_string();
+    assert!(
+        msg.contains("trainer.toml") && msg.contains("`weight_average_decay`") && msg.contains("[0, 0.9999]"),
+        "{msg}"
+    );
+    let tmp = broken_copy("trainer.toml", |t| {
+        t.lines()
+            .filter(|l| !l.starts_with("weight_average_decay"))
+            .collect::<Vec<_>>()
+            .join("\n")
+    });
+    let config = ConfigSet::load(tmp.path()).expect("loads without the key");
+    assert_eq!(config.trainer.weight_average_decay, 0.99);
+}

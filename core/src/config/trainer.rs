@@ -22,6 +22,10 @@ pub struct TrainerConfig {
     /// Steps between checkpoints.
     pub checkpoint_every_steps: u32,
     pub seed: u64,
+    /// What is validated and published is the moving average of the network over the last
+    /// ~1/(1 − decay) steps (0: the latest network). Absent from older folders: the shipped default.
+    #[serde(default = "default_weight_average_decay")]
+    pub weight_average_decay: f64,
     /// Diagonal of W in c = sqrt(λ̃ᵀWλ̃), for [σ_PC1, σ_PC2, d_error, θ_error].
     pub cost_weights: [f64; 4],
     /// The label scale of each λ component is this percentile of |λ| on the training split.
@@ -52,6 +56,10 @@ pub struct TrainerConfig {
     pub max_samples_per_robot: u64,
 }
 
+fn default_weight_average_decay() -> f64 {
+    0.99
+}
+
 impl Validate for TrainerConfig {
     fn validate(&self, c: &Check) -> Result<(), ConfigError> {
         c.range_open_low("weights_valid_days", self.weights_valid_days, 0.0, 3650.0)?;
@@ -79,6 +87,7 @@ impl Validate for TrainerConfig {
             1,
             1_000_000,
         )?;
+        c.range("weight_average_decay", self.weight_average_decay, 0.0, 0.9999)?;
         for (i, w) in self.cost_weights.iter().enumerate() {
             c.range(&format!("cost_weights[{i}]"), *w, 0.0, 1000.0)?;
         }

@@ -26,7 +26,7 @@ pub fn weights_body(
     version: u64,
     metrics: TrainingMetrics,
 ) -> Result<WeightsBody, String> {
-    let net = trainer.inference();
+    let net = trainer.inference().map_err(|e| e.to_string())?;
     let mut tensors = tensors::export(&net).map_err(|e| e.to_string())?;
     let cost_weights = cost_weights(config);
     let calibration = calibrate::calibration(

@@ -2,6 +2,7 @@
 //!
 //! - [`dataset`]: replay with a fixed train/validation split and the start thresholds;
 //! - [`trainer`]: the network, Adam, the L1 loss, checkpoint files;
+//! - [`average`]: the moving average of the network that is validated and published;
 //! - [`calibrate`]: label scale, cost calibration, novelty prototypes;
 //! - [`export`]: trainer state → `WeightsBody`;
 //! - [`issuer`]: the body stamped with fleet, target and expiry, and signed;
@@ -9,6 +10,7 @@
 //! - [`online`]: the training thread inside `serve`;
 //! - [`metrics`] and [`eval`]: `terrapn-trainer eval`.
 
+pub mod average;
 pub mod calibrate;
 pub mod dataset;
 pub mod eval;

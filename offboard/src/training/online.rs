@@ -135,7 +135,7 @@ fn run(
                 "training starts"
             );
         }
-        let report = run.step();
+        let report = run.step()?;
         if report
             .step
             .is_multiple_of(u64::from(opts.config.refresh_every_steps))

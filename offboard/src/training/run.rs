@@ -4,7 +4,7 @@
 use super::calibrate;
 use super::dataset::{Dataset, Item, Readiness};
 use super::export;
-use super::trainer::{Trainer, TrainerError};
+use super::trainer::{Trainer, TrainerError, TrainerParams};
 use crate::store::{Store, StoreError};
 use burn::store::ModuleRecord;
 use rand::seq::index;
@@ -159,12 +159,11 @@ impl TrainingRun {
                 let text = std::fs::read_to_string(&state_file).map_err(|e| fail(e.to_string()))?;
                 let state: RunState = serde_json::from_str(&text).map_err(|e| fail(e.to_string()))?;
                 if let Some(scale) = state.label_scale {
-                    run.trainer = Some(Trainer::load(
-                        dir,
-                        run.config.seed ^ state.step,
-                        run.config.learning_rate,
-                        scale,
-                    )?);
+                    let params = TrainerParams {
+                        seed: run.config.seed ^ state.step,
+                        ..run.trainer_params()
+                    };
+                    run.trainer = Some(Trainer::load(dir, params, scale)?);
                 }
                 run.last_published_step = state.step;
                 run.session_base_s = state.train_s;
@@ -206,13 +205,22 @@ impl TrainingRun {
         self.train_loss_ema.unwrap_or(f32::NAN)
     }
 
+    fn trainer_params(&self) -> TrainerParams {
+        TrainerParams {
+            seed: self.config.seed,
+            learning_rate: self.config.learning_rate,
+            average_decay: self.config.weight_average_decay as f32,
+        }
+    }
+
     /// Create the trainer (fixing the label scale) if it does not exist yet.
-    fn ensure_trainer(&mut self) {
+    fn ensure_trainer(&mut self) -> Result<(), RunError> {
         if self.trainer.is_none() {
             let scale = calibrate::label_scale(self.data.train.iter(), self.config.label_scale_percentile);
             self.state.label_scale = Some(scale);
-            self.trainer = Some(Trainer::new(self.config.seed, self.config.learning_rate, scale));
+            self.trainer = Some(Trainer::new(self.trainer_params(), scale)?);
         }
+        Ok(())
     }
 
     fn validation_every(&self) -> u64 {
@@ -220,19 +228,19 @@ impl TrainingRun {
     }
 
     /// One step on a shuffled batch of the replay. Call only when [`Self::readiness`] is ready.
-    pub fn step(&mut self) -> StepReport {
+    pub fn step(&mut self) -> Result<StepReport, RunError> {
         let batch = self.config.batch_size as usize;
         let train_len = self.data.train.len();
         if train_len == 0 {
-            return StepReport::default();
+            return Ok(StepReport::default());
         }
-        self.ensure_trainer();
+        self.ensure_trainer()?;
         let Some(trainer) = self.trainer.as_mut() else {
-            return StepReport::default();
+            return Ok(StepReport::default());
         };
         let picks = index::sample(trainer.rng(), train_len, batch.min(train_len));
         let items: Vec<&Item> = picks.iter().map(|i| &self.data.train[i]).collect();
-        let loss = trainer.step(&items);
+        let loss = trainer.step(&items)?;
         self.state.step += 1;
         self.train_loss_ema = Some(match self.train_loss_ema {
             Some(e) if loss.is_finite() => 0.95 * e + 0.05 * loss,
@@ -254,7 +262,7 @@ impl TrainingRun {
             }
             if val.is_finite() && self.best_net.as_ref().is_none_or(|(b, _)| val < *b) {
                 if let Some(t) = &self.trainer {
-                    self.best_net = Some((val, t.snapshot()));
+                    self.best_net = Some((val, t.snapshot()?));
                 }
             }
             let k = u64::from(self.config.publish_every_steps);
@@ -276,7 +284,7 @@ impl TrainingRun {
             self.push_curve(0);
         }
         report.checkpoint_due = step.is_multiple_of(u64::from(self.config.checkpoint_every_steps));
-        report
+        Ok(report)
     }
 
     /// Put back the network of the lowest validation loss seen in this process, when it is lower than
@@ -297,12 +305,15 @@ impl TrainingRun {
         Some(best)
     }
 
-    /// Validation loss over up to `validation_batches` batches of the validation split.
+    /// Validation loss over up to `validation_batches` batches of the validation split (NaN before
+    /// there is a trainer, or if the network to validate cannot be had).
     pub fn validation_loss(&self) -> f32 {
         let Some(trainer) = &self.trainer else {
             return f32::NAN;
         };
-        trainer.loss(&self.validation_items(), self.config.batch_size as usize)
+        trainer
+            .loss(&self.validation_items(), self.config.batch_size as usize)
+            .unwrap_or(f32::NAN)
     }
 
     /// The published network's loss on the same items as [`Self::validation_loss`] now; `None`
@@ -366,7 +377,7 @@ impl TrainingRun {
         let body = export::weights_body(trainer, &self.data, &config, velocity_scale, version, metrics)
             .map_err(RunError::Export)?;
         self.state.version = version;
-        self.published_net = Some(trainer.snapshot());
+        self.published_net = Some(trainer.snapshot()?);
         self.last_published_step = self.state.step;
         self.push_curve(version);
         Ok(body)
@@ -499,7 +510,7 @@ mod tests {
     /// Steps until one that validates, returning its report.
     fn step_to_validation(run: &mut TrainingRun) -> StepReport {
         loop {
-            let report = run.step();
+            let report = run.step().expect("step");
             if report.val_loss.is_some() {
                 return report;
             }
@@ -509,11 +520,16 @@ mod tests {
     #[test]
     fn a_candidate_better_than_the_published_network_goes_out_and_a_worse_one_is_held_back() {
         let (_rng, _dir, mut run) = ready_run();
-        run.step();
-        let untrained = run.trainer.as_ref().expect("trainer").snapshot();
+        run.step().expect("step");
+        let untrained = run
+            .trainer
+            .as_ref()
+            .expect("trainer")
+            .snapshot()
+            .expect("snapshot");
         run.publish_body().expect("v1, untrained");
         for _ in 0..80 {
-            run.step();
+            run.step().expect("step");
         }
         run.last_published_step = 0; // the periodic publication is due at the next validation
         let report = step_to_validation(&mut run);
@@ -543,10 +559,10 @@ mod tests {
     fn training_on_a_small_simulated_dataset_lowers_the_validation_loss() {
         let (_rng, _dir, mut run) = ready_run();
         assert!(run.readiness().ready, "{:?}", run.readiness());
-        run.step();
+        run.step().expect("step");
         let before = run.validation_loss();
         for _ in 0..80 {
-            run.step();
+            run.step().expect("step");
         }
         let after = run.validation_loss();
         assert!(after < 0.8 * before, "validation loss {before} → {after}");
@@ -576,12 +592,17 @@ mod tests {
     #[test]
     fn restoring_the_best_puts_back_the_lowest_validation_loss_seen() {
         let (_rng, _dir, mut run) = ready_run();
-        run.step();
-        let untrained = run.trainer.as_ref().expect("trainer").snapshot();
+        run.step().expect("step");
+        let untrained = run
+            .trainer
+            .as_ref()
+            .expect("trainer")
+            .snapshot()
+            .expect("snapshot");
         // Every validation the run did, as it reported them (every 5 steps with this config).
         let mut seen = Vec::new();
         for _ in 0..60 {
-            if let Some(v) = run.step().val_loss {
+            if let Some(v) = run.step().expect("step").val_loss {
                 seen.push(v);
             }
         }
@@ -615,7 +636,7 @@ mod tests {
         let mut run = TrainingRun::open(cfg.clone(), [0.6, 1.0], None).expect("run");
         run.refresh(&store).expect("refresh");
         for _ in 0..10 {
-            run.step();
+            run.step().expect("step");
         }
         let trainer_loss = f64::from(run.validation_loss());
         let model = terrapn_costnet::CostModel::from_body(&run.publish_body().expect("body")).expect("model");
@@ -648,7 +669,7 @@ mod tests {
         let mut run = TrainingRun::open(config(), [0.6, 1.0], Some(&ckpt)).expect("run");
         run.refresh(&store).expect("refresh");
         for _ in 0..20 {
-            run.step();
+            run.step().expect("step");
         }
         let body = run.publish_body().expect("body");
         run.checkpoint().expect("checkpoint");
@@ -660,7 +681,7 @@ mod tests {
         resumed.refresh(&store).expect("refresh");
         // Same network, same validation split: the same loss.
         assert!((resumed.validation_loss() - val).abs() < 1e-5);
-        resumed.step();
+        resumed.step().expect("step");
         assert_eq!(resumed.publish_body().expect("body").version, body.version + 1);
     }
 
@@ -673,17 +694,17 @@ mod tests {
         let mut run = TrainingRun::open(config(), [0.6, 1.0], Some(&ckpt)).expect("run");
         run.refresh(&store).expect("refresh");
         for _ in 0..5 {
-            run.step();
+            run.step().expect("step");
         }
         run.checkpoint().expect("checkpoint");
-        run.step();
+        run.step().expect("step");
         let first = run.publish_body().expect("body").version;
         let second = run.publish_body().expect("body").version;
         drop(run); // killed: the last checkpoint predates both versions
         let mut resumed = TrainingRun::open(config(), [0.6, 1.0], Some(&ckpt)).expect("resume");
         assert_eq!(resumed.state.step, 5, "the checkpoint is the older one");
         resumed.refresh(&store).expect("refresh");
-        resumed.step();
+        resumed.step().expect("step");
         let next = resumed.publish_body().expect("body").version;
         assert!(
             next > second && second > first,

@@ -1,9 +1,13 @@
 //! The network and its optimiser: one training step, the validation loss, checkpoints.
 //!
+//! What is validated, snapshotted and published is the [`WeightAverage`] of the recent steps when
+//! `weight_average_decay` > 0, else the raw network (see [`super::average`] for why).
+//!
 //! Loss is the mean absolute error on λ̃ = asinh(λ / label_scale) (the authors used MAE; asinh tames
 //! the heavy tails of IMU variance, see `CostFunction`). Patches are flipped left–right at random: ground textures have no
 //! handedness, and it doubles the look of a small dataset.
 
+use super::average::{AverageError, WeightAverage};
 use super::dataset::Item;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
@@ -18,6 +22,17 @@ use terrapn_costnet::{CostNet, PATCH, VELOCITIES};
 pub enum TrainerError {
     #[error("checkpoint {path}: {reason}")]
     Checkpoint { path: String, reason: String },
+    #[error(transparent)]
+    Average(#[from] AverageError),
+}
+
+/// What a trainer is made with, beside the label scale it is fitted to.
+#[derive(Debug, Clone, Copy)]
+pub struct TrainerParams {
+    pub seed: u64,
+    pub learning_rate: f64,
+    /// Decay of the weight average (0: no average, the raw network is what goes out).
+    pub average_decay: f32,
 }
 
 pub struct Trainer {
@@ -27,6 +42,8 @@ pub struct Trainer {
     learning_rate: f64,
     pub label_scale: [f32; 4],
     rng: ChaCha8Rng,
+    /// The average of the recent steps' networks; `None` when the decay is 0.
+    average: Option<WeightAverage>,
 }
 
 /// Input tensors of a batch on `device`: patches [B, 3, n, n], velocities [B, n], targets [B, 4].
@@ -80,21 +97,36 @@ fn flip_left_right(patch: &[u8]) -> Vec<u8> {
 }
 
 impl Trainer {
-    pub fn new(seed: u64, learning_rate: f64, label_scale: [f32; 4]) -> Self {
+    pub fn new(params: TrainerParams, label_scale: [f32; 4]) -> Result<Self, TrainerError> {
         let device = Device::flex().autodiff();
-        device.seed(seed);
-        Self {
-            net: CostNet::new(&device),
+        device.seed(params.seed);
+        let net = CostNet::new(&device);
+        let average = Self::average_of(&net, params.average_decay, WeightAverage::start)?;
+        Ok(Self {
+            net,
             optim: AdamConfig::new().init(),
             device,
-            learning_rate,
+            learning_rate: params.learning_rate,
             label_scale,
-            rng: ChaCha8Rng::seed_from_u64(seed),
+            rng: ChaCha8Rng::seed_from_u64(params.seed),
+            average,
+        })
+    }
+
+    fn average_of(
+        net: &CostNet,
+        decay: f32,
+        begin: fn(&CostNet, f32) -> Result<WeightAverage, AverageError>,
+    ) -> Result<Option<WeightAverage>, TrainerError> {
+        if decay > 0.0 {
+            Ok(Some(begin(net, decay)?))
+        } else {
+            Ok(None)
         }
     }
 
     /// One optimiser step on `items`; returns the batch's training loss.
-    pub fn step(&mut self, items: &[&Item]) -> f32 {
+    pub fn step(&mut self, items: &[&Item]) -> Result<f32, TrainerError> {
         let (p, v, y) = batch_tensors(items, self.label_scale, Some(&mut self.rng), &self.device);
         let pred = self.net.forward(p, v);
         let loss = (pred - y).abs().mean();
@@ -102,12 +134,15 @@ impl Trainer {
         let grads = GradientsParams::from_grads(loss.backward(), &self.net);
         let net = std::mem::replace(&mut self.net, CostNet::new(&Device::flex()));
         self.net = self.optim.step(self.learning_rate, net, grads);
-        value
+        if let Some(average) = &mut self.average {
+            average.update(&self.net)?;
+        }
+        Ok(value)
     }
 
     /// Mean absolute error on λ̃ over `items`, in inference mode, in batches of `batch`.
-    pub fn loss(&self, items: &[&Item], batch: usize) -> f32 {
-        self.loss_with(&self.net.valid(), items, batch)
+    pub fn loss(&self, items: &[&Item], batch: usize) -> Result<f32, TrainerError> {
+        Ok(self.loss_with(&self.inference()?, items, batch))
     }
 
     /// [`Self::loss`] of a [`Self::snapshot`] (the network as it was then) on today's `items`, with
@@ -138,20 +173,26 @@ impl Trainer {
         }
     }
 
-    /// The inference copy of the network.
-    pub fn inference(&self) -> CostNet {
-        self.net.valid()
+    /// The network that goes out, for inference: the weight average, or the raw network without one.
+    pub fn inference(&self) -> Result<CostNet, TrainerError> {
+        match &self.average {
+            Some(average) => Ok(average.network(&Device::flex())?),
+            None => Ok(self.net.valid()),
+        }
     }
 
-    /// The network's values as they are now, BatchNorm running statistics included. A deep copy (its
-    /// record, ~1 ms): a clone of the module would share the running statistics, which later steps
-    /// keep updating.
-    pub fn snapshot(&self) -> ModuleRecord {
-        self.net.clone().into_record()
+    /// The values of [`Self::inference`] as they are now, BatchNorm running statistics included. A
+    /// deep copy (its record, ~1 ms): a clone of the module would share the running statistics, which
+    /// later steps keep updating.
+    pub fn snapshot(&self) -> Result<ModuleRecord, TrainerError> {
+        match &self.average {
+            Some(average) => Ok(average.network(&Device::flex())?.into_record()),
+            None => Ok(self.net.clone().into_record()),
+        }
     }
 
-    /// Put back a [`Self::snapshot`] (the optimiser's moments stay those of the later steps: for
-    /// exporting the snapshot, not for training on from it).
+    /// Put back a [`Self::snapshot`] as both the network and its average (the optimiser's moments
+    /// stay those of the later steps: for exporting the snapshot, not for training on from it).
     pub fn restore(&mut self, record: ModuleRecord) -> Result<(), TrainerError> {
         self.net =
             CostNet::new(&self.device)
@@ -160,6 +201,10 @@ impl Trainer {
                     path: "(in-memory snapshot)".into(),
                     reason: e.to_string(),
                 })?;
+        if let Some(average) = &self.average {
+            let decay = average.decay();
+            self.average = Some(WeightAverage::resume(&self.net, decay)?);
+        }
         Ok(())
     }
 
@@ -167,55 +212,77 @@ impl Trainer {
         &mut self.rng
     }
 
-    /// Write the network and optimiser state into `dir` (temporary files, flushed, then renamed).
+    /// Write the network, its average and the optimiser state into `dir` (temporary files, flushed,
+    /// then renamed).
     pub fn save(&self, dir: &Path) -> Result<(), TrainerError> {
-        let fail = |path: &Path, reason: String| TrainerError::Checkpoint {
-            path: path.display().to_string(),
-            reason,
-        };
-        std::fs::create_dir_all(dir).map_err(|e| fail(dir, e.to_string()))?;
-        let (model, optim) = (dir.join("model.bpk"), dir.join("optim.bpk"));
-        let (model_tmp, optim_tmp) = (dir.join("model.bpk.tmp"), dir.join("optim.bpk.tmp"));
-        self.net
-            .clone()
-            .into_record()
-            .save(&model_tmp)
-            .map_err(|e| fail(&model_tmp, e.to_string()))?;
-        self.optim
-            .save(&optim_tmp)
-            .map_err(|e| fail(&optim_tmp, e.to_string()))?;
-        terrapn_core::durable::rename_durably(&model_tmp, &model).map_err(|e| fail(&model, e.to_string()))?;
-        terrapn_core::durable::rename_durably(&optim_tmp, &optim).map_err(|e| fail(&optim, e.to_string()))?;
-        Ok(())
+        std::fs::create_dir_all(dir).map_err(|e| checkpoint_error(dir, e))?;
+        save_durably(&dir.join(MODEL_FILE), |tmp| {
+            self.net
+                .clone()
+                .into_record()
+                .save(tmp)
+                .map_err(|e| e.to_string())
+        })?;
+        if let Some(average) = &self.average {
+            let record = average.network(&Device::flex())?.into_record();
+            save_durably(&dir.join(AVERAGE_FILE), |tmp| {
+                record.save(tmp).map_err(|e| e.to_string())
+            })?;
+        }
+        save_durably(&dir.join(OPTIM_FILE), |tmp| {
+            self.optim.save(tmp).map_err(|e| e.to_string())
+        })
     }
 
-    /// Resume from [`Trainer::save`]'s files.
-    pub fn load(
-        dir: &Path,
-        seed: u64,
-        learning_rate: f64,
-        label_scale: [f32; 4],
-    ) -> Result<Self, TrainerError> {
-        let mut t = Self::new(seed, learning_rate, label_scale);
-        let model = dir.join("model.bpk");
-        let fail = |path: &Path, reason: String| TrainerError::Checkpoint {
-            path: path.display().to_string(),
-            reason,
+    /// Resume from [`Trainer::save`]'s files. A checkpoint without an average (written before there
+    /// was one, or with the average off) starts the average at the saved network.
+    pub fn load(dir: &Path, params: TrainerParams, label_scale: [f32; 4]) -> Result<Self, TrainerError> {
+        let mut t = Self::new(params, label_scale)?;
+        t.net = load_net(&dir.join(MODEL_FILE), &t.device)?;
+        let averaged = dir.join(AVERAGE_FILE);
+        t.average = if params.average_decay > 0.0 && averaged.exists() {
+            let net = load_net(&averaged, &Device::flex())?;
+            Some(WeightAverage::resume(&net, params.average_decay)?)
+        } else {
+            Self::average_of(&t.net, params.average_decay, WeightAverage::resume)?
         };
-        let record = ModuleRecord::load(&model).map_err(|e| fail(&model, e.to_string()))?;
-        t.net = CostNet::new(&t.device)
-            .try_load_record(record)
-            .map_err(|e| fail(&model, e.to_string()))?;
-        let optim = dir.join("optim.bpk");
+        let optim = dir.join(OPTIM_FILE);
         t.optim = AdamConfig::new()
             .init()
             .load(&optim)
-            .map_err(|e| fail(&optim, e.to_string()))?;
+            .map_err(|e| checkpoint_error(&optim, e))?;
         // A resumed run must not replay the same shuffles.
         let offset: u64 = t.rng.gen();
-        t.rng = ChaCha8Rng::seed_from_u64(seed ^ offset);
+        t.rng = ChaCha8Rng::seed_from_u64(params.seed ^ offset);
         Ok(t)
     }
+}
+
+const MODEL_FILE: &str = "model.bpk";
+const AVERAGE_FILE: &str = "average.bpk";
+const OPTIM_FILE: &str = "optim.bpk";
+
+fn checkpoint_error(path: &Path, reason: impl std::fmt::Display) -> TrainerError {
+    TrainerError::Checkpoint {
+        path: path.display().to_string(),
+        reason: reason.to_string(),
+    }
+}
+
+/// Write `file` through `write` into `file.tmp`, then rename it over `file` durably.
+fn save_durably(file: &Path, write: impl FnOnce(&Path) -> Result<(), String>) -> Result<(), TrainerError> {
+    let mut tmp = file.as_os_str().to_owned();
+    tmp.push(".tmp");
+    let tmp = std::path::PathBuf::from(tmp);
+    write(&tmp).map_err(|e| checkpoint_error(&tmp, e))?;
+    terrapn_core::durable::rename_durably(&tmp, file).map_err(|e| checkpoint_error(file, e))
+}
+
+fn load_net(file: &Path, device: &Device) -> Result<CostNet, TrainerError> {
+    let record = ModuleRecord::load(file).map_err(|e| checkpoint_error(file, e))?;
+    CostNet::new(device)
+        .try_load_record(record)
+        .map_err(|e| checkpoint_error(file, e))
 }
 
 #[cfg(test)]
