@@ -287,8 +287,8 @@ impl TrainingRun {
         Ok(report)
     }
 
-    /// Put back the network of the lowest validation loss seen in this process, when it is lower than
-    /// the current one; returns that loss. Offline training ends on it: the validation loss can rise
+    /// Put back the validated network (the weight average when there is one) of the lowest validation
+    /// loss seen in this process, when it is lower than the current one; returns that loss. Offline training ends on it: the validation loss can rise
     /// again with more steps (measured: 0.38 at 300 steps, 0.69 at 700 on one collection).
     pub fn restore_best(&mut self) -> Option<f32> {
         let current = self.validation_loss();
@@ -507,6 +507,12 @@ mod tests {
         (guard, dir, run)
     }
 
+    /// The run's validated network as it is now.
+    fn snapshot(run: &TrainingRun) -> ModuleRecord {
+        let trainer = run.trainer.as_ref().expect("trainer");
+        trainer.snapshot().expect("snapshot")
+    }
+
     /// Steps until one that validates, returning its report.
     fn step_to_validation(run: &mut TrainingRun) -> StepReport {
         loop {
@@ -521,12 +527,7 @@ mod tests {
     fn a_candidate_better_than_the_published_network_goes_out_and_a_worse_one_is_held_back() {
         let (_rng, _dir, mut run) = ready_run();
         run.step().expect("step");
-        let untrained = run
-            .trainer
-            .as_ref()
-            .expect("trainer")
-            .snapshot()
-            .expect("snapshot");
+        let untrained = snapshot(&run);
         run.publish_body().expect("v1, untrained");
         for _ in 0..80 {
             run.step().expect("step");
@@ -593,12 +594,7 @@ mod tests {
     fn restoring_the_best_puts_back_the_lowest_validation_loss_seen() {
         let (_rng, _dir, mut run) = ready_run();
         run.step().expect("step");
-        let untrained = run
-            .trainer
-            .as_ref()
-            .expect("trainer")
-            .snapshot()
-            .expect("snapshot");
+        let untrained = snapshot(&run);
         // Every validation the run did, as it reported them (every 5 steps with this config).
         let mut seen = Vec::new();
         for _ in 0..60 {

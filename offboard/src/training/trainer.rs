@@ -140,7 +140,8 @@ impl Trainer {
         Ok(value)
     }
 
-    /// Mean absolute error on λ̃ over `items`, in inference mode, in batches of `batch`.
+    /// Mean absolute error on λ̃ over `items` of [`Self::inference`]'s network (the average when there
+    /// is one), in inference mode, in batches of `batch`.
     pub fn loss(&self, items: &[&Item], batch: usize) -> Result<f32, TrainerError> {
         Ok(self.loss_with(&self.inference()?, items, batch))
     }
@@ -288,6 +289,55 @@ fn load_net(file: &Path, device: &Device) -> Result<CostNet, TrainerError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use terrapn_costnet::tensors;
+
+    /// What goes out is the average of the steps' networks: checked against an average kept here, by
+    /// hand, of the raw network after each step (the trainer's own `net`, exported independently).
+    #[test]
+    fn the_network_that_goes_out_is_the_average_of_the_steps() {
+        let _rng = crate::training::burn_rng_guard();
+        let items: Vec<Item> = (0..8u8)
+            .map(|k| Item {
+                patch: vec![k.wrapping_mul(29); PATCH * PATCH * 3],
+                velocities: vec![0.1 * f32::from(k); 2 * VELOCITIES],
+                label: [f32::from(k), 0.5, 0.01, 0.02],
+                command: [0.3, 0.0],
+                speed: 0.3,
+                surface: None,
+            })
+            .collect();
+        let refs: Vec<&Item> = items.iter().collect();
+        let params = TrainerParams {
+            seed: 3,
+            learning_rate: 0.01,
+            average_decay: 0.5,
+        };
+        let mut trainer = Trainer::new(params, [1.0; 4]).expect("trainer");
+        let raw = |t: &Trainer| {
+            tensors::export(&t.net).expect("export")[0]
+                .values()
+                .expect("values")
+        };
+        let mut by_hand = raw(&trainer);
+        for n in 0..4u32 {
+            trainer.step(&refs).expect("step");
+            let d = 0.5f32.min((1.0 + n as f32) / (10.0 + n as f32));
+            for (a, x) in by_hand.iter_mut().zip(raw(&trainer)) {
+                *a = d * *a + (1.0 - d) * x;
+            }
+        }
+        let out = tensors::export(&trainer.inference().expect("inference")).expect("export")[0]
+            .values()
+            .expect("values");
+        let latest = raw(&trainer);
+        assert!(
+            out.iter().zip(&latest).any(|(o, l)| (o - l).abs() > 1e-4),
+            "it is the latest network"
+        );
+        for (o, h) in out.iter().zip(&by_hand) {
+            assert!((o - h).abs() < 1e-5, "{o} vs {h}");
+        }
+    }
 
     #[test]
     fn flipping_twice_is_the_identity() {
