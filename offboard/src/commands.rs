@@ -147,7 +147,7 @@ pub fn eval(config_dir: &Path, store: &Path, weights: &Path, all: bool, json: bo
         &model,
         &store,
         &EvalOptions {
-            validation_fraction: config.trainer.validation_fraction,
+            split: crate::training::split::Split::from(&config.trainer),
             roughness: &roughness,
             v_max: config.robot.v_max,
             speed_bins: 3,

@@ -168,6 +168,15 @@ fn the_main_job_learns_over_a_faulty_link_and_writes_its_report() {
         .as_f64()
         .expect("run.json learned_cost.held_out_loss");
     assert!((reported - la).abs() < 1e-9, "report {reported} vs eval {la}");
+    // The unseen drive: the final weights, on every sample of a store of its own that the trainer
+    // never stored (counted here by the store's own stats, not by the report).
+    let unseen = &run["learned_cost_unseen_drive"];
+    assert_eq!(unseen["weights_version"], last, "{run}\n{log}");
+    let unseen_stats = store_stats(&out.join("unseen-drive/store.sqlite"), "husky1");
+    assert!(unseen_stats["count"].as_u64().unwrap_or(0) > 0, "{unseen_stats}");
+    assert_eq!(unseen["held_out_samples"], unseen_stats["count"], "{unseen}");
+    let report = std::fs::read_to_string(out.join("report.md")).expect("report.md");
+    assert!(report.contains("never trained on"), "{report}");
 
     // The report: every file, every method with every figure.
     let results = read_json(&out.join("results.json"));

@@ -212,3 +212,30 @@ fn a_weight_average_that_never_moves_is_refused_and_an_old_folder_without_the_ke
     let config = ConfigSet::load(tmp.path()).expect("loads without the key");
     assert_eq!(config.trainer.weight_average_decay, 0.99);
 }
+
+#[test]
+fn a_guard_wider_than_half_a_block_is_refused_and_an_old_folder_without_the_new_keys_loads() {
+    // A guard over half the block would leave the blocks between two held-out ones nothing to train.
+    let tmp = broken_copy("trainer.toml", |t| {
+        t.replace("validation_guard_s = 1.5 ", "validation_guard_s = 2.6 ")
+    });
+    let msg = ConfigSet::load(tmp.path()).expect_err("guard 2.6 s").to_string();
+    assert!(
+        msg.contains("trainer.toml") && msg.contains("`validation_guard_s`") && msg.contains("[0, 2.5]"),
+        "{msg}"
+    );
+    let tmp = broken_copy("trainer.toml", |t| {
+        t.lines()
+            .filter(|l| {
+                !["validation_block_s", "validation_guard_s", "novelty_radius_floor"]
+                    .iter()
+                    .any(|k| l.starts_with(k))
+            })
+            .collect::<Vec<_>>()
+            .join("\n")
+    });
+    let config = ConfigSet::load(tmp.path()).expect("loads without the keys");
+    assert_eq!(config.trainer.validation_block_s, 5.0);
+    assert_eq!(config.trainer.validation_guard_s, 1.5);
+    assert_eq!(config.trainer.novelty_radius_floor, 1.0);
+}

@@ -17,8 +17,15 @@ pub struct TrainerConfig {
     pub velocity_bins_per_axis: u32,
     /// Publish weights every this many steps (or sooner when validation improves).
     pub publish_every_steps: u32,
-    /// Fraction of samples held out for validation.
+    /// Fraction of the time held out for validation, in whole blocks ...
     pub validation_fraction: f64,
+    /// ... of this many seconds (consecutive samples are near-copies, so single samples held out
+    /// would leak into training through their neighbours) ...
+    #[serde(default = "default_validation_block_s")]
+    pub validation_block_s: f64,
+    /// ... and training samples this close (s) to a held-out block are left out (one label window).
+    #[serde(default = "default_validation_guard_s")]
+    pub validation_guard_s: f64,
     /// Steps between checkpoints.
     pub checkpoint_every_steps: u32,
     pub seed: u64,
@@ -40,6 +47,10 @@ pub struct TrainerConfig {
     pub novelty_prototypes: u32,
     /// A patch further from every prototype than this percentile of the training distances is novel ...
     pub novelty_radius_percentile: f64,
+    /// ... and no prototype's radius is below this share of the radius of all held-out distances (a
+    /// prototype's own percentile comes from a handful of points; `docs/training.md`).
+    #[serde(default = "default_novelty_radius_floor")]
+    pub novelty_radius_floor: f64,
     /// ... and costs π/2 at this multiple of that radius.
     pub novelty_full_ratio: f64,
     /// At most this many samples are kept in memory for replay (the newest win); 7.5 kB each.
@@ -58,6 +69,18 @@ pub struct TrainerConfig {
 
 fn default_weight_average_decay() -> f64 {
     0.99
+}
+
+fn default_novelty_radius_floor() -> f64 {
+    1.0
+}
+
+fn default_validation_block_s() -> f64 {
+    5.0
+}
+
+fn default_validation_guard_s() -> f64 {
+    1.5
 }
 
 impl Validate for TrainerConfig {
@@ -81,6 +104,13 @@ impl Validate for TrainerConfig {
             1_000_000,
         )?;
         c.range_open_low("validation_fraction", self.validation_fraction, 0.0, 0.9)?;
+        c.range("validation_block_s", self.validation_block_s, 0.5, 3600.0)?;
+        c.range(
+            "validation_guard_s",
+            self.validation_guard_s,
+            0.0,
+            self.validation_block_s / 2.0,
+        )?;
         c.int_range(
             "checkpoint_every_steps",
             self.checkpoint_every_steps.into(),
@@ -106,6 +136,7 @@ impl Validate for TrainerConfig {
             0.0,
             100.0,
         )?;
+        c.range("novelty_radius_floor", self.novelty_radius_floor, 0.0, 10.0)?;
         c.range_open_low("novelty_full_ratio", self.novelty_full_ratio, 1.0, 100.0)?;
         c.int_range(
             "max_replay_samples",

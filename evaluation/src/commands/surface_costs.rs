@@ -21,6 +21,11 @@ pub struct SurfaceCost {
     pub median_cost: f32,
     pub p10_cost: f32,
     pub median_novelty_distance: f32,
+    /// Share of the views at a novelty ratio ≤ 1 (familiar). A trained surface seen in a new place
+    /// should be near the radius percentile (0.95); below it, the radius was fitted too tight.
+    pub familiar_share: f32,
+    /// Each view's novelty ratio, in view order (the columns of `--patches-png`).
+    pub novelty_distances: Vec<f32>,
 }
 
 #[derive(Debug, Serialize)]
@@ -41,6 +46,14 @@ fn quantile(mut v: Vec<f32>, q: f64) -> f32 {
     }
     v.sort_by(f32::total_cmp);
     v[((v.len() - 1) as f64 * q).round() as usize]
+}
+
+/// Share of novelty ratios ≤ 1; NaN for none (a model without novelty gives ratio 0: all familiar).
+fn familiar_share(ratios: &[f32]) -> f32 {
+    if ratios.is_empty() {
+        return f32::NAN;
+    }
+    ratios.iter().filter(|&&r| r <= 1.0).count() as f32 / ratios.len() as f32
 }
 
 /// Centre-bottom patches of `views` camera frames over ground made only of `surface`.
@@ -82,14 +95,16 @@ pub fn surface_patches(config: &ConfigSet, surface: &str, views: usize) -> anyho
     Ok(out)
 }
 
+/// The report, and the patches it scored (per surface, in `surfaces.toml` order) for the picture.
 pub fn surface_costs(
     config: &ConfigSet,
     model: &CostModel,
     views: usize,
     v: f64,
-) -> anyhow::Result<SurfaceCosts> {
+) -> anyhow::Result<(SurfaceCosts, Vec<Vec<Vec<u8>>>)> {
     let history = vec![[v as f32, 0.0]; terrapn_costnet::VELOCITIES];
     let mut surfaces = BTreeMap::new();
+    let mut scored = Vec::with_capacity(config.surfaces.surfaces.len());
     for s in &config.surfaces.surfaces {
         let patches = surface_patches(config, &s.name, views)?;
         let refs: Vec<&[u8]> = patches.iter().map(Vec::as_slice).collect();
@@ -103,8 +118,11 @@ pub fn surface_costs(
                 median_cost: quantile(costs.clone(), 0.5),
                 p10_cost: quantile(costs, 0.1),
                 median_novelty_distance: quantile(features.novelty_distance.clone(), 0.5),
+                familiar_share: familiar_share(&features.novelty_distance),
+                novelty_distances: features.novelty_distance,
             },
         );
+        scored.push(patches);
     }
     let (roughest, rough_cost) = surfaces
         .iter()
@@ -115,24 +133,99 @@ pub fn surface_costs(
         .values()
         .filter(|c| !c.trained)
         .all(|c| c.median_cost >= rough_cost);
-    Ok(SurfaceCosts {
+    let report = SurfaceCosts {
         weights_version: model.version,
         v,
         surfaces,
         roughest_trained: roughest,
         roughest_trained_cost: rough_cost,
         untrained_at_least_roughest: ok,
-    })
+    };
+    Ok((report, scored))
+}
+
+/// One picture of square `n`×`n` RGB patches: a row per entry of `rows`, a column per patch, with a
+/// 2 px white gap. A patch of the wrong length is left white rather than misread.
+pub fn contact_sheet(rows: &[Vec<Vec<u8>>], n: u32) -> image::RgbImage {
+    const GAP: u32 = 2;
+    let cols = rows.iter().map(Vec::len).max().unwrap_or(0) as u32;
+    let step = n + GAP;
+    let mut sheet = image::RgbImage::from_pixel(
+        (cols * step).max(1),
+        (rows.len() as u32 * step).max(1),
+        image::Rgb([255, 255, 255]),
+    );
+    for (r, row) in rows.iter().enumerate() {
+        for (c, patch) in row.iter().enumerate() {
+            let Some(img) = image::RgbImage::from_raw(n, n, patch.clone()) else {
+                continue;
+            };
+            image::imageops::replace(
+                &mut sheet,
+                &img,
+                i64::from(c as u32 * step),
+                i64::from(r as u32 * step),
+            );
+        }
+    }
+    sheet
 }
 
 pub fn run(config_dir: &Path, args: SurfaceCostsArgs) -> anyhow::Result<()> {
     let config = ConfigSet::load(config_dir)?;
     let model = terrapn_onboard::runtime::load_verified(&config, &args.weights)?;
-    let report = surface_costs(&config, &model, args.views, args.v)?;
+    let (report, patches) = surface_costs(&config, &model, args.views, args.v)?;
+    if let Some(path) = &args.patches_png {
+        contact_sheet(&patches, config.perception.patch_size)
+            .save(path)
+            .map_err(|e| anyhow::anyhow!("writing {}: {e}", path.display()))?;
+    }
     if args.json {
         println!("{}", serde_json::to_string(&report)?);
     } else {
         println!("{}", serde_json::to_string_pretty(&report)?);
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_sheet_puts_each_patch_in_its_row_and_column_with_white_gaps() {
+        // Two surfaces of 2×2 patches, each patch one flat colour: (row r, column c) → [r, c, 7].
+        let flat = |r: u8, c: u8| [r, c, 7].repeat(4);
+        let rows = vec![vec![flat(0, 0), flat(0, 1), flat(0, 2)], vec![flat(1, 0)]];
+        let sheet = contact_sheet(&rows, 2);
+        // Columns and rows 2 + 2 px apart: 3 × 4 wide, 2 × 4 high.
+        assert_eq!(sheet.dimensions(), (12, 8));
+        for (r, row) in rows.iter().enumerate() {
+            for c in 0..row.len() {
+                let (x, y) = (c as u32 * 4, r as u32 * 4);
+                for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                    assert_eq!(sheet.get_pixel(x + dx, y + dy).0, [r as u8, c as u8, 7]);
+                }
+                assert_eq!(
+                    sheet.get_pixel(x + 2, y).0,
+                    [255, 255, 255],
+                    "gap right of ({r}, {c})"
+                );
+            }
+        }
+        // Row 1 has one patch: the rest of it stays white.
+        assert_eq!(sheet.get_pixel(4, 4).0, [255, 255, 255]);
+    }
+
+    #[test]
+    fn a_patch_of_the_wrong_length_is_left_white() {
+        let sheet = contact_sheet(&[vec![vec![0u8; 5]]], 2);
+        assert_eq!(sheet.get_pixel(0, 0).0, [255, 255, 255]);
+    }
+
+    #[test]
+    fn familiar_means_a_ratio_of_at_most_one() {
+        assert_eq!(familiar_share(&[0.5, 1.0, 1.2, 2.0]), 0.5);
+        assert!(familiar_share(&[]).is_nan());
+    }
 }

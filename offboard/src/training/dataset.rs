@@ -1,10 +1,11 @@
 //! The replay dataset: samples read from the store, split into train and validation for good, with
 //! the velocity spread that decides when training may start.
 //!
-//! The split is a hash of (robot id, seq), so a sample stays on its side across restarts and a
-//! resumed run validates on the same samples. Memory is bounded by `max_replay_samples`: when full,
+//! The split is a function of the sample's time (whole blocks held out, [`super::split`]), so a
+//! sample stays on its side across restarts and a resumed run validates on the same samples. Memory is bounded by `max_replay_samples`: when full,
 //! the oldest samples leave replay (they stay in the store).
 
+use super::split::{Role, Split};
 use crate::store::{Store, StoreError};
 use std::collections::VecDeque;
 use terrapn_costnet::model::velocity_input;
@@ -38,37 +39,25 @@ pub struct Dataset {
     pub val: VecDeque<Item>,
     after_row: i64,
     capacity: usize,
-    validation_fraction: f64,
+    split: Split,
     velocity_scale: [f32; 2],
     /// Samples of another patch size (skipped) and rows that failed validation.
     pub skipped: u64,
-}
-
-/// splitmix64: a stable hash for the train/validation split.
-fn mix(mut x: u64) -> u64 {
-    x = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    x ^ (x >> 31)
-}
-
-pub fn is_validation(robot_id: &str, seq: u64, fraction: f64) -> bool {
-    let h = robot_id.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
-        (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3)
-    });
-    (mix(h ^ seq) as f64 / u64::MAX as f64) < fraction
+    /// Samples left out because they lie in the guard band of a held-out block.
+    pub guarded: u64,
 }
 
 impl Dataset {
-    pub fn new(capacity: usize, validation_fraction: f64, velocity_scale: [f32; 2]) -> Self {
+    pub fn new(capacity: usize, split: Split, velocity_scale: [f32; 2]) -> Self {
         Self {
             train: VecDeque::new(),
             val: VecDeque::new(),
             after_row: 0,
             capacity,
-            validation_fraction,
+            split,
             velocity_scale,
             skipped: 0,
+            guarded: 0,
         }
     }
 
@@ -104,10 +93,13 @@ impl Dataset {
                     speed,
                     surface: s.surface,
                 };
-                if is_validation(&stored.robot_id, s.seq, self.validation_fraction) {
-                    self.val.push_back(item);
-                } else {
-                    self.train.push_back(item);
+                match self.split.role(s.t) {
+                    Role::Validation => self.val.push_back(item),
+                    Role::Train => self.train.push_back(item),
+                    Role::Guard => {
+                        self.guarded += 1;
+                        continue;
+                    }
                 }
                 added += 1;
             }
@@ -115,7 +107,7 @@ impl Dataset {
                 break;
             }
         }
-        let val_cap = ((self.capacity as f64 * self.validation_fraction).ceil() as usize).max(1);
+        let val_cap = ((self.capacity as f64 * self.split.fraction).ceil() as usize).max(1);
         let train_cap = self.capacity.saturating_sub(val_cap).max(1);
         while self.train.len() > train_cap {
             self.train.pop_front();
@@ -158,16 +150,6 @@ pub fn occupied_bins(commands: impl Iterator<Item = [f32; 2]>, scale: [f32; 2], 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn the_split_is_stable_and_near_its_fraction() {
-        let val = (1..=10_000).filter(|&s| is_validation("husky1", s, 0.15)).count();
-        assert!((1300..1700).contains(&val), "{val}");
-        assert_eq!(
-            is_validation("husky1", 42, 0.15),
-            is_validation("husky1", 42, 0.15)
-        );
-    }
 
     #[test]
     fn bins_count_only_well_filled_cells() {

@@ -7,6 +7,8 @@
 //!   of the same run (same label scale);
 //! - `spearman_roughness`: Spearman's ρ between each held-out sample's predicted cost (at its own
 //!   velocity history) and the ground-truth roughness of the surface it was recorded on;
+//! - `spearman_roughness_without_novelty`: the same for the network's own cost, without the novelty
+//!   floor: on ground the weights never saw, how much the floor moves the rank;
 //! - `spearman_by_speed`: the same within bins of the speed the label was felt at (the sample's mean
 //!   |v| around the crossing), where the speed's own effect on vibration mixes in less;
 //! - `spearman_by_speed_at_bin_speed`: the same bins, but every patch of a bin costed at one velocity
@@ -28,8 +30,8 @@
 //!   the rank agreement of those means with roughness;
 //! - `robots`: per robot id, its samples, `held_out_loss` and `spearman_roughness`.
 
-use super::dataset::is_validation;
 use super::metrics::{log_stratum, spearman, stratified_spearman, Stratified};
+use super::split::Split;
 use crate::store::{Store, StoreError};
 use serde::Serialize;
 use std::collections::{BTreeMap, HashMap};
@@ -65,6 +67,8 @@ pub struct EvalReport {
     pub mae: [f64; 4],
     pub held_out_loss: f64,
     pub spearman_roughness: Option<f64>,
+    /// The same without the novelty floor: what the floor costs (or gains) in rank on this store.
+    pub spearman_roughness_without_novelty: Option<f64>,
     pub spearman_by_speed: Vec<SpeedBin>,
     pub spearman_by_speed_at_bin_speed: Vec<SpeedBin>,
     pub label_spearman_roughness: Option<f64>,
@@ -80,7 +84,8 @@ pub struct EvalReport {
 }
 
 pub struct EvalOptions<'a> {
-    pub validation_fraction: f64,
+    /// Which samples are held out: the trainer's own split.
+    pub split: Split,
     /// Roughness by surface name; samples of other surfaces are left out of the correlations.
     pub roughness: &'a HashMap<String, f64>,
     pub v_max: f64,
@@ -114,6 +119,8 @@ struct Prediction {
     cost: f64,
     /// The cost at its speed bin's reference velocity history (see [`reference_history`]).
     cost_at_bin_speed: f64,
+    /// The cost without the novelty floor: the network's own.
+    cost_without_novelty: f64,
     /// |λ̂ − λ| per component, label units.
     abs_err: [f64; 4],
     /// Mean |λ̃̂ − λ̃| over the components (the training objective).
@@ -143,8 +150,7 @@ fn predict(model: &CostModel, store: &Store, opts: &EvalOptions) -> Result<Vec<P
             .filter(|s| {
                 usize::from(s.sample.patch_size) == PATCH
                     && s.sample.velocities.len() == VELOCITIES
-                    && (opts.all_samples
-                        || is_validation(&s.robot_id, s.sample.seq, opts.validation_fraction))
+                    && (opts.all_samples || opts.split.is_validation(s.sample.t))
             })
             .collect();
         if !held.is_empty() {
@@ -177,6 +183,7 @@ fn predict(model: &CostModel, store: &Store, opts: &EvalOptions) -> Result<Vec<P
                     robot: s.robot_id.clone(),
                     cost: f64::from(model.cost_of(l, *floor)),
                     cost_at_bin_speed: f64::from(model.cost_of(reference, *floor)),
+                    cost_without_novelty: f64::from(model.cost_of(l, 0.0)),
                     abs_err: std::array::from_fn(|k| f64::from((lambda[k] - s.sample.label[k]).abs())),
                     loss: (0..4).map(|k| f64::from((l[k] - target[k]).abs())).sum::<f64>() / 4.0,
                     label_pc1: f64::from(s.sample.label[0]),
@@ -311,6 +318,7 @@ pub fn evaluate(model: &CostModel, store: &Store, opts: &EvalOptions) -> Result<
         mae: std::array::from_fn(|k| preds.iter().map(|p| p.abs_err[k]).sum::<f64>() / n),
         held_out_loss: preds.iter().map(|p| p.loss).sum::<f64>() / n,
         spearman_roughness: rho_of(cost, &all),
+        spearman_roughness_without_novelty: rho_of(|p| p.cost_without_novelty, &all),
         spearman_by_speed: by_speed(&preds, cost, opts),
         spearman_by_speed_at_bin_speed: by_speed(&preds, |p| p.cost_at_bin_speed, opts),
         label_spearman_roughness: rho_of(label, &all),
@@ -338,7 +346,11 @@ mod tests {
     /// Every sample of the store, in eval's three bins over [0, 0.6] m/s.
     fn every_sample(roughness: &HashMap<String, f64>) -> EvalOptions<'_> {
         EvalOptions {
-            validation_fraction: 0.15,
+            split: Split {
+                fraction: 0.15,
+                block_s: 5.0,
+                guard_s: 1.5,
+            },
             roughness,
             v_max: 0.6,
             speed_bins: 3,
@@ -379,6 +391,7 @@ mod tests {
             robot: "r".into(),
             cost: 0.0,
             cost_at_bin_speed: 0.0,
+            cost_without_novelty: 0.0,
             abs_err: [0.0; 4],
             loss: 0.0,
             label_pc1: label,

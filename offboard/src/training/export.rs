@@ -69,22 +69,15 @@ pub fn weights_body(
         let radius = calibrate::percentile(&distances, config.novelty_radius_percentile);
         if radius > 0.0 && radius.is_finite() {
             novelty.radius = radius;
-            // Each prototype's radius from the held-out points nearest to it (the global radius
-            // where fewer than 8 are).
-            let radii: Vec<f32> = (0..prototypes.len())
-                .map(|k| {
-                    let mine: Vec<f32> = nearest_of
-                        .iter()
-                        .filter(|(i, _)| *i == k)
-                        .map(|(_, d)| *d)
-                        .collect();
-                    if mine.len() >= 8 {
-                        calibrate::percentile(&mine, config.novelty_radius_percentile).max(0.25 * radius)
-                    } else {
-                        radius
-                    }
-                })
-                .collect();
+            let radii = prototype_radii(
+                &nearest_of,
+                prototypes.len(),
+                config.novelty_radius_percentile,
+                radius * config.novelty_radius_floor as f32,
+            )
+            .into_iter()
+            .map(|r| r.unwrap_or(radius))
+            .collect::<Vec<f32>>();
             let flat: Vec<f32> = prototypes.iter().flatten().copied().collect();
             tensors.push(NamedTensor::from_values(
                 NOVELTY_PROTOTYPES,
@@ -114,4 +107,49 @@ pub fn weights_body(
         novelty,
         tensors,
     })
+}
+
+/// Each prototype's radius: the `percentile` of the distances of the held-out points whose nearest
+/// prototype it is (`nearest_of`: (prototype, distance) per point), at least `floor`; `None` where
+/// fewer than 8 points are (the caller uses the global radius). The floor is there because a
+/// prototype's own percentile comes from a handful of points, often of one or two held-out blocks of
+/// time: at 0.25 of the global radius, views of trained ground in a new place were unfamiliar in
+/// 12–36 % of cases; at the global radius, 4–7 % (`docs/training.md`, "A held-out split that holds
+/// out").
+pub fn prototype_radii(
+    nearest_of: &[(usize, f32)],
+    prototypes: usize,
+    percentile: f64,
+    floor: f32,
+) -> Vec<Option<f32>> {
+    (0..prototypes)
+        .map(|k| {
+            let mine: Vec<f32> = nearest_of
+                .iter()
+                .filter(|(i, _)| *i == k)
+                .map(|(_, d)| *d)
+                .collect();
+            (mine.len() >= 8).then(|| calibrate::percentile(&mine, percentile).max(floor))
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_prototype_radius_is_its_points_percentile_at_least_the_floor() {
+        let mut nearest_of: Vec<(usize, f32)> = (1..=10).map(|d| (0, d as f32)).collect();
+        nearest_of.extend(std::iter::repeat_n((1, 0.5), 9));
+        nearest_of.extend(std::iter::repeat_n((2, 7.0), 3));
+        let radii = prototype_radii(&nearest_of, 4, 95.0, 2.0);
+        // Prototype 0: the 95th percentile of 1…10 lies 0.95 × 9 = 8.55 ranks in: 9 + 0.55 = 9.55.
+        assert!((radii[0].expect("10 points") - 9.55).abs() < 1e-5, "{radii:?}");
+        // Prototype 1: nine points at 0.5, below the floor.
+        assert_eq!(radii[1], Some(2.0));
+        // Prototypes 2 and 3: too few points (3, none) for a radius of their own.
+        assert_eq!(radii[2], None);
+        assert_eq!(radii[3], None);
+    }
 }

@@ -19,6 +19,7 @@ pub mod issuer;
 pub mod metrics;
 pub mod online;
 pub mod run;
+pub mod split;
 pub mod trainer;
 
 /// burn's Flex backend draws every random number (initial weights, dropout) from one process-wide

@@ -4,6 +4,7 @@
 use super::calibrate;
 use super::dataset::{Dataset, Item, Readiness};
 use super::export;
+use super::split::Split;
 use super::trainer::{Trainer, TrainerError, TrainerParams};
 use crate::store::{Store, StoreError};
 use burn::store::ModuleRecord;
@@ -129,7 +130,7 @@ impl TrainingRun {
     ) -> Result<Self, RunError> {
         let data = Dataset::new(
             config.max_replay_samples as usize,
-            config.validation_fraction,
+            Split::from(&config),
             velocity_scale,
         );
         let mut run = Self {
@@ -640,7 +641,7 @@ mod tests {
             &model,
             &store,
             &super::super::eval::EvalOptions {
-                validation_fraction: cfg.validation_fraction,
+                split: Split::from(&cfg),
                 roughness: &std::collections::HashMap::new(),
                 v_max: 0.6,
                 speed_bins: 1,
@@ -654,6 +655,18 @@ mod tests {
             "eval {} vs trainer {trainer_loss}",
             report.held_out_loss
         );
+    }
+
+    /// The simulated store's samples lie at t = 0.0, 0.1, … 11.9 s for each of three surfaces. With
+    /// the test config's fraction 0.2 and the shipped 5 s blocks, block 2 ([10 s, 15 s)) is the
+    /// first held out (⌊3·0.2 + ½⌋ = 1 > ⌊2·0.2 + ½⌋ = 0): 20 samples a surface. The 1.5 s guard
+    /// before it drops those closer than 1.5 s, 8.6–9.9 s: 14 a surface; the other 86 train.
+    #[test]
+    fn the_replay_holds_out_whole_blocks_and_drops_their_guard() {
+        let (_rng, _dir, run) = ready_run();
+        assert_eq!(run.data.val.len(), 3 * 20);
+        assert_eq!(run.data.guarded, 3 * 14);
+        assert_eq!(run.data.train.len(), 3 * 86);
     }
 
     #[test]

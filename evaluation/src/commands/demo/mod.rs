@@ -10,6 +10,7 @@ mod fleet;
 mod report;
 mod scenarios;
 mod trainer;
+mod unseen;
 mod watch;
 
 use crate::cli::DemoArgs;
@@ -133,18 +134,35 @@ pub fn run(config_dir: &Path, args: DemoArgs) -> anyhow::Result<()> {
         record_dir: plan.record.as_deref(),
     })?;
 
-    // 4. The report, with the trainer's own figures for the final weights.
+    // 4. The trainer's own figures for the final weights: on the held-out samples, and on a drive
+    // they never trained on.
     let learned = trainer::eval_figures(
         &setup.robot_dir,
         &out.join("store.sqlite"),
         &out.join("weights.tpn"),
+        false,
     )
     .map_err(|e| format!("{e:#}"));
     if let Err(e) = &learned {
         eprintln!("[demo] no learned-cost figures for the report: {e}");
     }
+    let unseen = unseen::figures(&unseen::UnseenDrive {
+        config: &config,
+        config_dir,
+        robot_dir: &setup.robot_dir,
+        allow_dev_key: !setup.secure,
+        out: &out,
+        minutes: plan.minutes,
+    })
+    .map_err(|e| format!("{e:#}"));
+    if let Err(e) = &unseen {
+        eprintln!("[demo] no unseen-drive figures for the report: {e}");
+    }
+
+    // 5. The report.
     report::write(&report::ReportInputs {
         learned: &learned,
+        unseen: &unseen,
         config: &config,
         config_dir,
         robot_dir: &setup.robot_dir,
@@ -181,7 +199,7 @@ fn remove_stale_outputs(out: &Path) {
     ] {
         let _ = std::fs::remove_file(out.join(stale));
     }
-    for stale in ["checkpoint", "spool", "costmaps", "fleet"] {
+    for stale in ["checkpoint", "spool", "costmaps", "fleet", unseen::UNSEEN_DIR] {
         let _ = std::fs::remove_dir_all(out.join(stale));
     }
 }

@@ -29,6 +29,8 @@ pub struct ReportInputs<'a> {
     pub seconds: f64,
     /// `terrapn-trainer eval --json` of the final weights on the held-out samples, or why not.
     pub learned: &'a Result<serde_json::Value, String>,
+    /// The same on every sample of a drive they never trained on (`unseen.rs`), or why not.
+    pub unseen: &'a Result<serde_json::Value, String>,
 }
 
 /// One speed bin's `spearman` as "0.63 (0.41–0.78)", its 95 % interval in brackets where known
@@ -70,16 +72,16 @@ fn bin_edges_text(bins: &serde_json::Value) -> String {
     format!("{} m/s", edges.join(" / "))
 }
 
-/// The report's section on how the final weights rank the ground (`docs/training.md` explains each
-/// figure).
-fn learned_cost_section(learned: &Result<serde_json::Value, String>) -> String {
+/// The report's section on how the final weights rank the ground of `which` (`docs/training.md`
+/// explains each figure): "the 329 held-out samples", for one.
+fn learned_cost_section(which: &str, learned: &Result<serde_json::Value, String>) -> String {
     let e = match learned {
         Ok(e) => e,
-        Err(why) => return format!("Learned cost figures: not available ({why}).\n"),
+        Err(why) => return format!("Learned cost figures on {which}: not available ({why}).\n"),
     };
     let num = |k: &str| e[k].as_f64().map_or("–".to_string(), |x| format!("{x:.3}"));
     format!(
-        "Learned cost on the {} held-out samples (`terrapn-trainer eval`, weights v{}):\n\n\
+        "Learned cost on {} {} (`terrapn-trainer eval`, weights v{}):\n\n\
          | figure | value |\n|---|---|\n\
          | Spearman(cost, roughness) | {} |\n\
          | … per speed bin {}, at each sample's own velocity | {} |\n\
@@ -88,6 +90,7 @@ fn learned_cost_section(learned: &Result<serde_json::Value, String>) -> String {
          | held-out loss | {} |\n\
          | Spearman of the per-surface mean costs | {} |\n",
         e["held_out_samples"],
+        which,
         e["weights_version"],
         num("spearman_roughness"),
         bin_edges_text(&e["spearman_by_speed"]),
@@ -116,7 +119,7 @@ pub fn write(r: &ReportInputs) -> anyhow::Result<()> {
     let md = format!(
         "# TerraPN-rs main job\n\n{} trials per scenario and method; {} simulated minutes of collection; \
          {} weights versions reached the robot (final v{}); {:.0} s in all.\n\n{}\n\n\
-         ![training curve](training-curve.png)\n\n{}\n\
+         ![training curve](training-curve.png)\n\n{}\n{}\n\
          Labelled samples per surface and speed at the crossing:\n\n{}\n{}\n",
         r.trials,
         r.minutes,
@@ -124,7 +127,15 @@ pub fn write(r: &ReportInputs) -> anyhow::Result<()> {
         r.final_version.unwrap_or(0),
         r.seconds,
         report::markdown_table(r.results, &names),
-        learned_cost_section(r.learned),
+        learned_cost_section("held-out samples of the collection", r.learned),
+        learned_cost_section(
+            &format!(
+                "samples of a drive the weights never trained on (seed {}, the training world renamed: \
+                 every photo tile and bump new; all samples)",
+                super::unseen::UNSEEN_SEED
+            ),
+            r.unseen
+        ),
         r.collected.label_coverage.as_ref().map_or_else(String::new, |c| c.table()),
         r.paths_by_scenario
             .iter()
@@ -147,6 +158,7 @@ pub fn write(r: &ReportInputs) -> anyhow::Result<()> {
         "robot_config": r.robot_dir.display().to_string(),
         "final_weights_version": r.final_version,
         "learned_cost": r.learned.as_ref().ok(),
+        "learned_cost_unseen_drive": r.unseen.as_ref().ok(),
         "seconds": r.seconds,
         "out": r.out.display().to_string(),
     });

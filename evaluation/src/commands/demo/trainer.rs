@@ -77,33 +77,49 @@ pub fn trainer_binary() -> anyhow::Result<PathBuf> {
     Ok(path)
 }
 
-/// `terrapn-trainer eval --json` of `weights` on the held-out samples of `store`, verified with the
-/// trusted keys of `config_dir`: the learned cost's own figures for the report. Run after `start`,
-/// which found (or built) the trainer beside this binary.
-pub fn eval_figures(config_dir: &Path, store: &Path, weights: &Path) -> anyhow::Result<serde_json::Value> {
+/// `terrapn-trainer --config-dir <config_dir> <args>`, run to its end: its stdout, or an error with
+/// the end of its stderr. Run after [`start`], which found (or built) the trainer beside this binary.
+pub fn run_trainer(config_dir: &Path, args: &[&std::ffi::OsStr]) -> anyhow::Result<Vec<u8>> {
     let trainer_bin = std::env::current_exe()
         .context("locating this binary")?
         .with_file_name("terrapn-trainer");
     let out = Command::new(&trainer_bin)
         .arg("--config-dir")
         .arg(config_dir)
-        .args(["eval", "--json", "--store"])
-        .arg(store)
-        .arg("--weights")
-        .arg(weights)
+        .args(args)
         .stdin(Stdio::null())
         .output()
-        .with_context(|| format!("running {} eval", trainer_bin.display()))?;
+        .with_context(|| format!("running {}", trainer_bin.display()))?;
     if !out.status.success() {
         let err = String::from_utf8_lossy(&out.stderr);
         let tail: Vec<&str> = err.lines().rev().take(3).collect();
         anyhow::bail!(
-            "terrapn-trainer eval failed ({}): {}",
+            "terrapn-trainer {} failed ({}): {}",
+            args.first()
+                .map_or(String::new(), |a| a.to_string_lossy().into_owned()),
             out.status,
             tail.into_iter().rev().collect::<Vec<_>>().join(" / ")
         );
     }
-    serde_json::from_slice(&out.stdout).context("terrapn-trainer eval printed no JSON")
+    Ok(out.stdout)
+}
+
+/// `terrapn-trainer eval --json` of `weights` on `store`, verified with the trusted keys of
+/// `config_dir`: on its held-out samples, or on every sample with `all` (a store the trainer never
+/// saw).
+pub fn eval_figures(
+    config_dir: &Path,
+    store: &Path,
+    weights: &Path,
+    all: bool,
+) -> anyhow::Result<serde_json::Value> {
+    let mut args: Vec<&std::ffi::OsStr> = vec!["eval".as_ref(), "--json".as_ref(), "--store".as_ref()];
+    args.extend([store.as_os_str(), "--weights".as_ref(), weights.as_os_str()]);
+    if all {
+        args.push("--all".as_ref());
+    }
+    let stdout = run_trainer(config_dir, &args)?;
+    serde_json::from_slice(&stdout).context("terrapn-trainer eval printed no JSON")
 }
 
 pub fn free_port() -> anyhow::Result<u16> {
