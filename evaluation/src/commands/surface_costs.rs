@@ -26,6 +26,8 @@ pub struct SurfaceCost {
     pub familiar_share: f32,
     /// Each view's novelty ratio, in view order (the columns of `--patches-png`).
     pub novelty_distances: Vec<f32>,
+    /// Each view's cost (rad), in the same order.
+    pub view_costs: Vec<f32>,
 }
 
 #[derive(Debug, Serialize)]
@@ -116,7 +118,8 @@ pub fn surface_costs(
                 trained: s.trained,
                 roughness_gd: s.roughness_gd,
                 median_cost: quantile(costs.clone(), 0.5),
-                p10_cost: quantile(costs, 0.1),
+                p10_cost: quantile(costs.clone(), 0.1),
+                view_costs: costs,
                 median_novelty_distance: quantile(features.novelty_distance.clone(), 0.5),
                 familiar_share: familiar_share(&features.novelty_distance),
                 novelty_distances: features.novelty_distance,
@@ -171,12 +174,65 @@ pub fn contact_sheet(rows: &[Vec<Vec<u8>>], n: u32) -> image::RgbImage {
     sheet
 }
 
+/// Width of the margin that names each row's surface in [`annotated_sheet`] (px).
+const NAME_MARGIN: u32 = 88;
+
+/// The contact sheet for a person: a margin naming each row's surface (and whether it was
+/// trained), each view's cost (rad) in its corner, and a red frame round the views the novelty
+/// test calls unfamiliar (ratio > 1), so a cost can be read against what the network was shown.
+pub fn annotated_sheet(
+    config: &ConfigSet,
+    report: &SurfaceCosts,
+    patches: &[Vec<Vec<u8>>],
+    n: u32,
+) -> image::RgbImage {
+    use terrapn_core::draw;
+    let grid = contact_sheet(patches, n);
+    let mut img = image::RgbImage::from_pixel(
+        grid.width() + NAME_MARGIN,
+        grid.height(),
+        image::Rgb([255, 255, 255]),
+    );
+    image::imageops::replace(&mut img, &grid, i64::from(NAME_MARGIN), 0);
+    let step = i64::from(n) + 2;
+    for (r, surface) in config.surfaces.surfaces.iter().enumerate() {
+        let y = r as i64 * step;
+        draw::text(&mut img, 2, y + 4, &surface.name, image::Rgb([0, 0, 0]), 1);
+        if !surface.trained {
+            draw::text(&mut img, 2, y + 16, "untrained", image::Rgb([160, 0, 0]), 1);
+        }
+        let Some(figures) = report.surfaces.get(&surface.name) else {
+            continue;
+        };
+        for (k, (cost, ratio)) in figures
+            .view_costs
+            .iter()
+            .zip(&figures.novelty_distances)
+            .enumerate()
+        {
+            let x = i64::from(NAME_MARGIN) + k as i64 * step;
+            draw::label(&mut img, x, y + i64::from(n) - 12, &format!("{cost:.2}"), 1);
+            if *ratio > 1.0 {
+                draw::rect_outline(
+                    &mut img,
+                    x,
+                    y,
+                    i64::from(n),
+                    i64::from(n),
+                    image::Rgb([230, 0, 0]),
+                );
+            }
+        }
+    }
+    img
+}
+
 pub fn run(config_dir: &Path, args: SurfaceCostsArgs) -> anyhow::Result<()> {
     let config = ConfigSet::load(config_dir)?;
     let model = terrapn_onboard::runtime::load_verified(&config, &args.weights)?;
     let (report, patches) = surface_costs(&config, &model, args.views, args.v)?;
     if let Some(path) = &args.patches_png {
-        contact_sheet(&patches, config.perception.patch_size)
+        annotated_sheet(&config, &report, &patches, config.perception.patch_size)
             .save(path)
             .map_err(|e| anyhow::anyhow!("writing {}: {e}", path.display()))?;
     }
@@ -191,6 +247,7 @@ pub fn run(config_dir: &Path, args: SurfaceCostsArgs) -> anyhow::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::path::Path;
 
     #[test]
     fn the_sheet_puts_each_patch_in_its_row_and_column_with_white_gaps() {
@@ -221,6 +278,66 @@ mod tests {
     fn a_patch_of_the_wrong_length_is_left_white() {
         let sheet = contact_sheet(&[vec![vec![0u8; 5]]], 2);
         assert_eq!(sheet.get_pixel(0, 0).0, [255, 255, 255]);
+    }
+
+    /// The shipped surfaces, one flat grey view each; the first surface's view novel (ratio 2), the
+    /// rest familiar (0.5): only the first gets the red frame, and every row sits right of the names.
+    #[test]
+    fn unfamiliar_views_are_framed_red_beside_their_surfaces_name() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config");
+        let config = ConfigSet::load(&dir).expect("config");
+        let n = config.perception.patch_size;
+        let surfaces: BTreeMap<String, SurfaceCost> = config
+            .surfaces
+            .surfaces
+            .iter()
+            .enumerate()
+            .map(|(i, s)| {
+                let ratio = if i == 0 { 2.0 } else { 0.5 };
+                let figures = SurfaceCost {
+                    trained: s.trained,
+                    roughness_gd: s.roughness_gd,
+                    median_cost: 0.5,
+                    p10_cost: 0.5,
+                    median_novelty_distance: ratio,
+                    familiar_share: familiar_share(&[ratio]),
+                    novelty_distances: vec![ratio],
+                    view_costs: vec![0.5],
+                };
+                (s.name.clone(), figures)
+            })
+            .collect();
+        let report = SurfaceCosts {
+            weights_version: 1,
+            v: 0.4,
+            surfaces,
+            roughest_trained: String::new(),
+            roughest_trained_cost: 0.0,
+            untrained_at_least_roughest: true,
+        };
+        let rows: Vec<Vec<Vec<u8>>> = config
+            .surfaces
+            .surfaces
+            .iter()
+            .map(|_| vec![vec![128u8; (n * n * 3) as usize]])
+            .collect();
+        let img = annotated_sheet(&config, &report, &rows, n);
+        assert_eq!(img.width(), NAME_MARGIN + n + 2);
+        assert_eq!(
+            img.get_pixel(NAME_MARGIN, 0).0,
+            [230, 0, 0],
+            "the novel view's frame"
+        );
+        assert_eq!(
+            img.get_pixel(NAME_MARGIN, n + 2).0,
+            [128, 128, 128],
+            "a familiar view's corner"
+        );
+        assert_eq!(
+            img.get_pixel(NAME_MARGIN + n / 2, n / 2).0,
+            [128, 128, 128],
+            "the patch itself"
+        );
     }
 
     #[test]
