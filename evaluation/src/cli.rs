@@ -302,8 +302,9 @@ pub struct SurfaceCostsArgs {
     /// Constant speed of the velocity history the patches are scored at.
     #[arg(long, default_value_t = 0.4)]
     pub v: f64,
-    /// Also write the scored patches as one PNG: a row per surface (in `surfaces.toml` order), a
-    /// column per view, so a person can see what each cost was given for.
+    /// Also write the scored patches as one PNG: a row per surface (named in a margin, in
+    /// `surfaces.toml` order), a column per view with its cost, unfamiliar views framed in red, so a
+    /// person can see what each cost was given for.
     #[arg(long)]
     pub patches_png: Option<PathBuf>,
     #[arg(long)]

@@ -147,10 +147,12 @@ pub fn surface_costs(
     Ok((report, scored))
 }
 
-/// One picture of square `n`×`n` RGB patches: a row per entry of `rows`, a column per patch, with a
-/// 2 px white gap. A patch of the wrong length is left white rather than misread.
+/// White space between the patches of a sheet (px).
+const GAP: u32 = 2;
+
+/// One picture of square `n`×`n` RGB patches: a row per entry of `rows`, a column per patch, [`GAP`]
+/// apart. A patch of the wrong length is left white rather than misread.
 pub fn contact_sheet(rows: &[Vec<Vec<u8>>], n: u32) -> image::RgbImage {
-    const GAP: u32 = 2;
     let cols = rows.iter().map(Vec::len).max().unwrap_or(0) as u32;
     let step = n + GAP;
     let mut sheet = image::RgbImage::from_pixel(
@@ -194,7 +196,7 @@ pub fn annotated_sheet(
         image::Rgb([255, 255, 255]),
     );
     image::imageops::replace(&mut img, &grid, i64::from(NAME_MARGIN), 0);
-    let step = i64::from(n) + 2;
+    let step = i64::from(n + GAP);
     for (r, surface) in config.surfaces.surfaces.iter().enumerate() {
         let y = r as i64 * step;
         draw::text(&mut img, 2, y + 4, &surface.name, image::Rgb([0, 0, 0]), 1);

@@ -2,8 +2,9 @@
 //! the velocity spread that decides when training may start.
 //!
 //! The split is a function of the sample's time (whole blocks held out, [`super::split`]), so a
-//! sample stays on its side across restarts and a resumed run validates on the same samples. Memory is bounded by `max_replay_samples`: when full,
-//! the oldest samples leave replay (they stay in the store).
+//! sample stays on its side across restarts and a resumed run validates on the same samples. Memory
+//! is bounded by `max_replay_samples`: when full, the oldest samples leave replay (they stay in the
+//! store).
 
 use super::split::{Role, Split};
 use crate::store::{Store, StoreError};

@@ -445,6 +445,44 @@ mod tests {
         assert!((motion.rho - 1.0).abs() < 1e-12, "{motion:?}");
     }
 
+    /// Weights whose one novelty prototype no patch comes near: every patch gets the full floor, so
+    /// the rank with the floor is undefined (all costs π/2). The rank without it must be the rank of
+    /// the same weights stripped of their prototypes, where no floor is ever computed.
+    #[test]
+    fn the_rank_without_novelty_is_the_rank_of_the_weights_without_prototypes() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let mut store = Store::open(&dir.path().join("s.sqlite")).expect("store");
+        let mut batch = sample_batch("r1", 1, 12, PATCH as u16);
+        for (i, s) in batch.samples.iter_mut().enumerate().filter(|(i, _)| i % 2 == 1) {
+            s.surface = Some("leaves".into());
+            s.patch_rgb
+                .iter_mut()
+                .for_each(|b| *b = b.wrapping_add(40 + i as u8));
+        }
+        store.insert_batch(&batch).expect("insert");
+        let plain = terrapn_costnet::examples::costnet_body(1, 1);
+        let mut far = plain.clone();
+        far.novelty.radius = 1e-3;
+        far.novelty.full_ratio = 1.2;
+        far.tensors.push(terrapn_protocol::NamedTensor::from_values(
+            terrapn_costnet::model::NOVELTY_PROTOTYPES,
+            &[1, terrapn_costnet::IMAGE_FEATURES as u32],
+            &[1e3; terrapn_costnet::IMAGE_FEATURES],
+        ));
+        let roughness = HashMap::from([("grass".to_string(), 0.4), ("leaves".to_string(), 3.0)]);
+        let opts = every_sample(&roughness);
+        let report = |body| {
+            let model = CostModel::from_body(&body).expect("model");
+            evaluate(&model, &store, &opts).expect("eval")
+        };
+        let (with, without) = (report(far), report(plain));
+        let own = without
+            .spearman_roughness
+            .expect("the plain weights rank the two surfaces");
+        assert_eq!(with.spearman_roughness, None, "every patch at the floor: no rank");
+        assert_eq!(with.spearman_roughness_without_novelty, Some(own));
+    }
+
     /// Three samples of one patch: two in the 0.2–0.4 m/s bin at different speeds, one driving
     /// straight at 0.5 m/s, the 0.4–0.6 bin's middle. Costed at their own velocity the first two
     /// differ; at their bin's speed they are equal, and the third's cost at its bin's speed is its own.

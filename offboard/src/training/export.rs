@@ -113,9 +113,9 @@ pub fn weights_body(
 /// prototype it is (`nearest_of`: (prototype, distance) per point), at least `floor`; `None` where
 /// fewer than 8 points are (the caller uses the global radius). The floor is there because a
 /// prototype's own percentile comes from a handful of points, often of one or two held-out blocks of
-/// time: at 0.25 of the global radius, views of trained ground in a new place were unfamiliar in
-/// 12–36 % of cases; at the global radius, 4–7 % (`docs/training.md`, "A held-out split that holds
-/// out").
+/// time: offline, two seeds, with a floor of 0.25 of the global radius 12–16 % of the views of
+/// trained ground in a new place were unfamiliar; with the global radius, 4–7 % (`docs/training.md`,
+/// "A held-out split that holds out").
 pub fn prototype_radii(
     nearest_of: &[(usize, f32)],
     prototypes: usize,

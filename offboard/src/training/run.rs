@@ -288,9 +288,10 @@ impl TrainingRun {
         Ok(report)
     }
 
-    /// Put back the validated network (the weight average when there is one) of the lowest validation
-    /// loss seen in this process, when it is lower than the current one; returns that loss. Offline training ends on it: the validation loss can rise
-    /// again with more steps (measured: 0.38 at 300 steps, 0.69 at 700 on one collection).
+    /// Put back the validated network (the weight average when there is one) of the lowest
+    /// validation loss seen in this process, when it is lower than the current one; returns that
+    /// loss. Offline training ends on it: the validation loss can rise again with more steps
+    /// (measured: 0.38 at 300 steps, 0.69 at 700 on one collection).
     pub fn restore_best(&mut self) -> Option<f32> {
         let current = self.validation_loss();
         let (best, net) = self.best_net.take()?;

@@ -4,8 +4,9 @@
 //! 0.1 s apart show the same ground shifted by a few centimetres and share over 90 % of their label's
 //! window. A split that draws every sample on its own (the split before this one hashed each
 //! sequence number) puts a near-copy of almost every held-out sample into training, so "held out"
-//! measured memory, not generalisation: the weights of one main job ranked the surfaces at
-//! ρ = 0.80 on their held-out samples and at 0.54–0.64 on a second drive of the same world
+//! measured memory, not generalisation: the validation loss equalled the training loss, and the
+//! novelty radii fitted on those near-copies were so tight that one main job's weights ranked the
+//! surfaces at ρ = 0.80 on their held-out samples and at 0.54–0.64 on a second drive
 //! (`docs/training.md`, "A held-out split that holds out").
 //!
 //! Here time is cut into blocks of `block_s`; a fixed share of the blocks, spread evenly, is held

@@ -150,6 +150,7 @@ pub fn run(config_dir: &Path, args: DemoArgs) -> anyhow::Result<()> {
         config: &config,
         config_dir,
         robot_dir: &setup.robot_dir,
+        robot_config: &robot_config,
         allow_dev_key: !setup.secure,
         out: &out,
         minutes: plan.minutes,

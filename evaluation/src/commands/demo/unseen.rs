@@ -28,8 +28,10 @@ pub const UNSEEN_DIR: &str = "unseen-drive";
 pub struct UnseenDrive<'a> {
     pub config: &'a ConfigSet,
     pub config_dir: &'a Path,
-    /// The robot's provisioned folder: its link settings, and the keys the weights verify with.
+    /// The robot's provisioned folder (its link settings, and the keys the weights verify with) and
+    /// its config as the main job loaded it.
     pub robot_dir: &'a Path,
+    pub robot_config: &'a ConfigSet,
     pub allow_dev_key: bool,
     pub out: &'a Path,
     pub minutes: f64,
@@ -48,9 +50,8 @@ pub fn figures(d: &UnseenDrive) -> anyhow::Result<serde_json::Value> {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     let world = renamed_training_world(d.config, d.config_dir)?;
-    let robot_config = ConfigSet::load(d.robot_dir)?;
     let link = start_link(
-        &robot_config,
+        d.robot_config,
         d.robot_dir,
         &LinkPaths {
             spool: dir.join("spool"),
