@@ -72,9 +72,54 @@ pub fn spearman_interval95(rho: f64, n: usize) -> Option<[f64; 2]> {
     Some([(z - half).tanh(), (z + half).tanh()])
 }
 
+/// The exponent k of a power law y ≈ c·x^k: the least-squares slope of ln y on ln x over the pairs
+/// where both are positive and finite. `None` with fewer than 3 such pairs or with x spanning less
+/// than 10 %, where a slope says nothing. Why: vibration against speed is a power law, and its
+/// exponent (the simulator's against the real robot's) decides how much a speed bin's spread of
+/// speeds moves the labels.
+pub fn log_log_slope(x: &[f64], y: &[f64]) -> Option<f64> {
+    let pairs: Vec<(f64, f64)> = x
+        .iter()
+        .zip(y)
+        .filter(|(a, b)| a.is_finite() && b.is_finite() && **a > 0.0 && **b > 0.0)
+        .map(|(a, b)| (a.ln(), b.ln()))
+        .collect();
+    let (lo, hi) = pairs
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(p.0), hi.max(p.0))
+        });
+    if pairs.len() < 3 || hi - lo < 1.1_f64.ln() {
+        return None;
+    }
+    let n = pairs.len() as f64;
+    let mx = pairs.iter().map(|p| p.0).sum::<f64>() / n;
+    let my = pairs.iter().map(|p| p.1).sum::<f64>() / n;
+    let sxy: f64 = pairs.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let sxx: f64 = pairs.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    Some(sxy / sxx)
+}
+
 #[cfg(test)]
 mod tests {
-    use super::{median, ranks, spearman, spearman_interval95};
+    use super::{log_log_slope, median, ranks, spearman, spearman_interval95};
+
+    /// y = 3 x^1.5 exactly gives 1.5; ln-symmetric scatter around y = x² (×e and ×1/e at two
+    /// x of the same log-distance from the centre) leaves the slope 2 by hand; non-positive pairs
+    /// are left out and too narrow a spread of x gives no slope.
+    #[test]
+    fn the_exponent_of_a_power_law_by_hand() {
+        let x = [0.1, 0.2, 0.4, 0.8];
+        let y: Vec<f64> = x.iter().map(|v: &f64| 3.0 * v.powf(1.5)).collect();
+        assert!((log_log_slope(&x, &y).expect("slope") - 1.5).abs() < 1e-12);
+        let e = std::f64::consts::E;
+        let (x, y) = ([1.0, 2.0, 4.0, 0.0], [1.0 * e, 4.0, 16.0 * e, 5.0]);
+        // ln x = 0, ln 2, 2 ln 2 with residuals +1, 0, +1 around 2 ln x: the residuals are
+        // symmetric in ln x, so the slope stays 2.
+        assert!((log_log_slope(&x, &y).expect("slope") - 2.0).abs() < 1e-12);
+        assert_eq!(log_log_slope(&[0.40, 0.41, 0.42], &[1.0, 2.0, 3.0]), None);
+        assert_eq!(log_log_slope(&[0.1, 0.2], &[1.0, 2.0]), None);
+    }
 
     #[test]
     fn odd_even_and_empty() {

@@ -138,6 +138,13 @@ pub struct LabelBoundArgs {
     /// Speed bins over [0, v_max], as `terrapn-trainer eval` reports them.
     #[arg(long, default_value_t = 3)]
     pub speed_bins: usize,
+    /// k of the hypothetical law σ ∝ v^k in `ideal_speed_law`. 1.4 is the real Husky's on asphalt
+    /// (BorealTC runs at 0.22 and 0.45 m/s, `docs/simulator.md`); the simulator's own is about 3.6.
+    #[arg(long, default_value_t = 1.4, value_parser = positive_f64)]
+    pub speed_exponent: f64,
+    /// Speed (m/s) at which `ideal_speed_law` takes each surface's simulated level.
+    #[arg(long, default_value_t = 0.45, value_parser = positive_f64)]
+    pub reference_speed: f64,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     #[arg(long)]
@@ -351,6 +358,15 @@ pub struct DemoArgs {
     pub record: Option<PathBuf>,
 }
 
+/// A finite number above zero, for a clap argument.
+fn positive_f64(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(x) if x.is_finite() && x > 0.0 => Ok(x),
+        Ok(x) => Err(format!("{x} is not a finite number above 0")),
+        Err(e) => Err(format!("{s:?}: {e}")),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -364,5 +380,23 @@ mod tests {
         let cli = Cli::try_parse_from(["terrapn-eval", "--config-dir", "c", "sim-preview"]).expect("parse");
         assert!(matches!(cli.command, Some(Command::SimPreview(_))));
         assert_eq!(cli.config_dir, PathBuf::from("c"));
+    }
+
+    #[test]
+    fn a_speed_exponent_must_be_a_finite_number_above_zero() {
+        let parse = |k: &str| {
+            Cli::try_parse_from([
+                "terrapn-eval",
+                "label-bound",
+                "--samples",
+                "f",
+                "--speed-exponent",
+                k,
+            ])
+        };
+        assert!(parse("1.4").is_ok());
+        for bad in ["0", "-1", "inf", "NaN", "x"] {
+            assert!(parse(bad).is_err(), "{bad}");
+        }
     }
 }

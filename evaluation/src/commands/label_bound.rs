@@ -7,6 +7,13 @@
 //! no timing error and no noise between windows: what is left of the per-bin shortfall is the spread
 //! of speed and turn inside a bin, which moves the vibration as a steep power of speed. If these ideal
 //! labels miss a target, no label processing can meet it with that collection.
+//!
+//! The same ranks over all speeds together (`pooled`) bound `spearman_roughness`: a network that
+//! predicted each sample's expected label exactly would rank the ground no better. And because the
+//! simulator's vibration grows far more steeply with speed than the real Husky's (v^3.6 against v^1.4,
+//! `docs/simulator.md`), `ideal_speed_law` asks what the same collection would allow if vibration
+//! followed the real robot's law: each surface's steady straight σ_PC1 at `--reference-speed`, scaled
+//! by (v / v_ref)^k with k = `--speed-exponent`.
 
 use super::sim_vibration::{imu_at, vibration_pc1, SteadyDrive, MAX_TURN_RADIUS};
 use crate::cli::LabelBoundArgs;
@@ -48,6 +55,19 @@ impl SteadyTable {
             .collect();
         interpolate(&self.turn_rates, &by_turn, turn_rate.abs()).exp()
     }
+
+    /// σ_PC1 at `speed` straight if vibration grew as `law.exponent` from its value at
+    /// `law.reference_speed`: the surface sets the level, the law alone the change with speed.
+    fn at_speed_law(&self, speed: f64, law: SpeedLaw) -> f64 {
+        self.at(law.reference_speed, 0.0) * (speed / law.reference_speed).powf(law.exponent)
+    }
+}
+
+/// A power law of vibration against speed, σ ∝ v^exponent, anchored at `reference_speed`.
+#[derive(Debug, Clone, Copy)]
+struct SpeedLaw {
+    reference_speed: f64,
+    exponent: f64,
 }
 
 /// Drive every (turn rate, speed) of the grid on `surface`; a circle too wide for the world is driven
@@ -99,6 +119,29 @@ struct BinBound {
     ideal: Option<f64>,
     /// Ideal labels at each sample's own speed, driven straight (the turn held out too).
     ideal_straight: Option<f64>,
+    /// Ideal straight labels if vibration grew with speed as `--speed-exponent` (the real Husky's law).
+    ideal_speed_law: Option<f64>,
+}
+
+/// The ranks of one group of samples (a speed bin, or all of them) against their roughness.
+fn bound_of(
+    inside: &[&KnownSample],
+    (v_min, v_max): (f64, f64),
+    tables: &BTreeMap<&str, SteadyTable>,
+    law: SpeedLaw,
+) -> BinBound {
+    let rough: Vec<f64> = inside.iter().map(|k| k.roughness).collect();
+    let rho =
+        |f: &dyn Fn(&KnownSample) -> f64| spearman(&inside.iter().map(|k| f(k)).collect::<Vec<_>>(), &rough);
+    BinBound {
+        v_min,
+        v_max,
+        samples: inside.len(),
+        labels: rho(&|k| k.label),
+        ideal: rho(&|k| tables[k.surface].at(k.speed, k.yaw_rate)),
+        ideal_straight: rho(&|k| tables[k.surface].at(k.speed, 0.0)),
+        ideal_speed_law: rho(&|k| tables[k.surface].at_speed_law(k.speed, law)),
+    }
 }
 
 /// A sample of a surface whose roughness is known.
@@ -156,39 +199,41 @@ pub fn run(config_dir: &Path, args: LabelBoundArgs) -> anyhow::Result<()> {
             tables.insert(name, steady_table(&config, name, &args)?);
         }
     }
+    let law = SpeedLaw {
+        reference_speed: args.reference_speed,
+        exponent: args.speed_exponent,
+    };
     let bins = SpeedBins::new(config.robot.v_max, args.speed_bins);
     let mut out = Vec::new();
     for b in 0..bins.bins {
-        let (lo, hi) = bins.edges(b);
         let inside: Vec<_> = known.iter().filter(|k| bins.bin_of(k.speed) == b).collect();
-        let rough: Vec<f64> = inside.iter().map(|k| k.roughness).collect();
-        let rho = |f: &dyn Fn(&KnownSample) -> f64| {
-            spearman(&inside.iter().map(|k| f(k)).collect::<Vec<_>>(), &rough)
-        };
-        out.push(BinBound {
-            v_min: lo,
-            v_max: hi,
-            samples: inside.len(),
-            labels: rho(&|k| k.label),
-            ideal: rho(&|k| tables[k.surface].at(k.speed, k.yaw_rate)),
-            ideal_straight: rho(&|k| tables[k.surface].at(k.speed, 0.0)),
-        });
+        out.push(bound_of(&inside, bins.edges(b), &tables, law));
     }
+    let all: Vec<_> = known.iter().collect();
+    let pooled = bound_of(&all, (0.0, config.robot.v_max), &tables, law);
     if args.json {
-        println!("{}", serde_json::to_string(&serde_json::json!({ "bins": out }))?);
+        let json = serde_json::json!({ "bins": out, "pooled": pooled, "speed_exponent": law.exponent });
+        println!("{}", serde_json::to_string(&json)?);
         return Ok(());
     }
-    println!("Spearman(σ_PC1, roughness) per speed bin: the samples' labels, and ideal labels (steady drives at each sample's speed and turn, then straight):");
+    println!(
+        "Spearman(σ_PC1, roughness) per speed bin and pooled: the samples' labels; ideal labels \
+         (steady drives at each sample's speed and turn, then straight); ideal straight labels if \
+         vibration grew as v^{} from {} m/s:",
+        law.exponent, law.reference_speed
+    );
     let show = |r: Option<f64>| r.map_or("-".to_string(), |r| format!("{r:.2}"));
-    for b in &out {
+    for b in out.iter().chain(std::iter::once(&pooled)) {
         println!(
-            "  {:.2}–{:.2} m/s: {} samples, labels {}, ideal {}, ideal straight {}",
+            "  {:.2}–{:.2} m/s: {} samples, labels {}, ideal {}, ideal straight {}, ideal at v^{} {}",
             b.v_min,
             b.v_max,
             b.samples,
             show(b.labels),
             show(b.ideal),
-            show(b.ideal_straight)
+            show(b.ideal_straight),
+            law.exponent,
+            show(b.ideal_speed_law)
         );
     }
     Ok(())
@@ -227,5 +272,72 @@ mod tests {
         assert!((t.at(0.3, 0.0) - geometric).abs() < 1e-12);
         let half_turn = (sigma(0.4, 0.0) * sigma(0.4, 1.0)).sqrt();
         assert!((t.at(0.4, -0.5) - half_turn).abs() < 1e-12, "|ω| is what counts");
+    }
+
+    /// Pooled over speeds, steep vibration ranks the speed, not the ground: smooth ground (level 1)
+    /// driven at 0.5 m/s against rough ground (level 4) at 0.2 m/s, σ = level · v⁴, gives the smooth
+    /// samples the larger ideal labels (0.0625 against 0.0064), so ρ = −1 by hand; under a speed law
+    /// of v^0.5 from 0.4 m/s they read 0.4⁴ · 1 · 1.12 against 0.4⁴ · 4 · 0.71 and rank as the
+    /// ground, ρ = +1. The samples' own labels are kept apart from the ideal ones.
+    #[test]
+    fn pooled_over_speeds_a_steep_law_ranks_the_speed_and_a_shallow_one_the_ground() {
+        let speeds = vec![0.1, 0.2, 0.3, 0.4, 0.5, 0.6];
+        let table = |level: f64| SteadyTable {
+            speeds: speeds.clone(),
+            turn_rates: vec![0.0, 1.0],
+            log_pc1: vec![speeds.iter().map(|&v: &f64| (level * v.powi(4)).ln()).collect(); 2],
+        };
+        let tables = BTreeMap::from([("smooth", table(1.0)), ("rough", table(4.0))]);
+        let sample = |surface, roughness, speed, label| KnownSample {
+            roughness,
+            label,
+            speed,
+            yaw_rate: 0.0,
+            surface,
+        };
+        let known = [
+            sample("smooth", 1.0, 0.5, 3.0),
+            sample("smooth", 1.0, 0.5, 3.0),
+            sample("rough", 2.0, 0.2, 5.0),
+            sample("rough", 2.0, 0.2, 5.0),
+        ];
+        let all: Vec<_> = known.iter().collect();
+        let law = SpeedLaw {
+            reference_speed: 0.4,
+            exponent: 0.5,
+        };
+        let b = bound_of(&all, (0.0, 0.6), &tables, law);
+        assert_eq!(b.samples, 4);
+        assert_eq!(b.labels, Some(1.0), "the samples' own labels rank the ground");
+        assert_eq!(b.ideal, Some(-1.0));
+        assert_eq!(b.ideal_straight, Some(-1.0));
+        assert_eq!(b.ideal_speed_law, Some(1.0));
+    }
+
+    /// Under a speed law the level is the table's at the reference speed straight, the change with
+    /// speed the law's alone: a table of σ = 3 v⁴ (and 10× when turning) read at v² from 0.4 m/s
+    /// gives 3 · 0.4⁴ · (v / 0.4)², whatever the turn.
+    #[test]
+    fn a_speed_law_keeps_the_level_at_the_reference_and_replaces_the_slope() {
+        let speeds = vec![0.1, 0.2, 0.4, 0.6];
+        let row = |turn_gain: f64| {
+            speeds
+                .iter()
+                .map(|&v: &f64| (turn_gain * 3.0 * v.powi(4)).ln())
+                .collect()
+        };
+        let t = SteadyTable {
+            speeds: speeds.clone(),
+            turn_rates: vec![0.0, 1.0],
+            log_pc1: vec![row(1.0), row(10.0)],
+        };
+        let law = SpeedLaw {
+            reference_speed: 0.4,
+            exponent: 2.0,
+        };
+        for v in [0.1, 0.25, 0.4, 0.6] {
+            let by_hand = 3.0 * 0.4_f64.powi(4) * (v / 0.4_f64).powi(2);
+            assert!((t.at_speed_law(v, law) - by_hand).abs() < 1e-9 * by_hand, "{v}");
+        }
     }
 }

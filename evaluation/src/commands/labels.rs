@@ -19,13 +19,18 @@ pub fn run(config_dir: &Path, args: LabelsArgs) -> anyhow::Result<()> {
                 println!("{}", serde_json::to_string(&labels)?);
             } else {
                 println!(
-                    "{}: {} windows of {} samples, {} moving; median σ_PC1 {:.4}, σ_PC2 {:.4}",
+                    "{}: {} windows of {} samples, {} moving; median σ_PC1 {:.4}, σ_PC2 {:.4}; σ_PC1 ∝ v^{}",
                     imu.display(),
                     labels.windows.len(),
                     cfg.imu_window,
                     labels.moving_windows,
                     labels.median_pc1,
-                    labels.median_pc2
+                    labels.median_pc2,
+                    labels
+                        .speed_exponent
+                        .map_or("? (no wheel speeds, or too narrow a spread)".into(), |k| format!(
+                            "{k:.2}"
+                        ))
                 );
             }
         }

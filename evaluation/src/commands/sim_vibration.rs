@@ -5,7 +5,7 @@
 use crate::cli::SimVibrationArgs;
 use std::path::Path;
 use terrapn_core::config::{parse_toml, ConfigSet, WorldConfig};
-use terrapn_core::stats::median;
+use terrapn_core::stats::{log_log_slope, median};
 use terrapn_onboard::labels::pca::{principal_variances, ImuVector};
 use terrapn_onboard::labels::vibration::{high_pass, high_pass_width};
 use terrapn_sim::{SensorEvent, SimOptions, Simulator};
@@ -131,13 +131,20 @@ pub fn run(config_dir: &Path, args: SimVibrationArgs) -> anyhow::Result<()> {
             median_channel_variance,
         });
     }
+    // The exponent of the medians against speed, to set beside a real recording's
+    // (`terrapn-eval labels --imu-csv --wheel-csv`).
+    let speed_exponent = log_log_slope(
+        &out.iter().map(|f| f.speed).collect::<Vec<_>>(),
+        &out.iter().map(|f| f.median_pc1_vibration).collect::<Vec<_>>(),
+    );
     if args.json {
-        println!(
-            "{}",
-            serde_json::to_string(
-                &serde_json::json!({ "surface": args.surface, "turn_rate": args.turn_rate, "speeds": out })
-            )?
-        );
+        let json = serde_json::json!({
+            "surface": args.surface,
+            "turn_rate": args.turn_rate,
+            "speeds": out,
+            "speed_exponent": speed_exponent,
+        });
+        println!("{}", serde_json::to_string(&json)?);
         return Ok(());
     }
     println!(
@@ -150,6 +157,9 @@ pub fn run(config_dir: &Path, args: SimVibrationArgs) -> anyhow::Result<()> {
             "  {:.2} m/s: {} windows, median σ_PC1 raw {:.4}, vibration {:.4}; channel variances ax {:.4} ay {:.4} az {:.4} wx {:.5} wy {:.5} wz {:.5}",
             f.speed, f.windows, f.median_pc1_raw, f.median_pc1_vibration, c[0], c[1], c[2], c[3], c[4], c[5]
         );
+    }
+    if let Some(k) = speed_exponent {
+        println!("  median σ_PC1 (vibration) ∝ v^{k:.2} over these speeds");
     }
     Ok(())
 }

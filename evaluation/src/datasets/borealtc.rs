@@ -23,6 +23,10 @@ pub struct ImuLabels {
     pub moving_windows: usize,
     pub median_pc1: f64,
     pub median_pc2: f64,
+    /// k of σ_PC1 ∝ v^k over the moving windows (least squares in log-log against the mean wheel
+    /// speed); `None` without wheel speeds or when they span less than 10 %. The simulator's is
+    /// compared with it (`terrapn-eval sim-vibration`, `docs/simulator.md`).
+    pub speed_exponent: Option<f64>,
 }
 
 /// Rows of a CSV with a header whose columns include `names`, as f64 in that order.
@@ -139,7 +143,13 @@ pub fn imu_labels(
     let mut pc1: Vec<f64> = windows.iter().filter(|w| w.moving).map(|w| w.sigma_pc1).collect();
     let mut pc2: Vec<f64> = windows.iter().filter(|w| w.moving).map(|w| w.sigma_pc2).collect();
     let moving_windows = pc1.len();
+    let (speeds, sigmas): (Vec<f64>, Vec<f64>) = windows
+        .iter()
+        .filter(|w| w.moving)
+        .filter_map(|w| Some((w.wheel_speed?, w.sigma_pc1)))
+        .unzip();
     Ok(ImuLabels {
+        speed_exponent: terrapn_core::stats::log_log_slope(&speeds, &sigmas),
         median_pc1: terrapn_core::stats::median(&mut pc1),
         median_pc2: terrapn_core::stats::median(&mut pc2),
         moving_windows,
