@@ -194,7 +194,8 @@ fn a_recovery_that_never_moves_is_refused_and_an_old_folder_without_one_loads() 
 }
 
 #[test]
-fn a_weight_average_that_never_moves_is_refused_and_an_old_folder_without_the_key_loads() {
+fn a_weight_average_that_never_moves_or_a_balance_beyond_one_is_refused_and_an_old_folder_without_the_keys_loads(
+) {
     let tmp = broken_copy("trainer.toml", |t| {
         t.replace("weight_average_decay = 0.99 ", "weight_average_decay = 1.0 ")
     });
@@ -211,6 +212,22 @@ fn a_weight_average_that_never_moves_is_refused_and_an_old_folder_without_the_ke
     });
     let config = ConfigSet::load(tmp.path()).expect("loads without the key");
     assert_eq!(config.trainer.weight_average_decay, 0.99);
+    let tmp = broken_copy("trainer.toml", |t| {
+        t.replace("velocity_balance = 1.0 ", "velocity_balance = 1.5 ")
+    });
+    let msg = ConfigSet::load(tmp.path()).expect_err("balance 1.5").to_string();
+    assert!(
+        msg.contains("trainer.toml") && msg.contains("`velocity_balance`") && msg.contains("[0, 1]"),
+        "{msg}"
+    );
+    let tmp = broken_copy("trainer.toml", |t| {
+        t.lines()
+            .filter(|l| !l.starts_with("velocity_balance"))
+            .collect::<Vec<_>>()
+            .join("\n")
+    });
+    let config = ConfigSet::load(tmp.path()).expect("loads without velocity_balance");
+    assert_eq!(config.trainer.velocity_balance, 1.0);
 }
 
 #[test]

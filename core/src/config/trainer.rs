@@ -33,6 +33,12 @@ pub struct TrainerConfig {
     /// ~1/(1 − decay) steps (0: the latest network). Absent from older folders: the shipped default.
     #[serde(default = "default_weight_average_decay")]
     pub weight_average_decay: f64,
+    /// Replay draws a training sample with weight 1 / n^balance, n the training samples sharing its
+    /// cell of the (mean speed, mean |ω|) grid (`velocity_bins_per_axis` cells per axis): 0 draws
+    /// uniformly, 1 gives every occupied cell the same share. A collection is mostly cruising, and
+    /// the planner costs patches at every speed of its dynamic window. Absent: the shipped 1.
+    #[serde(default = "default_velocity_balance")]
+    pub velocity_balance: f64,
     /// Diagonal of W in c = sqrt(λ̃ᵀWλ̃), for [σ_PC1, σ_PC2, d_error, θ_error].
     pub cost_weights: [f64; 4],
     /// The label scale of each λ component is this percentile of |λ| on the training split.
@@ -69,6 +75,10 @@ pub struct TrainerConfig {
 
 fn default_weight_average_decay() -> f64 {
     0.99
+}
+
+fn default_velocity_balance() -> f64 {
+    1.0
 }
 
 fn default_novelty_radius_floor() -> f64 {
@@ -118,6 +128,7 @@ impl Validate for TrainerConfig {
             1_000_000,
         )?;
         c.range("weight_average_decay", self.weight_average_decay, 0.0, 0.9999)?;
+        c.range("velocity_balance", self.velocity_balance, 0.0, 1.0)?;
         for (i, w) in self.cost_weights.iter().enumerate() {
             c.range(&format!("cost_weights[{i}]"), *w, 0.0, 1000.0)?;
         }

@@ -185,6 +185,7 @@ mod tests {
             label: [sigma, 0.0, 0.0, 0.0],
             command: [speed, 0.0],
             speed,
+            yaw_rate: 0.0,
             surface: None,
         }
     }

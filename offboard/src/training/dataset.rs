@@ -6,6 +6,7 @@
 //! is bounded by `max_replay_samples`: when full, the oldest samples leave replay (they stay in the
 //! store).
 
+use super::balance::Balance;
 use super::split::{Role, Split};
 use crate::store::{Store, StoreError};
 use std::collections::VecDeque;
@@ -24,6 +25,8 @@ pub struct Item {
     pub command: [f32; 2],
     /// Mean |v| of the history (m/s, unscaled): the speed the label was felt at.
     pub speed: f32,
+    /// Mean |ω| of the history (rad/s, unscaled): the turn it was felt in.
+    pub yaw_rate: f32,
     pub surface: Option<String>,
 }
 
@@ -46,6 +49,10 @@ pub struct Dataset {
     pub skipped: u64,
     /// Samples left out because they lie in the guard band of a held-out block.
     pub guarded: u64,
+    /// How replay draws the training samples; `None`: uniformly.
+    balance: Option<Balance>,
+    /// Each training sample's draw weight (empty when drawn uniformly), kept in step with `train`.
+    pub train_weights: Vec<f64>,
 }
 
 impl Dataset {
@@ -59,7 +66,15 @@ impl Dataset {
             velocity_scale,
             skipped: 0,
             guarded: 0,
+            balance: None,
+            train_weights: Vec::new(),
         }
+    }
+
+    /// Draw training samples by `balance` (an exponent of 0 keeps the uniform draw).
+    pub fn with_balance(mut self, balance: Balance) -> Self {
+        self.balance = (balance.exponent > 0.0).then_some(balance);
+        self
     }
 
     pub fn len(&self) -> usize {
@@ -86,12 +101,14 @@ impl Dataset {
                 }
                 let command = s.velocities.last().copied().unwrap_or([0.0, 0.0]);
                 let speed = s.speed() as f32;
+                let yaw_rate = s.mean_yaw_rate() as f32;
                 let item = Item {
                     velocities: velocity_input(&s.velocities, self.velocity_scale),
                     patch: s.patch_rgb,
                     label: s.label,
                     command,
                     speed,
+                    yaw_rate,
                     surface: s.surface,
                 };
                 match self.split.role(s.t) {
@@ -115,6 +132,14 @@ impl Dataset {
         }
         while self.val.len() > val_cap {
             self.val.pop_front();
+        }
+        if let Some(b) = self.balance {
+            let cells: Vec<_> = self
+                .train
+                .iter()
+                .map(|i| b.cell_of(i.speed, i.yaw_rate))
+                .collect();
+            self.train_weights = b.weights(&cells);
         }
         Ok(added)
     }

@@ -8,7 +8,8 @@
 //! - `spearman_roughness`: Spearman's ρ between each held-out sample's predicted cost (at its own
 //!   velocity history) and the ground-truth roughness of the surface it was recorded on;
 //! - `spearman_roughness_without_novelty`: the same for the network's own cost, without the novelty
-//!   floor: on ground the weights never saw, how much the floor moves the rank;
+//!   floor: on ground the weights never saw, how much the floor moves the rank
+//!   (`spearman_by_speed_without_novelty`: per speed bin);
 //! - `spearman_by_speed`: the same within bins of the speed the label was felt at (the sample's mean
 //!   |v| around the crossing), where the speed's own effect on vibration mixes in less;
 //! - `spearman_by_speed_at_bin_speed`: the same bins, but every patch of a bin costed at one velocity
@@ -70,6 +71,8 @@ pub struct EvalReport {
     /// The same without the novelty floor: what the floor costs (or gains) in rank on this store.
     pub spearman_roughness_without_novelty: Option<f64>,
     pub spearman_by_speed: Vec<SpeedBin>,
+    /// `spearman_by_speed` without the novelty floor: which bins the floor takes the rank from.
+    pub spearman_by_speed_without_novelty: Vec<SpeedBin>,
     pub spearman_by_speed_at_bin_speed: Vec<SpeedBin>,
     pub label_spearman_roughness: Option<f64>,
     pub label_spearman_roughness_per_bin: Vec<SpeedBin>,
@@ -320,6 +323,7 @@ pub fn evaluate(model: &CostModel, store: &Store, opts: &EvalOptions) -> Result<
         spearman_roughness: rho_of(cost, &all),
         spearman_roughness_without_novelty: rho_of(|p| p.cost_without_novelty, &all),
         spearman_by_speed: by_speed(&preds, cost, opts),
+        spearman_by_speed_without_novelty: by_speed(&preds, |p| p.cost_without_novelty, opts),
         spearman_by_speed_at_bin_speed: by_speed(&preds, |p| p.cost_at_bin_speed, opts),
         label_spearman_roughness: rho_of(label, &all),
         label_spearman_roughness_per_bin: by_speed(&preds, label, opts),
@@ -481,6 +485,12 @@ mod tests {
             .expect("the plain weights rank the two surfaces");
         assert_eq!(with.spearman_roughness, None, "every patch at the floor: no rank");
         assert_eq!(with.spearman_roughness_without_novelty, Some(own));
+        let rhos = |bins: &[SpeedBin]| bins.iter().map(|b| b.spearman).collect::<Vec<_>>();
+        assert!(rhos(&without.spearman_by_speed).iter().any(Option::is_some));
+        assert_eq!(
+            rhos(&with.spearman_by_speed_without_novelty),
+            rhos(&without.spearman_by_speed)
+        );
     }
 
     /// Three samples of one patch: two in the 0.2–0.4 m/s bin at different speeds, one driving

@@ -1,6 +1,7 @@
 //! Training: store → replay dataset → burn trainer → calibrated, signed weights.
 //!
 //! - [`dataset`]: replay with a fixed train/validation split and the start thresholds;
+//! - [`balance`]: how often replay draws each training sample (velocity-balanced);
 //! - [`trainer`]: the network, Adam, the L1 loss, checkpoint files;
 //! - [`average`]: the moving average of the network that is validated and published;
 //! - [`calibrate`]: label scale, cost calibration, novelty prototypes;
@@ -11,6 +12,7 @@
 //! - [`metrics`] and [`eval`]: `terrapn-trainer eval`.
 
 pub mod average;
+pub mod balance;
 pub mod calibrate;
 pub mod dataset;
 pub mod eval;

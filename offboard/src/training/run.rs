@@ -1,6 +1,7 @@
 //! A training run: replay data, the trainer, and the bookkeeping that decides when to validate,
 //! publish and checkpoint. Shared by `serve` (online) and `train` (offline).
 
+use super::balance::{self, Balance};
 use super::calibrate;
 use super::dataset::{Dataset, Item, Readiness};
 use super::export;
@@ -8,7 +9,6 @@ use super::split::Split;
 use super::trainer::{Trainer, TrainerError, TrainerParams};
 use crate::store::{Store, StoreError};
 use burn::store::ModuleRecord;
-use rand::seq::index;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -132,7 +132,12 @@ impl TrainingRun {
             config.max_replay_samples as usize,
             Split::from(&config),
             velocity_scale,
-        );
+        )
+        .with_balance(Balance {
+            exponent: config.velocity_balance,
+            per_axis: config.velocity_bins_per_axis as usize,
+            scale: velocity_scale,
+        });
         let mut run = Self {
             data,
             trainer: None,
@@ -239,8 +244,8 @@ impl TrainingRun {
         let Some(trainer) = self.trainer.as_mut() else {
             return Ok(StepReport::default());
         };
-        let picks = index::sample(trainer.rng(), train_len, batch.min(train_len));
-        let items: Vec<&Item> = picks.iter().map(|i| &self.data.train[i]).collect();
+        let picks = balance::draw(trainer.rng(), &self.data.train_weights, train_len, batch);
+        let items: Vec<&Item> = picks.iter().map(|&i| &self.data.train[i]).collect();
         let loss = trainer.step(&items)?;
         self.state.step += 1;
         self.train_loss_ema = Some(match self.train_loss_ema {
@@ -668,6 +673,30 @@ mod tests {
         assert_eq!(run.data.val.len(), 3 * 20);
         assert_eq!(run.data.guarded, 3 * 14);
         assert_eq!(run.data.train.len(), 3 * 86);
+    }
+
+    /// With the shipped `velocity_balance = 1` every training sample weighs 1 / (samples in its
+    /// cell): cells of 0.15 m/s × 0.25 rad/s (4 per axis over 0.6 m/s and 1 rad/s), counted here
+    /// by hand over the replay; at 0 the draw is uniform (no weights).
+    #[test]
+    fn replay_weighs_each_sample_by_its_velocity_cell() {
+        let (_rng, dir, run) = ready_run();
+        assert_eq!(run.config.velocity_balance, 1.0, "the shipped setting");
+        let cell = |i: &Item| ((i.speed / 0.15) as usize, (i.yaw_rate.abs() / 0.25) as usize);
+        let mut counts = std::collections::HashMap::new();
+        for i in &run.data.train {
+            *counts.entry(cell(i)).or_insert(0usize) += 1;
+        }
+        assert!(counts.len() > 3, "the store spans several cells: {counts:?}");
+        assert_eq!(run.data.train_weights.len(), run.data.train.len());
+        for (i, w) in run.data.train.iter().zip(&run.data.train_weights) {
+            assert!((w - 1.0 / counts[&cell(i)] as f64).abs() < 1e-12, "{w} {:?}", cell(i));
+        }
+        let mut uniform = config();
+        uniform.velocity_balance = 0.0;
+        let mut run = TrainingRun::open(uniform, [0.6, 1.0], None).expect("run");
+        run.refresh(&simulated_store(&dir.path().join("s.sqlite"))).expect("refresh");
+        assert!(run.data.train_weights.is_empty());
     }
 
     #[test]

@@ -303,6 +303,7 @@ mod tests {
                 label: [f32::from(k), 0.5, 0.01, 0.02],
                 command: [0.3, 0.0],
                 speed: 0.3,
+                yaw_rate: 0.0,
                 surface: None,
             })
             .collect();

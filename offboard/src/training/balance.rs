@@ -1,0 +1,124 @@
+//! Velocity-balanced replay: how often each training sample is drawn.
+//!
+//! A collection spends most of its time cruising (in the shipped one 60–70 % of the labels are felt
+//! at 0.4–0.6 m/s driving straight), so a uniform draw teaches the network the slow, turning and
+//! in-between histories from a few percent of its batches, while the planner costs the ground at
+//! every velocity of its dynamic window. Each sample is drawn with weight 1 / n^exponent, n the
+//! training samples sharing its cell of a (mean speed, mean |ω|) grid: the velocity the label was
+//! felt at, known to the robot (no ground truth). 0 is the uniform draw; 1 gives every occupied cell
+//! the same share of the batches, however few samples it holds.
+
+use rand::seq::index;
+use rand::Rng;
+use std::collections::HashMap;
+
+/// Which cell of the grid, and how hard to even them out.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Balance {
+    /// 0 (uniform) to 1 (every occupied cell equal).
+    pub exponent: f64,
+    /// Cells per axis over [0, v_max] and [0, ω_max].
+    pub per_axis: usize,
+    /// (v_max, ω_max): the velocity input's scale.
+    pub scale: [f32; 2],
+}
+
+impl Balance {
+    /// The cell of a history with mean speed `speed` (m/s) and mean |ω| `yaw_rate` (rad/s).
+    pub fn cell_of(&self, speed: f32, yaw_rate: f32) -> (usize, usize) {
+        let n = self.per_axis.max(1);
+        let bin = |x: f32, max: f32| ((x.abs() / max.max(1e-6)).clamp(0.0, 0.9999) * n as f32) as usize;
+        (
+            bin(speed, self.scale[0]).min(n - 1),
+            bin(yaw_rate, self.scale[1]).min(n - 1),
+        )
+    }
+
+    /// Draw weights of samples in these cells: 1 / (samples in the cell)^exponent each.
+    pub fn weights(&self, cells: &[(usize, usize)]) -> Vec<f64> {
+        let mut counts: HashMap<(usize, usize), usize> = HashMap::new();
+        for c in cells {
+            *counts.entry(*c).or_default() += 1;
+        }
+        cells
+            .iter()
+            .map(|c| (counts[c] as f64).powf(-self.exponent))
+            .collect()
+    }
+}
+
+/// `amount` distinct indices of `0..len` (at most `len`), drawn by `weights` when there is one per
+/// index, else uniformly (also when the weights cannot be drawn from, e.g. all zero).
+pub fn draw<R: Rng>(rng: &mut R, weights: &[f64], len: usize, amount: usize) -> Vec<usize> {
+    let amount = amount.min(len);
+    let weighted = (weights.len() == len)
+        .then(|| index::sample_weighted(rng, len, |i| weights[i], amount).ok())
+        .flatten();
+    weighted
+        .unwrap_or_else(|| index::sample(rng, len, amount))
+        .into_vec()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    fn balance(exponent: f64) -> Balance {
+        Balance {
+            exponent,
+            per_axis: 4,
+            scale: [0.6, 1.0],
+        }
+    }
+
+    /// Cells by hand: 0.6 m/s over 4 cells is 0.15 m/s each, 1 rad/s is 0.25 rad/s each; the
+    /// maxima and beyond fall in the last cell, the sign of ω does not count.
+    #[test]
+    fn cells_by_hand() {
+        let b = balance(1.0);
+        assert_eq!(b.cell_of(0.0, 0.0), (0, 0));
+        assert_eq!(b.cell_of(0.16, -0.3), (1, 1));
+        assert_eq!(b.cell_of(0.46, 0.74), (3, 2));
+        assert_eq!(b.cell_of(0.7, 2.0), (3, 3));
+    }
+
+    /// 9 samples in one cell and 1 in another: at exponent 1 each cell's weights sum to 1 (the lone
+    /// sample is drawn as often as the other nine together); at 0.5 the cells get 9/3 = 3 against 1;
+    /// at 0 every sample weighs 1.
+    #[test]
+    fn a_cells_share_of_the_draw_is_its_count_to_the_power_one_minus_the_exponent() {
+        let mut cells = vec![(3, 0); 9];
+        cells.push((0, 2));
+        let share = |w: &[f64]| (w[..9].iter().sum::<f64>(), w[9]);
+        let (big, lone) = share(&balance(1.0).weights(&cells));
+        assert!(
+            (big - 1.0).abs() < 1e-12 && (lone - 1.0).abs() < 1e-12,
+            "{big} {lone}"
+        );
+        let (big, lone) = share(&balance(0.5).weights(&cells));
+        assert!(
+            (big - 3.0).abs() < 1e-12 && (lone - 1.0).abs() < 1e-12,
+            "{big} {lone}"
+        );
+        assert!(balance(0.0).weights(&cells).iter().all(|&w| w == 1.0));
+    }
+
+    /// One draw at a time from those ten: balanced, the lone sample comes up half the time
+    /// (binomial, 4 000 draws: 2 000 ± 32, so 1 800–2 200 is > 6σ); uniformly, a tenth; without a
+    /// weight per sample the draw is uniform, and a batch is never larger than the replay.
+    #[test]
+    fn the_draw_follows_the_weights() {
+        let mut cells = vec![(3, 0); 9];
+        cells.push((0, 2));
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut lone = |w: &[f64]| (0..4000).filter(|_| draw(&mut rng, w, 10, 1) == [9]).count();
+        let balanced = lone(&balance(1.0).weights(&cells));
+        assert!((1800..=2200).contains(&balanced), "{balanced}");
+        let uniform = lone(&[]);
+        assert!((250..=550).contains(&uniform), "{uniform}");
+        let mut all = draw(&mut rng, &balance(1.0).weights(&cells), 10, 64);
+        all.sort_unstable();
+        assert_eq!(all, (0..10).collect::<Vec<_>>());
+    }
+}
