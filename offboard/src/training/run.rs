@@ -690,12 +690,17 @@ mod tests {
         assert!(counts.len() > 3, "the store spans several cells: {counts:?}");
         assert_eq!(run.data.train_weights.len(), run.data.train.len());
         for (i, w) in run.data.train.iter().zip(&run.data.train_weights) {
-            assert!((w - 1.0 / counts[&cell(i)] as f64).abs() < 1e-12, "{w} {:?}", cell(i));
+            assert!(
+                (w - 1.0 / counts[&cell(i)] as f64).abs() < 1e-12,
+                "{w} {:?}",
+                cell(i)
+            );
         }
         let mut uniform = config();
         uniform.velocity_balance = 0.0;
         let mut run = TrainingRun::open(uniform, [0.6, 1.0], None).expect("run");
-        run.refresh(&simulated_store(&dir.path().join("s.sqlite"))).expect("refresh");
+        let store = simulated_store(&dir.path().join("uniform.sqlite"));
+        run.refresh(&store).expect("refresh");
         assert!(run.data.train_weights.is_empty());
     }
 
