@@ -23,6 +23,27 @@ fn broken_copy(file: &str, edit: impl Fn(String) -> String) -> tempfile::TempDir
     tmp
 }
 
+/// The error of loading the shipped folder with `from` replaced by `to` in `file` (which must hold
+/// `from`, or the test would check nothing).
+fn refusal(file: &str, from: &str, to: &str) -> String {
+    let tmp = broken_copy(file, |t| {
+        assert!(t.contains(from), "{file} has no `{from}`");
+        t.replace(from, to)
+    });
+    ConfigSet::load(tmp.path()).expect_err(to).to_string()
+}
+
+/// The shipped folder loaded with the lines of `file` that set `keys` removed: an older folder.
+fn without_keys(file: &str, keys: &[&str]) -> ConfigSet {
+    let tmp = broken_copy(file, |t| {
+        t.lines()
+            .filter(|l| !keys.iter().any(|k| l.starts_with(k)))
+            .collect::<Vec<_>>()
+            .join("\n")
+    });
+    ConfigSet::load(tmp.path()).unwrap_or_else(|e| panic!("without {keys:?}: {e}"))
+}
+
 #[test]
 fn every_shipped_config_file_loads() {
     let set = ConfigSet::load(&config_dir()).unwrap_or_else(|e| panic!("{e}"));
@@ -173,10 +194,7 @@ fn the_default_spool_lives_under_the_config_folder_not_the_working_directory() {
 
 #[test]
 fn a_recovery_that_never_moves_is_refused_and_an_old_folder_without_one_loads() {
-    let tmp = broken_copy("navigation.toml", |t| {
-        t.replace("backup_speed = 0.1 ", "backup_speed = 0.0 ")
-    });
-    let msg = ConfigSet::load(tmp.path()).expect_err("zero speed").to_string();
+    let msg = refusal("navigation.toml", "backup_speed = 0.1 ", "backup_speed = 0.0 ");
     assert!(
         msg.contains("navigation.toml") && msg.contains("`recovery.backup_speed`") && msg.contains("(0, 2]"),
         "{msg}"
@@ -194,64 +212,57 @@ fn a_recovery_that_never_moves_is_refused_and_an_old_folder_without_one_loads() 
 }
 
 #[test]
-fn a_weight_average_that_never_moves_or_a_balance_beyond_one_is_refused_and_an_old_folder_without_the_keys_loads(
-) {
-    let tmp = broken_copy("trainer.toml", |t| {
-        t.replace("weight_average_decay = 0.99 ", "weight_average_decay = 1.0 ")
-    });
-    let msg = ConfigSet::load(tmp.path()).expect_err("decay 1").to_string();
+fn a_weight_average_that_never_moves_or_a_balance_beyond_one_is_refused() {
+    let msg = refusal(
+        "trainer.toml",
+        "weight_average_decay = 0.99 ",
+        "weight_average_decay = 1.0 ",
+    );
     assert!(
         msg.contains("trainer.toml") && msg.contains("`weight_average_decay`") && msg.contains("[0, 0.9999]"),
         "{msg}"
     );
-    let tmp = broken_copy("trainer.toml", |t| {
-        t.lines()
-            .filter(|l| !l.starts_with("weight_average_decay"))
-            .collect::<Vec<_>>()
-            .join("\n")
-    });
-    let config = ConfigSet::load(tmp.path()).expect("loads without the key");
-    assert_eq!(config.trainer.weight_average_decay, 0.99);
-    let tmp = broken_copy("trainer.toml", |t| {
-        t.replace("velocity_balance = 1.0 ", "velocity_balance = 1.5 ")
-    });
-    let msg = ConfigSet::load(tmp.path()).expect_err("balance 1.5").to_string();
+    let msg = refusal(
+        "trainer.toml",
+        "velocity_balance = 1.0 ",
+        "velocity_balance = 1.5 ",
+    );
     assert!(
         msg.contains("trainer.toml") && msg.contains("`velocity_balance`") && msg.contains("[0, 1]"),
         "{msg}"
     );
-    let tmp = broken_copy("trainer.toml", |t| {
-        t.lines()
-            .filter(|l| !l.starts_with("velocity_balance"))
-            .collect::<Vec<_>>()
-            .join("\n")
-    });
-    let config = ConfigSet::load(tmp.path()).expect("loads without velocity_balance");
-    assert_eq!(config.trainer.velocity_balance, 1.0);
 }
 
 #[test]
-fn a_guard_wider_than_half_a_block_is_refused_and_an_old_folder_without_the_new_keys_loads() {
+fn a_guard_wider_than_half_a_block_is_refused() {
     // A guard over half the block would leave the blocks between two held-out ones nothing to train.
-    let tmp = broken_copy("trainer.toml", |t| {
-        t.replace("validation_guard_s = 1.5 ", "validation_guard_s = 2.6 ")
-    });
-    let msg = ConfigSet::load(tmp.path()).expect_err("guard 2.6 s").to_string();
+    let msg = refusal(
+        "trainer.toml",
+        "validation_guard_s = 1.5 ",
+        "validation_guard_s = 2.6 ",
+    );
     assert!(
         msg.contains("trainer.toml") && msg.contains("`validation_guard_s`") && msg.contains("[0, 2.5]"),
         "{msg}"
     );
-    let tmp = broken_copy("trainer.toml", |t| {
-        t.lines()
-            .filter(|l| {
-                !["validation_block_s", "validation_guard_s", "novelty_radius_floor"]
-                    .iter()
-                    .any(|k| l.starts_with(k))
-            })
-            .collect::<Vec<_>>()
-            .join("\n")
-    });
-    let config = ConfigSet::load(tmp.path()).expect("loads without the keys");
+}
+
+/// Keys added to trainer.toml after folders were provisioned: a folder without them loads with the
+/// shipped values.
+#[test]
+fn an_old_trainer_folder_without_the_newer_keys_loads_with_the_shipped_values() {
+    let config = without_keys(
+        "trainer.toml",
+        &[
+            "weight_average_decay",
+            "velocity_balance",
+            "validation_block_s",
+            "validation_guard_s",
+            "novelty_radius_floor",
+        ],
+    );
+    assert_eq!(config.trainer.weight_average_decay, 0.99);
+    assert_eq!(config.trainer.velocity_balance, 1.0);
     assert_eq!(config.trainer.validation_block_s, 5.0);
     assert_eq!(config.trainer.validation_guard_s, 1.5);
     assert_eq!(config.trainer.novelty_radius_floor, 1.0);

@@ -8,6 +8,7 @@
 //! felt at, known to the robot (no ground truth). 0 is the uniform draw; 1 gives every occupied cell
 //! the same share of the batches, however few samples it holds.
 
+use super::dataset::grid_bin;
 use rand::seq::index;
 use rand::Rng;
 use std::collections::HashMap;
@@ -26,12 +27,8 @@ pub struct Balance {
 impl Balance {
     /// The cell of a history with mean speed `speed` (m/s) and mean |ω| `yaw_rate` (rad/s).
     pub fn cell_of(&self, speed: f32, yaw_rate: f32) -> (usize, usize) {
-        let n = self.per_axis.max(1);
-        let bin = |x: f32, max: f32| ((x.abs() / max.max(1e-6)).clamp(0.0, 0.9999) * n as f32) as usize;
-        (
-            bin(speed, self.scale[0]).min(n - 1),
-            bin(yaw_rate, self.scale[1]).min(n - 1),
-        )
+        let bin = |x: f32, max: f32| grid_bin(x.abs() / max.max(1e-6), self.per_axis);
+        (bin(speed, self.scale[0]), bin(yaw_rate, self.scale[1]))
     }
 
     /// Draw weights of samples in these cells: 1 / (samples in the cell)^exponent each.

@@ -133,7 +133,8 @@ impl Dataset {
         while self.val.len() > val_cap {
             self.val.pop_front();
         }
-        if let Some(b) = self.balance {
+        // Nothing added, nothing trimmed: the weights still match `train`.
+        if let Some(b) = self.balance.filter(|_| added > 0) {
             let cells: Vec<_> = self
                 .train
                 .iter()
@@ -160,14 +161,19 @@ impl Dataset {
     }
 }
 
+/// Which of `per_axis` equal bins over [0, 1] holds `x`; outside [0, 1], the nearest end bin.
+pub fn grid_bin(x: f32, per_axis: usize) -> usize {
+    let n = per_axis.max(1);
+    ((x.clamp(0.0, 0.9999) * n as f32) as usize).min(n - 1)
+}
+
 /// (v, ω) bins with at least 5 samples; v ∈ [0, v_max] and ω ∈ [−ω_max, ω_max] split evenly.
 pub fn occupied_bins(commands: impl Iterator<Item = [f32; 2]>, scale: [f32; 2], per_axis: usize) -> usize {
     let per_axis = per_axis.max(1);
     let mut counts = vec![0u32; per_axis * per_axis];
-    let bin = |x: f32| ((x.clamp(0.0, 0.9999) * per_axis as f32) as usize).min(per_axis - 1);
     for [v, w] in commands {
-        let i = bin(v / scale[0].max(1e-6));
-        let j = bin((w / scale[1].max(1e-6) + 1.0) / 2.0);
+        let i = grid_bin(v / scale[0].max(1e-6), per_axis);
+        let j = grid_bin((w / scale[1].max(1e-6) + 1.0) / 2.0, per_axis);
         counts[i * per_axis + j] += 1;
     }
     counts.iter().filter(|&&c| c >= 5).count()

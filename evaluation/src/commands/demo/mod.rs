@@ -213,6 +213,24 @@ struct Learning {
     versions: VersionWatch,
 }
 
+/// The collection drive's seed.
+pub const COLLECTION_SEED: u64 = 1;
+
+/// The main job's collection drive: `minutes` at `seed`, with the maneuvers `collect` ships. The
+/// unseen drive (`unseen.rs`) is the same drive at another seed, so the two differ only in where
+/// and by which draws the robot drove.
+fn collection_drive(minutes: f64, seed: u64) -> CollectOptions {
+    CollectOptions {
+        minutes,
+        samples_file: None,
+        maneuver_s: 30.0,
+        realtime: false,
+        seed,
+        record: None,
+        transit_speeds: Vec::new(),
+    }
+}
+
 /// Step 2: collect in the training world while the trainer trains online, wait for the acks, train
 /// on for `train_after_s`, and (on a slow machine) until the first weights have reached the robot.
 fn collect_while_training(
@@ -236,13 +254,8 @@ fn collect_while_training(
             plan.minutes
         );
         let collect_opts = CollectOptions {
-            minutes: plan.minutes,
-            samples_file: None,
-            maneuver_s: 30.0,
-            realtime: false,
-            seed: 1,
             record: plan.record.as_ref().map(|d| d.join("collect.mcap")),
-            transit_speeds: Vec::new(),
+            ..collection_drive(plan.minutes, COLLECTION_SEED)
         };
         let summary = collect::run(config, &world, link, &collect_opts, &stop);
         // The watcher must stop on every path out of the scope, or the scope never ends.

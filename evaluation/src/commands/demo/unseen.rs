@@ -18,8 +18,8 @@ use terrapn_core::config::{ConfigSet, WorldConfig};
 use terrapn_onboard::collect::{self, CollectOptions};
 use terrapn_onboard::link::{start_link, LinkPaths};
 
-/// The unseen drive's seed: the collection's is 1.
-pub const UNSEEN_SEED: u64 = 2;
+/// The unseen drive's seed: the collection's ([`super::COLLECTION_SEED`]) plus one.
+pub const UNSEEN_SEED: u64 = super::COLLECTION_SEED + 1;
 
 /// The folder (inside the report folder) the unseen drive's spool, samples and store go to.
 pub const UNSEEN_DIR: &str = "unseen-drive";
@@ -72,13 +72,8 @@ pub fn figures(d: &UnseenDrive) -> anyhow::Result<serde_json::Value> {
         &world,
         &link,
         &CollectOptions {
-            minutes: d.minutes,
             samples_file: Some(samples.clone()),
-            maneuver_s: 30.0,
-            realtime: false,
-            seed: UNSEEN_SEED,
-            record: None,
-            transit_speeds: Vec::new(),
+            ..super::collection_drive(d.minutes, UNSEEN_SEED)
         },
         &Arc::new(AtomicBool::new(false)),
     );
