@@ -51,6 +51,23 @@ pub fn spearman(a: &[f64], b: &[f64]) -> Option<f64> {
     pearson(&ranks(a), &ranks(b))
 }
 
+/// Area under the ROC curve of `scores` for telling `positives` from `negatives` (higher = more
+/// positive): the Mann–Whitney probability that a random positive outscores a random negative, ties
+/// counted half. `None` when either side is empty or a score is NaN.
+pub fn auroc(positives: &[f64], negatives: &[f64]) -> Option<f64> {
+    if positives.is_empty() || negatives.is_empty() {
+        return None;
+    }
+    let all: Vec<f64> = positives.iter().chain(negatives).copied().collect();
+    if all.iter().any(|x| x.is_nan()) {
+        return None;
+    }
+    let r = ranks(&all);
+    let (p, n) = (positives.len() as f64, negatives.len() as f64);
+    let rank_sum: f64 = r[..positives.len()].iter().sum();
+    Some((rank_sum - p * (p + 1.0) / 2.0) / (p * n))
+}
+
 /// Fisher's z variance factor for Spearman's ρ (Fieller, Hartley & Pearson 1957): var z ≈ 1.06/(n − 3).
 const SPEARMAN_Z_VARIANCE: f64 = 1.06;
 
@@ -102,7 +119,7 @@ pub fn log_log_slope(x: &[f64], y: &[f64]) -> Option<f64> {
 
 #[cfg(test)]
 mod tests {
-    use super::{log_log_slope, median, ranks, spearman, spearman_interval95};
+    use super::{auroc, log_log_slope, median, ranks, spearman, spearman_interval95};
 
     /// y = 3 x^1.5 exactly gives 1.5; ln-symmetric scatter around y = x² (×e and ×1/e at two
     /// x of the same log-distance from the centre) leaves the slope 2 by hand; non-positive pairs
@@ -190,5 +207,17 @@ mod tests {
         let coverage = held as f64 / trials as f64;
         // 600 trials at 95 %: the binomial's standard deviation is 0.9 %; 3.5 σ either side.
         assert!((0.918..=0.982).contains(&coverage), "coverage {coverage}");
+    }
+
+    #[test]
+    fn auroc_counts_the_pairs_a_positive_wins_by_hand() {
+        // Positives {3, 5}, negatives {1, 3, 4}: of the 6 pairs, 5 > 1, 5 > 3, 5 > 4, 3 > 1 win and
+        // 3 = 3 ties (half): (4 + 0.5) / 6.
+        let a = auroc(&[3.0, 5.0], &[1.0, 3.0, 4.0]).expect("both sides");
+        assert!((a - 4.5 / 6.0).abs() < 1e-12, "{a}");
+        assert_eq!(auroc(&[2.0], &[1.0]), Some(1.0));
+        assert_eq!(auroc(&[1.0], &[2.0]), Some(0.0));
+        assert_eq!(auroc(&[], &[1.0]), None);
+        assert_eq!(auroc(&[f64::NAN], &[1.0]), None);
     }
 }

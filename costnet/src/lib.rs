@@ -5,6 +5,7 @@
 //! Its own crate, so that what needs only the wire messages (`terrapn-protocol`: a bridge, a viewer)
 //! does not compile a neural-network framework.
 
+pub mod appearance;
 pub mod folded;
 pub mod model;
 pub mod net;
@@ -14,5 +15,6 @@ pub mod weights_file;
 /// Weights bodies whose networks run, for tests and benchmarks.
 pub mod examples;
 
+pub use appearance::{AppearanceModel, APPEARANCE_FEATURES};
 pub use model::{CostModel, CostModelError, ImageFeatures};
 pub use net::{CostNet, IMAGE_FEATURES, PATCH, VELOCITIES};

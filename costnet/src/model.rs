@@ -4,6 +4,7 @@
 //! The image stream runs once per patch ([`CostModel::features`]); the head is cheap, so the same
 //! features can be scored at any velocity ([`CostModel::costs`]).
 
+use super::appearance::{appearance_features, AppearanceModel};
 use super::folded::FoldedImageStream;
 use super::net::{CostNet, IMAGE_FEATURES, PATCH, VELOCITIES};
 use super::tensors::{self, TensorError};
@@ -144,7 +145,10 @@ pub struct ImageFeatures {
     /// Each patch's novelty ratio: distance to the nearest training prototype over that
     /// prototype's radius (0 without novelty).
     pub novelty_distance: Vec<f32>,
-    /// Least cost of each patch from novelty alone.
+    /// Each patch's negative log-likelihood under the appearance mixture (0 without one).
+    pub appearance_nll: Vec<f32>,
+    /// Least cost of each patch from novelty alone: the larger of the prototypes' floor and the
+    /// appearance mixture's.
     pub novelty_floor: Vec<f32>,
 }
 
@@ -175,6 +179,8 @@ pub struct CostModel {
     pub cost: CostFunction,
     pub velocity_scale: [f32; 2],
     pub novelty: Option<Novelty>,
+    /// Novelty from appearance alone ([`crate::appearance`]), when the weights carry one.
+    pub appearance: Option<AppearanceModel>,
 }
 
 impl std::fmt::Debug for CostModel {
@@ -268,6 +274,7 @@ impl CostModel {
             }
             _ => None,
         };
+        let appearance = AppearanceModel::from_tensors(&body.tensors).map_err(CostModelError::Invalid)?;
         Ok(Self {
             image_stream: FoldedImageStream::new(&net),
             net,
@@ -280,6 +287,7 @@ impl CostModel {
             },
             velocity_scale: body.velocity_scale,
             novelty,
+            appearance,
         })
     }
 
@@ -291,6 +299,7 @@ impl CostModel {
                 tensor: Tensor::<2>::zeros([0, IMAGE_FEATURES], &self.device),
                 count,
                 novelty_distance: Vec::new(),
+                appearance_nll: Vec::new(),
                 novelty_floor: Vec::new(),
             };
         }
@@ -299,7 +308,7 @@ impl CostModel {
             &self.device,
         );
         let tensor = self.image_stream.forward(input);
-        let (novelty_distance, novelty_floor) = match &self.novelty {
+        let (novelty_distance, mut novelty_floor) = match &self.novelty {
             Some(novelty) => {
                 let values = tensor.clone().into_data().try_to_vec::<f32>().unwrap_or_default();
                 values
@@ -312,11 +321,29 @@ impl CostModel {
             }
             None => (vec![0.0; count], vec![0.0; count]),
         };
+        let appearance_nll = self.appearance_nll(patches);
+        if let Some(model) = &self.appearance {
+            for (floor, nll) in novelty_floor.iter_mut().zip(&appearance_nll) {
+                *floor = floor.max(model.cost_floor(*nll));
+            }
+        }
         ImageFeatures {
             tensor,
             count,
             novelty_distance,
+            appearance_nll,
             novelty_floor,
+        }
+    }
+
+    /// Each patch's NLL under the appearance mixture (zeros without one).
+    pub fn appearance_nll(&self, patches: &[&[u8]]) -> Vec<f32> {
+        match &self.appearance {
+            Some(model) => {
+                let features: Vec<_> = patches.iter().map(|p| appearance_features(p, PATCH)).collect();
+                model.nlls(&features)
+            }
+            None => vec![0.0; patches.len()],
         }
     }
 

@@ -60,6 +60,13 @@ pub enum Command {
     Bench(BenchArgs),
     /// Median predicted cost of every surface (trained or not) on simulated views of it.
     SurfaceCosts(SurfaceCostsArgs),
+    /// Unseen ground per distance band: each novelty test's AUROC (untrained against trained
+    /// surfaces), the share of views where every untrained surface costs more than every trained one,
+    /// and each trained surface's cost per band.
+    Novelty(NoveltyArgs),
+    /// Several main jobs at seeds 1, 2, …: per scenario the min / median / max success over the
+    /// jobs, the goals job by job, and every job's cost map of one frame side by side.
+    Reliability(ReliabilityArgs),
     /// One camera frame → its surface cost map: a picture (costmap.png) and the per-patch costs.
     Costmap(CostmapArgs),
     /// One patch image (any size, resized to n×n) → λ (4 values) and its cost.
@@ -300,6 +307,51 @@ pub struct BenchArgs {
 }
 
 #[derive(Debug, Args)]
+pub struct ReliabilityArgs {
+    /// Main jobs, at seeds 1 … N.
+    #[arg(long, default_value_t = 3)]
+    pub jobs: usize,
+    /// Trials per scenario and method in each job.
+    #[arg(long, default_value_t = 10)]
+    pub trials: usize,
+    /// Quick jobs (shorter collection and training); the oracle gap allowed is then 20 points.
+    #[arg(long)]
+    pub quick: bool,
+    /// Scenarios to drive, e.g. `3,5` (default 1–5).
+    #[arg(long)]
+    pub scenarios: Option<String>,
+    /// One folder per job (`job-seed-S/`), `reliability.json`, `costmaps-side-by-side.png`.
+    #[arg(long, default_value = "out/reliability")]
+    pub out: PathBuf,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct NoveltyArgs {
+    #[arg(long)]
+    pub weights: PathBuf,
+    /// Camera frames per surface; each gives six patches, two per distance band.
+    #[arg(long, default_value_t = 24)]
+    pub views: usize,
+    /// Constant speeds (m/s) of the velocity histories the patches are scored at.
+    #[arg(long, value_delimiter = ',', default_value = "0.2,0.4,0.6")]
+    pub speeds: Vec<f64>,
+    /// Fit a fresh appearance mixture on this samples file (`terrapn-onboard collect
+    /// --samples-file`) instead of the one the weights carry.
+    #[arg(long)]
+    pub fit_samples: Option<PathBuf>,
+    /// With --fit-samples: the mixture's components (default: trainer.toml's).
+    #[arg(long)]
+    pub components: Option<usize>,
+    /// Also draw the scored patches: a row per surface and distance band, unfamiliar ones framed red.
+    #[arg(long)]
+    pub patches_png: Option<PathBuf>,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
 pub struct SurfaceCostsArgs {
     #[arg(long)]
     pub weights: PathBuf,
@@ -352,6 +404,11 @@ pub struct DemoArgs {
     /// Simulated seconds before a trial counts as failed.
     #[arg(long, default_value_t = 90.0)]
     pub time_limit: f64,
+    /// The job's seed: the collection drive's (the unseen drive's is this + 1) and the trainer's
+    /// (over trainer.toml's `seed`), so that jobs at different seeds are independent (default: the
+    /// collection at 1, the trainer at trainer.toml's).
+    #[arg(long)]
+    pub seed: Option<u64>,
     /// Record the collection (`collect.mcap`) and every trial (`<world>-<method>-<i>.mcap`) into
     /// this folder. About 9 MB per simulated second of camera: the default main job writes ~50 GB.
     #[arg(long)]

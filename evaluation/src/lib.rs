@@ -5,6 +5,7 @@
 //! - [`oracle`]: the true surface costs, plugged into the runtime as a ground provider;
 //! - [`metrics`]: the paper's metrics of a drive, and their summary over trials;
 //! - [`report`], [`pictures`]: tables and pictures of the results;
+//! - [`linear_autoencoder`]: a reconstruction model of novelty, measured against the shipped one;
 //! - [`costmap_fidelity`]: how close a camera cost map is to the oracle's, per pixel;
 //! - [`datasets`]: real recordings (BorealTC, CARMEN) read and run through the robot's labels and
 //!   planner.
@@ -14,6 +15,7 @@
 
 pub mod costmap_fidelity;
 pub mod datasets;
+pub mod linear_autoencoder;
 pub mod metrics;
 pub mod oracle;
 pub mod pictures;

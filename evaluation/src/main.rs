@@ -35,6 +35,8 @@ fn main() -> std::process::ExitCode {
         Command::ReplayScans(args) => commands::replay_scans::run(dir, args),
         Command::Bench(args) => commands::bench::run(dir, args),
         Command::SurfaceCosts(args) => commands::surface_costs::run(dir, args),
+        Command::Novelty(args) => commands::novelty::run(dir, args),
+        Command::Reliability(args) => commands::reliability::run(dir, args),
         Command::Costmap(args) => commands::costmap::costmap(dir, args),
         Command::Predict(args) => commands::costmap::predict(dir, args),
     };

@@ -47,6 +47,10 @@ enum Command {
         /// Checkpoint folder (default: <store>.checkpoint next to the store). Resumed from on start.
         #[arg(long)]
         checkpoint: Option<PathBuf>,
+        /// The training's seed (split, replay draws, initial network), over trainer.toml's `seed`:
+        /// independent jobs need independent trainers.
+        #[arg(long)]
+        seed: Option<u64>,
     },
     /// Train offline from a store and write signed weights.
     Train {
@@ -207,8 +211,12 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             protocol_version,
             no_train,
             checkpoint,
+            seed,
         } => {
-            let config = ConfigSet::load(dir)?;
+            let mut config = ConfigSet::load(dir)?;
+            if let Some(seed) = seed {
+                config.trainer.seed = seed;
+            }
             let trusted = TrustedKeys::from_hex(&config.link.trusted_keys)?;
             let training = if no_train {
                 None

@@ -14,7 +14,9 @@ pub struct Sample {
     /// Assigned when the sample is written to the robot's spool; starts at 1 and never repeats
     /// within the spool's epoch (`SampleBatch::epoch`).
     pub seq: u64,
-    /// Robot clock at the camera frame (s).
+    /// Robot clock (s) when the robot drove over the patch's ground: the moment the label was felt.
+    /// The camera frame came up to `labels.toml: crossing_timeout_s` earlier (the split of held-out
+    /// data goes by this time, so all views of one crossing share a side).
     pub t: f64,
     /// Patch side n (px).
     pub patch_size: u16,

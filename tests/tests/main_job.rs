@@ -141,8 +141,35 @@ fn the_main_job_learns_over_a_faulty_link_and_writes_its_report() {
         run["first_weights_version"].as_u64().expect("first version"),
         run["final_weights_version"].as_u64().expect("final version"),
     );
-    assert_eq!(Some(&last), versions.last(), "{run}");
-    assert!(first < last, "only one version reached the robot: {run}\n{log}");
+    let robot_last = run["last_weights_version"].as_u64().expect("last version");
+    assert_eq!(Some(&robot_last), versions.last(), "{run}");
+    assert!(
+        versions.contains(&last),
+        "the shipped v{last} never reached the robot: {run}"
+    );
+    assert!(
+        first < robot_last,
+        "only one version reached the robot: {run}\n{log}"
+    );
+    // The job ships the kept version of lowest held-out loss: no kept version scores lower, by this
+    // test's own eval of each kept file.
+    let shipped_loss = held_out_loss(out, &out.join("weights.tpn"))["held_out_loss"]
+        .as_f64()
+        .expect("loss");
+    let kept: Vec<_> = std::fs::read_dir(out.join("versions"))
+        .expect("versions/")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .collect();
+    assert!(!kept.is_empty(), "no version kept");
+    for file in &kept {
+        let figures = held_out_loss(out, file);
+        let loss = figures["held_out_loss"].as_f64().expect("loss");
+        assert!(
+            shipped_loss <= loss + 1e-9,
+            "v{} scores {loss} below the shipped v{last}'s {shipped_loss}",
+            figures["weights_version"]
+        );
+    }
 
     // The learning helped: the final weights fit the held-out samples better than the first version.
     let before = held_out_loss(out, &out.join("weights-first.tpn"));

@@ -33,6 +33,13 @@ pub struct LabelsConfig {
     pub crossing_radius: f64,
     pub crossing_timeout_s: f64,
     pub max_pending: u32,
+    /// Ground distances (m, straight ahead of the robot's origin) where a patch is cut from every
+    /// frame besides the centre-bottom one, each labelled when the robot drives over its ground like
+    /// the centre-bottom patch. The robot sees ground from 10 m down to 1 m before crossing it, and
+    /// the cost map prices it at every distance: patches seen only near teach neither the cost nor
+    /// the novelty test what far ground looks like. Empty (or absent): the centre-bottom patch only.
+    #[serde(default)]
+    pub far_patch_distances: Vec<f64>,
 }
 
 impl Validate for LabelsConfig {
@@ -45,6 +52,10 @@ impl Validate for LabelsConfig {
         c.range("max_yaw_rate_change", self.max_yaw_rate_change, 0.0, 20.0)?;
         c.range_open_low("crossing_radius", self.crossing_radius, 0.0, 5.0)?;
         c.range_open_low("crossing_timeout_s", self.crossing_timeout_s, 0.0, 600.0)?;
-        c.int_range("max_pending", self.max_pending.into(), 1, 100_000)
+        c.int_range("max_pending", self.max_pending.into(), 1, 100_000)?;
+        for (i, d) in self.far_patch_distances.iter().enumerate() {
+            c.range_open_low(&format!("far_patch_distances[{i}]"), *d, 0.0, 30.0)?;
+        }
+        c.int_range("far_patch_distances", self.far_patch_distances.len() as i64, 0, 8)
     }
 }

@@ -88,6 +88,15 @@ impl ConfigSet {
             n,
             n <= smallest_side,
             format!("at most the image's smaller side ({smallest_side} px, camera.toml)"),
+        )?;
+        // Unfamiliar ground must never be cheaper than ground the robot has not seen at all.
+        let unknown = self.navigation.rolling_map.unknown_cost;
+        let unfamiliar = self.trainer.appearance_unfamiliar_cost;
+        Check::new(&self.dir.join("trainer.toml")).rule(
+            "appearance_unfamiliar_cost",
+            unfamiliar,
+            self.trainer.appearance_components == 0 || unfamiliar >= unknown,
+            format!("at least rolling_map.unknown_cost ({unknown} rad, navigation.toml)"),
         )
     }
 }

@@ -59,6 +59,21 @@ pub struct TrainerConfig {
     pub novelty_radius_floor: f64,
     /// ... and costs π/2 at this multiple of that radius.
     pub novelty_full_ratio: f64,
+    /// Novelty from appearance (colour and texture statistics of the raw patch): a Gaussian mixture
+    /// of this many components fitted on the training patches at every publish (0: off). Absent from
+    /// older folders: the shipped default.
+    #[serde(default = "default_appearance_components")]
+    pub appearance_components: u32,
+    /// A patch is unfamiliar beyond the held-out patches' mean negative log-likelihood plus this
+    /// many standard deviations ...
+    #[serde(default = "default_appearance_familiar_sigmas")]
+    pub appearance_familiar_sigmas: f64,
+    /// ... costs at least `appearance_unfamiliar_cost` (rad) there ...
+    #[serde(default = "default_appearance_unfamiliar_cost")]
+    pub appearance_unfamiliar_cost: f64,
+    /// ... and π/2 at the mean plus this many.
+    #[serde(default = "default_appearance_full_sigmas")]
+    pub appearance_full_sigmas: f64,
     /// At most this many samples are kept in memory for replay (the newest win); 7.5 kB each.
     pub max_replay_samples: u32,
     /// Re-read new samples from the store every this many steps.
@@ -83,6 +98,22 @@ fn default_velocity_balance() -> f64 {
 
 fn default_novelty_radius_floor() -> f64 {
     1.0
+}
+
+fn default_appearance_components() -> u32 {
+    64
+}
+
+fn default_appearance_familiar_sigmas() -> f64 {
+    3.0
+}
+
+fn default_appearance_unfamiliar_cost() -> f64 {
+    1.2
+}
+
+fn default_appearance_full_sigmas() -> f64 {
+    6.0
 }
 
 fn default_validation_block_s() -> f64 {
@@ -149,6 +180,25 @@ impl Validate for TrainerConfig {
         )?;
         c.range("novelty_radius_floor", self.novelty_radius_floor, 0.0, 10.0)?;
         c.range_open_low("novelty_full_ratio", self.novelty_full_ratio, 1.0, 100.0)?;
+        c.int_range("appearance_components", self.appearance_components.into(), 0, 256)?;
+        c.range_open_low(
+            "appearance_familiar_sigmas",
+            self.appearance_familiar_sigmas,
+            0.0,
+            100.0,
+        )?;
+        c.range(
+            "appearance_full_sigmas",
+            self.appearance_full_sigmas,
+            self.appearance_familiar_sigmas,
+            1000.0,
+        )?;
+        c.range(
+            "appearance_unfamiliar_cost",
+            self.appearance_unfamiliar_cost,
+            0.0,
+            std::f64::consts::FRAC_PI_2,
+        )?;
         c.int_range(
             "max_replay_samples",
             self.max_replay_samples.into(),

@@ -8,6 +8,8 @@ pub mod demo;
 pub mod drive;
 pub mod label_bound;
 pub mod labels;
+pub mod novelty;
+pub mod reliability;
 pub mod replay_scans;
 pub mod sim_bench;
 pub mod sim_preview;

@@ -10,7 +10,7 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::Path;
 use terrapn_core::config::{ConfigSet, WorldConfig};
-use terrapn_core::geometry::Pose2;
+use terrapn_core::geometry::{CameraModel, Pose2};
 use terrapn_costnet::CostModel;
 use terrapn_sim::{SimOptions, Simulator};
 
@@ -28,6 +28,9 @@ pub struct SurfaceCost {
     pub novelty_distances: Vec<f32>,
     /// Each view's cost (rad), in the same order.
     pub view_costs: Vec<f32>,
+    /// Each view's novelty floor (rad; > 0: a novelty test, the prototypes' or the appearance
+    /// mixture's, called it unfamiliar), in the same order.
+    pub view_floors: Vec<f32>,
 }
 
 #[derive(Debug, Serialize)]
@@ -60,14 +63,36 @@ fn familiar_share(ratios: &[f32]) -> f32 {
 
 /// Centre-bottom patches of `views` camera frames over ground made only of `surface`.
 pub fn surface_patches(config: &ConfigSet, surface: &str, views: usize) -> anyhow::Result<Vec<Vec<u8>>> {
+    let n = config.perception.patch_size;
+    let (camera, frames) = surface_frames(config, surface, views, &format!("only-{surface}"))?;
+    let (u0, v0) = camera.center_bottom_patch(n);
+    Ok(frames
+        .iter()
+        .map(|frame| {
+            image::imageops::crop_imm(frame, u0, v0, n, n)
+                .to_image()
+                .into_raw()
+        })
+        .collect())
+}
+
+/// `views` camera frames over ground made only of `surface` (the training world's size, no
+/// obstacles), in a world named `world_name`: the name seeds the ground's look, so another name
+/// gives every photo tile and bump anew. Poses spread over the world, headings all round.
+pub fn surface_frames(
+    config: &ConfigSet,
+    surface: &str,
+    views: usize,
+    world_name: &str,
+) -> anyhow::Result<(CameraModel, Vec<image::RgbImage>)> {
     let mut world = WorldConfig::load(&ConfigSet::training_world(&config.dir), &config.surfaces)?;
-    world.name = format!("only-{surface}");
+    world.name = world_name.to_string();
     world.default_surface = surface.to_string();
     world.regions.clear();
     world.obstacles.clear();
     world.untrained.clear();
-    let n = config.perception.patch_size;
     let b = world.bounds;
+    let mut camera = CameraModel::from_config(&config.camera);
     let mut out = Vec::with_capacity(views);
     for k in 0..views {
         let f = (k as f64 + 0.5) / views as f64;
@@ -86,15 +111,10 @@ pub fn surface_patches(config: &ConfigSet, surface: &str, views: usize) -> anyho
                 jitter_start: false,
             },
         )?;
-        let (u0, v0) = sim.camera_model().center_bottom_patch(n);
-        let frame = sim.render_camera();
-        out.push(
-            image::imageops::crop_imm(&frame, u0, v0, n, n)
-                .to_image()
-                .into_raw(),
-        );
+        camera = sim.camera_model().clone();
+        out.push(sim.render_camera());
     }
-    Ok(out)
+    Ok((camera, out))
 }
 
 /// The report, and the patches it scored (per surface, in `surfaces.toml` order) for the picture.
@@ -120,6 +140,7 @@ pub fn surface_costs(
                 median_cost: quantile(costs.clone(), 0.5),
                 p10_cost: quantile(costs.clone(), 0.1),
                 view_costs: costs,
+                view_floors: features.novelty_floor.clone(),
                 median_novelty_distance: quantile(features.novelty_distance.clone(), 0.5),
                 familiar_share: familiar_share(&features.novelty_distance),
                 novelty_distances: features.novelty_distance,
@@ -180,8 +201,9 @@ pub fn contact_sheet(rows: &[Vec<Vec<u8>>], n: u32) -> image::RgbImage {
 const NAME_MARGIN: u32 = 88;
 
 /// The contact sheet for a person: a margin naming each row's surface (and whether it was
-/// trained), each view's cost (rad) in its corner, and a red frame round the views the novelty
-/// test calls unfamiliar (ratio > 1), so a cost can be read against what the network was shown.
+/// trained), each view's cost (rad) in its corner, and a red frame round the views a novelty
+/// test calls unfamiliar (a novelty floor above 0), so a cost can be read against what the network
+/// was shown.
 pub fn annotated_sheet(
     config: &ConfigSet,
     report: &SurfaceCosts,
@@ -206,27 +228,20 @@ pub fn annotated_sheet(
         let Some(figures) = report.surfaces.get(&surface.name) else {
             continue;
         };
-        for (k, (cost, ratio)) in figures
-            .view_costs
-            .iter()
-            .zip(&figures.novelty_distances)
-            .enumerate()
-        {
+        for (k, (cost, floor)) in figures.view_costs.iter().zip(&figures.view_floors).enumerate() {
             let x = i64::from(NAME_MARGIN) + k as i64 * step;
             draw::label(&mut img, x, y + i64::from(n) - 12, &format!("{cost:.2}"), 1);
-            if *ratio > 1.0 {
-                draw::rect_outline(
-                    &mut img,
-                    x,
-                    y,
-                    i64::from(n),
-                    i64::from(n),
-                    image::Rgb([230, 0, 0]),
-                );
+            if *floor > 0.0 {
+                frame_unfamiliar(&mut img, x, y, n);
             }
         }
     }
     img
+}
+
+/// The red frame round an n×n patch at (x, y) that a novelty test put a floor on.
+pub fn frame_unfamiliar(img: &mut image::RgbImage, x: i64, y: i64, n: u32) {
+    terrapn_core::draw::rect_outline(img, x, y, i64::from(n), i64::from(n), image::Rgb([230, 0, 0]));
 }
 
 pub fn run(config_dir: &Path, args: SurfaceCostsArgs) -> anyhow::Result<()> {
@@ -305,6 +320,7 @@ mod tests {
                     familiar_share: familiar_share(&[ratio]),
                     novelty_distances: vec![ratio],
                     view_costs: vec![0.5],
+                    view_floors: vec![if ratio > 1.0 { 0.8 } else { 0.0 }],
                 };
                 (s.name.clone(), figures)
             })

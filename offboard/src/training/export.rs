@@ -5,14 +5,23 @@ use super::calibrate::{self, kmeans, nearest};
 use super::dataset::{Dataset, Item};
 use super::trainer::Trainer;
 use rand::seq::SliceRandom;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
 use terrapn_core::config::TrainerConfig;
+use terrapn_costnet::appearance::{self, appearance_features, AppearanceFit, AppearanceModel};
 use terrapn_costnet::model::{NOVELTY_PROTOTYPES, NOVELTY_RADII};
-use terrapn_costnet::{tensors, IMAGE_FEATURES};
+use terrapn_costnet::{tensors, APPEARANCE_FEATURES, IMAGE_FEATURES, PATCH};
 use terrapn_protocol::{NamedTensor, NoveltyParams, TrainingMetrics, WeightsBody, COST_NET_ARCHITECTURE};
 
 /// Items sampled for k-means and for the novelty radius.
 const NOVELTY_FIT_ITEMS: usize = 1500;
 const NOVELTY_RADIUS_ITEMS: usize = 600;
+/// Items the appearance mixture is fitted on, and held-out items its threshold comes from: bounded,
+/// so a publish costs the same however large the replay grows.
+const APPEARANCE_FIT_ITEMS: usize = 3000;
+const APPEARANCE_THRESHOLD_ITEMS: usize = 1000;
+/// EM iterations of the appearance mixture after its k-means++ start.
+const APPEARANCE_EM_ITERATIONS: usize = 40;
 
 pub fn cost_weights(config: &TrainerConfig) -> [f32; 4] {
     config.cost_weights.map(|w| w as f32)
@@ -91,6 +100,9 @@ pub fn weights_body(
             ));
         }
     }
+    if let Some(model) = appearance_model(data, config, version) {
+        tensors.extend(model.to_tensors());
+    }
     Ok(WeightsBody {
         architecture: COST_NET_ARCHITECTURE.into(),
         version,
@@ -107,6 +119,37 @@ pub fn weights_body(
         novelty,
         tensors,
     })
+}
+
+/// The appearance mixture on a bounded draw of the training patches, its threshold from the
+/// held-out ones (`None` when it is off or there are too few patches). Its draws come from a stream
+/// of its own (seeded by the trainer's seed and the version), so fitting it leaves the network's
+/// training exactly as it would be without it.
+fn appearance_model(data: &Dataset, config: &TrainerConfig, version: u64) -> Option<AppearanceModel> {
+    if config.appearance_components == 0 {
+        return None;
+    }
+    let features_of = |items: &[&Item]| -> Vec<[f32; APPEARANCE_FEATURES]> {
+        items
+            .iter()
+            .map(|i| appearance_features(&i.patch, PATCH))
+            .collect()
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(config.seed ^ version.rotate_left(32));
+    let mut train: Vec<&Item> = data.train.iter().collect();
+    train.shuffle(&mut rng);
+    train.truncate(APPEARANCE_FIT_ITEMS);
+    let mut held: Vec<&Item> = data.val.iter().collect();
+    held.shuffle(&mut rng);
+    held.truncate(APPEARANCE_THRESHOLD_ITEMS);
+    let fit = AppearanceFit {
+        components: config.appearance_components as usize,
+        iterations: APPEARANCE_EM_ITERATIONS,
+        familiar_sigmas: config.appearance_familiar_sigmas as f32,
+        full_sigmas: config.appearance_full_sigmas as f32,
+        unfamiliar_cost: config.appearance_unfamiliar_cost as f32,
+    };
+    appearance::fit(&features_of(&train), &features_of(&held), &fit, &mut rng)
 }
 
 /// Each prototype's radius: the `percentile` of the distances of the held-out points whose nearest

@@ -366,6 +366,7 @@ mod tests {
             crossing_radius: 0.3,
             crossing_timeout_s: 12.0,
             max_pending: 16,
+            far_patch_distances: Vec::new(),
         }
     }
 

@@ -266,9 +266,8 @@ impl<'a> ControlLoop<'a> {
             return;
         };
         if let Some(f) = frame {
-            let (gx, gy) = r.patch_ground;
-            let surface = self.parts.surface_truth.and_then(|s| s.surface_under(gx, gy));
-            r.add_frame(f, surface);
+            let truth = self.parts.surface_truth;
+            r.add_frame(f, &|x, y| truth.and_then(|s| s.surface_under(x, y)));
         }
         r.poll(t, sink);
     }

@@ -1,4 +1,5 @@
-//! Labels → samples: cut the centre-bottom patch of every frame, let the aligner label it once the
+//! Labels → samples: cut the centre-bottom patch of every frame (and, with `labels.toml:
+//! far_patch_distances`, patches of farther ground), let the aligner label each once the
 //! robot has driven over its ground, and hand labelled samples to the sample sink (the link's spool).
 //!
 //! Shared by data collection and by navigation runs that keep learning. It never waits for the
@@ -27,6 +28,8 @@ pub struct SampleRecorder {
     corner: (u32, u32),
     /// The ground at the patch centre, in the robot frame.
     pub patch_ground: (f64, f64),
+    /// The far patches (`labels.toml: far_patch_distances`): top-left corner and ground point.
+    far: Vec<((u32, u32), (f64, f64))>,
     latest_odom: Option<WheelOdometry>,
     hand_over: VecDeque<Sample>,
     robot_id: String,
@@ -51,6 +54,12 @@ impl SampleRecorder {
                 f64::from(v0) + f64::from(n) / 2.0,
             )
             .ok_or_else(|| anyhow::anyhow!("the centre-bottom patch sees no ground: check camera.toml"))?;
+        let far = config
+            .labels
+            .far_patch_distances
+            .iter()
+            .map(|&d| far_patch(camera, n, d))
+            .collect::<anyhow::Result<Vec<_>>>()?;
         Ok(Self {
             aligner: Aligner::new(
                 &config.labels,
@@ -63,6 +72,7 @@ impl SampleRecorder {
             n,
             corner: (u0, v0),
             patch_ground,
+            far,
             latest_odom: None,
             hand_over: VecDeque::new(),
             robot_id: config.link.robot_id.clone(),
@@ -84,18 +94,24 @@ impl SampleRecorder {
         self.aligner.push_lidar(l);
     }
 
-    /// Offer a frame's centre-bottom patch; `surface` is the ground truth name (diagnostics only).
-    pub fn add_frame(&mut self, frame: &CameraFrame, surface: Option<String>) {
+    /// Offer a frame's centre-bottom patch and its far patches; `surface_at` names the ground truth
+    /// surface at a ground point of the robot frame (diagnostics only; `None` on a real robot).
+    pub fn add_frame(&mut self, frame: &CameraFrame, surface_at: &dyn Fn(f64, f64) -> Option<String>) {
         let Some(o) = self.latest_odom else { return };
-        let (u0, v0) = self.corner;
-        let patch = image::imageops::crop_imm(&frame.image, u0, v0, self.n, self.n).to_image();
         let odom_pose = self.aligner.odom_pose_at(frame.t).unwrap_or(o.pose);
-        self.aligner.add_patch(PatchCandidate {
-            t: frame.t,
-            patch_rgb: patch.into_raw(),
-            ground: odom_pose.transform_point(self.patch_ground.0, self.patch_ground.1),
-            surface,
-        });
+        let patches: Vec<((u32, u32), (f64, f64))> = std::iter::once((self.corner, self.patch_ground))
+            .chain(self.far.iter().copied())
+            .collect();
+        for ((u0, v0), ground) in patches {
+            let surface = surface_at(ground.0, ground.1);
+            let patch = image::imageops::crop_imm(&frame.image, u0, v0, self.n, self.n).to_image();
+            self.aligner.add_patch(PatchCandidate {
+                t: frame.t,
+                patch_rgb: patch.into_raw(),
+                ground: odom_pose.transform_point(ground.0, ground.1),
+                surface,
+            });
+        }
     }
 
     /// Label what can be labelled by `now`, and hand it to the sink if it is free.
@@ -104,7 +120,10 @@ impl SampleRecorder {
             let c = labelled.candidate;
             let sample = Sample {
                 seq: 0,
-                t: c.t,
+                // The label's moment, not the frame's: a far patch's frame comes seconds before
+                // the crossing, and the trainer's split must keep every view of one crossing (one
+                // label window) on the same side.
+                t: labelled.crossed_at,
                 patch_size: self.n as u16,
                 patch_rgb: c.patch_rgb,
                 velocities: labelled.velocities,
@@ -148,6 +167,26 @@ impl SampleRecorder {
     pub fn stats(&self) -> AlignerStats {
         self.aligner.stats
     }
+}
+
+/// The n×n patch centred on the ground `distance` m straight ahead: its top-left corner and the
+/// ground point it is labelled by. An error names the key when the camera does not see that ground.
+fn far_patch(camera: &CameraModel, n: u32, distance: f64) -> anyhow::Result<((u32, u32), (f64, f64))> {
+    let not_seen = || {
+        anyhow::anyhow!(
+            "labels.toml: far_patch_distances: ground {distance} m ahead is not in the camera's image (camera.toml)"
+        )
+    };
+    let (u, v) = camera.ground_to_pixel(distance, 0.0).ok_or_else(not_seen)?;
+    let half = f64::from(n) / 2.0;
+    let (w, h) = (f64::from(camera.width), f64::from(camera.height));
+    if u - half < 0.0 || v - half < 0.0 || u + half > w || v + half > h {
+        return Err(not_seen());
+    }
+    Ok((
+        ((u - half).round() as u32, (v - half).round() as u32),
+        (distance, 0.0),
+    ))
 }
 
 /// Append one sample to a local file as a length-prefixed (u32 LE) wire `SampleBatch` of one: the same

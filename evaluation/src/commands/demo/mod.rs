@@ -6,6 +6,7 @@
 //! Its steps, one file each: [`fleet`] (fresh credentials for the link), [`trainer`] (the trainer process), [`watch`] (weights as they arrive),
 //! [`scenarios`] (the trials), [`report`] (the report folder).
 
+mod best;
 mod fleet;
 mod report;
 mod scenarios;
@@ -25,6 +26,7 @@ use terrapn_onboard::costmap::CostMapper;
 use terrapn_onboard::link::weights::ActiveWeights;
 use terrapn_onboard::link::Link;
 use terrapn_onboard::link::{start_link, LinkPaths};
+pub use watch::reference_frame;
 use watch::{VersionRecorder, VersionWatch, WatchOutputs};
 
 /// The main job's size, from the command line (`--quick` halves it).
@@ -35,6 +37,8 @@ struct DemoPlan {
     scenarios: Vec<u32>,
     /// Record the collection and every trial into this folder (MCAP).
     record: Option<std::path::PathBuf>,
+    /// The collection drive's seed ([`COLLECTION_SEED`] unless `--seed`).
+    seed: u64,
 }
 
 impl DemoPlan {
@@ -57,6 +61,7 @@ impl DemoPlan {
             train_after_s: args.train_after_s.unwrap_or(if quick { 45.0 } else { 150.0 }),
             scenarios,
             record: args.record.clone(),
+            seed: args.seed.unwrap_or(COLLECTION_SEED),
         })
     }
 }
@@ -82,7 +87,7 @@ pub fn run(config_dir: &Path, args: DemoArgs) -> anyhow::Result<()> {
     } else {
         fleet::LinkSetup::provision(config_dir, &out, &config.link.robot_id, port)?
     };
-    let mut trainer = trainer::start(&setup.trainer_dir, &out, &setup.listen)?;
+    let mut trainer = trainer::start(&setup.trainer_dir, &out, &setup.listen, args.seed)?;
 
     // 2. The robot: link, collection, live weights.
     let robot_config = ConfigSet::load(&setup.robot_dir)?;
@@ -107,6 +112,7 @@ pub fn run(config_dir: &Path, args: DemoArgs) -> anyhow::Result<()> {
             costmaps: &costmaps,
             robot_weights: &out.join("robot-weights.tpn"),
             first_weights: &out.join("weights-first.tpn"),
+            report: &out,
         },
     };
     let mut learning =
@@ -120,14 +126,19 @@ pub fn run(config_dir: &Path, args: DemoArgs) -> anyhow::Result<()> {
         recorder.note(w, &mut learning.versions);
     }
     drop(trainer); // SIGTERM: the trainer checkpoints its state (the training curve) and exits.
-    keep_final_weights(&out, active.as_deref(), learning.versions.arrivals.len())?;
+    let shipped = ship_best_weights(
+        &setup.robot_dir,
+        &out,
+        active.as_deref(),
+        learning.versions.arrivals.len(),
+    )?;
 
     // 3. The scenarios.
     let (results, paths_by_scenario) = scenarios::drive(&scenarios::ScenarioRuns {
         config: &config,
         config_dir,
         scenarios: &plan.scenarios,
-        model: active.as_ref().map(|w| w.model.clone()),
+        model: shipped.model.clone(),
         trials: plan.trials,
         time_limit_s: args.time_limit,
         out: &out,
@@ -154,6 +165,7 @@ pub fn run(config_dir: &Path, args: DemoArgs) -> anyhow::Result<()> {
         allow_dev_key: !setup.secure,
         out: &out,
         minutes: plan.minutes,
+        seed: unseen::unseen_seed(plan.seed),
     })
     .map_err(|e| format!("{e:#}"));
     if let Err(e) = &unseen {
@@ -171,10 +183,13 @@ pub fn run(config_dir: &Path, args: DemoArgs) -> anyhow::Result<()> {
         out: &out,
         trials: plan.trials,
         minutes: plan.minutes,
+        seed: plan.seed,
         collected: &learning.collected,
         unacked: learning.unacked,
         arrivals: &learning.versions.arrivals,
-        final_version: active.as_ref().map(|w| w.body.version),
+        final_version: shipped.version,
+        last_version: active.as_ref().map(|w| w.body.version),
+        version_scores: &shipped.scores,
         results: &results,
         paths_by_scenario: &paths_by_scenario,
         seconds: started.elapsed().as_secs_f64(),
@@ -200,7 +215,14 @@ fn remove_stale_outputs(out: &Path) {
     ] {
         let _ = std::fs::remove_file(out.join(stale));
     }
-    for stale in ["checkpoint", "spool", "costmaps", "fleet", unseen::UNSEEN_DIR] {
+    for stale in [
+        "checkpoint",
+        "spool",
+        "costmaps",
+        "fleet",
+        unseen::UNSEEN_DIR,
+        best::VERSIONS_DIR,
+    ] {
         let _ = std::fs::remove_dir_all(out.join(stale));
     }
 }
@@ -213,7 +235,7 @@ struct Learning {
     versions: VersionWatch,
 }
 
-/// The collection drive's seed.
+/// The collection drive's seed without `--seed`.
 pub const COLLECTION_SEED: u64 = 1;
 
 /// The main job's collection drive: `minutes` at `seed`, with the maneuvers `collect` ships. The
@@ -255,7 +277,7 @@ fn collect_while_training(
         );
         let collect_opts = CollectOptions {
             record: plan.record.as_ref().map(|d| d.join("collect.mcap")),
-            ..collection_drive(plan.minutes, COLLECTION_SEED)
+            ..collection_drive(plan.minutes, plan.seed)
         };
         let summary = collect::run(config, &world, link, &collect_opts, &stop);
         // The watcher must stop on every path out of the scope, or the scope never ends.
@@ -287,17 +309,59 @@ fn collect_while_training(
     })
 }
 
-/// Keep the robot's final weights as `weights.tpn` in the report folder.
-fn keep_final_weights(out: &Path, active: Option<&ActiveWeights>, versions: usize) -> anyhow::Result<()> {
-    match active {
-        Some(w) => {
-            std::fs::copy(out.join("robot-weights.tpn"), out.join("weights.tpn")).context("weights.tpn")?;
-            eprintln!(
-                "[demo] final weights v{} ({versions} versions reached the robot)",
-                w.body.version
-            );
-        }
-        None => eprintln!("[demo] no weights reached the robot: TerraPN runs with a blank cost map"),
+/// The weights the job ships and evaluates, and how every kept version scored.
+struct Shipped {
+    model: Option<Arc<terrapn_costnet::CostModel>>,
+    version: Option<u64>,
+    scores: Vec<best::VersionScore>,
+}
+
+/// Ship the kept version of lowest held-out loss as `weights.tpn` ([`best`]); the robot's last
+/// version when none could be scored.
+fn ship_best_weights(
+    robot_dir: &Path,
+    out: &Path,
+    active: Option<&ActiveWeights>,
+    versions: usize,
+) -> anyhow::Result<Shipped> {
+    let Some(last) = active else {
+        eprintln!("[demo] no weights reached the robot: TerraPN runs with a blank cost map");
+        return Ok(Shipped {
+            model: None,
+            version: None,
+            scores: Vec::new(),
+        });
+    };
+    let scores = best::score_versions(robot_dir, &out.join("store.sqlite"), out).unwrap_or_else(|e| {
+        eprintln!("[demo] the kept versions could not be scored ({e:#}): shipping the last one");
+        Vec::new()
+    });
+    let target = out.join("weights.tpn");
+    if let Some(best) = best::best_of(&scores).map(|i| &scores[i]) {
+        std::fs::copy(&best.file, &target).context("weights.tpn")?;
+        let robot = ConfigSet::load(robot_dir)?;
+        let model = terrapn_onboard::runtime::load_verified(&robot, &target)?;
+        eprintln!(
+            "[demo] shipping v{} (held-out loss {:.4}, the lowest of {} scored; the robot's last was v{}, {versions} versions reached it)",
+            best.version,
+            best.held_out_loss,
+            scores.len(),
+            last.body.version
+        );
+        return Ok(Shipped {
+            version: Some(model.version),
+            model: Some(model),
+            scores,
+        });
     }
-    Ok(())
+    std::fs::copy(out.join("robot-weights.tpn"), &target).context("weights.tpn")?;
+    eprintln!(
+        "[demo] final weights v{} ({versions} versions reached the robot)",
+        last.body.version
+    );
+    Ok(Shipped {
+        model: Some(last.model.clone()),
+        version: Some(last.body.version),
+        scores,
+    })
 }

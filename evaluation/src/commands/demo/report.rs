@@ -19,11 +19,17 @@ pub struct ReportInputs<'a> {
     pub out: &'a Path,
     pub trials: usize,
     pub minutes: f64,
+    /// The collection drive's seed.
+    pub seed: u64,
     pub collected: &'a CollectSummary,
     pub unacked: u64,
     /// (version, unix ms) of each weights version as it reached the robot.
     pub arrivals: &'a [(u64, u64)],
+    /// The version shipped and evaluated: the best scored one ([`super::best`]).
     pub final_version: Option<u64>,
+    /// The last version that reached the robot.
+    pub last_version: Option<u64>,
+    pub version_scores: &'a [super::best::VersionScore],
     pub results: &'a Results,
     pub paths_by_scenario: &'a [(u32, Vec<MethodPath>)],
     pub seconds: f64,
@@ -117,14 +123,16 @@ pub fn write(r: &ReportInputs) -> anyhow::Result<()> {
     )?;
     println!("{}", report::text_table(r.results, &names));
     let md = format!(
-        "# TerraPN-rs main job\n\n{} trials per scenario and method; {} simulated minutes of collection; \
-         {} weights versions reached the robot (final v{}); {:.0} s in all.\n\n{}\n\n\
+        "# TerraPN-rs main job\n\n{} trials per scenario and method; {} simulated minutes of collection (seed {}); \
+         {} weights versions reached the robot (shipped v{}, the lowest held-out loss; last v{}); {:.0} s in all.\n\n{}\n\n\
          ![training curve](training-curve.png)\n\n{}\n{}\n\
          Labelled samples per surface and speed at the crossing:\n\n{}\n{}\n",
         r.trials,
         r.minutes,
+        r.seed,
         r.arrivals.len(),
         r.final_version.unwrap_or(0),
+        r.last_version.unwrap_or(0),
         r.seconds,
         report::markdown_table(r.results, &names),
         learned_cost_section("held-out samples of the collection", r.learned),
@@ -132,7 +140,7 @@ pub fn write(r: &ReportInputs) -> anyhow::Result<()> {
             &format!(
                 "samples of a drive the weights never trained on (seed {}, the training world renamed: \
                  every photo tile and bump new; all samples)",
-                super::unseen::UNSEEN_SEED
+                super::unseen::unseen_seed(r.seed)
             ),
             r.unseen
         ),
@@ -157,6 +165,8 @@ pub fn write(r: &ReportInputs) -> anyhow::Result<()> {
         "link": if r.secure_link { "mutual TLS, access control, fresh credentials" } else { "plain TCP, development key" },
         "robot_config": r.robot_dir.display().to_string(),
         "final_weights_version": r.final_version,
+        "last_weights_version": r.last_version,
+        "version_scores": r.version_scores,
         "learned_cost": r.learned.as_ref().ok(),
         "learned_cost_unseen_drive": r.unseen.as_ref().ok(),
         "seconds": r.seconds,

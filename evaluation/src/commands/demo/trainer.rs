@@ -128,7 +128,14 @@ pub fn free_port() -> anyhow::Result<u16> {
 
 /// Start `terrapn-trainer serve` listening on `listen`, its store and checkpoint in `out`, its log in
 /// `out/trainer.log`; an error (with the log's end) if it exits at once.
-pub fn start(config_dir: &Path, out: &Path, listen: &str) -> anyhow::Result<TrainerProcess> {
+/// Start `terrapn-trainer serve` on `listen`, its store and checkpoint in `out`; `seed` over
+/// trainer.toml's.
+pub fn start(
+    config_dir: &Path,
+    out: &Path,
+    listen: &str,
+    seed: Option<u64>,
+) -> anyhow::Result<TrainerProcess> {
     let trainer_bin = trainer_binary()?;
     let log = std::fs::File::create(out.join("trainer.log")).context("trainer.log")?;
     eprintln!(
@@ -136,13 +143,18 @@ pub fn start(config_dir: &Path, out: &Path, listen: &str) -> anyhow::Result<Trai
         trainer_bin.display(),
         out.display()
     );
-    let child = Command::new(&trainer_bin)
+    let mut command = Command::new(&trainer_bin);
+    command
         .arg("--config-dir")
         .arg(config_dir)
         .args(["serve", "--listen", listen, "--store"])
         .arg(out.join("store.sqlite"))
         .arg("--checkpoint")
-        .arg(out.join("checkpoint"))
+        .arg(out.join("checkpoint"));
+    if let Some(seed) = seed {
+        command.args(["--seed", &seed.to_string()]);
+    }
+    let child = command
         .stdout(Stdio::null())
         .stderr(log)
         .spawn()

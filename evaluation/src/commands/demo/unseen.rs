@@ -18,8 +18,10 @@ use terrapn_core::config::{ConfigSet, WorldConfig};
 use terrapn_onboard::collect::{self, CollectOptions};
 use terrapn_onboard::link::{start_link, LinkPaths};
 
-/// The unseen drive's seed: the collection's ([`super::COLLECTION_SEED`]) plus one.
-pub const UNSEEN_SEED: u64 = super::COLLECTION_SEED + 1;
+/// The unseen drive's seed: the collection's plus one.
+pub fn unseen_seed(collection_seed: u64) -> u64 {
+    collection_seed.wrapping_add(1)
+}
 
 /// The folder (inside the report folder) the unseen drive's spool, samples and store go to.
 pub const UNSEEN_DIR: &str = "unseen-drive";
@@ -35,6 +37,8 @@ pub struct UnseenDrive<'a> {
     pub allow_dev_key: bool,
     pub out: &'a Path,
     pub minutes: f64,
+    /// The drive's seed ([`unseen_seed`] of the collection's).
+    pub seed: u64,
 }
 
 /// The training world under another name: same surfaces, regions and obstacles, new ground.
@@ -64,8 +68,8 @@ pub fn figures(d: &UnseenDrive) -> anyhow::Result<serde_json::Value> {
     )?;
     let samples = dir.join("samples.bin");
     eprintln!(
-        "[demo] driving {} simulated minutes again (seed {UNSEEN_SEED}) in `{}`: the final weights on ground they never saw ...",
-        d.minutes, world.name
+        "[demo] driving {} simulated minutes again (seed {}) in `{}`: the final weights on ground they never saw ...",
+        d.minutes, d.seed, world.name
     );
     let summary = collect::run(
         d.config,
@@ -73,7 +77,7 @@ pub fn figures(d: &UnseenDrive) -> anyhow::Result<serde_json::Value> {
         &link,
         &CollectOptions {
             samples_file: Some(samples.clone()),
-            ..super::collection_drive(d.minutes, UNSEEN_SEED)
+            ..super::collection_drive(d.minutes, d.seed)
         },
         &Arc::new(AtomicBool::new(false)),
     );

@@ -23,6 +23,8 @@ pub struct WatchOutputs<'a> {
     /// The robot's persisted weights file (the link writes it before it swaps a model in).
     pub robot_weights: &'a Path,
     pub first_weights: &'a Path,
+    /// The report folder: each arrival is kept in its `versions/` ([`super::best`]).
+    pub report: &'a Path,
 }
 
 /// What a version's arrival leaves behind: a cost-map picture of the reference frame, the first
@@ -47,6 +49,19 @@ impl VersionRecorder<'_> {
             // version is what `run.json` reports.
             if let Err(e) = std::fs::copy(self.out.robot_weights, self.out.first_weights) {
                 eprintln!("[demo] cannot keep the first weights: {e}");
+            }
+        }
+        let arrival = state.arrivals.len();
+        if arrival < super::best::MAX_KEPT_VERSIONS {
+            // The file holds this version or a newer one; the kept file's own version is what the
+            // scoring reads.
+            let kept = super::best::kept_file(self.out.report, arrival);
+            let copied = kept
+                .parent()
+                .map_or(Ok(()), std::fs::create_dir_all)
+                .and_then(|()| std::fs::copy(self.out.robot_weights, &kept));
+            if let Err(e) = copied {
+                eprintln!("[demo] cannot keep {}: {e}", kept.display());
             }
         }
         let version = w.body.version;

@@ -1,0 +1,102 @@
+//! The collection drive's seed is the only source of its randomness, so `terrapn-eval demo --seed S`
+//! makes jobs independent and repeatable (issue 34): the same seed labels the same samples, another
+//! seed other ones. And far patches (`labels.toml: far_patch_distances`) are labelled like the
+//! centre-bottom patch, without displacing it.
+
+use std::path::Path;
+use std::process::Command;
+use terrapn_protocol::samples_file::read_samples_file;
+use terrapn_protocol::Sample;
+use terrapn_tests::harness::{bin, config_copy, repo_root, serial};
+
+/// `minutes` simulated minutes of the collection at `seed` into a local samples file; its samples,
+/// in order.
+fn collect(config_dir: &Path, minutes: f64, seed: u64, dir: &Path, tag: &str) -> Vec<Sample> {
+    let file = dir.join(format!("{tag}.bin"));
+    let out = Command::new(bin("terrapn-onboard"))
+        .current_dir(repo_root())
+        .arg("--config-dir")
+        .arg(config_dir)
+        .args([
+            "collect",
+            "--minutes",
+            &minutes.to_string(),
+            "--seed",
+            &seed.to_string(),
+        ])
+        .args(["--connect", "tcp/127.0.0.1:1", "--drain-timeout", "0", "--spool"])
+        .arg(dir.join(format!("spool-{tag}")))
+        .arg("--samples-file")
+        .arg(&file)
+        .env("TERRAPN_ALLOW_DEV_KEY", "1")
+        .env("RUST_LOG", "warn")
+        .output()
+        .expect("run terrapn-onboard");
+    assert!(
+        out.status.success(),
+        "collect failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let bytes = std::fs::read(&file).expect("samples file");
+    let parsed = read_samples_file(&bytes);
+    assert!(
+        parsed.bad.is_empty() && parsed.truncated_at.is_none(),
+        "a damaged samples file"
+    );
+    parsed.batches.into_iter().flat_map(|b| b.samples).collect()
+}
+
+#[test]
+fn the_same_seed_labels_the_same_samples_and_another_seed_others() {
+    let _serial = serial();
+    let tmp = tempfile::tempdir().expect("tmp");
+    let config = repo_root().join("config");
+    let a = collect(&config, 0.5, 3, tmp.path(), "a");
+    let b = collect(&config, 0.5, 3, tmp.path(), "b");
+    let c = collect(&config, 0.5, 4, tmp.path(), "c");
+    assert!(
+        a.len() >= 10,
+        "30 simulated seconds labelled only {} samples",
+        a.len()
+    );
+    // The spool's epoch is random per spool; the samples themselves (seq, time, pixels, velocities,
+    // label) must not be.
+    assert_eq!(a.len(), b.len(), "same seed, another number of samples");
+    assert!(a == b, "same seed, other samples");
+    assert!(a != c, "seeds 3 and 4 labelled the same samples");
+}
+
+#[test]
+fn far_patches_are_labelled_beside_the_centre_bottom_one() {
+    let _serial = serial();
+    let tmp = tempfile::tempdir().expect("tmp");
+    // The shipped config cuts far patches; the same drive without them is the reference.
+    let near_config = config_copy(&[(
+        "labels.toml",
+        "far_patch_distances = [3.5, 7.0]",
+        "far_patch_distances = []",
+    )]);
+    // The first half minute is mostly turning onto the tour: a minute crosses far ground.
+    let near = collect(near_config.path(), 1.0, 5, tmp.path(), "near");
+    let far = collect(&repo_root().join("config"), 1.0, 5, tmp.path(), "far");
+    // Every near sample is still there, and the far patches add samples whose pixels differ from
+    // every near patch (another part of the frame).
+    let far_only = far
+        .iter()
+        .filter(|s| !near.iter().any(|n| n.patch_rgb == s.patch_rgb))
+        .count();
+    assert!(
+        far.len() > near.len() && far_only > 0,
+        "with far patches {} samples, without {}",
+        far.len(),
+        near.len()
+    );
+    for s in &near {
+        assert!(
+            far.iter()
+                .any(|f| f.patch_rgb == s.patch_rgb && f.label == s.label),
+            "a near sample at t = {} is missing with far patches on",
+            s.t
+        );
+    }
+}
