@@ -13,7 +13,7 @@
 //!
 //! The statistics are chosen to move little with the distance the ground is seen from: chromaticity
 //! and brightness are averages, and the texture terms are contrasts relative to the patch's own
-//! brightness at two scales, so a far patch (a mip-averaged view of more ground) differs from a near
+//! brightness at three scales, so a far patch (a mip-averaged view of more ground) differs from a near
 //! one mostly in its fine-scale energy, which the training patches cover when they are cut at every
 //! distance the camera sees the ground from.
 

@@ -99,10 +99,13 @@ impl SampleRecorder {
     pub fn add_frame(&mut self, frame: &CameraFrame, surface_at: &dyn Fn(f64, f64) -> Option<String>) {
         let Some(o) = self.latest_odom else { return };
         let odom_pose = self.aligner.odom_pose_at(frame.t).unwrap_or(o.pose);
-        let patches: Vec<((u32, u32), (f64, f64))> = std::iter::once((self.corner, self.patch_ground))
-            .chain(self.far.iter().copied())
-            .collect();
-        for ((u0, v0), ground) in patches {
+        // By index: the aligner is borrowed mutably inside, and a frame at 10 Hz needs no new Vec.
+        for i in 0..=self.far.len() {
+            let ((u0, v0), ground) = if i == 0 {
+                (self.corner, self.patch_ground)
+            } else {
+                self.far[i - 1]
+            };
             let surface = surface_at(ground.0, ground.1);
             let patch = image::imageops::crop_imm(&frame.image, u0, v0, self.n, self.n).to_image();
             self.aligner.add_patch(PatchCandidate {

@@ -127,9 +127,8 @@ pub fn free_port() -> anyhow::Result<u16> {
 }
 
 /// Start `terrapn-trainer serve` listening on `listen`, its store and checkpoint in `out`, its log in
-/// `out/trainer.log`; an error (with the log's end) if it exits at once.
-/// Start `terrapn-trainer serve` on `listen`, its store and checkpoint in `out`; `seed` over
-/// trainer.toml's.
+/// `out/trainer.log`, `seed` (when given) over trainer.toml's; an error (with the log's end) if it
+/// exits at once.
 pub fn start(
     config_dir: &Path,
     out: &Path,
