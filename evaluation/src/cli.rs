@@ -67,10 +67,44 @@ pub enum Command {
     /// Several main jobs at seeds 1, 2, …: per scenario the min / median / max success over the
     /// jobs, the goals job by job, and every job's cost map of one frame side by side.
     Reliability(ReliabilityArgs),
+    /// Learning in the field: a main job's trainer resumes, and the robot drives one scenario K
+    /// times with the link on, learning from every trial (a stuck one too); per-trial figures.
+    Field(FieldArgs),
     /// One camera frame → its surface cost map: a picture (costmap.png) and the per-patch costs.
     Costmap(CostmapArgs),
     /// One patch image (any size, resized to n×n) → λ (4 values) and its cost.
     Predict(PredictArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct FieldArgs {
+    /// A main job's folder (`demo --out DIR`): its store.sqlite, checkpoint/, weights.tpn and
+    /// fleet/ (copied; the folder is left as it was).
+    #[arg(long)]
+    pub from: PathBuf,
+    /// The weights the robot starts on (default: the job's weights.tpn).
+    #[arg(long)]
+    pub weights: Option<PathBuf>,
+    /// Scenario or world file to drive (it needs a [goal]).
+    #[arg(long)]
+    pub scenario: PathBuf,
+    #[arg(long, default_value_t = 10)]
+    pub trials: usize,
+    /// The trainer's seed and the trials' (trial i uses seed + i).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Simulated seconds before a trial counts as failed.
+    #[arg(long, default_value_t = 90.0)]
+    pub time_limit: f64,
+    /// Patches per scenario surface scored at each trial's start.
+    #[arg(long, default_value_t = 16)]
+    pub views: usize,
+    /// field.json, trajectories-by-trial.png, cost-by-version.png, the trainer's store and log.
+    #[arg(long, default_value = "out/field")]
+    pub out: PathBuf,
+    /// Also print field.json's content as one line on stdout.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Debug, Args)]

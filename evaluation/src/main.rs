@@ -37,6 +37,7 @@ fn main() -> std::process::ExitCode {
         Command::SurfaceCosts(args) => commands::surface_costs::run(dir, args),
         Command::Novelty(args) => commands::novelty::run(dir, args),
         Command::Reliability(args) => commands::reliability::run(dir, args),
+        Command::Field(args) => commands::field::run(dir, args),
         Command::Costmap(args) => commands::costmap::costmap(dir, args),
         Command::Predict(args) => commands::costmap::predict(dir, args),
     };

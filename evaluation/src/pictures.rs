@@ -76,3 +76,43 @@ pub fn trajectories(
     );
     Ok(canvas.image)
 }
+
+/// Trials of one method over the world's map, each coloured by its index (first blue, last red),
+/// so a person sees whether later trials take another way than the first.
+pub fn trajectories_by_index(
+    config: &ConfigSet,
+    world_cfg: &WorldConfig,
+    paths: &[Vec<PathPoint>],
+) -> anyhow::Result<RgbImage> {
+    let world = World::new(config, world_cfg)?;
+    let look = GroundAppearance::load(config, 0)?;
+    let mut canvas = MapCanvas::new(&world, &look, 900);
+    canvas.draw_start_goal(&world);
+    let last = paths.len().saturating_sub(1).max(1) as f64;
+    for (i, path) in paths.iter().enumerate() {
+        let colour = draw::ramp(i as f64 / last);
+        for w in path.windows(2) {
+            let (a, b) = (canvas.to_px(w[0].x, w[0].y), canvas.to_px(w[1].x, w[1].y));
+            draw::line(&mut canvas.image, a.0, a.1, b.0, b.1, Rgb([255, 255, 255]), 4);
+        }
+        for w in path.windows(2) {
+            let (a, b) = (canvas.to_px(w[0].x, w[0].y), canvas.to_px(w[1].x, w[1].y));
+            draw::line(&mut canvas.image, a.0, a.1, b.0, b.1, colour, 2);
+        }
+    }
+    let (x, y) = canvas.legend_cursor();
+    draw::text(&mut canvas.image, x, y, "trial (colour)", Rgb([20, 20, 20]), 1);
+    for (i, _) in paths.iter().enumerate() {
+        let row = y + 16 + 14 * i as i64;
+        draw::filled_rect(&mut canvas.image, x, row, 22, 8, draw::ramp(i as f64 / last));
+        draw::text(
+            &mut canvas.image,
+            x + 28,
+            row,
+            &format!("{}", i + 1),
+            Rgb([20, 20, 20]),
+            1,
+        );
+    }
+    Ok(canvas.image)
+}

@@ -94,6 +94,13 @@ pub struct CurveSample {
 /// Reads one loss out of a curve sample.
 type Getter = fn(&CurveSample) -> f64;
 
+/// A chart's two axes in black: the x axis along `bottom` from `left` to `right`, the y axis up
+/// from it to `top` (pixels).
+pub fn axes(img: &mut RgbImage, left: f64, top: f64, right: f64, bottom: f64) {
+    draw::line(img, left, bottom, right, bottom, Rgb([0, 0, 0]), 1);
+    draw::line(img, left, top, left, bottom, Rgb([0, 0, 0]), 1);
+}
+
 /// Train and validation loss over time, with a mark where each weights version reached the robot.
 pub fn training_curve(curve: &[CurveSample], arrivals: &[(u64, f64)]) -> RgbImage {
     let (w, h, left, bottom, top) = (900i64, 420i64, 70i64, 50i64, 30i64);
@@ -112,23 +119,12 @@ pub fn training_curve(curve: &[CurveSample], arrivals: &[(u64, f64)]) -> RgbImag
         * 1.1;
     let px = |t: f64| left as f64 + (t / t_max) * (w - left - 20) as f64;
     let py = |l: f64| (h - bottom) as f64 - (l / l_max) * (h - bottom - top) as f64;
-    draw::line(
-        &mut img,
-        left as f64,
-        (h - bottom) as f64,
-        (w - 20) as f64,
-        (h - bottom) as f64,
-        Rgb([0, 0, 0]),
-        1,
-    );
-    draw::line(
+    axes(
         &mut img,
         left as f64,
         top as f64,
-        left as f64,
+        (w - 20) as f64,
         (h - bottom) as f64,
-        Rgb([0, 0, 0]),
-        1,
     );
     for (t, _) in arrivals.iter().map(|(v, t)| (*t, *v)) {
         draw::line(

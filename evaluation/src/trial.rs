@@ -13,6 +13,7 @@ use crate::oracle::{self, OracleProvider};
 use terrapn_core::config::{ConfigSet, WorldConfig};
 use terrapn_core::geometry::{CameraModel, Pose2};
 use terrapn_onboard::costmap::picture;
+use terrapn_onboard::labels::aligner::AlignerStats;
 use terrapn_onboard::link::Link;
 use terrapn_onboard::navigation::dwa::{DwaParams, Method};
 use terrapn_onboard::navigation::watchdog::Sensor;
@@ -94,6 +95,8 @@ pub struct Trial {
     pub frames_mixed: u64,
     /// What the recording holds, when the trial was recorded.
     pub recorded: Option<LogSummary>,
+    /// The labeller's counts (crossings, stuck episodes, ...), when a link took its samples.
+    pub label_stats: Option<AlignerStats>,
 }
 
 /// Seconds the robot must be stuck in a row before the trial counts it as stuck.
@@ -170,13 +173,15 @@ pub fn run_trial(
     };
     drive_simulated(&mut lp, &mut behaviour, &shared, observers, None)?;
     let recorded = recorder.map(McapRecorder::finish).transpose()?;
-    let mut samples_written = 0;
+    let (mut samples_written, mut label_stats) = (0, None);
     if let (Some(r), Some(link)) = (lp.labeller_mut(), link) {
         r.finish(link);
         samples_written = r.written;
+        label_stats = Some(r.stats());
     }
     let mut trial = finish(observer, &lp, samples_written, (goal.x, goal.y, goal.tolerance));
     trial.recorded = recorded;
+    trial.label_stats = label_stats;
     Ok(trial)
 }
 
@@ -244,6 +249,7 @@ fn finish(observer: TrialObserver, lp: &ControlLoop, samples_written: u64, goal:
         frames_mapped: stats.frames_mapped,
         frames_mixed: stats.frames_mixed,
         recorded: None,
+        label_stats: None,
     }
 }
 

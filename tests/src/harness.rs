@@ -456,3 +456,46 @@ pub fn publish_as_fleet_trainer(fleet: &Path, file: &Path, robot: &str) {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+/// `minutes` simulated minutes of the collection at `seed` into a local samples file; its samples,
+/// in order.
+pub fn collect_samples(
+    config_dir: &Path,
+    minutes: f64,
+    seed: u64,
+    dir: &Path,
+    tag: &str,
+) -> Vec<terrapn_protocol::Sample> {
+    let file = dir.join(format!("{tag}.bin"));
+    let out = std::process::Command::new(bin("terrapn-onboard"))
+        .current_dir(repo_root())
+        .arg("--config-dir")
+        .arg(config_dir)
+        .args([
+            "collect",
+            "--minutes",
+            &minutes.to_string(),
+            "--seed",
+            &seed.to_string(),
+        ])
+        .args(["--connect", "tcp/127.0.0.1:1", "--drain-timeout", "0", "--spool"])
+        .arg(dir.join(format!("spool-{tag}")))
+        .arg("--samples-file")
+        .arg(&file)
+        .env("TERRAPN_ALLOW_DEV_KEY", "1")
+        .env("RUST_LOG", "warn")
+        .output()
+        .expect("run terrapn-onboard");
+    assert!(
+        out.status.success(),
+        "collect failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let bytes = std::fs::read(&file).expect("samples file");
+    let parsed = terrapn_protocol::samples_file::read_samples_file(&bytes);
+    assert!(
+        parsed.bad.is_empty() && parsed.truncated_at.is_none(),
+        "a damaged samples file"
+    );
+    parsed.batches.into_iter().flat_map(|b| b.samples).collect()
+}

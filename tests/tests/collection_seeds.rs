@@ -3,48 +3,7 @@
 //! seed other ones. And far patches (`labels.toml: far_patch_distances`) are labelled like the
 //! centre-bottom patch, without displacing it.
 
-use std::path::Path;
-use std::process::Command;
-use terrapn_protocol::samples_file::read_samples_file;
-use terrapn_protocol::Sample;
-use terrapn_tests::harness::{bin, config_copy, repo_root, serial};
-
-/// `minutes` simulated minutes of the collection at `seed` into a local samples file; its samples,
-/// in order.
-fn collect(config_dir: &Path, minutes: f64, seed: u64, dir: &Path, tag: &str) -> Vec<Sample> {
-    let file = dir.join(format!("{tag}.bin"));
-    let out = Command::new(bin("terrapn-onboard"))
-        .current_dir(repo_root())
-        .arg("--config-dir")
-        .arg(config_dir)
-        .args([
-            "collect",
-            "--minutes",
-            &minutes.to_string(),
-            "--seed",
-            &seed.to_string(),
-        ])
-        .args(["--connect", "tcp/127.0.0.1:1", "--drain-timeout", "0", "--spool"])
-        .arg(dir.join(format!("spool-{tag}")))
-        .arg("--samples-file")
-        .arg(&file)
-        .env("TERRAPN_ALLOW_DEV_KEY", "1")
-        .env("RUST_LOG", "warn")
-        .output()
-        .expect("run terrapn-onboard");
-    assert!(
-        out.status.success(),
-        "collect failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let bytes = std::fs::read(&file).expect("samples file");
-    let parsed = read_samples_file(&bytes);
-    assert!(
-        parsed.bad.is_empty() && parsed.truncated_at.is_none(),
-        "a damaged samples file"
-    );
-    parsed.batches.into_iter().flat_map(|b| b.samples).collect()
-}
+use terrapn_tests::harness::{collect_samples as collect, config_copy, repo_root, serial};
 
 #[test]
 fn the_same_seed_labels_the_same_samples_and_another_seed_others() {

@@ -40,6 +40,31 @@ pub struct LabelsConfig {
     /// the novelty test what far ground looks like. Empty (or absent): the centre-bottom patch only.
     #[serde(default)]
     pub far_patch_distances: Vec<f64>,
+    /// Seconds of wheel against lidar odometry that show the robot stuck: wheels that drove at
+    /// least `stuck_min_wheel_m` while the lidar saw less than `stuck_progress_ratio` of it. The
+    /// ground within `stuck_radius` of where it stood is then labelled with what it felt, since a
+    /// stuck robot never crosses that ground (`labels/stuck.rs`). 0 (or absent: config folders from
+    /// before the key load as they did): off.
+    #[serde(default)]
+    pub stuck_window_s: f64,
+    #[serde(default = "default_stuck_progress_ratio")]
+    pub stuck_progress_ratio: f64,
+    #[serde(default = "default_stuck_min_wheel_m")]
+    pub stuck_min_wheel_m: f64,
+    #[serde(default = "default_stuck_radius")]
+    pub stuck_radius: f64,
+}
+
+fn default_stuck_progress_ratio() -> f64 {
+    0.2
+}
+
+fn default_stuck_min_wheel_m() -> f64 {
+    0.15
+}
+
+fn default_stuck_radius() -> f64 {
+    0.5
 }
 
 impl Validate for LabelsConfig {
@@ -56,6 +81,10 @@ impl Validate for LabelsConfig {
         for (i, d) in self.far_patch_distances.iter().enumerate() {
             c.range_open_low(&format!("far_patch_distances[{i}]"), *d, 0.0, 30.0)?;
         }
-        c.int_range("far_patch_distances", self.far_patch_distances.len() as i64, 0, 8)
+        c.int_range("far_patch_distances", self.far_patch_distances.len() as i64, 0, 8)?;
+        c.range("stuck_window_s", self.stuck_window_s, 0.0, 30.0)?;
+        c.range_open_low("stuck_progress_ratio", self.stuck_progress_ratio, 0.0, 1.0)?;
+        c.range_open_low("stuck_min_wheel_m", self.stuck_min_wheel_m, 0.0, 10.0)?;
+        c.range_open_low("stuck_radius", self.stuck_radius, 0.0, 5.0)
     }
 }

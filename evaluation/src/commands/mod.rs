@@ -6,6 +6,7 @@ pub mod bench_protocol;
 pub mod costmap;
 pub mod demo;
 pub mod drive;
+pub mod field;
 pub mod label_bound;
 pub mod labels;
 pub mod novelty;

@@ -10,8 +10,12 @@
 //! The velocity history that conditions the label is taken at the crossing too, centred on it: the
 //! label says what the ground did to the robot at the speed it drove over that ground, which may be
 //! seconds and a different maneuver after the frame.
+//!
+//! A robot that gets stuck never crosses the ground it is stuck on: [`super::stuck`] tells when,
+//! and the aligner then labels the waiting patches of that ground with the stuck window instead.
 
 use super::odometry_error::odometry_error;
+use super::stuck::{stuck_window, StuckParams, StuckWindow};
 use super::vibration::{high_pass_width, vibration_variances};
 use std::collections::VecDeque;
 use terrapn_core::config::{LabelsConfig, StationaryPolicy};
@@ -49,6 +53,14 @@ pub struct AlignerStats {
     /// Windows over which the speed or the yaw rate changed by more than `labels.toml` allows.
     pub maneuver_skipped: u64,
     pub dropped_full: u64,
+    /// Times the robot got stuck ([`super::stuck`]), and the patches labelled by those windows.
+    pub stuck_episodes: u64,
+    pub stuck_labelled: u64,
+    /// Patches not taken while stuck (the wheel odometry that places them runs ahead of the
+    /// robot), and those waiting from before a stuck episode, dropped when it ended (placed in the
+    /// wheel odometry's frame from before the slip, which no longer matches the robot's).
+    pub stuck_skipped: u64,
+    pub stuck_dropped: u64,
 }
 
 /// What one crossing's windows give.
@@ -86,7 +98,19 @@ pub struct Aligner {
     odom: VecDeque<WheelOdometry>,
     lidar: VecDeque<LidarOdometry>,
     pending: VecDeque<Pending>,
+    /// The stuck episode under way: from its window's onset until the lidar sees the robot move
+    /// `stuck_radius` away from where it stood.
+    stuck: Option<StuckEpisode>,
     pub stats: AlignerStats,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct StuckEpisode {
+    window: StuckWindow,
+    /// The lidar odometry's pose at the onset: the episode ends when the robot really moves.
+    lidar_at_onset: Pose2,
+    /// Whether the episode's window has labelled its patches yet.
+    labelled: bool,
 }
 
 impl Aligner {
@@ -100,6 +124,7 @@ impl Aligner {
             odom: VecDeque::new(),
             lidar: VecDeque::new(),
             pending: VecDeque::new(),
+            stuck: None,
             stats: AlignerStats::default(),
         }
     }
@@ -159,6 +184,10 @@ impl Aligner {
     }
 
     pub fn add_patch(&mut self, candidate: PatchCandidate) {
+        if self.stuck.is_some() {
+            self.stats.stuck_skipped += 1;
+            return;
+        }
         if self.pending.len() >= self.cfg.max_pending as usize {
             self.pending.pop_front();
             self.stats.dropped_full += 1;
@@ -174,6 +203,109 @@ impl Aligner {
 
     /// Labels whose ground has been crossed and whose windows are complete at time `now`.
     pub fn poll(&mut self, now: f64) -> Vec<LabelledPatch> {
+        self.update_stuck(now);
+        let mut out = self.label_stuck(now);
+        if self.stuck.is_none() {
+            self.find_crossings();
+        }
+        let wait = self.wait_after_crossing();
+        let mut keep = VecDeque::with_capacity(self.pending.len());
+        while let Some(p) = self.pending.pop_front() {
+            match p.crossed {
+                Some(tc) if now >= tc + wait => {
+                    if let Some(labelled) = self.crossing_label(p.candidate, tc) {
+                        out.push(labelled);
+                    }
+                }
+                None if now - p.candidate.t > self.cfg.crossing_timeout_s => self.stats.never_crossed += 1,
+                _ => keep.push_back(p),
+            }
+        }
+        self.pending = keep;
+        out
+    }
+
+    /// Start a stuck episode when the last window shows the robot stuck; end it (dropping the
+    /// patches placed before it) once the lidar sees the robot `stuck_radius` away from its onset.
+    fn update_stuck(&mut self, now: f64) {
+        let cfg = &self.cfg;
+        let params = StuckParams {
+            window_s: cfg.stuck_window_s,
+            progress_ratio: cfg.stuck_progress_ratio,
+            min_wheel_m: cfg.stuck_min_wheel_m,
+        };
+        match self.stuck {
+            None => {
+                let Some(window) = stuck_window(&self.odom, &self.lidar, now, &params) else {
+                    return;
+                };
+                let Some(lidar) = nearest(&self.lidar, window.onset, |l| l.t) else {
+                    return;
+                };
+                self.stats.stuck_episodes += 1;
+                self.stuck = Some(StuckEpisode {
+                    window,
+                    lidar_at_onset: lidar.pose,
+                    labelled: false,
+                });
+            }
+            Some(episode) => {
+                let moved = self.lidar.back().is_some_and(|l| {
+                    l.pose
+                        .distance_to(episode.lidar_at_onset.x, episode.lidar_at_onset.y)
+                        >= cfg.stuck_radius
+                });
+                if moved {
+                    self.stats.stuck_dropped += self.pending.len() as u64;
+                    self.pending.clear();
+                    self.stuck = None;
+                }
+            }
+        }
+    }
+
+    /// Once per stuck episode, when its windows are complete and lie inside the stuck time: every
+    /// waiting patch, seen before the onset, of the ground within `stuck_radius` of where the robot
+    /// stood, labelled with the window (what the robot felt trying to drive there).
+    fn label_stuck(&mut self, now: f64) -> Vec<LabelledPatch> {
+        let Some(episode) = self.stuck.filter(|e| !e.labelled) else {
+            return Vec::new();
+        };
+        let wait = self.wait_after_crossing();
+        let tc = now - wait;
+        if tc - wait < episode.window.onset {
+            return Vec::new();
+        }
+        let Some(w) = self.label_at(tc) else {
+            return Vec::new();
+        };
+        let onset = episode.window;
+        let radius = self.cfg.stuck_radius;
+        let (near, rest): (VecDeque<Pending>, VecDeque<Pending>) =
+            std::mem::take(&mut self.pending).into_iter().partition(|p| {
+                let (gx, gy) = p.candidate.ground;
+                p.candidate.t <= onset.onset && onset.pose.distance_to(gx, gy) <= radius
+            });
+        self.pending = rest;
+        self.stats.stuck_labelled += near.len() as u64;
+        self.stuck = Some(StuckEpisode {
+            labelled: true,
+            ..episode
+        });
+        near.into_iter()
+            .map(|p| LabelledPatch {
+                candidate: p.candidate,
+                crossed_at: tc,
+                velocities: w.velocities.clone(),
+                label: w.label,
+                stationary: false,
+            })
+            .collect()
+    }
+
+    /// Each waiting patch's closest approach so far, on the odometry that arrived since the last
+    /// poll; crossed once the robot passed within `crossing_radius` and moved on.
+    fn find_crossings(&mut self) {
         let radius = self.cfg.crossing_radius;
         for p in self.pending.iter_mut().filter(|p| p.crossed.is_none()) {
             let (gx, gy) = p.candidate.ground;
@@ -193,41 +325,33 @@ impl Aligner {
                 p.checked_until = o.t;
             }
         }
-        let wait = self.wait_after_crossing();
-        let mut out = Vec::new();
-        let mut keep = VecDeque::with_capacity(self.pending.len());
-        while let Some(p) = self.pending.pop_front() {
-            match p.crossed {
-                Some(tc) if now >= tc + wait => {
-                    if let Some(w) = self.label_at(tc) {
-                        let WindowLabel {
-                            label,
-                            stationary,
-                            maneuver,
-                            velocities,
-                        } = w;
-                        if maneuver {
-                            self.stats.maneuver_skipped += 1;
-                        } else if stationary && self.cfg.stationary == StationaryPolicy::Skip {
-                            self.stats.stationary_skipped += 1;
-                        } else {
-                            self.stats.emitted += 1;
-                            out.push(LabelledPatch {
-                                candidate: p.candidate,
-                                crossed_at: tc,
-                                velocities,
-                                label,
-                                stationary,
-                            });
-                        }
-                    }
-                }
-                None if now - p.candidate.t > self.cfg.crossing_timeout_s => self.stats.never_crossed += 1,
-                _ => keep.push_back(p),
-            }
+    }
+
+    /// The label of a patch crossed at `tc`, unless its window is a maneuver or (with `stationary =
+    /// "skip"`) standing still.
+    fn crossing_label(&mut self, candidate: PatchCandidate, tc: f64) -> Option<LabelledPatch> {
+        let WindowLabel {
+            label,
+            stationary,
+            maneuver,
+            velocities,
+        } = self.label_at(tc)?;
+        if maneuver {
+            self.stats.maneuver_skipped += 1;
+            return None;
         }
-        self.pending = keep;
-        out
+        if stationary && self.cfg.stationary == StationaryPolicy::Skip {
+            self.stats.stationary_skipped += 1;
+            return None;
+        }
+        self.stats.emitted += 1;
+        Some(LabelledPatch {
+            candidate,
+            crossed_at: tc,
+            velocities,
+            label,
+            stationary,
+        })
     }
 
     /// λ for the windows centred on `tc`, whether the robot was (nearly) standing still or
@@ -367,6 +491,10 @@ mod tests {
             crossing_timeout_s: 12.0,
             max_pending: 16,
             far_patch_distances: Vec::new(),
+            stuck_window_s: 1.5,
+            stuck_progress_ratio: 0.2,
+            stuck_min_wheel_m: 0.15,
+            stuck_radius: 0.5,
         }
     }
 
@@ -416,6 +544,108 @@ mod tests {
             emitted += a.poll(t).len();
         }
         (emitted, a.stats)
+    }
+
+    /// Drive along x at 0.3 m/s; from `stop_at` s the body stands still (the lidar sees no motion)
+    /// while the wheels keep turning, as in mud. Every 0.1 s a frame offers a patch of the ground
+    /// 1 m ahead. Returns what the aligner emitted by 12 s, and its stats.
+    fn drive_into_a_stop(cfg: &LabelsConfig, stop_at: f64) -> (Vec<LabelledPatch>, AlignerStats) {
+        let mut a = Aligner::new(
+            cfg,
+            100.0,
+            VelocityHistory {
+                count: 16,
+                period: 0.1,
+            },
+        );
+        let (v, mut body_x, mut out) = (0.3, 0.0, Vec::new());
+        for i in 0..1200 {
+            let t = f64::from(i) * 0.01;
+            if t < stop_at {
+                body_x += v * 0.01;
+            }
+            let wobble = if i % 2 == 0 { 0.1 } else { -0.1 };
+            a.push_imu(ImuSample {
+                t,
+                gyro: [0.0; 3],
+                accel: [0.0, 0.0, 9.81 + wobble],
+            });
+            if i % 2 == 0 {
+                a.push_odom(WheelOdometry {
+                    t,
+                    pose: Pose2::new(v * t, 0.0, 0.0),
+                    v,
+                    omega: 0.0,
+                    wheel_speeds: [v, v],
+                });
+                a.push_lidar(LidarOdometry {
+                    t,
+                    pose: Pose2::new(body_x, 0.0, 0.0),
+                });
+            }
+            if i % 10 == 0 {
+                a.add_patch(PatchCandidate {
+                    t,
+                    patch_rgb: Vec::new(),
+                    ground: (v * t + 1.0, 0.0),
+                    surface: None,
+                });
+            }
+            out.extend(a.poll(t));
+        }
+        (out, a.stats)
+    }
+
+    #[test]
+    fn a_robot_held_in_place_labels_the_ground_it_stands_on_with_its_slip() {
+        // Ten patches a second, each waiting ~3.3 s for the robot to reach it.
+        let cfg = LabelsConfig {
+            max_pending: 256,
+            ..labels_config(0.0)
+        };
+        let (out, stats) = drive_into_a_stop(&cfg, 6.0);
+        assert_eq!(stats.stuck_episodes, 1, "{stats:?}");
+        assert!(stats.stuck_labelled >= 1, "{stats:?}");
+        // By hand: the robot stops at x = 0.3 · 6 = 1.8 m. A 1.5 s window shows it stuck once the
+        // lidar saw less than 0.2 × the wheels' 0.45 m, 0.09 m, so from an onset just after 5.7 s,
+        // where the wheel odometry says x = 1.71: the ground within 0.5 m of it is x in
+        // [1.21, 2.21]. Its patches were offered by the frames at t = 0.8, 0.9, ..., 4.0 s (ground
+        // 1 + 0.3 t): 33, each labelled exactly once, by a crossing (the wheel odometry runs on) or
+        // by the stuck window.
+        let on_it: Vec<f64> = out
+            .iter()
+            .map(|l| l.candidate.ground.0)
+            .filter(|x| (1.215..=2.22).contains(x))
+            .collect();
+        assert_eq!(on_it.len(), 33, "{on_it:?} {stats:?}");
+        let mut distinct = on_it.clone();
+        distinct.sort_by(f64::total_cmp);
+        distinct.dedup();
+        assert_eq!(distinct.len(), on_it.len());
+        // Ground the robot never reached gets no label: the crossings stop once it is stuck.
+        assert!(out.iter().all(|l| l.candidate.ground.0 <= 2.22), "{stats:?}");
+        // A label whose 1.2 s odometry window lies after the stop carries the slip: the wheels
+        // drove 0.3 · 1.2 = 0.36 m the lidar did not see, d_error = −0.36 (± one 20 ms reading).
+        let after: Vec<&LabelledPatch> = out.iter().filter(|l| l.crossed_at >= 6.6).collect();
+        assert!(after.len() as u64 >= stats.stuck_labelled);
+        for l in &after {
+            assert!((l.label[2] + 0.36).abs() < 0.3 * 0.021, "{:?}", l.label);
+            assert!(!l.stationary);
+        }
+        // On the way in the labels show no slip.
+        for l in out.iter().filter(|l| l.crossed_at < 5.0) {
+            assert!(l.label[2].abs() < 1e-3, "{:?}", l.label);
+        }
+        // Patches offered while stuck are placed by a wheel odometry that runs ahead: not taken.
+        assert!(stats.stuck_skipped > 0, "{stats:?}");
+        // Off: the spinning wheels "cross" ground the robot never reached and label it.
+        let off = LabelsConfig {
+            stuck_window_s: 0.0,
+            ..cfg
+        };
+        let (out, stats) = drive_into_a_stop(&off, 6.0);
+        assert_eq!(stats.stuck_episodes, 0);
+        assert!(out.iter().any(|l| l.candidate.ground.0 > 2.5), "{stats:?}");
     }
 
     #[test]

@@ -6,10 +6,13 @@
 //! - [`odometry_error`]: lidar-odometry motion minus wheel-odometry motion over an interval;
 //! - [`aligner`]: which window belongs to which camera patch (the ground the patch shows is reached a
 //!   moment later, so the label is taken when the robot drives over it, not when it saw it);
+//! - [`stuck`]: wheels that turn while the lidar sees the robot stand still; the ground it is stuck
+//!   on is labelled though never crossed;
 //!
 //! The same computations on real recordings (BorealTC, CARMEN) are in `terrapn-evaluation`'s datasets.
 
 pub mod aligner;
 pub mod odometry_error;
 pub mod pca;
+pub mod stuck;
 pub mod vibration;

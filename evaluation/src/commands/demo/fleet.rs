@@ -8,6 +8,11 @@ use super::trainer::trainer_binary;
 use anyhow::Context;
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use terrapn_core::config::ConfigSet;
+use terrapn_onboard::link::{start_link, Link, LinkPaths};
+
+/// The robot's last good weights in a job's (or field run's) folder.
+pub const ROBOT_WEIGHTS: &str = "robot-weights.tpn";
 
 pub struct LinkSetup {
     /// `--config-dir` of the trainer process.
@@ -21,6 +26,26 @@ pub struct LinkSetup {
 }
 
 impl LinkSetup {
+    /// The robot's side of the link, connecting to `connect`: its identity from the robot's config
+    /// folder, its spool (`out/spool`) and last good weights (`out/robot-weights.tpn`, loaded at
+    /// start when present) in `out`.
+    pub fn start_robot_link(&self, out: &Path, connect: &str) -> anyhow::Result<(ConfigSet, Link)> {
+        let robot = ConfigSet::load(&self.robot_dir)?;
+        let link = start_link(
+            &robot,
+            &self.robot_dir,
+            &LinkPaths {
+                spool: out.join("spool"),
+                weights_file: Some(out.join(ROBOT_WEIGHTS)),
+                connect: Some(connect.to_string()),
+                zenoh_config: None,
+                allow_dev_key: !self.secure,
+            },
+            terrapn_protocol::PROTOCOL_VERSION,
+        )?;
+        Ok((robot, link))
+    }
+
     pub fn plain(config_dir: &Path, port: u16) -> Self {
         let endpoint = format!("tcp/127.0.0.1:{port}");
         Self {

@@ -7,10 +7,10 @@
 //! [`scenarios`] (the trials), [`report`] (the report folder).
 
 mod best;
-mod fleet;
+pub(crate) mod fleet;
 mod report;
 mod scenarios;
-mod trainer;
+pub(crate) mod trainer;
 mod unseen;
 mod watch;
 
@@ -25,7 +25,6 @@ use terrapn_onboard::collect::{self, CollectOptions, CollectSummary};
 use terrapn_onboard::costmap::CostMapper;
 use terrapn_onboard::link::weights::ActiveWeights;
 use terrapn_onboard::link::Link;
-use terrapn_onboard::link::{start_link, LinkPaths};
 pub use watch::reference_frame;
 use watch::{VersionRecorder, VersionWatch, WatchOutputs};
 
@@ -90,19 +89,8 @@ pub fn run(config_dir: &Path, args: DemoArgs) -> anyhow::Result<()> {
     let mut trainer = trainer::start(&setup.trainer_dir, &out, &setup.listen, args.seed)?;
 
     // 2. The robot: link, collection, live weights.
-    let robot_config = ConfigSet::load(&setup.robot_dir)?;
-    let link = start_link(
-        &robot_config,
-        &setup.robot_dir,
-        &LinkPaths {
-            spool: out.join("spool"),
-            weights_file: Some(out.join("robot-weights.tpn")),
-            connect: Some(args.connect.clone().unwrap_or_else(|| setup.connect.clone())),
-            zenoh_config: None,
-            allow_dev_key: !setup.secure,
-        },
-        terrapn_protocol::PROTOCOL_VERSION,
-    )?;
+    let connect = args.connect.clone().unwrap_or_else(|| setup.connect.clone());
+    let (robot_config, link) = setup.start_robot_link(&out, &connect)?;
     let costmaps = out.join("costmaps");
     std::fs::create_dir_all(&costmaps)?;
     let recorder = VersionRecorder {
@@ -110,7 +98,7 @@ pub fn run(config_dir: &Path, args: DemoArgs) -> anyhow::Result<()> {
         mapper: CostMapper::from_config(&config.perception),
         out: WatchOutputs {
             costmaps: &costmaps,
-            robot_weights: &out.join("robot-weights.tpn"),
+            robot_weights: &out.join(fleet::ROBOT_WEIGHTS),
             first_weights: &out.join("weights-first.tpn"),
             report: &out,
         },
@@ -209,7 +197,7 @@ fn remove_stale_outputs(out: &Path) {
         "store.sqlite",
         "store.sqlite-wal",
         "store.sqlite-shm",
-        "robot-weights.tpn",
+        fleet::ROBOT_WEIGHTS,
         "weights-first.tpn",
         "weights.tpn",
     ] {
@@ -354,7 +342,7 @@ fn ship_best_weights(
             scores,
         });
     }
-    std::fs::copy(out.join("robot-weights.tpn"), &target).context("weights.tpn")?;
+    std::fs::copy(out.join(fleet::ROBOT_WEIGHTS), &target).context("weights.tpn")?;
     eprintln!(
         "[demo] final weights v{} ({versions} versions reached the robot)",
         last.body.version
