@@ -72,15 +72,15 @@ pub fn run(config_dir: &Path, args: FieldArgs) -> anyhow::Result<()> {
     // The trials run on the config folder given (its labels, planner, world); the fleet's copy
     // only identifies the robot on the link.
     let scenario_surfaces = ScenarioSurfaces::render(&config, &world, args.views)?;
-    let driven = drive_trials(
-        &config,
-        &world,
-        &link,
-        &mut trainer,
-        &scenario_surfaces,
-        &args,
-        &out,
-    );
+    let driven = FieldRun {
+        config: &config,
+        world: &world,
+        link: &link,
+        scenario_surfaces: &scenario_surfaces,
+        args: &args,
+        out: &out,
+    }
+    .drive_trials(&mut trainer);
     link.drain(Duration::from_secs(30));
     link.shutdown();
     drop(trainer); // SIGTERM: the trainer checkpoints and exits.
@@ -95,54 +95,72 @@ pub fn run(config_dir: &Path, args: FieldArgs) -> anyhow::Result<()> {
     )
 }
 
-/// The K trials, one after another, on the link's newest weights; progress on stderr.
-fn drive_trials(
-    config: &ConfigSet,
-    world: &WorldConfig,
-    link: &Link,
-    trainer: &mut trainer::TrainerProcess,
-    scenario_surfaces: &ScenarioSurfaces,
-    args: &FieldArgs,
-    out: &Path,
-) -> anyhow::Result<(Vec<FieldTrial>, Vec<Vec<PathPoint>>)> {
-    let first = Instant::now();
-    let (mut trials, mut paths) = (Vec::new(), Vec::new());
-    for index in 1..=args.trials {
-        trainer.ensure_running(&out.join("trainer.log"))?;
-        let wall_start_s = first.elapsed().as_secs_f64();
-        let at_start = link.weights.current();
-        let surfaces = at_start
-            .as_ref()
-            .map(|w| scenario_surfaces.score(&w.model))
-            .unwrap_or_default();
-        let opts = TrialOptions {
-            method: EvalMethod::Terrapn,
-            seed: args.seed + index as u64,
-            jitter: true,
-            time_limit_s: args.time_limit,
-            realtime: false,
-            frame_every: 0,
-            keep_frames: 0,
-            record: None,
-        };
-        let trial = run_trial(config, world, link.weights.as_ref(), Some(link), &opts)
-            .with_context(|| format!("field trial {index}"))?;
-        let record = FieldTrial {
-            index,
-            version_at_start: at_start.map_or(0, |w| w.body.version),
-            version_at_end: link.weights.version(),
-            wall_start_s,
-            samples_written: trial.samples_written,
-            stuck_episodes: trial.label_stats.map_or(0, |s| s.stuck_episodes),
-            stuck_labelled: trial.label_stats.map_or(0, |s| s.stuck_labelled),
-            metrics: trial.metrics,
-            surfaces,
-        };
-        eprintln!("[field] {}", progress_line(&record));
-        paths.push(trial.path);
-        trials.push(record);
+/// What every field trial shares: the configuration, the world, the robot's link, the surfaces
+/// scored at each trial's start and the command's arguments.
+struct FieldRun<'a> {
+    config: &'a ConfigSet,
+    world: &'a WorldConfig,
+    link: &'a Link,
+    scenario_surfaces: &'a ScenarioSurfaces,
+    args: &'a FieldArgs,
+    out: &'a Path,
+}
+
+impl FieldRun<'_> {
+    /// The K trials, one after another, on the link's newest weights; progress on stderr. A
+    /// trainer that died between trials stops the run with its log (no trial learns silently
+    /// from nobody).
+    fn drive_trials(
+        &self,
+        trainer: &mut trainer::TrainerProcess,
+    ) -> anyhow::Result<(Vec<FieldTrial>, Vec<Vec<PathPoint>>)> {
+        let Self {
+            config,
+            world,
+            link,
+            scenario_surfaces,
+            args,
+            out,
+        } = *self;
+        let first = Instant::now();
+        let (mut trials, mut paths) = (Vec::new(), Vec::new());
+        for index in 1..=args.trials {
+            trainer.ensure_running(&out.join("trainer.log"))?;
+            let wall_start_s = first.elapsed().as_secs_f64();
+            let at_start = link.weights.current();
+            let surfaces = at_start
+                .as_ref()
+                .map(|w| scenario_surfaces.score(&w.model))
+                .unwrap_or_default();
+            let opts = TrialOptions {
+                method: EvalMethod::Terrapn,
+                seed: args.seed + index as u64,
+                jitter: true,
+                time_limit_s: args.time_limit,
+                realtime: false,
+                frame_every: 0,
+                keep_frames: 0,
+                record: None,
+            };
+            let trial = run_trial(config, world, link.weights.as_ref(), Some(link), &opts)
+                .with_context(|| format!("field trial {index}"))?;
+            let record = FieldTrial {
+                index,
+                version_at_start: at_start.map_or(0, |w| w.body.version),
+                version_at_end: link.weights.version(),
+                wall_start_s,
+                samples_written: trial.samples_written,
+                stuck_episodes: trial.label_stats.map_or(0, |s| s.stuck_episodes),
+                stuck_labelled: trial.label_stats.map_or(0, |s| s.stuck_labelled),
+                metrics: trial.metrics,
+                surfaces,
+            };
+            eprintln!("[field] {}", progress_line(&record));
+            paths.push(trial.path);
+            trials.push(record);
+        }
+        Ok((trials, paths))
     }
-    Ok((trials, paths))
 }
 
 fn progress_line(t: &FieldTrial) -> String {

@@ -17,7 +17,8 @@ pub fn trials_by_index(
 }
 
 /// A line per surface (untrained ones dashed) of its median cost at each trial's start, over the
-/// trial index, the version above each trial; the unfamiliar-ground price (`unknown_cost`) grey.
+/// trial index, the version above each trial; a red ring where most of its views are flagged
+/// unfamiliar (so the move from the unfamiliar price to a felt one shows); `unknown_cost` grey.
 pub fn cost_by_version(trials: &[FieldTrial], unknown_cost: f64) -> RgbImage {
     let (w, h, left, bottom, top) = (900i64, 420i64, 70i64, 50i64, 40i64);
     let mut img = RgbImage::from_pixel(w as u32, h as u32, Rgb([255, 255, 255]));
@@ -28,6 +29,16 @@ pub fn cost_by_version(trials: &[FieldTrial], unknown_cost: f64) -> RgbImage {
     let right = px(trials.len().max(2) - 1);
     terrapn_evaluation::report::axes(&mut img, left as f64, top as f64, right, (h - bottom) as f64);
     let grey = Rgb([170, 170, 170]);
+    for tick in [0.0, 0.5, 1.0, 1.5] {
+        draw::text(
+            &mut img,
+            left - 34,
+            py(tick) as i64 - 3,
+            &format!("{tick:.1}"),
+            Rgb([20, 20, 20]),
+            1,
+        );
+    }
     draw::line(
         &mut img,
         left as f64,
@@ -75,8 +86,12 @@ pub fn cost_by_version(trials: &[FieldTrial], unknown_cost: f64) -> RgbImage {
             }
         }
         for (i, t) in trials.iter().enumerate() {
-            if let Some(c) = cost(t) {
+            if let Some(s) = t.surfaces.get(k) {
+                let c = f64::from(s.median_cost);
                 draw::filled_circle(&mut img, px(i), py(c), 3.0, colour);
+                if s.familiar_share < 0.5 {
+                    draw::circle_outline(&mut img, px(i), py(c), 6.0, Rgb([200, 30, 30]));
+                }
             }
         }
         let label = if *trained {
@@ -92,7 +107,7 @@ pub fn cost_by_version(trials: &[FieldTrial], unknown_cost: f64) -> RgbImage {
         &mut img,
         left,
         8,
-        "median cost (rad, 0 .. pi/2) of each scenario surface at each trial's start; grey: unknown_cost",
+        "median cost (rad) of each scenario surface at each trial's start; red ring: novelty flags it; grey: unknown_cost",
         Rgb([20, 20, 20]),
         1,
     );
@@ -105,4 +120,49 @@ pub fn cost_by_version(trials: &[FieldTrial], unknown_cost: f64) -> RgbImage {
         1,
     );
     img
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::commands::field::surfaces::SurfaceAtStart;
+
+    fn trial(index: usize, mud_familiar: f32) -> FieldTrial {
+        FieldTrial {
+            index,
+            metrics: Default::default(),
+            version_at_start: index as u64,
+            version_at_end: index as u64 + 1,
+            wall_start_s: 0.0,
+            samples_written: 0,
+            stuck_episodes: 0,
+            stuck_labelled: 0,
+            surfaces: vec![SurfaceAtStart {
+                surface: "mud".into(),
+                trained: false,
+                median_cost: 1.0,
+                familiar_share: mud_familiar,
+            }],
+        }
+    }
+
+    fn reddish(img: &RgbImage, x: f64, y: f64, r: i64) -> bool {
+        (-r..=r).any(|dy| {
+            (-r..=r).any(|dx| {
+                let (px, py) = (x as i64 + dx, y as i64 + dy);
+                let p = img.get_pixel(px as u32, py as u32).0;
+                p[0] > 150 && p[1] < 80 && p[2] < 80
+            })
+        })
+    }
+
+    /// The ring marks the trial whose mud was flagged and not the one whose mud was familiar. The
+    /// points' places by hand: x = 70 + i / (n − 1) · (900 − 70 − 160), y = 370 − c / (π/2) · 330.
+    #[test]
+    fn a_ring_marks_only_the_trials_where_novelty_flags_the_surface() {
+        let img = cost_by_version(&[trial(1, 0.1), trial(2, 0.9)], 1.2);
+        let y = 370.0 - 1.0 / std::f64::consts::FRAC_PI_2 * 330.0;
+        assert!(reddish(&img, 70.0, y, 7), "no ring at trial 1");
+        assert!(!reddish(&img, 740.0, y, 7), "a ring at trial 2");
+    }
 }
