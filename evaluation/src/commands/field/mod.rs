@@ -22,6 +22,7 @@ use surfaces::{ScenarioSurfaces, SurfaceAtStart};
 use terrapn_core::config::{ConfigSet, WorldConfig};
 use terrapn_evaluation::metrics::{PathPoint, TrialMetrics};
 use terrapn_evaluation::trial::{run_trial, EvalMethod, TrialOptions};
+use terrapn_onboard::labels::aligner::AlignerStats;
 use terrapn_onboard::link::Link;
 
 /// One field trial, as the report lists it.
@@ -35,9 +36,9 @@ pub struct FieldTrial {
     /// Wall seconds from the first trial's start to this one's start.
     pub wall_start_s: f64,
     pub samples_written: u64,
-    /// The labeller's counts: how often the robot got stuck, and the patches those windows labelled.
-    pub stuck_episodes: u64,
-    pub stuck_labelled: u64,
+    /// The labeller's counts over the trial (samples emitted, skipped and why, stuck episodes and
+    /// the patches they labelled, skipped or dropped), so a stuck trial that taught nothing says why.
+    pub labels: AlignerStats,
     /// Each scenario surface's cost and novelty at the trial's start.
     pub surfaces: Vec<SurfaceAtStart>,
 }
@@ -150,8 +151,7 @@ impl FieldRun<'_> {
                 version_at_end: link.weights.version(),
                 wall_start_s,
                 samples_written: trial.samples_written,
-                stuck_episodes: trial.label_stats.map_or(0, |s| s.stuck_episodes),
-                stuck_labelled: trial.label_stats.map_or(0, |s| s.stuck_labelled),
+                labels: trial.label_stats.unwrap_or_default(),
                 metrics: trial.metrics,
                 surfaces,
             };
@@ -185,8 +185,8 @@ fn progress_line(t: &FieldTrial) -> String {
         t.version_at_start,
         t.version_at_end,
         t.samples_written,
-        t.stuck_labelled,
-        t.stuck_episodes,
+        t.labels.stuck_labelled,
+        t.labels.stuck_episodes,
         costs.join(", ")
     )
 }

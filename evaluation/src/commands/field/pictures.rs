@@ -135,8 +135,7 @@ mod tests {
             version_at_end: index as u64 + 1,
             wall_start_s: 0.0,
             samples_written: 0,
-            stuck_episodes: 0,
-            stuck_labelled: 0,
+            labels: Default::default(),
             surfaces: vec![SurfaceAtStart {
                 surface: "mud".into(),
                 trained: false,
