@@ -18,7 +18,26 @@ fn method_colour(method: &str) -> Rgb<u8> {
     }
 }
 
-/// Every (method, path) over the world's map; speed from 0 (blue) to v_max (red).
+/// A path drawn twice: a wide `outline` (colour, width) under a 2-pixel line coloured per segment
+/// by its first point, so paths stay visible over any ground.
+fn outlined_path(
+    canvas: &mut MapCanvas,
+    path: &[PathPoint],
+    (outline, width): (Rgb<u8>, i64),
+    colour: impl Fn(&PathPoint) -> Rgb<u8>,
+) {
+    for (c, w) in [(None, width), (Some(&colour), 2)] {
+        for seg in path.windows(2) {
+            let a = canvas.to_px(seg[0].x, seg[0].y);
+            let b = canvas.to_px(seg[1].x, seg[1].y);
+            let c = c.map_or(outline, |f| f(&seg[0]));
+            draw::line(&mut canvas.image, a.0, a.1, b.0, b.1, c, w);
+        }
+    }
+}
+
+/// Every (method, path) over the world's map; speed on `draw::ramp`, 0 (dark violet) to v_max
+/// (yellow), as the legend shows.
 pub fn trajectories(
     config: &ConfigSet,
     world_cfg: &WorldConfig,
@@ -30,16 +49,9 @@ pub fn trajectories(
     canvas.draw_start_goal(&world);
     let v_max = config.robot.v_max.max(1e-6);
     for (method, path) in paths {
-        let outline = method_colour(method);
-        for w in path.windows(2) {
-            let (a, b) = (canvas.to_px(w[0].x, w[0].y), canvas.to_px(w[1].x, w[1].y));
-            draw::line(&mut canvas.image, a.0, a.1, b.0, b.1, outline, 5);
-        }
-        for w in path.windows(2) {
-            let (a, b) = (canvas.to_px(w[0].x, w[0].y), canvas.to_px(w[1].x, w[1].y));
-            let c = draw::ramp(w[0].v.abs() / v_max);
-            draw::line(&mut canvas.image, a.0, a.1, b.0, b.1, c, 2);
-        }
+        outlined_path(&mut canvas, path, (method_colour(method), 5), |p| {
+            draw::ramp(p.v.abs() / v_max)
+        });
     }
     let (x, mut y) = canvas.legend_cursor();
     draw::text(&mut canvas.image, x, y, "methods (outline)", Rgb([20, 20, 20]), 1);
@@ -77,8 +89,8 @@ pub fn trajectories(
     Ok(canvas.image)
 }
 
-/// Trials of one method over the world's map, each coloured by its index (first blue, last red),
-/// so a person sees whether later trials take another way than the first.
+/// Trials of one method over the world's map, each coloured by its index on `draw::ramp` (the
+/// first dark violet, the last yellow), so a person sees whether later trials take another way.
 pub fn trajectories_by_index(
     config: &ConfigSet,
     world_cfg: &WorldConfig,
@@ -91,14 +103,7 @@ pub fn trajectories_by_index(
     let last = paths.len().saturating_sub(1).max(1) as f64;
     for (i, path) in paths.iter().enumerate() {
         let colour = draw::ramp(i as f64 / last);
-        for w in path.windows(2) {
-            let (a, b) = (canvas.to_px(w[0].x, w[0].y), canvas.to_px(w[1].x, w[1].y));
-            draw::line(&mut canvas.image, a.0, a.1, b.0, b.1, Rgb([255, 255, 255]), 4);
-        }
-        for w in path.windows(2) {
-            let (a, b) = (canvas.to_px(w[0].x, w[0].y), canvas.to_px(w[1].x, w[1].y));
-            draw::line(&mut canvas.image, a.0, a.1, b.0, b.1, colour, 2);
-        }
+        outlined_path(&mut canvas, path, (Rgb([255, 255, 255]), 4), |_| colour);
     }
     let (x, y) = canvas.legend_cursor();
     draw::text(&mut canvas.image, x, y, "trial (colour)", Rgb([20, 20, 20]), 1);

@@ -15,6 +15,7 @@
 //! and the aligner then labels the waiting patches of that ground with the stuck window instead.
 
 use super::odometry_error::odometry_error;
+use super::readings::nearest;
 use super::stuck::{stuck_window, StuckParams, StuckWindow};
 use super::vibration::{high_pass_width, vibration_variances};
 use std::collections::VecDeque;
@@ -461,17 +462,6 @@ fn off_line(readings: &[&WheelOdometry], value: fn(&WheelOdometry) -> f64) -> f6
         .iter()
         .map(|o| (value(o) - mv - slope * (o.t - mt)).abs())
         .fold(0.0, f64::max)
-}
-
-/// The reading nearest to `t` in a time-ordered buffer (binary search: this runs every cycle).
-fn nearest<T>(buf: &VecDeque<T>, t: f64, time: impl Fn(&T) -> f64) -> Option<&T> {
-    let i = buf.partition_point(|x| time(x) < t);
-    let after = buf.get(i);
-    let before = i.checked_sub(1).and_then(|j| buf.get(j));
-    match (before, after) {
-        (Some(b), Some(a)) => Some(if t - time(b) <= time(a) - t { b } else { a }),
-        (b, a) => b.or(a),
-    }
 }
 
 #[cfg(test)]

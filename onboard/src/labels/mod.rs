@@ -8,11 +8,13 @@
 //!   moment later, so the label is taken when the robot drives over it, not when it saw it);
 //! - [`stuck`]: wheels that turn while the lidar sees the robot stand still; the ground it is stuck
 //!   on is labelled though never crossed;
+//! - [`readings`]: the reading nearest a time in a sensor buffer (the aligner's and the detector's).
 //!
 //! The same computations on real recordings (BorealTC, CARMEN) are in `terrapn-evaluation`'s datasets.
 
 pub mod aligner;
 pub mod odometry_error;
 pub mod pca;
+mod readings;
 pub mod stuck;
 pub mod vibration;

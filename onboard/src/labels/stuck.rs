@@ -12,6 +12,7 @@
 //! after the onset its poses run ahead of the robot. The onset pose (the wheel odometry at the
 //! window's start) is where the robot really stands, in the frame the pending patches were placed in.
 
+use super::readings::nearest;
 use std::collections::VecDeque;
 use terrapn_core::geometry::Pose2;
 use terrapn_core::sensors::{LidarOdometry, WheelOdometry};
@@ -64,8 +65,8 @@ pub fn stuck_window(
         .zip(odom.range(first + 1..))
         .map(|(a, b)| a.pose.distance_to(b.pose.x, b.pose.y))
         .sum::<f64>();
-    let l0 = nearest_lidar(lidar, onset)?;
-    let l1 = nearest_lidar(lidar, now)?;
+    let l0 = nearest(lidar, onset, |l| l.t)?;
+    let l1 = nearest(lidar, now, |l| l.t)?;
     if (l0.t - onset).abs() > p.window_s * 0.25 || (l1.t - now).abs() > p.window_s * 0.25 {
         return None;
     }
@@ -76,16 +77,6 @@ pub fn stuck_window(
         wheel_m,
         lidar_m,
     })
-}
-
-fn nearest_lidar(buf: &VecDeque<LidarOdometry>, t: f64) -> Option<&LidarOdometry> {
-    let i = buf.partition_point(|l| l.t < t);
-    let after = buf.get(i);
-    let before = i.checked_sub(1).and_then(|j| buf.get(j));
-    match (before, after) {
-        (Some(b), Some(a)) => Some(if t - b.t <= a.t - t { b } else { a }),
-        (b, a) => b.or(a),
-    }
 }
 
 #[cfg(test)]
