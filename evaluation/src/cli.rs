@@ -54,6 +54,9 @@ pub enum Command {
     Run(RunArgs),
     /// Drive a scenario K times with one method and print the paper's metrics.
     Eval(EvalArgs),
+    /// Generate N layouts nobody wrote (each checked drivable) and drive each once with each method:
+    /// success, collisions, stuck, time; every failure's layout file and picture.
+    Layouts(LayoutsArgs),
     /// Plan on every scan of a real CARMEN log toward a goal 3 m ahead: collisions, clearance, motion.
     ReplayScans(ReplayScansArgs),
     /// Perception + planning timings on ≥ 100 simulated frames from the scenarios.
@@ -311,6 +314,31 @@ pub struct EvalArgs {
     /// Record each trial into this folder as `<world>-<method>-<i>.mcap` (about 9 MB per second of camera).
     #[arg(long)]
     pub record: Option<PathBuf>,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct LayoutsArgs {
+    #[arg(long, default_value_t = 20)]
+    pub count: u32,
+    /// Layouts are drawn from this seed (the same seed gives the same layouts).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Comma-separated: oracle, dwa, terrapn.
+    #[arg(long, default_value = "oracle,dwa")]
+    pub methods: String,
+    /// TerraPN's weights (needed when terrapn is among the methods).
+    #[arg(long)]
+    pub weights: Option<PathBuf>,
+    /// A fixed time limit (s); default 30 s + 4 s per metre of the start-goal line.
+    #[arg(long)]
+    pub time_limit: Option<f64>,
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Layout files (layouts/), layouts.json, and a picture of every failure (failures/).
+    #[arg(long, default_value = "layouts-out")]
+    pub out: PathBuf,
     #[arg(long)]
     pub json: bool,
 }

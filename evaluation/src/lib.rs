@@ -15,9 +15,11 @@
 
 pub mod costmap_fidelity;
 pub mod datasets;
+pub mod layouts;
 pub mod linear_autoencoder;
 pub mod metrics;
 pub mod oracle;
 pub mod pictures;
+pub mod pool;
 pub mod report;
 pub mod trial;

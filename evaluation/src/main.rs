@@ -32,6 +32,7 @@ fn main() -> std::process::ExitCode {
         Command::Demo(args) => commands::demo::run(dir, args),
         Command::Run(args) => commands::drive::run(dir, args),
         Command::Eval(args) => commands::drive::eval(dir, args),
+        Command::Layouts(args) => commands::layouts::run(dir, args),
         Command::ReplayScans(args) => commands::replay_scans::run(dir, args),
         Command::Bench(args) => commands::bench::run(dir, args),
         Command::SurfaceCosts(args) => commands::surface_costs::run(dir, args),

@@ -88,11 +88,13 @@ impl Validate for NavigationConfig {
     }
 }
 
-/// `[recovery]`: nav2's back-up recovery. The planner samples forward speeds only (the paper's
-/// window), so a robot whose every forward arc is blocked, such as a bar's end just ahead of a front
-/// corner, would stand still until its time ran out. After `no_progress_s` within `progress_m` of
-/// one spot it reverses `backup_m` at `backup_speed`, as long as the scan says the way back is clear,
-/// and hands back to the planner.
+/// `[recovery]`: recoveries that escalate, as nav2's behaviour tree does. The planner samples
+/// forward speeds only (the paper's window), so a robot whose every forward arc is blocked, such as
+/// a bar's end just ahead of a front corner, would stand still until its time ran out. After
+/// `no_progress_s` within `progress_m` of one spot it recovers, each time at the same spot with the
+/// next of: back up `backup_m` at `backup_speed`; spin toward the global layer's route at
+/// `spin_speed`; wait `wait_s`; mark the spot costly (`avoid_radius_m`) for the global layer, then
+/// hand back to the planner. Every motion is checked against the scan like the planner's arcs.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RecoveryConfig {
@@ -104,6 +106,27 @@ pub struct RecoveryConfig {
     pub backup_m: f64,
     /// Reversing speed (m/s).
     pub backup_speed: f64,
+    /// Turning speed of the spin toward the route (rad/s).
+    #[serde(default = "default_spin_speed")]
+    pub spin_speed: f64,
+    /// How long the wait recovery stands (s): a person or a vehicle in the way may leave.
+    #[serde(default = "default_wait_s")]
+    pub wait_s: f64,
+    /// Radius of the spot the last recovery marks costly for the global layer (m).
+    #[serde(default = "default_avoid_radius_m")]
+    pub avoid_radius_m: f64,
+}
+
+fn default_spin_speed() -> f64 {
+    0.5
+}
+
+fn default_wait_s() -> f64 {
+    3.0
+}
+
+fn default_avoid_radius_m() -> f64 {
+    0.6
 }
 
 impl Default for RecoveryConfig {
@@ -113,6 +136,9 @@ impl Default for RecoveryConfig {
             progress_m: 0.15,
             backup_m: 0.3,
             backup_speed: 0.1,
+            spin_speed: default_spin_speed(),
+            wait_s: default_wait_s(),
+            avoid_radius_m: default_avoid_radius_m(),
         }
     }
 }
@@ -122,7 +148,10 @@ impl RecoveryConfig {
         c.range("recovery.no_progress_s", self.no_progress_s, 0.0, 600.0)?;
         c.range_open_low("recovery.progress_m", self.progress_m, 0.0, 10.0)?;
         c.range("recovery.backup_m", self.backup_m, 0.0, 5.0)?;
-        c.range_open_low("recovery.backup_speed", self.backup_speed, 0.0, 2.0)
+        c.range_open_low("recovery.backup_speed", self.backup_speed, 0.0, 2.0)?;
+        c.range_open_low("recovery.spin_speed", self.spin_speed, 0.0, 10.0)?;
+        c.range("recovery.wait_s", self.wait_s, 0.0, 600.0)?;
+        c.range("recovery.avoid_radius_m", self.avoid_radius_m, 0.0, 10.0)
     }
 }
 
@@ -142,6 +171,32 @@ pub struct RollingMapConfig {
     pub max_observations: u32,
     /// Cost of ground never seen, for the global layer (rad, in [0, π/2]).
     pub unknown_cost: f64,
+    /// How long a cell where the lidar hit something stays an obstacle for the global layer (s; 0:
+    /// the current scan only). A wall seen end-on or at a grazing angle comes back with gaps wider
+    /// than the robot between its points; the route must not run through them.
+    #[serde(default = "default_obstacle_memory_s")]
+    pub obstacle_memory_s: f64,
+    /// Beyond the footprint's half width, the route pays extra for passing within this distance of
+    /// an obstacle (m, nav2's inflation radius): a route that hugs a corner leaves no room to turn a
+    /// rectangular robot round it.
+    #[serde(default = "default_route_clearance_m")]
+    pub route_clearance_m: f64,
+    /// The extra per-metre cost right at the footprint's edge, falling linearly to 0 at
+    /// `route_clearance_m` (0: routes may hug obstacles).
+    #[serde(default = "default_route_clearance_weight")]
+    pub route_clearance_weight: f64,
+}
+
+fn default_obstacle_memory_s() -> f64 {
+    20.0
+}
+
+fn default_route_clearance_m() -> f64 {
+    0.6
+}
+
+fn default_route_clearance_weight() -> f64 {
+    2.0
 }
 
 impl RollingMapConfig {
@@ -161,7 +216,20 @@ impl RollingMapConfig {
             1,
             1000,
         )?;
-        c.range("rolling_map.unknown_cost", self.unknown_cost, 0.0, FRAC_PI_2)
+        c.range("rolling_map.unknown_cost", self.unknown_cost, 0.0, FRAC_PI_2)?;
+        c.range(
+            "rolling_map.obstacle_memory_s",
+            self.obstacle_memory_s,
+            0.0,
+            600.0,
+        )?;
+        c.range("rolling_map.route_clearance_m", self.route_clearance_m, 0.0, 10.0)?;
+        c.range(
+            "rolling_map.route_clearance_weight",
+            self.route_clearance_weight,
+            0.0,
+            100.0,
+        )
     }
 }
 

@@ -1,10 +1,10 @@
 use super::{load_toml, Check, ConfigError, SurfacesConfig, Validate};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// A world or scenario file (`worlds/*.toml`, `scenarios/*.toml`): surface regions, obstacles, start
 /// and (for scenarios) goal. Regions are painted in order over `default_surface`, later ones on top.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct WorldConfig {
     pub name: String,
@@ -25,7 +25,7 @@ pub struct WorldConfig {
     pub obstacles: Vec<ObstacleConfig>,
 }
 
-#[derive(Debug, Clone, Copy, Deserialize)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Bounds {
     pub min_x: f64,
@@ -46,7 +46,7 @@ impl Bounds {
     }
 }
 
-#[derive(Debug, Clone, Copy, Deserialize)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct StartConfig {
     pub x: f64,
@@ -55,14 +55,14 @@ pub struct StartConfig {
 }
 
 /// How much evaluation trials perturb the start pose.
-#[derive(Debug, Clone, Copy, Default, Deserialize)]
+#[derive(Debug, Clone, Copy, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct StartJitter {
     pub xy: f64,
     pub theta_deg: f64,
 }
 
-#[derive(Debug, Clone, Copy, Deserialize)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct GoalConfig {
     pub x: f64,
@@ -71,7 +71,7 @@ pub struct GoalConfig {
     pub tolerance: f64,
 }
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RegionConfig {
     pub surface: String,
@@ -79,7 +79,7 @@ pub struct RegionConfig {
     pub polygon: Vec<[f64; 2]>,
 }
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(tag = "kind", rename_all = "lowercase")]
 pub enum ObstacleConfig {
     Circle {
@@ -100,6 +100,11 @@ pub enum ObstacleConfig {
 }
 
 impl WorldConfig {
+    /// The world as a TOML file `load` reads back (generated layouts are written this way).
+    pub fn to_toml(&self) -> Result<String, toml::ser::Error> {
+        toml::to_string(self)
+    }
+
     /// Load a world and check every surface name it uses against `surfaces`.
     pub fn load(file: &Path, surfaces: &SurfacesConfig) -> Result<Self, ConfigError> {
         let world: WorldConfig = load_toml(file)?;

@@ -144,6 +144,7 @@ pub fn run(config_dir: &Path, args: BenchArgs) -> anyhow::Result<()> {
                 let origin = terrapn_core::geometry::Pose2::default();
                 nav.observe(&origin, &ground, &camera, f.v, i as f64);
                 let c = nav.plan(&NavInputs {
+                    t: i as f64,
                     method: Method::Terrapn,
                     pose: origin,
                     v: f.v,

@@ -147,50 +147,31 @@ pub fn trials_with_paths(
         threads,
         ref record_dir,
     } = *plan;
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    type Outcome = anyhow::Result<(TrialMetrics, Vec<PathPoint>)>;
-    let results: std::sync::Mutex<Vec<Option<Outcome>>> =
-        std::sync::Mutex::new((0..count).map(|_| None).collect());
-    std::thread::scope(|s| {
-        for _ in 0..threads.clamp(1, count.max(1)) {
-            s.spawn(|| {
-                let source = FixedModel(model.clone());
-                loop {
-                    let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                    if i >= count {
-                        break;
-                    }
-                    let opts = TrialOptions {
-                        method,
-                        seed: seed + i as u64,
-                        jitter: true,
-                        time_limit_s,
-                        realtime: false,
-                        frame_every: 0,
-                        keep_frames: 0,
-                        record: record_dir
-                            .as_ref()
-                            .map(|d| d.join(format!("{}-{}-{}.mcap", world.name, method.name(), i + 1))),
-                    };
-                    let r = run_trial(config, world, &source as &dyn ModelSource, None, &opts)
-                        .map(|t| (t.metrics, t.path));
-                    if let Ok((m, _)) = &r {
-                        progress(i, m);
-                    }
-                    if let Ok(mut all) = results.lock() {
-                        all[i] = Some(r);
-                    }
-                }
-            });
-        }
-    });
-    results
-        .into_inner()
-        .map_err(|_| anyhow::anyhow!("a trial thread panicked"))?
-        .into_iter()
-        .enumerate()
-        .map(|(i, r)| r.unwrap_or_else(|| Err(anyhow::anyhow!("trial {i} did not run"))))
-        .collect()
+    terrapn_evaluation::pool::run_indexed(
+        count,
+        threads,
+        || FixedModel(model.clone()),
+        |source, i| {
+            let opts = TrialOptions {
+                method,
+                seed: seed + i as u64,
+                jitter: true,
+                time_limit_s,
+                realtime: false,
+                frame_every: 0,
+                keep_frames: 0,
+                record: record_dir
+                    .as_ref()
+                    .map(|d| d.join(format!("{}-{}-{}.mcap", world.name, method.name(), i + 1))),
+            };
+            let r = run_trial(config, world, &*source as &dyn ModelSource, None, &opts)
+                .map(|t| (t.metrics, t.path));
+            if let Ok((m, _)) = &r {
+                progress(i, m);
+            }
+            r
+        },
+    )
 }
 
 pub fn default_threads() -> usize {

@@ -9,6 +9,7 @@ pub mod drive;
 pub mod field;
 pub mod label_bound;
 pub mod labels;
+pub mod layouts;
 pub mod novelty;
 pub mod reliability;
 pub mod replay_scans;

@@ -209,6 +209,41 @@ pub fn ground_arc(v: f64, omega: f64, limit: f64, p: &DwaParams) -> Vec<Pose2> {
     arc
 }
 
+/// Whether (v, ω) turns on the spot.
+pub fn turns_in_place(v: f64, omega: f64) -> bool {
+    v.abs() < 1e-9 && omega.abs() > 1e-9
+}
+
+/// Whether the way straight ahead is blocked within half the clearance horizon. Then a candidate
+/// that turns on the spot is judged by the heading it turns to ([`turned_ground_arc`]): judged on
+/// a forward arc it never drives, blocked like every other, it scored no better than standing, and
+/// the robot stood nose-on to a wall with a free way beside it. In the open it keeps the forward
+/// arc's judgement, which does not credit turning on the spot over driving round.
+pub fn boxed_in(obstacles: &ObstacleField, p: &DwaParams) -> bool {
+    obstacles.free_distance(0.0, p.clearance_horizon, 0.05) < 0.5 * p.clearance_horizon
+}
+
+/// The heading (rad) a candidate turning on the spot at ω reaches over the trajectory's duration.
+pub fn turned_heading(omega: f64, p: &DwaParams) -> f64 {
+    omega * f64::from(p.s_num) * p.dt
+}
+
+/// The ground a turn on the spot leads to: a straight line of [`DwaParams::arc_length`] from the
+/// robot at the heading it turns to, cut at `limit` metres.
+pub fn turned_ground_arc(heading: f64, limit: f64, p: &DwaParams) -> Vec<Pose2> {
+    let start = Pose2::new(0.0, 0.0, heading);
+    let step = p.arc_length() / f64::from(p.s_num.max(1));
+    let mut arc = vec![start];
+    for i in 1..=p.s_num {
+        let s = f64::from(i) * step;
+        if s > limit {
+            break;
+        }
+        arc.push(start.advance_arc(1.0, 0.0, s));
+    }
+    arc
+}
+
 /// τ = cos(C̄), C̄ the mean cost over the second half of the current trajectory; in [tau_min, 1].
 pub fn tau(v: f64, omega: f64, ground: &dyn GroundCost, p: &DwaParams) -> f64 {
     let traj = rollout(v, omega, p.s_num, p.dt);
@@ -295,11 +330,16 @@ pub fn plan_dwa(
 /// Algorithm 1 for the request's method: τ from the current trajectory's ground (TerraPN), then
 /// [`plan_in_window`].
 pub fn plan(req: &PlanRequest, p: &DwaParams) -> Option<Choice> {
-    let tau = match req.method {
+    plan_in_window(req, window_tau(req, p), p)
+}
+
+/// The τ the method scales its window with: TerraPN's from the current trajectory's ground, 1 for
+/// plain DWA.
+fn window_tau(req: &PlanRequest, p: &DwaParams) -> f64 {
+    match req.method {
         Method::Terrapn => tau(req.v, req.omega, req.ground, p),
         Method::Dwa => 1.0,
-    };
-    plan_in_window(req, tau, p)
+    }
 }
 
 /// The top speed near the goal: within `goal_slowdown_m` it falls with the distance (to a quarter of
@@ -312,10 +352,27 @@ pub fn approach_speed(goal: &Goal, p: &DwaParams) -> f64 {
     }
 }
 
-/// V_s ∩ V_a ∩ V_d' at a given τ (the window is what the lemma's comparison holds fixed): the limits,
-/// the admissible candidates, the (τ-scaled for TerraPN) dynamic window; the best by the method's
-/// critics. `sur` is reported for both methods, so the two can be compared.
-pub fn plan_in_window(req: &PlanRequest, tau: f64, p: &DwaParams) -> Option<Choice> {
+/// One candidate as the critics saw it: what [`explain_in_window`] reports for the best few.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ScoredCandidate {
+    pub v: f64,
+    pub omega: f64,
+    /// The weighted sum the planner maximises.
+    pub total: f64,
+    /// Each critic's name, its unweighted score in [0, 1] and its weight.
+    pub critics: Vec<(&'static str, f64, f64)>,
+    pub free_distance: f64,
+}
+
+/// Score every admissible candidate of the window at `tau`, handing each to `visit` with the
+/// critics' unweighted scores (in [`critics::critics_for`]'s order) and the weighted total. The
+/// planner and its explanation share this loop, so what is explained is what was planned.
+fn score_window(
+    req: &PlanRequest,
+    tau: f64,
+    p: &DwaParams,
+    mut visit: impl FnMut(Candidate, &[f64], f64),
+) -> Vec<critics::Weighted> {
     let ((v_lo, v_hi), (w_lo, w_hi)) = dynamic_window_scaled(req.v, req.omega, tau, p);
     let v_hi = v_hi.min(approach_speed(&req.goal, p).max(v_lo));
     let footprint = p.footprint();
@@ -338,9 +395,8 @@ pub fn plan_in_window(req: &PlanRequest, tau: f64, p: &DwaParams) -> Option<Choi
     };
     let critics = critics::critics_for(req.method, p);
     let decel = p.braking_decel();
-    // The best candidate and its score; `sur` is reported for the winner only (the hot path scores
-    // 231 candidates at 10 Hz, and the surface critic already read their ground).
-    let mut best: Option<(Candidate, f64)> = None;
+    let mut scores = vec![0.0; critics.len()];
+    let boxed = boxed_in(&obstacles, p);
     // Free distances depend on the arc alone, and every candidate slower than v_max / 2 is judged on
     // the arc of its ω (`judged_curvature`): about half the candidates share one with another.
     let mut free: Vec<(f64, f64, f64)> = Vec::new();
@@ -349,33 +405,62 @@ pub fn plan_in_window(req: &PlanRequest, tau: f64, p: &DwaParams) -> Option<Choi
             if !obstacles.admissible(cv, cw, p.period, decel) {
                 continue;
             }
-            let kappa = judged_curvature(cv, cw, p);
-            let (free_distance, free_distance_wide) = match free.iter().find(|f| f.0 == kappa) {
-                Some(&(_, d, w)) => (d, w),
-                None => {
-                    let d = obstacles.free_distance(kappa, p.clearance_horizon, 0.05);
-                    let w = wide.free_distance(kappa, p.clearance_horizon, 0.05);
-                    free.push((kappa, d, w));
-                    (d, w)
-                }
+            let (arc, free_distance, free_distance_wide) = if boxed && turns_in_place(cv, cw) {
+                let heading = turned_heading(cw, p);
+                (
+                    turned_ground_arc(heading, req.goal.distance, p),
+                    obstacles.free_distance_after_turn(heading, p.clearance_horizon, 0.05),
+                    wide.free_distance_after_turn(heading, p.clearance_horizon, 0.05),
+                )
+            } else {
+                let kappa = judged_curvature(cv, cw, p);
+                let (d, w) = match free.iter().find(|f| f.0 == kappa) {
+                    Some(&(_, d, w)) => (d, w),
+                    None => {
+                        let d = obstacles.free_distance(kappa, p.clearance_horizon, 0.05);
+                        let w = wide.free_distance(kappa, p.clearance_horizon, 0.05);
+                        free.push((kappa, d, w));
+                        (d, w)
+                    }
+                };
+                (ground_arc(cv, cw, req.goal.distance, p), d, w)
             };
             let candidate = Candidate {
                 v: cv,
                 omega: cw,
                 trajectory: rollout(cv, cw, p.s_num, p.dt),
-                arc: ground_arc(cv, cw, req.goal.distance, p),
+                arc,
                 free_distance,
                 free_distance_wide,
             };
-            let score: f64 = critics
-                .iter()
-                .map(|c| c.weight * c.critic.score(&candidate, &scene, p))
-                .sum();
-            if best.as_ref().is_none_or(|(_, b)| score > *b) {
-                best = Some((candidate, score));
+            for (s, c) in scores.iter_mut().zip(&critics) {
+                *s = c.critic.score(&candidate, &scene, p);
             }
+            let total = scores.iter().zip(&critics).map(|(s, c)| c.weight * s).sum();
+            visit(candidate, &scores, total);
         }
     }
+    critics
+}
+
+/// V_s ∩ V_a ∩ V_d' at a given τ (the window is what the lemma's comparison holds fixed): the limits,
+/// the admissible candidates, the (τ-scaled for TerraPN) dynamic window; the best by the method's
+/// critics. `sur` is reported for both methods, so the two can be compared.
+pub fn plan_in_window(req: &PlanRequest, tau: f64, p: &DwaParams) -> Option<Choice> {
+    // The best candidate and its score; `sur` is reported for the winner only (the hot path scores
+    // 231 candidates at 10 Hz, and the surface critic already read their ground).
+    let mut best: Option<(Candidate, f64)> = None;
+    score_window(req, tau, p, |candidate, _, total| {
+        if best.as_ref().is_none_or(|(_, b)| total > *b) {
+            best = Some((candidate, total));
+        }
+    });
+    let scene = Scene {
+        goal: req.goal,
+        ground: req.ground,
+        path: req.path,
+        v_now: req.v,
+    };
     best.map(|(c, score)| Choice {
         v: c.v,
         omega: c.omega,
@@ -384,6 +469,35 @@ pub fn plan_in_window(req: &PlanRequest, tau: f64, p: &DwaParams) -> Option<Choi
         sur: surface::sur(&c, &scene, p),
         tau,
     })
+}
+
+/// The `k` best candidates of the window with every critic's score: why the planner chose what it
+/// chose (a robot standing still beside an obstacle says which critic held it there).
+pub fn explain_in_window(req: &PlanRequest, tau: f64, p: &DwaParams, k: usize) -> Vec<ScoredCandidate> {
+    let mut all: Vec<(Candidate, Vec<f64>, f64)> = Vec::new();
+    let critics = score_window(req, tau, p, |c, scores, total| {
+        all.push((c, scores.to_vec(), total))
+    });
+    all.sort_by(|a, b| b.2.total_cmp(&a.2));
+    all.into_iter()
+        .take(k)
+        .map(|(c, scores, total)| ScoredCandidate {
+            v: c.v,
+            omega: c.omega,
+            total,
+            critics: critics
+                .iter()
+                .zip(scores)
+                .map(|(w, s)| (w.critic.name(), s, w.weight))
+                .collect(),
+            free_distance: c.free_distance,
+        })
+        .collect()
+}
+
+/// [`explain_in_window`] at the window [`plan`] would use.
+pub fn explain(req: &PlanRequest, p: &DwaParams, k: usize) -> Vec<ScoredCandidate> {
+    explain_in_window(req, window_tau(req, p), p, k)
 }
 
 #[cfg(test)]

@@ -24,6 +24,10 @@ pub struct LayerInputs<'a> {
     pub obstacles: &'a [(f64, f64)],
     /// Cells this close to a scan point are impassable (m).
     pub inflation: f64,
+    /// Spots where the robot froze and recovered: cells within `costly_radius` of one cost
+    /// [`COSTLY_SPOT_EXTRA`] more per metre, so the route goes elsewhere where it can.
+    pub costly_spots: &'a [(f64, f64)],
+    pub costly_radius: f64,
     /// Read surface costs (TerraPN, the oracle); `false`: every cell costs 1 per metre.
     pub surface_aware: bool,
     /// τ's floor: ground of cost π/2 costs 1 / this per metre.
@@ -33,6 +37,10 @@ pub struct LayerInputs<'a> {
     /// route from there to the goal is cheaper, so it is finished too. `f64::INFINITY`: every cell.
     pub needed_radius: f64,
 }
+
+/// The extra per-metre cost of a spot a recovery marked (a detour of up to about this many times
+/// the spot's diameter is preferred to crossing it; a way through it stays open).
+pub const COSTLY_SPOT_EXTRA: f32 = 5.0;
 
 pub struct GlobalLayer {
     side: usize,
@@ -57,12 +65,12 @@ impl GlobalLayer {
         let n = side * side;
         let (c0x, c0y) = map.centre(0);
         let corner = (c0x - res / 2.0, c0y - res / 2.0);
+        let (lethal, near) = obstacle_cells(inputs, cfg, side, res, corner);
         let mut step = vec![0.0f64; n];
         for (i, s) in step.iter_mut().enumerate() {
             let (x, y) = map.centre(i);
-            *s = cell_cost(map.cost_at(x, y), cfg, inputs);
+            *s = cell_cost(map.cost_at(x, y), cfg, inputs) * (1.0 + f64::from(near[i]));
         }
-        let lethal = lethal_cells(inputs, side, res, corner);
         let mut dist = vec![f64::INFINITY; n];
         let mut settled = vec![false; n];
         let needed = needed_cells(inputs, &lethal);
@@ -246,11 +254,26 @@ fn needed_cells(inputs: &LayerInputs, lethal: &[bool]) -> Vec<bool> {
 }
 
 /// Impassable cells: within `inflation` of a scan point, except where the robot stands now (it is
-/// there, so that ground is passable, and a layer that walls the robot in would steer nothing).
-fn lethal_cells(inputs: &LayerInputs, side: usize, res: f64, corner: (f64, f64)) -> Vec<bool> {
+/// there, so that ground is passable, and a layer that walls the robot in would steer nothing). And
+/// each cell's extra per-metre cost for passing near an obstacle: `route_clearance_weight` at the
+/// inflation's edge, falling linearly to 0 at `route_clearance_m` beyond it.
+fn obstacle_cells(
+    inputs: &LayerInputs,
+    cfg: &RollingMapConfig,
+    side: usize,
+    res: f64,
+    corner: (f64, f64),
+) -> (Vec<bool>, Vec<f32>) {
     let mut lethal = vec![false; side * side];
-    let reach = (inputs.inflation / res).ceil() as i64;
-    let inflation2 = inputs.inflation * inputs.inflation;
+    let mut near = vec![0.0f32; side * side];
+    let clearance = if cfg.route_clearance_weight > 0.0 {
+        cfg.route_clearance_m.max(0.0)
+    } else {
+        0.0
+    };
+    let outer = inputs.inflation + clearance;
+    let reach = (outer / res).ceil() as i64;
+    let (inflation2, outer2) = (inputs.inflation * inputs.inflation, outer * outer);
     let cell_of = |x: f64, y: f64| {
         (
             ((x - corner.0) / res).floor() as i64,
@@ -269,13 +292,20 @@ fn lethal_cells(inputs: &LayerInputs, side: usize, res: f64, corner: (f64, f64))
                     corner.0 + (i as f64 + 0.5) * res,
                     corner.1 + (j as f64 + 0.5) * res,
                 );
-                // Squared: this runs for ~50 cells around each of hundreds of scan points.
-                if (x - px) * (x - px) + (y - py) * (y - py) <= inflation2 {
-                    lethal[j as usize * side + i as usize] = true;
+                // Squared: this runs for ~200 cells around each of hundreds of obstacle points.
+                let d2 = (x - px) * (x - px) + (y - py) * (y - py);
+                let k = j as usize * side + i as usize;
+                if d2 <= inflation2 {
+                    lethal[k] = true;
+                } else if d2 < outer2 {
+                    let extra =
+                        cfg.route_clearance_weight * (1.0 - (d2.sqrt() - inputs.inflation) / clearance);
+                    near[k] = near[k].max(extra as f32);
                 }
             }
         }
     }
+    mark_costly_spots(inputs, side, res, corner, &mut near);
     let (ri, rj) = cell_of(inputs.robot.0, inputs.robot.1);
     for dj in -1..=1 {
         for di in -1..=1 {
@@ -285,7 +315,32 @@ fn lethal_cells(inputs: &LayerInputs, side: usize, res: f64, corner: (f64, f64))
             }
         }
     }
-    lethal
+    (lethal, near)
+}
+
+/// Raise `near` to [`COSTLY_SPOT_EXTRA`] within `costly_radius` of each spot a recovery marked.
+fn mark_costly_spots(inputs: &LayerInputs, side: usize, res: f64, corner: (f64, f64), near: &mut [f32]) {
+    let reach = (inputs.costly_radius / res).ceil() as i64;
+    let r2 = inputs.costly_radius * inputs.costly_radius;
+    let last = side as i64 - 1;
+    for &(sx, sy) in inputs.costly_spots {
+        let (ci, cj) = (
+            ((sx - corner.0) / res).floor() as i64,
+            ((sy - corner.1) / res).floor() as i64,
+        );
+        for j in (cj - reach).max(0)..=(cj + reach).min(last) {
+            for i in (ci - reach).max(0)..=(ci + reach).min(last) {
+                let (x, y) = (
+                    corner.0 + (i as f64 + 0.5) * res,
+                    corner.1 + (j as f64 + 0.5) * res,
+                );
+                if (x - sx) * (x - sx) + (y - sy) * (y - sy) <= r2 {
+                    let k = j as usize * side + i as usize;
+                    near[k] = near[k].max(COSTLY_SPOT_EXTRA);
+                }
+            }
+        }
+    }
 }
 
 /// Indices of the window's border cells.
@@ -320,6 +375,9 @@ mod tests {
             fuse_range_m: 3.0,
             max_observations: 4,
             unknown_cost: 0.0,
+            obstacle_memory_s: 0.0,
+            route_clearance_m: 0.0,
+            route_clearance_weight: 0.0,
         }
     }
 
@@ -343,12 +401,49 @@ mod tests {
                 robot: (0.0, 0.0),
                 obstacles,
                 inflation: 0.3,
+                costly_spots: &[],
+                costly_radius: 0.0,
                 surface_aware: aware,
                 tau_floor: 0.1,
                 needed_radius,
             },
             &cfg(),
         )
+    }
+
+    #[test]
+    fn passing_near_an_obstacle_costs_extra_by_the_distance_to_it() {
+        // Resolution 0.1 m, inflation 0.3 m; clearance 0.6 m beyond it at weight 2. The goal cell
+        // (2.05, 0.05) and its west neighbour (1.95, 0.05); an obstacle point at (1.95, 0.55) is
+        // 0.5 m from the neighbour (0.2 m into the clearance band: extra 2 × (1 − 0.2 / 0.6) = 4/3)
+        // and 0.51 m from the goal cell (extra 2 × (1 − 0.21 / 0.6) = 1.3). The direct step costs
+        // 0.1 × ½ × (step(goal) + step(neighbour)) = 0.05 × (2.3 + 2.3333); any other way is longer
+        // and crosses cells no cheaper than 1 per metre.
+        let mut c = cfg();
+        c.route_clearance_m = 0.6;
+        c.route_clearance_weight = 2.0;
+        let map = RollingCostMap::new(&c, (0.0, 0.0));
+        let obstacle = [(1.95, 0.55)];
+        let inputs = LayerInputs {
+            map: &map,
+            goal: (2.05, 0.05),
+            robot: (0.0, 0.0),
+            obstacles: &obstacle,
+            inflation: 0.3,
+            costly_spots: &[],
+            costly_radius: 0.0,
+            surface_aware: true,
+            tau_floor: 0.1,
+            needed_radius: f64::INFINITY,
+        };
+        let near = GlobalLayer::compute(&inputs, &c);
+        let expected = 0.05 * (2.3 + (1.0 + 4.0 / 3.0));
+        let got = near.at(1.95, 0.05).expect("reachable");
+        assert!((got - expected).abs() < 1e-4, "{got} vs {expected}");
+        // Weight 0: the plain octile distance, one step of 0.1 m.
+        c.route_clearance_weight = 0.0;
+        let plain = GlobalLayer::compute(&inputs, &c);
+        assert!((plain.at(1.95, 0.05).expect("reachable") - 0.1).abs() < 1e-6);
     }
 
     #[test]

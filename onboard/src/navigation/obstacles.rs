@@ -199,6 +199,25 @@ impl ObstacleField {
         }
     }
 
+    /// How far the robot can drive straight ahead after turning on the spot by `heading` (rad), up
+    /// to `horizon` (m): 0 when the turn itself would touch a point. This is how a candidate that
+    /// turns in place is judged: by where it leaves the robot pointing.
+    pub fn free_distance_after_turn(&self, heading: f64, horizon: f64, step: f64) -> f64 {
+        let turns = ((heading.abs() / TURN_STEP_RAD).ceil() as usize).max(1);
+        let per_turn = self.footprint.circumscribed() * heading.abs() / turns as f64;
+        let turned = |k: usize| Pose2::new(0.0, 0.0, heading * k as f64 / turns as f64);
+        if self.first_touch(turns, per_turn, turned).is_some() {
+            return 0.0;
+        }
+        let n = (horizon / step).ceil().max(1.0) as usize;
+        let s = |k: usize| (k as f64 * step).min(horizon);
+        let start = Pose2::new(0.0, 0.0, heading);
+        match self.first_touch(n, step, |k| start.advance_arc(1.0, 0.0, s(k))) {
+            Some(k) => (s(k) - step).max(0.0),
+            None => horizon,
+        }
+    }
+
     /// Whether the robot, commanding (v, ω) for `period` and then braking at (`decel`, `omega_decel`),
     /// stops before the footprint touches a point. Braking both proportionally keeps the arc, so the
     /// poses are those of constant (v, ω) up to the stopping time.
@@ -216,6 +235,9 @@ impl ObstacleField {
 /// How far beyond the footprint [`ObstacleField::first_touch`] looks for the nearest point: farther
 /// lets it skip more poses in the open, at more points per query.
 const SKIP_LOOKOUT: f64 = 0.3;
+
+/// Heading step at which a turn on the spot is checked (rad).
+const TURN_STEP_RAD: f64 = 0.05;
 
 #[cfg(test)]
 mod tests {

@@ -17,6 +17,8 @@ pub struct Cell {
     pub count: u16,
     /// Robot time of the last observation (s).
     pub seen: f32,
+    /// Robot time the lidar last hit something in this cell (s), if it ever did.
+    pub hit: Option<f32>,
 }
 
 pub struct RollingCostMap {
@@ -127,6 +129,32 @@ impl RollingCostMap {
         (c.count > 0).then_some(f64::from(c.cost))
     }
 
+    /// Remember where this scan hit something (`points` in the robot frame, the robot at `pose`),
+    /// at robot time `t`.
+    pub fn mark_obstacles(&mut self, pose: &Pose2, points: &[(f64, f64)], t: f64) {
+        for &(px, py) in points {
+            let (wx, wy) = pose.transform_point(px, py);
+            if let Some(i) = self.index(wx, wy) {
+                self.cells[i].hit = Some(t as f32);
+            }
+        }
+    }
+
+    /// Centres of the cells hit within `memory_s` before `t` (odometry frame): the obstacles the
+    /// global layer keeps although the current scan no longer shows them.
+    pub fn remembered_obstacles(&self, t: f64, memory_s: f64) -> Vec<(f64, f64)> {
+        if memory_s <= 0.0 {
+            return Vec::new();
+        }
+        let since = (t - memory_s) as f32;
+        self.cells
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| c.hit.is_some_and(|h| h >= since))
+            .map(|(i, _)| self.centre(i))
+            .collect()
+    }
+
     /// Fuse one observation into a cell.
     pub fn observe(&mut self, index: usize, cost: f64, t: f64) {
         let max = self.max_observations;
@@ -214,6 +242,9 @@ mod tests {
             fuse_range_m: 3.0,
             max_observations: 4,
             unknown_cost: 0.6,
+            obstacle_memory_s: 0.0,
+            route_clearance_m: 0.0,
+            route_clearance_weight: 0.0,
         }
     }
 
@@ -234,6 +265,25 @@ mod tests {
         assert!((map.cost_at(0.55, -0.25).expect("seen") - 4.0).abs() < 1e-6);
         let c = map.cell(i).expect("cell");
         assert_eq!((c.count, c.seen), (4, 4.0));
+    }
+
+    #[test]
+    fn lidar_hits_are_remembered_for_the_memory_time_where_they_were_seen() {
+        let mut map = RollingCostMap::new(&cfg(), (0.0, 0.0));
+        // The robot at (0.5, 0) facing +y: a hit 1 m ahead in its frame is at (0.5, 1.0).
+        let pose = Pose2::new(0.5, 0.0, std::f64::consts::FRAC_PI_2);
+        map.mark_obstacles(&pose, &[(1.0, 0.0)], 10.0);
+        let centres = map.remembered_obstacles(12.0, 5.0);
+        assert_eq!(centres.len(), 1);
+        let (x, y) = centres[0];
+        assert!((x - 0.55).abs() < 1e-9 && (y - 1.05).abs() < 1e-9, "({x}, {y})");
+        // 5 s later it is still remembered, later than that it is not; memory 0 keeps nothing.
+        assert_eq!(map.remembered_obstacles(15.0, 5.0).len(), 1);
+        assert!(map.remembered_obstacles(15.1, 5.0).is_empty());
+        assert!(map.remembered_obstacles(10.0, 0.0).is_empty());
+        // The window moves with the robot, and the hit moves with the window's cells.
+        map.follow(1.5, 1.0);
+        assert_eq!(map.remembered_obstacles(12.0, 5.0), vec![(0.55, 1.05)]);
     }
 
     #[test]

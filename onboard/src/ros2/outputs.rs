@@ -195,6 +195,9 @@ mod tests {
             fuse_range_m: 1.0,
             max_observations: 4,
             unknown_cost: 0.5,
+            obstacle_memory_s: 0.0,
+            route_clearance_m: 0.0,
+            route_clearance_weight: 0.0,
         };
         let mut map = RollingCostMap::new(&cfg, (0.0, 0.0));
         assert_eq!(map.side(), 2);

@@ -4,7 +4,7 @@
 use crate::navigation::dwa::{DwaParams, Method};
 use crate::navigation::ground::GroundCost;
 use crate::navigation::navigator::{NavInputs, Navigator};
-use crate::navigation::recovery::Recovery;
+use crate::navigation::recovery::{Recovery, RecoveryInputs};
 use crate::navigation::rolling_map::RollingCostMap;
 use terrapn_core::config::NavigationConfig;
 use terrapn_core::geometry::{CameraModel, Pose2};
@@ -86,11 +86,85 @@ impl GoToGoal {
 
     pub fn new(spec: &GoalSpec, navigation: &NavigationConfig, params: DwaParams) -> Self {
         Self {
-            navigator: Navigator::new(&navigation.rolling_map, params, spec.start, spec.surface_aware),
+            navigator: Navigator::new(&navigation.rolling_map, params, spec.start, spec.surface_aware)
+                .with_avoid_radius(navigation.recovery.avoid_radius_m),
             recovery: Recovery::new(&navigation.recovery),
             method: spec.method,
             goal: spec.goal,
             stop_radius: spec.tolerance * Self::STOP_FRACTION,
+        }
+    }
+}
+
+impl GoToGoal {
+    /// The recovery's command this cycle, if one is under way; a spot it marks costly goes to the
+    /// navigator's global layer.
+    fn recover(&mut self, s: &CycleState) -> Option<(f64, f64)> {
+        let started = self.recovery.started.len();
+        let inputs = self.nav_inputs(s);
+        let navigator = &self.navigator;
+        let route_bearing = || navigator.route_bearing(&inputs);
+        let command = self.recovery.step(
+            &RecoveryInputs {
+                t: s.t,
+                pose: s.pose,
+                points: s.points,
+                route_bearing: &route_bearing,
+            },
+            navigator.params(),
+        );
+        if let Some(action) = self.recovery.started.get(started) {
+            tracing::info!(
+                t = s.t,
+                x = s.pose.x,
+                y = s.pose.y,
+                ?action,
+                "no progress: recovering"
+            );
+        }
+        if let Some(spot) = self.recovery.take_spot_to_avoid() {
+            self.navigator.avoid(spot);
+        }
+        command
+    }
+
+    fn nav_inputs<'a>(&self, s: &CycleState<'a>) -> NavInputs<'a> {
+        NavInputs {
+            t: s.t,
+            method: self.method,
+            pose: s.pose,
+            v: s.odom.v,
+            omega: s.odom.omega,
+            goal: self.goal,
+            points: s.points,
+            view: s.view,
+        }
+    }
+
+    /// A plan that stands still while the goal is not reached: with debug logging on, say which
+    /// critics preferred standing to the best few alternatives (the cause of a freeze, named).
+    fn explain_standstill(&mut self, s: &CycleState, c: &crate::navigation::dwa::Choice) {
+        if c.v.abs() > 0.01 || c.omega.abs() > 0.05 || !tracing::enabled!(tracing::Level::DEBUG) {
+            return;
+        }
+        let inputs = self.nav_inputs(s);
+        let best = self.navigator.explain(&inputs, 5);
+        for (rank, b) in best.iter().enumerate() {
+            let critics: Vec<String> = b
+                .critics
+                .iter()
+                .map(|(name, score, weight)| format!("{name}={score:.3}×{weight}"))
+                .collect();
+            tracing::debug!(
+                t = s.t,
+                rank,
+                v = b.v,
+                omega = b.omega,
+                total = b.total,
+                free = b.free_distance,
+                critics = critics.join(" "),
+                "standing still"
+            );
         }
     }
 }
@@ -115,29 +189,18 @@ impl Behaviour for GoToGoal {
         if let (true, Some(view)) = (s.fresh_view, s.view) {
             self.navigator.observe(&s.pose, view, s.camera, s.odom.v, s.t);
         }
-        let backups = self.recovery.backups;
-        if let Some((v, omega)) = self
-            .recovery
-            .step(s.t, &s.pose, s.points, self.navigator.params())
-        {
-            if self.recovery.backups > backups {
-                tracing::info!(t = s.t, x = s.pose.x, y = s.pose.y, "no progress: backing up");
-            }
+        if let Some((v, omega)) = self.recover(s) {
             return Decision::Drive {
                 v,
                 omega,
                 reason: CommandReason::Recovery,
             };
         }
-        let choice = self.navigator.plan(&NavInputs {
-            method: self.method,
-            pose: s.pose,
-            v: s.odom.v,
-            omega: s.odom.omega,
-            goal: self.goal,
-            points: s.points,
-            view: s.view,
-        });
+        let inputs = self.nav_inputs(s);
+        let choice = self.navigator.plan(&inputs);
+        if let Some(c) = &choice {
+            self.explain_standstill(s, c);
+        }
         match choice {
             Some(c) => {
                 tracing::trace!(

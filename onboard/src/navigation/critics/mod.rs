@@ -24,10 +24,11 @@ pub struct Candidate {
     /// The time-sampled trajectory: s_num + 1 poses, Δt apart.
     pub trajectory: Vec<Pose2>,
     /// The ground the candidate heads over: its arc at a fixed length ([`super::dwa::ground_arc`]),
-    /// cut at the goal.
+    /// or for a turn on the spot the straight line from the heading it turns to
+    /// ([`super::dwa::turned_ground_arc`]), cut at the goal.
     pub arc: Vec<Pose2>,
     /// Free distance along that arc before the footprint touches an obstacle (m), and before the
-    /// footprint grown by `clearance_buffer` does.
+    /// footprint grown by `clearance_buffer` does (0 for a turn on the spot that would touch one).
     pub free_distance: f64,
     pub free_distance_wide: f64,
 }

@@ -275,6 +275,9 @@ fn drive_in(
         fuse_range_m: 6.0,
         max_observations: 8,
         unknown_cost: 0.6,
+        obstacle_memory_s: 0.0,
+        route_clearance_m: 0.0,
+        route_clearance_weight: 0.0,
     };
     let mut nav = crate::navigation::navigator::Navigator::new(&map_cfg, p.clone(), start, false);
     let mut recovery = crate::navigation::recovery::Recovery::new(&trip.recovery);
@@ -295,10 +298,17 @@ fn drive_in(
         scanned_at = pose;
         let t = out.cycles as f64 * p.period;
         out.cycles += 1;
-        (v, w) = match recovery.step(t, &pose, &points, &p) {
+        let recovering = crate::navigation::recovery::RecoveryInputs {
+            t,
+            pose,
+            points: &points,
+            route_bearing: &|| None,
+        };
+        (v, w) = match recovery.step(&recovering, &p) {
             Some(back) => back,
             None => nav
                 .plan(&crate::navigation::navigator::NavInputs {
+                    t,
                     method: Method::Dwa,
                     pose,
                     v,
