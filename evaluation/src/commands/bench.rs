@@ -88,6 +88,52 @@ fn frames(config: &ConfigSet, per_scenario: usize, fidelity: &FidelityOptions) -
     Ok(out)
 }
 
+/// Every timing of the bench, one entry per timed repeat of a frame (ms), and the maps' fidelity.
+#[derive(Default)]
+struct Measured {
+    seg: Vec<f64>,
+    uni: Vec<f64>,
+    non: Vec<f64>,
+    dwa: Vec<f64>,
+    cycle: Vec<f64>,
+    n_uni: Vec<f64>,
+    n_non: Vec<f64>,
+    /// The stages of one cycle, in the order the robot runs them.
+    stages: Vec<(&'static str, Vec<f64>)>,
+    fid_uni: Fidelity,
+    fid_non: Fidelity,
+}
+
+impl Measured {
+    fn stage(&mut self, name: &'static str, ms: f64) {
+        match self.stages.iter_mut().find(|(n, _)| *n == name) {
+            Some((_, v)) => v.push(ms),
+            None => self.stages.push((name, vec![ms])),
+        }
+    }
+}
+
+/// The `q`-quantile (0–1) of `values`, by the nearest rank.
+fn quantile(values: &[f64], q: f64) -> f64 {
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    let rank = ((q * v.len() as f64).ceil() as usize).clamp(1, v.len());
+    v[rank - 1]
+}
+
+/// What the timed loop needs beside the frames.
+struct Bench<'a> {
+    config: &'a ConfigSet,
+    model: Arc<terrapn_costnet::CostModel>,
+    mapper: CostMapper,
+    params: DwaParams,
+    camera: terrapn_core::geometry::CameraModel,
+    fidelity: FidelityOptions,
+}
+
 pub fn run(config_dir: &Path, args: BenchArgs) -> anyhow::Result<()> {
     let config = ConfigSet::load(config_dir)?;
     let model = match super::drive::load_model(&config, args.weights.as_deref())? {
@@ -101,49 +147,60 @@ pub fn run(config_dir: &Path, args: BenchArgs) -> anyhow::Result<()> {
         "rendering {} frames from scenarios 1–5 ...",
         5 * args.frames_per_scenario
     );
-    let fidelity_opts = FidelityOptions::default();
-    let frames = frames(&config, args.frames_per_scenario, &fidelity_opts)?;
-    let (mut fid_uni, mut fid_non) = (Fidelity::default(), Fidelity::default());
-    let mapper = CostMapper::from_config(&config.perception);
-    let params = DwaParams::new(&config.robot, &config.navigation);
-    let camera = terrapn_core::geometry::CameraModel::from_config(&config.camera);
+    let bench = Bench {
+        config: &config,
+        model,
+        mapper: CostMapper::from_config(&config.perception),
+        params: DwaParams::new(&config.robot, &config.navigation),
+        camera: terrapn_core::geometry::CameraModel::from_config(&config.camera),
+        fidelity: FidelityOptions::default(),
+    };
+    let frames = frames(&config, args.frames_per_scenario, &bench.fidelity)?;
+    let mut m = measure(&bench, &frames);
+    report(&args, &bench, &frames, &mut m)
+}
+
+/// Time every frame: segmentation alone, both maps whole, the planning step and the whole cycle,
+/// and each stage of the cycle on its own.
+fn measure(b: &Bench, frames: &[Frame]) -> Measured {
     let history = vec![[0.4f32, 0.0]; terrapn_costnet::VELOCITIES];
-    let levels: Vec<f64> = if params.velocity_conditioned {
-        (0..=4).map(|k| params.v_max * f64::from(k) / 4.0).collect()
+    let levels: Vec<f64> = if b.params.velocity_conditioned {
+        (0..=4).map(|k| b.params.v_max * f64::from(k) / 4.0).collect()
     } else {
         Vec::new()
     };
     let navigator = RefCell::new(Navigator::new(
-        &config.navigation.rolling_map,
-        params.clone(),
+        &b.config.navigation.rolling_map,
+        b.params.clone(),
         terrapn_core::geometry::Pose2::default(),
         true,
     ));
-    let (mut seg, mut uni, mut non, mut dwa, mut cycle) = (vec![], vec![], vec![], vec![], vec![]);
-    let (mut n_uni, mut n_non) = (vec![], vec![]);
+    let mut out = Measured::default();
     let ms = |t: Instant| t.elapsed().as_secs_f64() * 1e3;
     for (i, f) in frames.iter().enumerate() {
         // Warm-up on the first frame is not counted.
         let repeats = if i == 0 { 1 } else { 3 };
         for r in 0..repeats {
             let t = Instant::now();
-            let s = weak_seg::segment(&f.image, &mapper.seg);
+            std::hint::black_box(weak_seg::segment(&f.image, &b.mapper.seg));
             let seg_ms = ms(t);
-            std::hint::black_box(&s);
             let t = Instant::now();
-            let u = mapper.build(&f.image, Sampling::Uniform, Some(model.clone()), &history);
+            let u = b
+                .mapper
+                .build(&f.image, Sampling::Uniform, Some(b.model.clone()), &history);
             let uni_ms = ms(t);
             let t = Instant::now();
-            let m = mapper.build(&f.image, Sampling::NonUniform, Some(model.clone()), &history);
+            let m = b
+                .mapper
+                .build(&f.image, Sampling::NonUniform, Some(b.model.clone()), &history);
             let non_ms = ms(t);
             // The planning step as the robot runs it: fuse the view into the rolling map, the global
-            // layer over it, the critics over every candidate.
-            let plan = |map: &terrapn_onboard::costmap::CostMap| {
-                let ground = CameraGround::new(map, &camera, &levels);
+            // layer over it, the critics over every candidate; each stage timed on its own too.
+            let plan = |map: &terrapn_onboard::costmap::CostMap, stages: Option<&mut Measured>| {
+                let ground = CameraGround::new(map, &b.camera, &levels);
                 let mut nav = navigator.borrow_mut();
                 let origin = terrapn_core::geometry::Pose2::default();
-                nav.observe(&origin, &ground, &camera, f.v, i as f64);
-                let c = nav.plan(&NavInputs {
+                let inputs = NavInputs {
                     t: i as f64,
                     method: Method::Terrapn,
                     pose: origin,
@@ -152,57 +209,102 @@ pub fn run(config_dir: &Path, args: BenchArgs) -> anyhow::Result<()> {
                     goal: goal_point(&f.goal),
                     points: &f.points,
                     view: Some(&ground),
+                };
+                let t = Instant::now();
+                nav.observe(&origin, &ground, &b.camera, f.v, i as f64);
+                let fuse_ms = ms(t);
+                let layer_ms = stages.is_some().then(|| {
+                    let t = Instant::now();
+                    std::hint::black_box(nav.layer(&inputs));
+                    ms(t)
                 });
-                std::hint::black_box(c);
+                let t = Instant::now();
+                std::hint::black_box(nav.plan(&inputs));
+                let plan_ms = ms(t);
+                if let (Some(s), Some(layer_ms)) = (stages, layer_ms) {
+                    s.stage("rolling map (fuse the view)", fuse_ms);
+                    s.stage("global layer", layer_ms);
+                    s.stage("critics (plan − global layer)", (plan_ms - layer_ms).max(0.0));
+                }
             };
             let t = Instant::now();
-            plan(&m);
+            plan(&m, None);
             let dwa_ms = ms(t);
             // The cycle as the robot runs it, timed as one: map then plan.
             let t = Instant::now();
-            plan(&mapper.build(&f.image, Sampling::NonUniform, Some(model.clone()), &history));
+            plan(
+                &b.mapper
+                    .build(&f.image, Sampling::NonUniform, Some(b.model.clone()), &history),
+                None,
+            );
             let cycle_ms = ms(t);
             if i > 0 {
-                seg.push(seg_ms);
-                uni.push(uni_ms);
-                non.push(non_ms);
-                dwa.push(dwa_ms);
-                cycle.push(cycle_ms);
+                out.seg.push(seg_ms);
+                out.uni.push(uni_ms);
+                out.non.push(non_ms);
+                out.dwa.push(dwa_ms);
+                out.cycle.push(cycle_ms);
+                out.stage("segmentation", m.timings.segmentation_ms);
+                out.stage("patch sampling and extraction", m.timings.extract_ms);
+                out.stage("inference", m.timings.inference_ms);
+                plan(&m, Some(&mut out));
                 if r == 0 {
-                    n_uni.push(u.boxes.len() as f64);
-                    n_non.push(m.boxes.len() as f64);
-                    fid_uni.add(&u, &f.truth, fidelity_opts.tolerance);
-                    fid_non.add(&m, &f.truth, fidelity_opts.tolerance);
+                    out.n_uni.push(u.boxes.len() as f64);
+                    out.n_non.push(m.boxes.len() as f64);
+                    out.fid_uni.add(&u, &f.truth, b.fidelity.tolerance);
+                    out.fid_non.add(&m, &f.truth, b.fidelity.tolerance);
                 }
             }
         }
     }
+    out
+}
+
+fn report(args: &BenchArgs, b: &Bench, frames: &[Frame], m: &mut Measured) -> anyhow::Result<()> {
+    let stages: Vec<serde_json::Value> = m
+        .stages
+        .iter()
+        .map(|(name, v)| {
+            serde_json::json!({"stage": name, "median_ms": median(&mut v.clone()), "p99_ms": quantile(v, 0.99)})
+        })
+        .collect();
     let report = serde_json::json!({
         "frames": frames.len(),
         "weights": args.weights.as_ref().map_or("untrained (seeded)".to_string(), |p| p.display().to_string()),
-        "weak_seg_ms": median(&mut seg),
-        "uniform_ms": median(&mut uni),
-        "nonuniform_ms": median(&mut non),
-        "patches_uniform": median(&mut n_uni),
-        "patches_nonuniform": median(&mut n_non),
-        "dwa_ms": median(&mut dwa),
-        "cycle_ms": median(&mut cycle),
-        "velocity_conditioned": params.velocity_conditioned,
-        "costmap_mae_uniform": fid_uni.mae(),
-        "costmap_mae_nonuniform": fid_non.mae(),
-        "boundary_error_uniform": fid_uni.boundary_error(),
-        "boundary_error_nonuniform": fid_non.boundary_error(),
-        "fidelity_pixels": fid_uni.pixels,
-        "fidelity_boundary_pixels": fid_uni.boundary_pixels,
+        "weak_seg_ms": median(&mut m.seg),
+        "uniform_ms": median(&mut m.uni),
+        "nonuniform_ms": median(&mut m.non),
+        "patches_uniform": median(&mut m.n_uni),
+        "patches_nonuniform": median(&mut m.n_non),
+        "dwa_ms": median(&mut m.dwa),
+        "dwa_p99_ms": quantile(&m.dwa, 0.99),
+        "cycle_ms": median(&mut m.cycle),
+        "cycle_p99_ms": quantile(&m.cycle, 0.99),
+        "stages": stages,
+        "velocity_conditioned": b.params.velocity_conditioned,
+        "costmap_mae_uniform": m.fid_uni.mae(),
+        "costmap_mae_nonuniform": m.fid_non.mae(),
+        "boundary_error_uniform": m.fid_uni.boundary_error(),
+        "boundary_error_nonuniform": m.fid_non.boundary_error(),
+        "fidelity_pixels": m.fid_uni.pixels,
+        "fidelity_boundary_pixels": m.fid_uni.boundary_pixels,
     });
     let ratio = report["nonuniform_ms"].as_f64().unwrap_or(f64::NAN)
         / report["uniform_ms"].as_f64().unwrap_or(f64::NAN);
     if args.json {
         println!("{report}");
-    } else {
+        return Ok(());
+    }
+    println!(
+        "{}\nnonuniform / uniform = {ratio:.3}",
+        serde_json::to_string_pretty(&report)?
+    );
+    println!("\n{:<34} {:>10} {:>10}", "stage", "median ms", "p99 ms");
+    for (name, v) in &m.stages {
         println!(
-            "{}\nnonuniform / uniform = {ratio:.3}",
-            serde_json::to_string_pretty(&report)?
+            "{name:<34} {:>10.2} {:>10.2}",
+            median(&mut v.clone()),
+            quantile(v, 0.99)
         );
     }
     Ok(())
@@ -216,4 +318,19 @@ fn goal_point(goal: &Goal) -> (f64, f64) {
         100.0
     };
     (d * goal.direction.cos(), d * goal.direction.sin())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::quantile;
+
+    #[test]
+    fn the_99th_percentile_is_the_nearest_rank() {
+        // 1..=200: rank ⌈0.99 × 200⌉ = 198.
+        let v: Vec<f64> = (1..=200).rev().map(f64::from).collect();
+        assert_eq!(quantile(&v, 0.99), 198.0);
+        assert_eq!(quantile(&v, 0.5), 100.0);
+        assert_eq!(quantile(&[3.0], 0.99), 3.0);
+        assert!(quantile(&[], 0.5).is_nan());
+    }
 }
