@@ -10,6 +10,7 @@
 
 use super::dwa::DwaParams;
 use super::obstacles::ObstacleField;
+use std::collections::VecDeque;
 use terrapn_core::config::RecoveryConfig;
 use terrapn_core::geometry::{normalize_angle, Pose2};
 
@@ -92,9 +93,15 @@ pub struct Recovery {
     to_avoid: Option<(f64, f64)>,
     /// Back-ups started so far.
     pub backups: u32,
-    /// Recoveries started so far, of every kind, in order.
-    pub started: Vec<RecoveryAction>,
+    /// Recoveries started so far, of every kind.
+    pub recoveries: u64,
+    /// The latest recoveries started, oldest first, at most [`RECENT`]: a robot that runs for days
+    /// must not grow it.
+    recent: VecDeque<RecoveryAction>,
 }
+
+/// How many of the latest recoveries [`Recovery::recent`] keeps.
+pub const RECENT: usize = 32;
 
 impl Recovery {
     pub fn new(cfg: &RecoveryConfig) -> Self {
@@ -107,8 +114,14 @@ impl Recovery {
             queue: Vec::new(),
             to_avoid: None,
             backups: 0,
-            started: Vec::new(),
+            recoveries: 0,
+            recent: VecDeque::new(),
         }
+    }
+
+    /// The latest recoveries started, oldest first (at most [`RECENT`]).
+    pub fn recent(&self) -> Vec<RecoveryAction> {
+        self.recent.iter().copied().collect()
     }
 
     /// The spot the last recovery marked costly (odometry frame), once.
@@ -153,7 +166,11 @@ impl Recovery {
     fn next_in_round(&mut self, i: &RecoveryInputs, p: &DwaParams) -> Option<(f64, f64)> {
         while let Some(action) = self.queue.pop() {
             if let Some(command) = self.start(action, i, p) {
-                self.started.push(action);
+                self.recoveries += 1;
+                if self.recent.len() >= RECENT {
+                    self.recent.pop_front();
+                }
+                self.recent.push_back(action);
                 if command.is_some() || self.active.is_some() {
                     return command;
                 }
@@ -383,7 +400,7 @@ mod tests {
         let (cmds, pose, mut r) = blocked_robot_with_route(|_| Vec::new(), Some(1.5), 45.0, true);
         use RecoveryAction::*;
         assert_eq!(
-            r.started,
+            r.recent(),
             vec![BackUp, Spin, Wait, BackUp, AvoidSpot, BackUp],
             "{cmds:?}"
         );
@@ -419,7 +436,7 @@ mod tests {
         let (_, pose, mut r) = blocked_robot_with_route(|_| Vec::new(), Some(1.5), 100.0, false);
         use RecoveryAction::*;
         assert_eq!(
-            r.started,
+            r.recent(),
             vec![BackUp, Spin, Wait, BackUp, Spin, AvoidSpot, BackUp, Spin]
         );
         assert_eq!(pose, Pose2::default());
@@ -437,8 +454,17 @@ mod tests {
                 .collect::<Vec<_>>()
         };
         let (cmds, _, r) = blocked_robot_with_route(wall, Some(1.5), 16.0, true);
-        assert!(r.started.contains(&RecoveryAction::BackUp) || r.started.contains(&RecoveryAction::Wait));
-        assert!(!r.started.contains(&RecoveryAction::Spin), "{:?}", r.started);
+        let started = r.recent();
+        assert!(started.contains(&RecoveryAction::BackUp) || started.contains(&RecoveryAction::Wait));
+        assert!(!started.contains(&RecoveryAction::Spin), "{started:?}");
         assert!(cmds.iter().flatten().all(|&(_, w)| w == 0.0));
+    }
+
+    #[test]
+    fn the_history_of_recoveries_stays_bounded() {
+        // Stuck for good for 20 minutes: far more than RECENT recoveries, only the latest kept.
+        let (_, _, r) = blocked_robot_with_route(|_| Vec::new(), Some(1.5), 1200.0, false);
+        assert!(r.recoveries > RECENT as u64, "{}", r.recoveries);
+        assert_eq!(r.recent().len(), RECENT);
     }
 }

@@ -100,7 +100,7 @@ impl GoToGoal {
     /// The recovery's command this cycle, if one is under way; a spot it marks costly goes to the
     /// navigator's global layer.
     fn recover(&mut self, s: &CycleState) -> Option<(f64, f64)> {
-        let started = self.recovery.started.len();
+        let before = self.recovery.recoveries;
         let inputs = self.nav_inputs(s);
         let navigator = &self.navigator;
         let route_bearing = || navigator.route_bearing(&inputs);
@@ -113,7 +113,8 @@ impl GoToGoal {
             },
             navigator.params(),
         );
-        if let Some(action) = self.recovery.started.get(started) {
+        let started = usize::try_from(self.recovery.recoveries - before).unwrap_or(usize::MAX);
+        for action in self.recovery.recent().iter().rev().take(started).rev() {
             tracing::info!(
                 t = s.t,
                 x = s.pose.x,
