@@ -148,10 +148,7 @@ fn the_oracle_passes_a_post_just_past_a_turn() {
 #[test]
 fn on_twenty_generated_layouts_the_oracle_arrives_and_nothing_collides() {
     let config = config();
-    let settings = GeneratorSettings {
-        surfaces: &config.surfaces,
-        robot_radius: robot_radius(&config),
-    };
+    let settings = GeneratorSettings::for_robot(&config);
     let layouts: Vec<WorldConfig> = (1..=20)
         .map(|i| generate(1, i, &settings).expect("layout").world)
         .collect();
@@ -177,19 +174,10 @@ fn on_twenty_generated_layouts_the_oracle_arrives_and_nothing_collides() {
     assert_eq!(dwa.collisions, 0, "DWA collisions");
 }
 
-/// The disk round the footprint a way must keep clear, as `terrapn-eval layouts` draws them.
-fn robot_radius(config: &ConfigSet) -> f64 {
-    let f = &config.robot.footprint;
-    (f.length / 2.0).hypot(f.width / 2.0) + config.navigation.safety_margin
-}
-
 #[test]
 fn generated_layouts_load_back_and_keep_start_and_goal_clear() {
     let config = config();
-    let settings = GeneratorSettings {
-        surfaces: &config.surfaces,
-        robot_radius: robot_radius(&config),
-    };
+    let settings = GeneratorSettings::for_robot(&config);
     let dir = tempfile::tempdir().expect("tmp");
     for i in 1..=40 {
         let layout = generate(7, i, &settings).expect("layout");

@@ -92,10 +92,7 @@ fn parse_methods(list: &str) -> anyhow::Result<Vec<EvalMethod>> {
 
 /// Generate the layouts and write each as `layout-NNNN.toml` (loadable by `run` and `eval`).
 fn write_layouts(config: &ConfigSet, args: &LayoutsArgs, dir: &Path) -> anyhow::Result<Vec<WorldConfig>> {
-    let settings = GeneratorSettings {
-        surfaces: &config.surfaces,
-        robot_radius: robot_radius(config),
-    };
+    let settings = GeneratorSettings::for_robot(config);
     let mut layouts = Vec::new();
     for index in 1..=args.count {
         let layout = generate(args.seed, index, &settings)?;
@@ -106,12 +103,6 @@ fn write_layouts(config: &ConfigSet, args: &LayoutsArgs, dir: &Path) -> anyhow::
     }
     eprintln!("{} layouts written to {}", layouts.len(), dir.display());
     Ok(layouts)
-}
-
-/// The disk a way must keep clear: the footprint's circumscribed circle grown by the safety margin.
-pub fn robot_radius(config: &ConfigSet) -> f64 {
-    let f = &config.robot.footprint;
-    (f.length / 2.0).hypot(f.width / 2.0) + config.navigation.safety_margin
 }
 
 /// A picture of each failed run (`failures/<layout>-<method>.png`), with the layout's file beside it.

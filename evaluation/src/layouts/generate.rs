@@ -8,7 +8,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::PI;
 use terrapn_core::config::{
-    Bounds, GoalConfig, ObstacleConfig, RegionConfig, StartConfig, StartJitter, SurfacesConfig, WorldConfig,
+    Bounds, ConfigSet, GoalConfig, ObstacleConfig, RegionConfig, StartConfig, StartJitter, SurfacesConfig,
+    WorldConfig,
 };
 
 /// What the generator needs to know of the robot and the surfaces.
@@ -16,6 +17,18 @@ pub struct GeneratorSettings<'a> {
     pub surfaces: &'a SurfacesConfig,
     /// Radius of the disk round the footprint that a way must keep clear (m).
     pub robot_radius: f64,
+}
+
+impl<'a> GeneratorSettings<'a> {
+    /// The config's surfaces, and the disk a way must keep clear: the footprint's circumscribed
+    /// circle grown by the safety margin.
+    pub fn for_robot(config: &'a ConfigSet) -> Self {
+        let f = &config.robot.footprint;
+        Self {
+            surfaces: &config.surfaces,
+            robot_radius: (f.length / 2.0).hypot(f.width / 2.0) + config.navigation.safety_margin,
+        }
+    }
 }
 
 /// A generated layout and what it took to draw it.
