@@ -10,11 +10,13 @@
 //! - [`draw`]: small raster helpers for the pictures the commands write.
 //! - [`stats`]: the median every report uses.
 //! - [`durable`]: files replaced whole and flushed to disk (checkpoints, version marks, weights).
+//! - [`process`]: the binaries' logging and exit codes, written once.
 
 pub mod config;
 pub mod draw;
 pub mod durable;
 pub mod geometry;
+pub mod process;
 pub mod robot_io;
 pub mod sensors;
 pub mod speed_bins;

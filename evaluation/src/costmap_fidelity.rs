@@ -11,7 +11,7 @@
 //! Pixels are evaluated on a grid of `stride` px, so 120 frames take seconds, not minutes.
 
 use terrapn_core::geometry::{CameraModel, Pose2};
-use terrapn_onboard::costmap::CostMap;
+use terrapn_robot::CostMap;
 use terrapn_sim::world::World;
 
 /// What counts, and how closely.

@@ -10,16 +10,10 @@ use cli::{Cli, Command};
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
-        )
-        .with_writer(std::io::stderr)
-        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
-        .init();
+    terrapn_core::process::init_logging();
     let dir = &cli.config_dir;
     let Some(command) = cli.command else {
-        return finish(commands::demo::run(dir, cli.demo));
+        return terrapn_core::process::exit_code(commands::demo::run(dir, cli.demo));
     };
     let result = match command {
         Command::SimPreview(args) => commands::sim_preview::run(dir, args),
@@ -42,15 +36,5 @@ fn main() -> std::process::ExitCode {
         Command::Costmap(args) => commands::costmap::costmap(dir, args),
         Command::Predict(args) => commands::costmap::predict(dir, args),
     };
-    finish(result)
-}
-
-fn finish(result: anyhow::Result<()>) -> std::process::ExitCode {
-    match result {
-        Ok(()) => std::process::ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            std::process::ExitCode::FAILURE
-        }
-    }
+    terrapn_core::process::exit_code(result)
 }

@@ -8,8 +8,8 @@ use std::cell::Ref;
 use std::f64::consts::FRAC_PI_2;
 use terrapn_core::config::SurfaceConfig;
 use terrapn_core::geometry::{CameraModel, Pose2};
-use terrapn_onboard::navigation::ground::{GroundCost, Visible};
-use terrapn_onboard::runtime::GroundProvider;
+use terrapn_robot::GroundProvider;
+use terrapn_robot::{GroundCost, Visible};
 use terrapn_sim::world::World;
 use terrapn_sim::{SharedSim, SimRobot};
 

@@ -1,5 +1,5 @@
 //! One trial: the simulated robot drives a scenario to its goal with one method, through the robot's
-//! own runtime ([`terrapn_onboard::runtime`]): the same control loop a real robot runs, the simulator behind its
+//! own runtime (`terrapn_robot`'s [`Stack`]): the same control loop a real robot runs, the simulator behind its
 //! sensor-source and command-sink seam.
 //!
 //! The robot navigates on its pose estimate and stops where it believes the goal is; the trial's
@@ -12,19 +12,17 @@ use crate::metrics::{PathPoint, TrialMetrics, TrialRecorder};
 use crate::oracle::{self, OracleProvider};
 use terrapn_core::config::{ConfigSet, WorldConfig};
 use terrapn_core::geometry::{CameraModel, Pose2};
-use terrapn_onboard::costmap::picture;
-use terrapn_onboard::labels::aligner::AlignerStats;
 use terrapn_onboard::link::Link;
-use terrapn_onboard::navigation::dwa::{DwaParams, Method};
-use terrapn_onboard::navigation::watchdog::Sensor;
 use terrapn_onboard::record::mcap_log::LogSummary;
 use terrapn_onboard::record::recorder::McapRecorder;
 use terrapn_onboard::record::run_info::RunInfo;
-use terrapn_onboard::runtime::{
-    Both, ControlLoop, CycleObserver, CycleOutput, GoToGoal, GoalSpec, GroundSource, LoopParts, SampleSink,
-    TelemetrySink,
-};
 use terrapn_onboard::sim_adapter::{drive_simulated, SimSurfaceTruth};
+use terrapn_robot::picture;
+use terrapn_robot::AlignerStats;
+use terrapn_robot::Sensor;
+use terrapn_robot::{
+    Both, ControlLoop, CycleObserver, CycleOutput, GoalTarget, GroundSource, LoopParts, Stack,
+};
 use terrapn_sim::{SharedSim, SimOptions, SimRobot, Simulator};
 
 /// The methods `eval` and `run` compare.
@@ -59,7 +57,7 @@ impl EvalMethod {
     }
 }
 
-pub use terrapn_onboard::runtime::{FixedModel, ModelSource};
+pub use terrapn_robot::{FixedModel, ModelSource};
 
 pub struct TrialOptions {
     pub method: EvalMethod,
@@ -115,9 +113,11 @@ pub fn run_trial(
         .goal
         .ok_or_else(|| anyhow::anyhow!("world `{}` has no [goal]: nothing to drive to", world_cfg.name))?;
     // Plain DWA and the oracle never look at the camera's image: render it only for TerraPN, for the
-    // pictures, and for the labels a link streams. The oracle's view is the truth where the camera
-    // would see, taken every cycle (the camera runs at the control rate).
-    let render_camera = opts.method == EvalMethod::Terrapn || opts.frame_every > 0 || link.is_some();
+    // pictures, for the labels a link streams, and for a recording (a recording is the robot's
+    // sensors, whichever planner drives). The oracle's view is the truth where the camera would see,
+    // taken every cycle (the camera runs at the control rate).
+    let render_camera =
+        opts.method == EvalMethod::Terrapn || opts.frame_every > 0 || link.is_some() || opts.record.is_some();
     let sim = Simulator::new(
         config,
         world_cfg,
@@ -141,18 +141,21 @@ pub fn run_trial(
         EvalMethod::Dwa => GroundSource::Blind,
         EvalMethod::Oracle => GroundSource::Provided(&oracle),
     };
-    let mut lp = ControlLoop::new(
-        config,
-        LoopParts {
-            models: source,
-            ground,
-            samples: link.map(|l| l as &dyn SampleSink),
-            telemetry: link.map(|l| l as &dyn TelemetrySink),
-            surface_truth: Some(&surface_truth),
-            map_every_frame: opts.frame_every > 0,
-        },
-    )?;
-    let mut behaviour = goal_behaviour(config, world_cfg, opts.method)?;
+    let parts = LoopParts {
+        surface_truth: Some(&surface_truth),
+        map_every_frame: opts.frame_every > 0,
+        ..LoopParts::new(source, ground).with_uplink(link)
+    };
+    let start = world_cfg.start;
+    let target = GoalTarget {
+        goal: (goal.x, goal.y),
+        tolerance: goal.tolerance,
+        start: Pose2::new(start.x, start.y, start.theta_deg.to_radians()),
+    };
+    let Stack {
+        control: mut lp,
+        mut behaviour,
+    } = Stack::to_goal(config, &target, parts)?;
     let mut observer = TrialObserver::new(shared.clone(), true_costs, opts);
     let mut recorder = match &opts.record {
         Some(path) => Some(McapRecorder::create(
@@ -195,33 +198,6 @@ fn run_info(config: &ConfigSet, world_cfg: &WorldConfig, method: EvalMethod) -> 
         robot_id: config.link.robot_id.clone(),
         cycle_records: true,
     }
-}
-
-/// The navigator's drive to the world's goal: surface-aware unless plain DWA.
-fn goal_behaviour(
-    config: &ConfigSet,
-    world_cfg: &WorldConfig,
-    method: EvalMethod,
-) -> anyhow::Result<GoToGoal> {
-    let goal = world_cfg
-        .goal
-        .ok_or_else(|| anyhow::anyhow!("world `{}` has no [goal]: nothing to drive to", world_cfg.name))?;
-    let start = world_cfg.start;
-    Ok(GoToGoal::new(
-        &GoalSpec {
-            goal: (goal.x, goal.y),
-            tolerance: goal.tolerance,
-            method: if method == EvalMethod::Dwa {
-                Method::Dwa
-            } else {
-                Method::Terrapn
-            },
-            surface_aware: method != EvalMethod::Dwa,
-            start: Pose2::new(start.x, start.y, start.theta_deg.to_radians()),
-        },
-        &config.navigation,
-        DwaParams::new(&config.robot, &config.navigation),
-    ))
 }
 
 /// The trial's figures: the metrics on the true pose (goal x, y, tolerance), the loop's counts.

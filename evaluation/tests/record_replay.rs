@@ -8,7 +8,7 @@ use terrapn_core::config::{ConfigSet, WorldConfig};
 use terrapn_costnet::CostModel;
 use terrapn_evaluation::trial::{run_trial, EvalMethod, TrialOptions};
 use terrapn_onboard::record::replay_run::{replay, ReplayOptions};
-use terrapn_onboard::runtime::FixedModel;
+use terrapn_robot::FixedModel;
 
 #[test]
 fn a_recorded_run_replays_to_the_same_commands() {
@@ -60,4 +60,42 @@ fn a_recorded_run_replays_to_the_same_commands() {
     assert_eq!(c.max_dt, 0.0, "the cycles run at the recorded times: {c:?}");
     // Float tolerance: stamps are whole nanoseconds and scan angles float32 on the wire.
     assert!(c.max_dv < 1e-6 && c.max_domega < 1e-6, "{c:?}");
+}
+
+/// A recording is the robot's sensors, whichever planner drives: plain DWA and the oracle never look
+/// at the camera, but their recordings must hold it like TerraPN's (issue 38: a DWA recording had no
+/// `/camera/image_raw`). Read back with the mcap crate's reader, not the recorder's own summary.
+#[test]
+fn a_recording_holds_every_sensor_whichever_planner_drives() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config");
+    let config = ConfigSet::load(&dir).expect("config");
+    let world = WorldConfig::load(&dir.join("scenarios/scenario-1.toml"), &config.surfaces).expect("world");
+    let tmp = tempfile::tempdir().expect("tmp");
+    for method in [EvalMethod::Dwa, EvalMethod::Oracle] {
+        let log = tmp.path().join(format!("{}.mcap", method.name()));
+        let opts = TrialOptions {
+            method,
+            seed: 1,
+            jitter: false,
+            time_limit_s: 1.5,
+            realtime: false,
+            frame_every: 0,
+            keep_frames: 0,
+            record: Some(log.clone()),
+        };
+        run_trial(&config, &world, &FixedModel(None), None, &opts).expect("trial");
+        let bytes = std::fs::read(&log).expect("read the recording");
+        let mut per_topic = std::collections::BTreeMap::<String, u64>::new();
+        for message in mcap::MessageStream::new(&bytes).expect("an MCAP file") {
+            let message = message.expect("a readable message");
+            *per_topic.entry(message.channel.topic.clone()).or_default() += 1;
+        }
+        for sensor in ["/camera/image_raw", "/imu/data", "/odom", "/odom/lidar", "/scan"] {
+            assert!(
+                per_topic.get(sensor).is_some_and(|n| *n > 0),
+                "{}: no {sensor} in the recording: {per_topic:?}",
+                method.name()
+            );
+        }
+    }
 }

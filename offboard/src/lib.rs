@@ -1,7 +1,6 @@
 //! The trainer: link → store (SQLite) → trainer (burn) → weights → link; and the fleet's
 //! provisioning (certificates, keys, config folders, access control).
 
-pub mod commands;
 pub mod provision;
 pub mod router;
 pub mod serve;

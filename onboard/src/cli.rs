@@ -175,7 +175,7 @@ pub struct ReplayArgs {
 /// One `--transit-speeds` entry: a fraction of v_max in the driver's range.
 #[cfg(feature = "sim")]
 fn transit_speed(s: &str) -> Result<f64, String> {
-    let (lo, hi) = terrapn_onboard::collect::maneuvers::TRANSIT_SPEED_RANGE;
+    let (lo, hi) = terrapn_robot::TRANSIT_SPEED_RANGE;
     let f: f64 = s
         .trim()
         .parse()

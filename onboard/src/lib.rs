@@ -1,31 +1,27 @@
-//! The robot's runtime library: sensing → labels → samples → link; link → weights → cost map → DWA
-//! → command.
+//! The robot process's adapters around `terrapn-robot` (the runtime, the planner, the cost map, the
+//! labels and samples, which need no network, no ROS messages and no recording):
 //!
-//! [`runtime`] is the one control loop; it reads sensors and sends commands only through the seam in
-//! `terrapn_core::robot_io`, so the same loop drives the simulator, a log or a robot. Around it: the
-//! labels ([`labels`]), the samples cut from camera frames ([`samples`]), the link to the trainer
-//! ([`link`]), the cost map ([`costmap`]), the planner ([`navigation`]), the pose estimate
-//! ([`localisation`]), data collection's maneuvers ([`collect`]), and recording and replay in MCAP
-//! with ROS 2 messages ([`record`], [`ros2msg`]), and a live ROS 2 graph over Zenoh in rmw_zenoh's
-//! wire format as a sensor source and command sink ([`ros2`]).
+//! - [`link`]: the link to the trainer over Zenoh: samples out (the spool), telemetry out, signed
+//!   weights in (the robot's model source). It implements all three of `terrapn_robot::ports`.
+//! - [`ros2`], [`ros2msg`]: a live ROS 2 graph in rmw_zenoh's wire format as a sensor source and
+//!   command sink, and the ROS 2 messages (CDR) it and the recordings speak.
+//! - [`record`]: recording and replay in MCAP.
+//! - [`sim_adapter`], [`sim_collect`] (the `sim` feature): the simulated robot as a sensor source,
+//!   and data collection in it.
+//! - [`shutdown`]: Ctrl-C as a stop flag the loop polls.
 //!
 //! The binary (`terrapn-onboard`) drives the robot on a ROS 2 graph (`run --source ros2`), runs it
-//! from a recorded log (`replay`) and checks a config folder. With the `sim` feature (off by default; the workspace's builds turn it on through `terrapn-evaluation`) the simulated robot is one more sensor source
-//! ([`sim_adapter`]) and the binary collects data in the simulator (`collect`). Trials, the oracle,
-//! metrics, pictures, the main job, benchmarks and dataset readers are not here: they are the
-//! `terrapn-evaluation` crate, which uses this one.
+//! from a recorded log (`replay`) and checks a config folder. With the `sim` feature (off by
+//! default; the workspace's builds turn it on through `terrapn-evaluation`) the binary collects data
+//! in the simulator (`collect`). Trials, the oracle, metrics, pictures, the main job, benchmarks and
+//! dataset readers are not here: they are the `terrapn-evaluation` crate.
 
-pub mod collect;
-pub mod costmap;
-pub mod labels;
 pub mod link;
-pub mod localisation;
-pub mod navigation;
 pub mod record;
 pub mod ros2;
 pub mod ros2msg;
-pub mod runtime;
-pub mod samples;
 pub mod shutdown;
 #[cfg(feature = "sim")]
 pub mod sim_adapter;
+#[cfg(feature = "sim")]
+pub mod sim_collect;

@@ -9,13 +9,7 @@ use cli::{Cli, Command};
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
-        )
-        .with_writer(std::io::stderr)
-        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
-        .init();
+    terrapn_core::process::init_logging();
     let result = match cli.command {
         #[cfg(feature = "sim")]
         Command::Collect(args) => commands::collect::run(&cli.config_dir, args),
@@ -23,11 +17,5 @@ fn main() -> std::process::ExitCode {
         Command::Replay(args) => commands::replay::run(&cli.config_dir, args),
         Command::Run(args) => commands::run::run(&cli.config_dir, args),
     };
-    match result {
-        Ok(()) => std::process::ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            std::process::ExitCode::FAILURE
-        }
-    }
+    terrapn_core::process::exit_code(result)
 }

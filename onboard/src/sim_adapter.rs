@@ -3,9 +3,9 @@
 //! samples' surfaces for the coverage table. Only the simulator knows it: a real robot's samples
 //! carry no surface name. The runtime sees only its traits.
 
-use crate::runtime::{self, Behaviour, ControlLoop, CycleObserver, RunEnd, RunIo, SurfaceTruth};
 use std::sync::atomic::AtomicBool;
 use terrapn_core::robot_io::RobotIoError;
+use terrapn_robot::{Behaviour, ControlLoop, CycleObserver, RunEnd, RunIo, SurfaceTruth};
 use terrapn_sim::{SharedSim, SimDrive, SimSensors};
 
 /// Run the loop with the simulated robot as its sensor source and command sink.
@@ -16,7 +16,7 @@ pub fn drive_simulated(
     observer: &mut dyn CycleObserver,
     stop: Option<&AtomicBool>,
 ) -> Result<RunEnd, RobotIoError> {
-    runtime::run(
+    terrapn_robot::run_loop(
         lp,
         behaviour,
         RunIo {

@@ -157,7 +157,7 @@ pub struct TrustedKeys {
     keys: Vec<VerifyingKey>,
 }
 
-/// The public half of the development signing key shipped in `config/keys/dev-trainer.key`. Its
+/// The public half of the development signing key shipped in `fixtures/dev-secrets/dev-trainer.key`. Its
 /// secret is public, so weights it signed prove nothing: trusting it is for development only.
 pub const DEV_TRAINER_PUBLIC_KEY: &str = "3e5f7966fbb519c9eba207ce56aa48873d615b15737a8d27c698c8906726aab5";
 

@@ -290,7 +290,7 @@ fn a_message_file_is_read_only_up_to_its_kinds_limit() {
 fn the_shipped_development_key_is_recognised_and_a_fresh_one_is_not() {
     let shipped = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../config/keys/dev-trainer.key"
+        "/../fixtures/dev-secrets/dev-trainer.key"
     ))
     .expect("dev key");
     let secret = shipped

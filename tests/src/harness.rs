@@ -10,6 +10,27 @@ use std::time::{Duration, Instant};
 /// commands refuse it unless told (`--allow-dev-key`, or this variable). The fleet tests provision
 /// their own keys instead.
 pub const ALLOW_DEV_KEY: &str = "TERRAPN_ALLOW_DEV_KEY";
+/// The trainer's `--signing-key` (`config/` names no signing key: it is the folder a robot gets).
+pub const SIGNING_KEY: &str = "TERRAPN_SIGNING_KEY";
+
+/// The development signing key, a test fixture outside `config/`.
+pub fn dev_signing_key() -> PathBuf {
+    repo_root().join("fixtures/dev-secrets/dev-trainer.key")
+}
+
+/// The development key as the trainer's signing key when the command's config folder (`--config-dir`,
+/// default the repository's `config/`, or a copy of it) names none; none for a folder that names its
+/// own, such as a provisioned trainer's.
+fn dev_signing_key_for(args: &[&str]) -> Option<(&'static str, PathBuf)> {
+    let dir = args
+        .iter()
+        .position(|a| *a == "--config-dir")
+        .and_then(|i| args.get(i + 1))
+        .map_or_else(|| repo_root().join("config"), |d| repo_root().join(d));
+    let link = std::fs::read_to_string(dir.join("link.toml")).unwrap_or_default();
+    let names_own = link.lines().any(|l| l.trim_start().starts_with("signing_key"));
+    (!names_own).then(|| (SIGNING_KEY, dev_signing_key()))
+}
 
 /// End-to-end tests share the machine's two cores: run them one at a time so timing-sensitive
 /// assertions (the control loop's rate) are not disturbed by another test's robot.
@@ -78,6 +99,7 @@ impl Proc {
             .current_dir(repo_root())
             .env("RUST_LOG", "info")
             .env(ALLOW_DEV_KEY, "1")
+            .envs(dev_signing_key_for(args))
             .stdout(std::fs::File::create(&stdout).expect("stdout file"))
             .stderr(std::fs::File::create(&stderr).expect("stderr file"))
             .stdin(Stdio::null())
@@ -190,6 +212,7 @@ pub fn json_command(bin_name: &str, args: &[&str]) -> serde_json::Value {
         .current_dir(repo_root())
         .env("RUST_LOG", "warn")
         .env(ALLOW_DEV_KEY, "1")
+        .envs(dev_signing_key_for(args))
         .output()
         .expect("run");
     assert!(
@@ -240,7 +263,7 @@ pub mod weights {
     use terrapn_protocol::{encode, NamedTensor, SignedWeights, WeightsBody, WeightsSigner};
 
     pub fn dev_signer() -> WeightsSigner {
-        WeightsSigner::from_file(&super::repo_root().join("config/keys/dev-trainer.key")).expect("dev key")
+        WeightsSigner::from_file(&super::dev_signing_key()).expect("dev key")
     }
 
     fn write(dir: &Path, name: &str, w: &SignedWeights) -> PathBuf {

@@ -342,7 +342,7 @@ fn tls_with_user_password_authentication_carries_samples_and_refuses_a_wrong_pas
         &[
             "serve",
             "--zenoh-config",
-            "config/zenoh/trainer-secure.json5",
+            "fixtures/dev-secrets/trainer-secure.json5",
             "--listen",
             &listen,
             "--store",
@@ -360,7 +360,7 @@ fn tls_with_user_password_authentication_carries_samples_and_refuses_a_wrong_pas
     let mut robot = collect(
         &[
             "--zenoh-config",
-            "config/zenoh/robot-secure.json5",
+            "fixtures/dev-secrets/robot-secure.json5",
             "--connect",
             &listen,
             "--minutes",
@@ -379,8 +379,8 @@ fn tls_with_user_password_authentication_carries_samples_and_refuses_a_wrong_pas
     assert_exactly_once(&store, s["last_seq"].as_u64().expect("last_seq"));
 
     let wrong = tmp.path().join("robot-wrong-password.json5");
-    let text =
-        std::fs::read_to_string(harness::repo_root().join("config/zenoh/robot-secure.json5")).expect("read");
+    let text = std::fs::read_to_string(harness::repo_root().join("fixtures/dev-secrets/robot-secure.json5"))
+        .expect("read");
     std::fs::write(&wrong, text.replace("dev-password", "not-the-password")).expect("write");
     let spool2 = tmp.path().join("spool2").display().to_string();
     let mut intruder = collect(

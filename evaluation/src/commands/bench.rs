@@ -20,10 +20,10 @@ use terrapn_core::geometry::normalize_angle;
 use terrapn_core::sensors::LaserScan;
 use terrapn_evaluation::costmap_fidelity::{Fidelity, FidelityOptions, TruthImage};
 use terrapn_evaluation::oracle;
-use terrapn_onboard::costmap::{weak_seg, CostMapper, Sampling};
-use terrapn_onboard::navigation::dwa::{DwaParams, Goal, Method};
-use terrapn_onboard::navigation::ground::CameraGround;
-use terrapn_onboard::navigation::navigator::{NavInputs, Navigator};
+use terrapn_robot::CameraGround;
+use terrapn_robot::{weak_seg, CostMapper, Sampling};
+use terrapn_robot::{DwaParams, Goal, Method};
+use terrapn_robot::{NavInputs, Navigator};
 use terrapn_sim::{SensorEvent, SimOptions, Simulator};
 
 struct Frame {
@@ -163,101 +163,131 @@ pub fn run(config_dir: &Path, args: BenchArgs) -> anyhow::Result<()> {
 /// Time every frame: segmentation alone, both maps whole, the planning step and the whole cycle,
 /// and each stage of the cycle on its own.
 fn measure(b: &Bench, frames: &[Frame]) -> Measured {
-    let history = vec![[0.4f32, 0.0]; terrapn_costnet::VELOCITIES];
-    let levels: Vec<f64> = if b.params.velocity_conditioned {
-        (0..=4).map(|k| b.params.v_max * f64::from(k) / 4.0).collect()
-    } else {
-        Vec::new()
-    };
-    let navigator = RefCell::new(Navigator::new(
-        &b.config.navigation.rolling_map,
-        b.params.clone(),
-        terrapn_core::geometry::Pose2::default(),
-        true,
-    ));
+    let planner = PlanningStep::new(b);
     let mut out = Measured::default();
-    let ms = |t: Instant| t.elapsed().as_secs_f64() * 1e3;
     for (i, f) in frames.iter().enumerate() {
         // Warm-up on the first frame is not counted.
         let repeats = if i == 0 { 1 } else { 3 };
         for r in 0..repeats {
-            let t = Instant::now();
-            std::hint::black_box(weak_seg::segment(&f.image, &b.mapper.seg));
-            let seg_ms = ms(t);
-            let t = Instant::now();
-            let u = b
-                .mapper
-                .build(&f.image, Sampling::Uniform, Some(b.model.clone()), &history);
-            let uni_ms = ms(t);
-            let t = Instant::now();
-            let m = b
-                .mapper
-                .build(&f.image, Sampling::NonUniform, Some(b.model.clone()), &history);
-            let non_ms = ms(t);
-            // The planning step as the robot runs it: fuse the view into the rolling map, the global
-            // layer over it, the critics over every candidate; each stage timed on its own too.
-            let plan = |map: &terrapn_onboard::costmap::CostMap, stages: Option<&mut Measured>| {
-                let ground = CameraGround::new(map, &b.camera, &levels);
-                let mut nav = navigator.borrow_mut();
-                let origin = terrapn_core::geometry::Pose2::default();
-                let inputs = NavInputs {
-                    t: i as f64,
-                    method: Method::Terrapn,
-                    pose: origin,
-                    v: f.v,
-                    omega: f.omega,
-                    goal: goal_point(&f.goal),
-                    points: &f.points,
-                    view: Some(&ground),
-                };
-                let t = Instant::now();
-                nav.observe(&origin, &ground, &b.camera, f.v, i as f64);
-                let fuse_ms = ms(t);
-                let layer_ms = stages.is_some().then(|| {
-                    let t = Instant::now();
-                    std::hint::black_box(nav.layer(&inputs));
-                    ms(t)
-                });
-                let t = Instant::now();
-                std::hint::black_box(nav.plan(&inputs));
-                let plan_ms = ms(t);
-                if let (Some(s), Some(layer_ms)) = (stages, layer_ms) {
-                    s.stage("rolling map (fuse the view)", fuse_ms);
-                    s.stage("global layer", layer_ms);
-                    s.stage("critics (plan − global layer)", (plan_ms - layer_ms).max(0.0));
-                }
-            };
-            let t = Instant::now();
-            plan(&m, None);
-            let dwa_ms = ms(t);
-            // The cycle as the robot runs it, timed as one: map then plan.
-            let t = Instant::now();
-            plan(
-                &b.mapper
-                    .build(&f.image, Sampling::NonUniform, Some(b.model.clone()), &history),
-                None,
-            );
-            let cycle_ms = ms(t);
-            if i > 0 {
-                out.seg.push(seg_ms);
-                out.uni.push(uni_ms);
-                out.non.push(non_ms);
-                out.dwa.push(dwa_ms);
-                out.cycle.push(cycle_ms);
-                out.stage("segmentation", m.timings.segmentation_ms);
-                out.stage("patch sampling and extraction", m.timings.extract_ms);
-                out.stage("inference", m.timings.inference_ms);
-                plan(&m, Some(&mut out));
-                if r == 0 {
-                    out.n_uni.push(u.boxes.len() as f64);
-                    out.n_non.push(m.boxes.len() as f64);
-                    out.fid_uni.add(&u, &f.truth, b.fidelity.tolerance);
-                    out.fid_non.add(&m, &f.truth, b.fidelity.tolerance);
-                }
-            }
+            measure_frame(b, &planner, (i, f), (i > 0).then_some(&mut out), r == 0);
         }
     }
     out
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+/// One frame's cycle, each part timed: segmentation, both samplings' maps, the planning step, and
+/// map-then-plan as one. Into `out` unless it is the warm-up; patch counts and fidelity on the
+/// first repeat only.
+fn measure_frame(
+    b: &Bench,
+    planner: &PlanningStep,
+    (i, f): (usize, &Frame),
+    out: Option<&mut Measured>,
+    first: bool,
+) {
+    let history = vec![[0.4f32, 0.0]; terrapn_costnet::VELOCITIES];
+    let t = Instant::now();
+    std::hint::black_box(weak_seg::segment(&f.image, &b.mapper.seg));
+    let seg_ms = ms(t);
+    let t = Instant::now();
+    let u = b
+        .mapper
+        .build(&f.image, Sampling::Uniform, Some(b.model.clone()), &history);
+    let uni_ms = ms(t);
+    let t = Instant::now();
+    let m = b
+        .mapper
+        .build(&f.image, Sampling::NonUniform, Some(b.model.clone()), &history);
+    let non_ms = ms(t);
+    let t = Instant::now();
+    planner.plan(&m, (i, f), None);
+    let dwa_ms = ms(t);
+    // The cycle as the robot runs it, timed as one: map then plan.
+    let t = Instant::now();
+    let map = b
+        .mapper
+        .build(&f.image, Sampling::NonUniform, Some(b.model.clone()), &history);
+    planner.plan(&map, (i, f), None);
+    let cycle_ms = ms(t);
+    let Some(out) = out else {
+        return;
+    };
+    out.seg.push(seg_ms);
+    out.uni.push(uni_ms);
+    out.non.push(non_ms);
+    out.dwa.push(dwa_ms);
+    out.cycle.push(cycle_ms);
+    out.stage("segmentation", m.timings.segmentation_ms);
+    out.stage("patch sampling and extraction", m.timings.extract_ms);
+    out.stage("inference", m.timings.inference_ms);
+    planner.plan(&m, (i, f), Some(out));
+    if first {
+        out.n_uni.push(u.boxes.len() as f64);
+        out.n_non.push(m.boxes.len() as f64);
+        out.fid_uni.add(&u, &f.truth, b.fidelity.tolerance);
+        out.fid_non.add(&m, &f.truth, b.fidelity.tolerance);
+    }
+}
+
+/// The planning step as the robot runs it: fuse the view into the rolling map, the global layer over
+/// it, the critics over every candidate; each stage timed on its own too when asked.
+struct PlanningStep<'a> {
+    b: &'a Bench<'a>,
+    navigator: RefCell<Navigator>,
+    levels: Vec<f64>,
+}
+
+impl<'a> PlanningStep<'a> {
+    fn new(b: &'a Bench<'a>) -> Self {
+        let levels: Vec<f64> = if b.params.velocity_conditioned {
+            (0..=4).map(|k| b.params.v_max * f64::from(k) / 4.0).collect()
+        } else {
+            Vec::new()
+        };
+        let navigator = RefCell::new(Navigator::new(
+            &b.config.navigation.rolling_map,
+            b.params.clone(),
+            terrapn_core::geometry::Pose2::default(),
+            true,
+        ));
+        Self { b, navigator, levels }
+    }
+
+    fn plan(&self, map: &terrapn_robot::CostMap, (i, f): (usize, &Frame), stages: Option<&mut Measured>) {
+        let ground = CameraGround::new(map, &self.b.camera, &self.levels);
+        let mut nav = self.navigator.borrow_mut();
+        let origin = terrapn_core::geometry::Pose2::default();
+        let inputs = NavInputs {
+            t: i as f64,
+            method: Method::Terrapn,
+            pose: origin,
+            v: f.v,
+            omega: f.omega,
+            goal: goal_point(&f.goal),
+            points: &f.points,
+            view: Some(&ground),
+        };
+        let t = Instant::now();
+        nav.observe(&origin, &ground, &self.b.camera, f.v, i as f64);
+        let fuse_ms = ms(t);
+        let layer_ms = stages.is_some().then(|| {
+            let t = Instant::now();
+            std::hint::black_box(nav.layer(&inputs));
+            ms(t)
+        });
+        let t = Instant::now();
+        std::hint::black_box(nav.plan(&inputs));
+        let plan_ms = ms(t);
+        if let (Some(s), Some(layer_ms)) = (stages, layer_ms) {
+            s.stage("rolling map (fuse the view)", fuse_ms);
+            s.stage("global layer", layer_ms);
+            s.stage("critics (plan − global layer)", (plan_ms - layer_ms).max(0.0));
+        }
+    }
 }
 
 fn report(args: &BenchArgs, b: &Bench, frames: &[Frame], m: &mut Measured) -> anyhow::Result<()> {

@@ -5,7 +5,7 @@ use anyhow::Context;
 use std::path::Path;
 use terrapn_core::config::ConfigSet;
 use terrapn_costnet::model::velocity_input;
-use terrapn_onboard::costmap::{patches, picture, CostMapper, Sampling};
+use terrapn_robot::{patches, picture, CostMapper, Sampling};
 
 fn read_image(path: &Path) -> anyhow::Result<image::RgbImage> {
     Ok(image::open(path)
@@ -20,7 +20,7 @@ fn history(v: f64, w: f64) -> Vec<[f32; 2]> {
 
 pub fn costmap(config_dir: &Path, args: CostmapArgs) -> anyhow::Result<()> {
     let config = ConfigSet::load(config_dir)?;
-    let model = terrapn_onboard::runtime::load_verified(&config, &args.weights)?;
+    let model = terrapn_robot::load_verified(&config, &args.weights)?;
     let image = read_image(&args.image)?;
     let mapper = CostMapper::from_config(&config.perception);
     let sampling = if args.uniform {
@@ -79,7 +79,7 @@ pub fn costmap(config_dir: &Path, args: CostmapArgs) -> anyhow::Result<()> {
 
 pub fn predict(config_dir: &Path, args: PredictArgs) -> anyhow::Result<()> {
     let config = ConfigSet::load(config_dir)?;
-    let model = terrapn_onboard::runtime::load_verified(&config, &args.weights)?;
+    let model = terrapn_robot::load_verified(&config, &args.weights)?;
     let image = read_image(&args.patch)?;
     let n = terrapn_costnet::PATCH as u32;
     let patch = patches::resize_to_patch(&image, n);

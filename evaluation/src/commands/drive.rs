@@ -11,10 +11,9 @@ use terrapn_evaluation::metrics::{summarise, PathPoint, Summary, TrialMetrics};
 use terrapn_evaluation::trial::{run_trial, EvalMethod, FixedModel, ModelSource, Trial, TrialOptions};
 use terrapn_onboard::link::{start_link, LinkPaths};
 
-/// Optional weights (`--weights`): see [`terrapn_onboard::runtime::load_verified`].
+/// Optional weights (`--weights`): see [`terrapn_robot::load_verified`].
 pub fn load_model(config: &ConfigSet, path: Option<&Path>) -> anyhow::Result<Option<Arc<CostModel>>> {
-    path.map(|p| terrapn_onboard::runtime::load_verified(config, p))
-        .transpose()
+    path.map(|p| terrapn_robot::load_verified(config, p)).transpose()
 }
 
 fn parse_method(s: &str) -> anyhow::Result<EvalMethod> {
@@ -59,7 +58,7 @@ pub fn run(config_dir: &Path, args: RunArgs) -> anyhow::Result<()> {
                 terrapn_protocol::PROTOCOL_VERSION,
             )?;
             if let (Some(model), Some(path)) = (&fixed, &args.weights) {
-                terrapn_onboard::runtime::refuse_rollback(model, path, &link)?;
+                terrapn_onboard::link::refuse_rollback(model, path, &link)?;
             }
             // Fixed weights win; otherwise whatever the trainer pushes (applied between frames).
             let trial = match &fixed {

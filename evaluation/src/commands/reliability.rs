@@ -10,7 +10,7 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use terrapn_core::config::ConfigSet;
-use terrapn_onboard::costmap::{picture, CostMapper, Sampling};
+use terrapn_robot::{picture, CostMapper, Sampling};
 
 /// min / median / max of one method's success (%) over the jobs.
 #[derive(Debug, Clone, Serialize, PartialEq)]
@@ -140,7 +140,7 @@ fn side_by_side(config: &ConfigSet, job_dirs: &[PathBuf], seeds: &[u64]) -> anyh
         // The job's provisioned robot folder holds the key its weights verify with.
         let robot = ConfigSet::load(&dir.join("fleet").join(&config.link.robot_id))
             .or_else(|_| ConfigSet::load(&config.dir))?;
-        let model = terrapn_onboard::runtime::load_verified(&robot, &dir.join("weights.tpn")).ok();
+        let model = terrapn_robot::load_verified(&robot, &dir.join("weights.tpn")).ok();
         let caption = format!(
             "seed {seed}: v{}",
             model

@@ -4,7 +4,7 @@ use crate::cli::ReplayScansArgs;
 use std::path::Path;
 use terrapn_core::config::ConfigSet;
 use terrapn_evaluation::datasets::scan_replay::replay;
-use terrapn_onboard::navigation::dwa::Method;
+use terrapn_robot::Method;
 
 pub fn run(config_dir: &Path, args: ReplayScansArgs) -> anyhow::Result<()> {
     let config = ConfigSet::load(config_dir)?;

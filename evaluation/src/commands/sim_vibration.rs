@@ -6,8 +6,8 @@ use crate::cli::SimVibrationArgs;
 use std::path::Path;
 use terrapn_core::config::{parse_toml, ConfigSet, WorldConfig};
 use terrapn_core::stats::{log_log_slope, median};
-use terrapn_onboard::labels::pca::{principal_variances, ImuVector};
-use terrapn_onboard::labels::vibration::{high_pass, high_pass_width};
+use terrapn_robot::{high_pass, high_pass_width};
+use terrapn_robot::{principal_variances, ImuVector};
 use terrapn_sim::{SensorEvent, SimOptions, Simulator};
 
 #[derive(Debug, serde::Serialize)]

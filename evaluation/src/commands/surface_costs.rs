@@ -246,7 +246,7 @@ pub fn frame_unfamiliar(img: &mut image::RgbImage, x: i64, y: i64, n: u32) {
 
 pub fn run(config_dir: &Path, args: SurfaceCostsArgs) -> anyhow::Result<()> {
     let config = ConfigSet::load(config_dir)?;
-    let model = terrapn_onboard::runtime::load_verified(&config, &args.weights)?;
+    let model = terrapn_robot::load_verified(&config, &args.weights)?;
     let (report, patches) = surface_costs(&config, &model, args.views, args.v)?;
     if let Some(path) = &args.patches_png {
         annotated_sheet(&config, &report, &patches, config.perception.patch_size)

@@ -3,8 +3,8 @@
 
 use super::LabelError;
 use std::path::Path;
-use terrapn_onboard::labels::pca::{principal_variances, ImuVector};
-use terrapn_onboard::labels::vibration::{high_pass, high_pass_width};
+use terrapn_robot::{high_pass, high_pass_width};
+use terrapn_robot::{principal_variances, ImuVector};
 
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct ImuWindow {

@@ -7,7 +7,7 @@ use super::LabelError;
 use std::io::BufRead;
 use std::path::Path;
 use terrapn_core::geometry::Pose2;
-use terrapn_onboard::labels::odometry_error::odometry_error;
+use terrapn_robot::odometry_error;
 
 #[derive(Debug, serde::Serialize)]
 pub struct OdometryLabels {

@@ -13,8 +13,8 @@ use crate::datasets::carmen::read_log;
 use std::path::Path;
 use terrapn_core::config::ConfigSet;
 use terrapn_core::geometry::Pose2;
-use terrapn_onboard::navigation::dwa::{plan, DwaParams, Goal, Method, PlanRequest};
-use terrapn_onboard::navigation::ground::FlatGround;
+use terrapn_robot::FlatGround;
+use terrapn_robot::{plan, DwaParams, Goal, Method, PlanRequest};
 
 /// CARMEN FLASER: ranges over 180° from −90°, one per reading; longer ranges are "no return".
 const NO_RETURN_M: f32 = 40.0;

@@ -13,8 +13,6 @@ pub enum CopyError {
         #[source]
         source: std::io::Error,
     },
-    #[error("{file}: no `{key} = …` line to replace")]
-    MissingKey { file: PathBuf, key: String },
 }
 
 fn io(path: &Path) -> impl FnOnce(std::io::Error) -> CopyError + '_ {
@@ -82,7 +80,9 @@ fn absolute_texture_dirs(base: &Path, surfaces: &Path) -> Result<(), CopyError> 
 }
 
 /// Replace the top-level `key = …` line of a TOML file with `key = value` (a TOML literal), keeping
-/// the rest, comments included; `None` removes the line.
+/// the rest, comments included; `None` removes the line. A key the file lacks (`config/link.toml`
+/// names no `signing_key`: it is the robot's folder) is added before the first table; removing one
+/// it lacks leaves the file as it was.
 pub fn set_toml_line(file: &Path, key: &str, value: Option<&str>) -> Result<(), CopyError> {
     let text = std::fs::read_to_string(file).map_err(io(file))?;
     let mut found = false;
@@ -101,11 +101,17 @@ pub fn set_toml_line(file: &Path, key: &str, value: Option<&str>) -> Result<(), 
             out.push('\n');
         }
     }
-    if !found {
-        return Err(CopyError::MissingKey {
-            file: file.to_path_buf(),
-            key: key.into(),
-        });
+    if let (false, Some(v)) = (found, value) {
+        let first_table = out
+            .lines()
+            .scan(0, |at, line| {
+                let start = *at;
+                *at += line.len() + 1;
+                Some((start, line))
+            })
+            .find(|(_, line)| line.trim_start().starts_with('['))
+            .map_or(out.len(), |(start, _)| start);
+        out.insert_str(first_table, &format!("{key} = {v}\n"));
     }
     std::fs::write(file, out).map_err(io(file))
 }
@@ -116,8 +122,16 @@ mod tests {
 
     #[test]
     fn a_copy_leaves_the_development_secrets_behind_and_still_loads() {
-        let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config");
+        // The shipped config/ holds no secret any more: give a base the kinds a user's folder may
+        // have (a key, TLS material, a session that points at it) and check none is copied.
         let tmp = tempfile::tempdir().expect("tmp");
+        let base = tmp.path().join("base");
+        copy_config(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../config"), &base).expect("base");
+        std::fs::create_dir_all(base.join("keys")).expect("keys/");
+        std::fs::write(base.join("keys/trainer.key"), "secret").expect("key");
+        std::fs::create_dir_all(base.join("zenoh/tls")).expect("tls/");
+        std::fs::write(base.join("zenoh/tls/trainer-key.pem"), "secret").expect("pem");
+        std::fs::write(base.join("zenoh/robot-secure.json5"), "{}").expect("json5");
         let dest = tmp.path().join("r1");
         copy_config(&base, &dest).expect("copy");
         assert!(!dest.join("keys").exists());
@@ -129,12 +143,21 @@ mod tests {
         let set = terrapn_core::config::ConfigSet::load(&dest).expect("the copy loads");
         assert_eq!(set.link.robot_id, "r1");
         assert_eq!(set.link.signing_key, None);
+        // A key the file lacks is added, and the file still loads with it.
+        set_toml_line(&dest.join("link.toml"), "signing_key", Some("\"keys/k.key\"")).expect("add");
+        let set = terrapn_core::config::ConfigSet::load(&dest).expect("loads with the key");
+        assert_eq!(set.link.signing_key.as_deref(), Some("keys/k.key"));
         let textures = &set.surfaces.surfaces[0].texture_dir;
         assert!(
             Path::new(textures).is_absolute() && Path::new(textures).exists(),
             "{textures}"
         );
-        let err = set_toml_line(&dest.join("link.toml"), "no_such_key", None).expect_err("missing");
-        assert!(err.to_string().contains("no_such_key"), "{err}");
+        // Removing a key the file lacks leaves it as it was (the state asked for already holds).
+        let before = std::fs::read_to_string(dest.join("link.toml")).expect("read");
+        set_toml_line(&dest.join("link.toml"), "no_such_key", None).expect("absent: nothing to remove");
+        assert_eq!(
+            std::fs::read_to_string(dest.join("link.toml")).expect("read"),
+            before
+        );
     }
 }

@@ -4,8 +4,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 use terrapn_core::config::{ConfigSet, WorldConfig};
-use terrapn_onboard::collect::{self, CollectOptions};
 use terrapn_onboard::link::{start_link, LinkPaths};
+use terrapn_onboard::sim_collect;
+use terrapn_robot::CollectOptions;
 
 pub fn run(config_dir: &Path, args: CollectArgs) -> anyhow::Result<()> {
     let mut config = ConfigSet::load(config_dir)?;
@@ -36,7 +37,7 @@ pub fn run(config_dir: &Path, args: CollectArgs) -> anyhow::Result<()> {
     )?;
     let stop = Arc::new(AtomicBool::new(false));
     link.stop_on_signal(stop.clone());
-    let summary = collect::run(
+    let summary = sim_collect::run(
         &config,
         &world,
         &link,

@@ -5,7 +5,7 @@ use std::path::Path;
 use terrapn_core::config::ConfigSet;
 use terrapn_onboard::link::{start_link, LinkPaths};
 use terrapn_onboard::record::replay_run::{replay, ReplayOptions};
-use terrapn_onboard::runtime::FixedModel;
+use terrapn_robot::FixedModel;
 
 pub fn run(config_dir: &Path, args: ReplayArgs) -> anyhow::Result<()> {
     let config = ConfigSet::load(config_dir)?;
@@ -13,7 +13,7 @@ pub fn run(config_dir: &Path, args: ReplayArgs) -> anyhow::Result<()> {
     let fixed = args
         .weights
         .as_deref()
-        .map(|p| terrapn_onboard::runtime::load_verified(&config, p))
+        .map(|p| terrapn_robot::load_verified(&config, p))
         .transpose()?;
     let link = match &args.connect {
         Some(connect) => Some(start_link(
@@ -34,10 +34,10 @@ pub fn run(config_dir: &Path, args: ReplayArgs) -> anyhow::Result<()> {
         None => None,
     };
     if let (Some(model), Some(link), Some(path)) = (&fixed, &link, &args.weights) {
-        terrapn_onboard::runtime::refuse_rollback(model, path, link)?;
+        terrapn_onboard::link::refuse_rollback(model, path, link)?;
     }
     let fixed_source = FixedModel(fixed.clone());
-    let models: &dyn terrapn_onboard::runtime::ModelSource = match (&fixed, &link) {
+    let models: &dyn terrapn_robot::ModelSource = match (&fixed, &link) {
         (None, Some(l)) => l.weights.as_ref(),
         _ => &fixed_source,
     };

@@ -7,9 +7,9 @@ use std::sync::Arc;
 use std::time::Duration;
 use terrapn_core::config::{ConfigSet, Ros2Config};
 use terrapn_onboard::link::{start_link, Link, LinkPaths};
-use terrapn_onboard::navigation::dwa::Method;
 use terrapn_onboard::ros2::{drive, DriveOptions};
-use terrapn_onboard::runtime::{FixedModel, ModelSource};
+use terrapn_robot::Method;
+use terrapn_robot::{FixedModel, ModelSource};
 
 pub fn run(config_dir: &Path, args: RunArgs) -> anyhow::Result<()> {
     let SourceKind::Ros2 = args.source;
@@ -29,11 +29,11 @@ pub fn run(config_dir: &Path, args: RunArgs) -> anyhow::Result<()> {
     let fixed = args
         .weights
         .as_deref()
-        .map(|p| terrapn_onboard::runtime::load_verified(&config, p))
+        .map(|p| terrapn_robot::load_verified(&config, p))
         .transpose()?;
     let link = trainer_link(&config, config_dir, &args)?;
     if let (Some(model), Some(link), Some(path)) = (&fixed, &link, &args.weights) {
-        terrapn_onboard::runtime::refuse_rollback(model, path, link)?;
+        terrapn_onboard::link::refuse_rollback(model, path, link)?;
     }
     let fixed_source = FixedModel(fixed.clone());
     let models: &dyn ModelSource = match (&fixed, &link) {

@@ -16,6 +16,18 @@ pub use weights::{ActiveWeights, WeightsSlot};
 
 use anyhow::Context;
 pub use open::{start_link, LinkPaths};
+
+/// Fixed weights (`--weights`) beside a link: a file older than what this robot has already applied
+/// (the link's persisted high-water mark) would be the rollback the link refuses from the network,
+/// so it is refused too, and counted as `older`.
+pub fn refuse_rollback(
+    model: &terrapn_costnet::CostModel,
+    path: &std::path::Path,
+    link: &Link,
+) -> anyhow::Result<()> {
+    weights::check_pinned(model.version, &link.weights, &link.stats)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+}
 use spool::Spool;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};

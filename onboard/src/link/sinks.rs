@@ -3,9 +3,9 @@
 //! wait, so a compaction's fsync holding the spool never stalls a control cycle.
 
 use super::Link;
-use crate::runtime::sinks::{SampleSink, TelemetrySink};
 use std::collections::VecDeque;
 use terrapn_protocol::{Sample, Telemetry};
+use terrapn_robot::{SampleSink, TelemetrySink};
 
 impl SampleSink for Link {
     fn append(&self, queued: &mut VecDeque<Sample>, wait: bool, taken: &mut dyn FnMut(&Sample)) -> bool {

@@ -8,7 +8,7 @@
 use super::{report_decode_error, LinkOptions, LinkStats};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::{Arc, RwLock};
+use std::sync::{Arc, Mutex, RwLock};
 use std::time::Duration;
 use terrapn_costnet::CostModel;
 use terrapn_protocol::wire::now_unix_ms;
@@ -30,6 +30,11 @@ pub struct WeightsSlot {
     current: RwLock<Option<Arc<ActiveWeights>>>,
     /// The highest version ever applied (persisted): nothing at or below it is applied again.
     high_water: AtomicU64,
+    /// Held from the version check to the swap. Weights arrive on two threads (the subscriber's
+    /// callback and the periodic query); without it, v5 checked against the mark before v6 was
+    /// applied could be persisted and swapped in after v6: the robot would drive the older model and
+    /// its persisted mark would go back to 5.
+    applying: Mutex<()>,
 }
 
 impl WeightsSlot {
@@ -87,6 +92,13 @@ pub fn accept(
             return false;
         }
     };
+    // One offer at a time from here to the swap, so the mark read below is still the mark when the
+    // weights are persisted and applied. A poisoned lock only means another offer panicked; the slot
+    // itself is consistent (it is swapped whole), so go on.
+    let _applying = slot
+        .applying
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner());
     let current = slot.version();
     let floor = slot.high_water();
     let policy = WeightsPolicy::robot(receiver.fleet_id, receiver.robot_id, floor);
@@ -198,6 +210,13 @@ pub fn load_persisted(path: &Path, receiver: &Receiver, slot: &WeightsSlot, stat
         Err(e) => tracing::warn!("cannot read {}: {e}", path.display()),
     }
     slot.high_water.fetch_max(mark, Ordering::Relaxed);
+}
+
+/// The link is the robot's model source: each cycle takes whatever it applied last.
+impl terrapn_robot::ModelSource for WeightsSlot {
+    fn current(&self) -> Option<Arc<terrapn_costnet::CostModel>> {
+        WeightsSlot::current(self).map(|w| w.model.clone())
+    }
 }
 
 /// A pinned model (a weights file the operator chose) below the mark is a rollback.
@@ -322,6 +341,39 @@ mod tests {
             accept(&signed(&signer, 6), &rx, &slot, &stats, Some(&file)),
             "newer weights apply"
         );
+    }
+
+    /// v5 (a query reply) and v6 (live) offered at the same moment on two threads, many times: the
+    /// robot ends on v6 every time, in memory, in the persisted mark and in the persisted file. The
+    /// unlocked check-then-swap let v5, checked before v6 landed, be swapped in and persisted after.
+    #[test]
+    fn two_offers_at_once_never_leave_the_older_version_applied_or_persisted() {
+        let (dir, _file, signer, trusted) = scratch();
+        let (v5, v6) = (signed(&signer, 5), signed(&signer, 6));
+        for round in 0..200 {
+            let file = dir.path().join(format!("round-{round}.tpn"));
+            let (slot, stats) = (WeightsSlot::default(), LinkStats::default());
+            let start = std::sync::Barrier::new(2);
+            std::thread::scope(|scope| {
+                for bytes in [&v5, &v6] {
+                    let (slot, stats, start, file, trusted) = (&slot, &stats, &start, &file, &trusted);
+                    scope.spawn(move || {
+                        start.wait();
+                        accept(bytes, &receiver(trusted), slot, stats, Some(file));
+                    });
+                }
+            });
+            assert_eq!(
+                slot.version(),
+                6,
+                "round {round}: the slot runs v{}",
+                slot.version()
+            );
+            assert_eq!(read_high_water(&file), 6, "round {round}: the persisted mark");
+            let restarted = WeightsSlot::default();
+            load_persisted(&file, &receiver(&trusted), &restarted, &LinkStats::default());
+            assert_eq!(restarted.version(), 6, "round {round}: the persisted weights");
+        }
     }
 
     #[test]

@@ -6,10 +6,10 @@ use super::cycle_record::CycleRecord;
 use super::mcap_log::{Channel, LogSummary, McapLog, RecordError};
 use super::run_info::RunInfo;
 use crate::ros2msg::messages::{self, Frames};
-use crate::runtime::{ControlLoop, CycleObserver, CycleOutput};
 use std::collections::BTreeMap;
 use std::path::Path;
 use terrapn_core::robot_io::SensorEvent;
+use terrapn_robot::{ControlLoop, CycleObserver, CycleOutput};
 
 /// The cost image is the camera's size divided by this.
 const COSTMAP_IMAGE_DIVISOR: u32 = 4;

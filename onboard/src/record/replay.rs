@@ -225,9 +225,9 @@ pub fn compare(recorded: &[CycleRecord], replayed: &[VelocityCommand]) -> Compar
 mod tests {
     use super::*;
     use crate::record::recorder::McapRecorder;
-    use crate::runtime::CycleObserver;
     use terrapn_core::geometry::Pose2;
     use terrapn_core::sensors::{GoalPose, WheelOdometry};
+    use terrapn_robot::CycleObserver;
 
     /// A goal sent on `/goal_pose` comes back from the log as a goal, in order with the sensors.
     #[test]

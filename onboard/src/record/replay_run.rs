@@ -3,14 +3,12 @@
 
 use super::replay::{compare, CommandLog, Comparison, ReplaySource};
 use crate::link::Link;
-use crate::navigation::dwa::{DwaParams, Method};
-use crate::runtime::{
-    self, ControlLoop, GoToGoal, GoalSpec, GroundSource, LoopParts, LoopStats, ModelSource, NoObserver,
-    RunEnd, RunIo, SampleSink, TelemetrySink,
-};
 use std::path::Path;
 use terrapn_core::config::ConfigSet;
 use terrapn_core::geometry::Pose2;
+use terrapn_robot::Method;
+use terrapn_robot::ModelSource;
+use terrapn_robot::{GoalTarget, GroundSource, LoopParts, LoopStats, NoObserver, RunEnd, RunIo, Stack};
 
 pub struct ReplayOptions<'a> {
     pub log: &'a Path,
@@ -48,9 +46,9 @@ pub fn replay(config: &ConfigSet, opts: &ReplayOptions) -> anyhow::Result<Replay
         .map(str::to_string)
         .or_else(|| info.as_ref().map(|i| i.method.clone()))
         .unwrap_or_else(|| "terrapn".into());
-    let (planner, ground) = match method.as_str() {
-        "terrapn" => (Method::Terrapn, GroundSource::Learned),
-        "dwa" => (Method::Dwa, GroundSource::Blind),
+    let planner = match method.as_str() {
+        "terrapn" => Method::Terrapn,
+        "dwa" => Method::Dwa,
         "oracle" => anyhow::bail!(
             "{}: an oracle run planned on the simulator's true surfaces, which a log does not hold; replay it with --method terrapn or dwa",
             opts.log.display()
@@ -67,30 +65,18 @@ pub fn replay(config: &ConfigSet, opts: &ReplayOptions) -> anyhow::Result<Replay
             )
         })?;
     let start = info.as_ref().map_or([0.0; 3], |i| i.start);
-    let mut behaviour = GoToGoal::new(
-        &GoalSpec {
-            goal: (goal[0], goal[1]),
-            tolerance: goal[2],
-            method: planner,
-            surface_aware: planner == Method::Terrapn,
-            start: Pose2::new(start[0], start[1], start[2]),
-        },
-        &config.navigation,
-        DwaParams::new(&config.robot, &config.navigation),
-    );
-    let mut lp = ControlLoop::new(
-        config,
-        LoopParts {
-            models: opts.models,
-            ground,
-            samples: opts.link.map(|l| l as &dyn SampleSink),
-            telemetry: opts.link.map(|l| l as &dyn TelemetrySink),
-            surface_truth: None,
-            map_every_frame: false,
-        },
-    )?;
+    let target = GoalTarget {
+        goal: (goal[0], goal[1]),
+        tolerance: goal[2],
+        start: Pose2::new(start[0], start[1], start[2]),
+    };
+    let parts = LoopParts::new(opts.models, GroundSource::for_method(planner)).with_uplink(opts.link);
+    let Stack {
+        control: mut lp,
+        mut behaviour,
+    } = Stack::to_goal(config, &target, parts)?;
     let mut commands = CommandLog::default();
-    let end = runtime::run(
+    let end = terrapn_robot::run_loop(
         &mut lp,
         &mut behaviour,
         RunIo {
@@ -118,7 +104,7 @@ pub fn replay(config: &ConfigSet, opts: &ReplayOptions) -> anyhow::Result<Replay
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::runtime::FixedModel;
+    use terrapn_robot::FixedModel;
 
     fn replay_fixture(method: Option<&str>) -> anyhow::Result<ReplayOutcome> {
         let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");

@@ -6,15 +6,13 @@ use super::outputs::{CommandsOut, CostImageObserver, PublishingCostmap, Ros2Outp
 use super::source::{Ros2InputStats, Ros2Source};
 use super::Ros2Node;
 use crate::link::Link;
-use crate::navigation::dwa::{DwaParams, Method};
 use crate::ros2msg::events::DecodeContext;
-use crate::runtime::{
-    self, ControlLoop, GoToGoal, GoalSpec, GroundSource, LoopParts, LoopStats, ModelSource, RunEnd, RunIo,
-    SampleSink, TelemetrySink,
-};
 use std::sync::atomic::AtomicBool;
 use terrapn_core::config::{ConfigSet, Ros2Config};
 use terrapn_core::geometry::Pose2;
+use terrapn_robot::Method;
+use terrapn_robot::ModelSource;
+use terrapn_robot::{GoalTarget, GroundSource, LoopParts, LoopStats, RunEnd, RunIo, Stack};
 
 pub struct DriveOptions<'a> {
     pub ros2: &'a Ros2Config,
@@ -60,39 +58,22 @@ pub fn drive(config: &ConfigSet, opts: DriveOptions) -> anyhow::Result<DriveOutc
         domain = opts.ros2.domain_id,
         "on the ROS 2 graph"
     );
-    let surface_aware = opts.method == Method::Terrapn;
-    let mut goal_to_goal = GoToGoal::new(
-        &GoalSpec {
-            goal: (opts.goal[0], opts.goal[1]),
-            tolerance: opts.goal[2],
-            method: opts.method,
-            surface_aware,
-            // The rolling map re-centres on the robot once odometry arrives.
-            start: Pose2::default(),
-        },
-        &config.navigation,
-        DwaParams::new(&config.robot, &config.navigation),
-    );
+    let target = GoalTarget {
+        goal: (opts.goal[0], opts.goal[1]),
+        tolerance: opts.goal[2],
+        // The rolling map re-centres on the robot once odometry arrives.
+        start: Pose2::default(),
+    };
+    let parts = LoopParts::new(opts.models, GroundSource::for_method(opts.method)).with_uplink(opts.link);
+    let Stack {
+        control: mut lp,
+        behaviour: mut goal_to_goal,
+    } = Stack::to_goal(config, &target, parts)?;
     let mut behaviour = PublishingCostmap {
         inner: &mut goal_to_goal,
         outputs: &outputs,
     };
-    let mut lp = ControlLoop::new(
-        config,
-        LoopParts {
-            models: opts.models,
-            ground: if surface_aware {
-                GroundSource::Learned
-            } else {
-                GroundSource::Blind
-            },
-            samples: opts.link.map(|l| l as &dyn SampleSink),
-            telemetry: opts.link.map(|l| l as &dyn TelemetrySink),
-            surface_truth: None,
-            map_every_frame: false,
-        },
-    )?;
-    let end = runtime::run(
+    let end = terrapn_robot::run_loop(
         &mut lp,
         &mut behaviour,
         RunIo {

@@ -6,15 +6,15 @@
 
 use super::graph::Qos;
 use super::node::{Ros2Error, Ros2Node, Ros2Publisher, Topic};
-use crate::navigation::rolling_map::RollingCostMap;
 use crate::ros2msg::messages::{self, OccupancyGrid};
 use crate::ros2msg::schema;
-use crate::runtime::{Behaviour, ControlLoop, CycleObserver, CycleOutput, CycleState, Decision};
 use std::sync::atomic::{AtomicU64, Ordering};
 use terrapn_core::config::Ros2Config;
 use terrapn_core::geometry::Pose2;
 use terrapn_core::robot_io::{CommandSink, RobotIoError, VelocityCommand};
 use terrapn_core::sensors::GoalPose;
+use terrapn_robot::RollingCostMap;
+use terrapn_robot::{Behaviour, ControlLoop, CycleObserver, CycleOutput, CycleState, Decision};
 
 /// The camera cost map image is the camera's size divided by this.
 const COST_IMAGE_DIVISOR: u32 = 4;

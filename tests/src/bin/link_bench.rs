@@ -6,7 +6,7 @@
 //!   `put` to the robot having verified and swapped them in.
 //!
 //! With `--fleet` both sides run on a freshly provisioned fleet (mutual TLS, access control: what the
-//! main job uses). With `--secure` both sides use the TLS + user/password session files (`config/zenoh/*-secure.json5`,
+//! main job uses). With `--secure` both sides use the TLS + user/password session files (`fixtures/dev-secrets/*-secure.json5`,
 //! development certificates for localhost; run from the repository root, where their paths point).
 //!
 //!     cargo run --release -p terrapn-tests --bin link-bench -- [--samples N] [--weights K] [--secure | --fleet]
@@ -47,7 +47,7 @@ fn main() -> anyhow::Result<()> {
         }
     };
     let endpoint = sessions.endpoint;
-    let signer = WeightsSigner::from_file(&root.join("config/keys/dev-trainer.key"))?;
+    let signer = WeightsSigner::from_file(&root.join("fixtures/dev-secrets/dev-trainer.key"))?;
     let trusted = TrustedKeys::from_hex(&[signer.public_hex()])?;
 
     let trainer_rt = tokio::runtime::Builder::new_multi_thread()

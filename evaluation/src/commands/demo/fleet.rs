@@ -23,6 +23,9 @@ pub struct LinkSetup {
     pub connect: String,
     /// Mutual TLS with fresh credentials (`false`: plain TCP and the development key).
     pub secure: bool,
+    /// The trainer's `--signing-key`: the development key on a plain link (`config/` names none); a
+    /// provisioned trainer folder names its own.
+    pub signing_key: Option<PathBuf>,
 }
 
 impl LinkSetup {
@@ -46,15 +49,26 @@ impl LinkSetup {
         Ok((robot, link))
     }
 
-    pub fn plain(config_dir: &Path, port: u16) -> Self {
+    /// Plain TCP, signed with the development key, which is a test fixture of the repository
+    /// (`fixtures/dev-secrets/`, beside the config folder), never part of a config folder.
+    pub fn plain(config_dir: &Path, port: u16) -> anyhow::Result<Self> {
         let endpoint = format!("tcp/127.0.0.1:{port}");
-        Self {
+        let dev_key = config_dir.join("../fixtures/dev-secrets/dev-trainer.key");
+        if !dev_key.exists() {
+            anyhow::bail!(
+                "--plain-link signs with the development key, {}: not found (it is in the repository's \
+                 fixtures/dev-secrets/); without --plain-link the job provisions its own fleet",
+                dev_key.display()
+            );
+        }
+        Ok(Self {
             trainer_dir: config_dir.to_path_buf(),
             robot_dir: config_dir.to_path_buf(),
             listen: endpoint.clone(),
             connect: endpoint,
             secure: false,
-        }
+            signing_key: Some(dev_key),
+        })
     }
 
     /// Provision `<out>/fleet/` afresh for `robot`, the trainer on 127.0.0.1:`port`.
@@ -99,6 +113,7 @@ impl LinkSetup {
             listen,
             connect,
             secure: true,
+            signing_key: None,
         })
     }
 }

@@ -21,10 +21,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use terrapn_core::config::{ConfigSet, WorldConfig};
-use terrapn_onboard::collect::{self, CollectOptions, CollectSummary};
-use terrapn_onboard::costmap::CostMapper;
 use terrapn_onboard::link::weights::ActiveWeights;
 use terrapn_onboard::link::Link;
+use terrapn_onboard::sim_collect;
+use terrapn_robot::CostMapper;
+use terrapn_robot::{CollectOptions, CollectSummary};
 pub use watch::reference_frame;
 use watch::{VersionRecorder, VersionWatch, WatchOutputs};
 
@@ -75,36 +76,118 @@ pub fn run(config_dir: &Path, args: DemoArgs) -> anyhow::Result<()> {
     if let Some(dir) = &plan.record {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
+    let job = Job {
+        config: &config,
+        config_dir,
+        out: &out,
+        plan: &plan,
+    };
+    // 1–2. The trainer, the robot's link, the collection while it trains, the weights shipped.
+    let learnt = learn(&job, &args)?;
+    // 3. The scenarios.
+    let (results, paths_by_scenario) = scenarios::drive(&scenarios::ScenarioRuns {
+        config: &config,
+        config_dir,
+        scenarios: &plan.scenarios,
+        model: learnt.shipped.model.clone(),
+        trials: plan.trials,
+        time_limit_s: args.time_limit,
+        out: &out,
+        record_dir: plan.record.as_deref(),
+    })?;
+    // 4. The trainer's own figures for the final weights, and a drive they never trained on.
+    let (learned, unseen) = held_out_figures(&job, &learnt);
+    // 5. The report.
+    report::write(&report::ReportInputs {
+        learned: &learned,
+        unseen: &unseen,
+        config: &config,
+        config_dir,
+        robot_dir: &learnt.setup.robot_dir,
+        secure_link: learnt.setup.secure,
+        out: &out,
+        trials: plan.trials,
+        minutes: plan.minutes,
+        seed: plan.seed,
+        collected: &learnt.learning.collected,
+        unacked: learnt.learning.unacked,
+        arrivals: &learnt.learning.versions.arrivals,
+        final_version: learnt.shipped.version,
+        last_version: learnt.last_version,
+        version_scores: &learnt.shipped.scores,
+        results: &results,
+        paths_by_scenario: &paths_by_scenario,
+        seconds: started.elapsed().as_secs_f64(),
+    })?;
+    eprintln!(
+        "[demo] done in {:.0} s: {}/report.md",
+        started.elapsed().as_secs_f64(),
+        out.display()
+    );
+    Ok(())
+}
 
-    // 1. The trainer, as its own process.
+/// What every stage of the job reads.
+struct Job<'a> {
+    config: &'a ConfigSet,
+    config_dir: &'a Path,
+    out: &'a Path,
+    plan: &'a DemoPlan,
+}
+
+/// What the learning stage leaves for the rest of the job.
+struct Learnt {
+    setup: fleet::LinkSetup,
+    robot_config: ConfigSet,
+    learning: Learning,
+    shipped: Shipped,
+    /// The version the robot ran when its link shut.
+    last_version: Option<u64>,
+}
+
+/// The trainer as its own process, the robot's link (a fresh fleet unless `--plain-link`), the
+/// collection while the trainer learns online, then the best version shipped as `weights.tpn`.
+fn learn(job: &Job, args: &DemoArgs) -> anyhow::Result<Learnt> {
+    let (config, out) = (job.config, job.out);
     let port = match args.trainer_port {
         Some(p) => p,
         None => trainer::free_port()?,
     };
     let setup = if args.plain_link {
-        fleet::LinkSetup::plain(config_dir, port)
+        fleet::LinkSetup::plain(job.config_dir, port)?
     } else {
-        fleet::LinkSetup::provision(config_dir, &out, &config.link.robot_id, port)?
+        fleet::LinkSetup::provision(job.config_dir, out, &config.link.robot_id, port)?
     };
-    let mut trainer = trainer::start(&setup.trainer_dir, &out, &setup.listen, args.seed)?;
-
-    // 2. The robot: link, collection, live weights.
+    let mut trainer = trainer::start(
+        &setup.trainer_dir,
+        setup.signing_key.as_deref(),
+        out,
+        &setup.listen,
+        args.seed,
+    )?;
     let connect = args.connect.clone().unwrap_or_else(|| setup.connect.clone());
-    let (robot_config, link) = setup.start_robot_link(&out, &connect)?;
+    let (robot_config, link) = setup.start_robot_link(out, &connect)?;
     let costmaps = out.join("costmaps");
     std::fs::create_dir_all(&costmaps)?;
     let recorder = VersionRecorder {
-        reference: watch::reference_frame(&config)?,
+        reference: watch::reference_frame(config)?,
         mapper: CostMapper::from_config(&config.perception),
         out: WatchOutputs {
             costmaps: &costmaps,
             robot_weights: &out.join(fleet::ROBOT_WEIGHTS),
             first_weights: &out.join("weights-first.tpn"),
-            report: &out,
+            report: out,
         },
     };
-    let mut learning =
-        collect_while_training(&config, config_dir, &out, &plan, &link, &mut trainer, &recorder)?;
+    let mut learning = collect_while_training(
+        config,
+        job.config_dir,
+        out,
+        job.plan,
+        &link,
+        &mut trainer,
+        &recorder,
+    )?;
     // Shut the link first, then read the model it runs: no version can arrive after the one the
     // report names as final, and the last arrival is recorded even if the watcher missed it.
     let weights = link.weights.clone();
@@ -116,29 +199,32 @@ pub fn run(config_dir: &Path, args: DemoArgs) -> anyhow::Result<()> {
     drop(trainer); // SIGTERM: the trainer checkpoints its state (the training curve) and exits.
     let shipped = ship_best_weights(
         &setup.robot_dir,
-        &out,
+        out,
         active.as_deref(),
         learning.versions.arrivals.len(),
     )?;
+    Ok(Learnt {
+        last_version: active.as_ref().map(|w| w.body.version),
+        setup,
+        robot_config,
+        learning,
+        shipped,
+    })
+}
 
-    // 3. The scenarios.
-    let (results, paths_by_scenario) = scenarios::drive(&scenarios::ScenarioRuns {
-        config: &config,
-        config_dir,
-        scenarios: &plan.scenarios,
-        model: shipped.model.clone(),
-        trials: plan.trials,
-        time_limit_s: args.time_limit,
-        out: &out,
-        record_dir: plan.record.as_deref(),
-    })?;
-
-    // 4. The trainer's own figures for the final weights: on the held-out samples, and on a drive
-    // they never trained on.
+/// The trainer's figures for the final weights on the held-out samples, and on a drive they never
+/// trained on; either may fail without failing the job (the report says why).
+fn held_out_figures(
+    job: &Job,
+    learnt: &Learnt,
+) -> (
+    Result<serde_json::Value, String>,
+    Result<serde_json::Value, String>,
+) {
     let learned = trainer::eval_figures(
-        &setup.robot_dir,
-        &out.join("store.sqlite"),
-        &out.join("weights.tpn"),
+        &learnt.setup.robot_dir,
+        &job.out.join("store.sqlite"),
+        &job.out.join("weights.tpn"),
         false,
     )
     .map_err(|e| format!("{e:#}"));
@@ -146,48 +232,20 @@ pub fn run(config_dir: &Path, args: DemoArgs) -> anyhow::Result<()> {
         eprintln!("[demo] no learned-cost figures for the report: {e}");
     }
     let unseen = unseen::figures(&unseen::UnseenDrive {
-        config: &config,
-        config_dir,
-        robot_dir: &setup.robot_dir,
-        robot_config: &robot_config,
-        allow_dev_key: !setup.secure,
-        out: &out,
-        minutes: plan.minutes,
-        seed: unseen::unseen_seed(plan.seed),
+        config: job.config,
+        config_dir: job.config_dir,
+        robot_dir: &learnt.setup.robot_dir,
+        robot_config: &learnt.robot_config,
+        allow_dev_key: !learnt.setup.secure,
+        out: job.out,
+        minutes: job.plan.minutes,
+        seed: unseen::unseen_seed(job.plan.seed),
     })
     .map_err(|e| format!("{e:#}"));
     if let Err(e) = &unseen {
         eprintln!("[demo] no unseen-drive figures for the report: {e}");
     }
-
-    // 5. The report.
-    report::write(&report::ReportInputs {
-        learned: &learned,
-        unseen: &unseen,
-        config: &config,
-        config_dir,
-        robot_dir: &setup.robot_dir,
-        secure_link: setup.secure,
-        out: &out,
-        trials: plan.trials,
-        minutes: plan.minutes,
-        seed: plan.seed,
-        collected: &learning.collected,
-        unacked: learning.unacked,
-        arrivals: &learning.versions.arrivals,
-        final_version: shipped.version,
-        last_version: active.as_ref().map(|w| w.body.version),
-        version_scores: &shipped.scores,
-        results: &results,
-        paths_by_scenario: &paths_by_scenario,
-        seconds: started.elapsed().as_secs_f64(),
-    })?;
-    eprintln!(
-        "[demo] done in {:.0} s: {}/report.md",
-        started.elapsed().as_secs_f64(),
-        out.display()
-    );
-    Ok(())
+    (learned, unseen)
 }
 
 /// A previous run's files must not leak in: the robot would load its persisted weights and then
@@ -267,7 +325,7 @@ fn collect_while_training(
             record: plan.record.as_ref().map(|d| d.join("collect.mcap")),
             ..collection_drive(plan.minutes, plan.seed)
         };
-        let summary = collect::run(config, &world, link, &collect_opts, &stop);
+        let summary = sim_collect::run(config, &world, link, &collect_opts, &stop);
         // The watcher must stop on every path out of the scope, or the scope never ends.
         let finished = summary.and_then(|summary| {
             eprintln!(
@@ -328,7 +386,7 @@ fn ship_best_weights(
     if let Some(best) = best::best_of(&scores).map(|i| &scores[i]) {
         std::fs::copy(&best.file, &target).context("weights.tpn")?;
         let robot = ConfigSet::load(robot_dir)?;
-        let model = terrapn_onboard::runtime::load_verified(&robot, &target)?;
+        let model = terrapn_robot::load_verified(&robot, &target)?;
         eprintln!(
             "[demo] shipping v{} (held-out loss {:.4}, the lowest of {} scored; the robot's last was v{}, {versions} versions reached it)",
             best.version,

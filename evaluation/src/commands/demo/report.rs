@@ -6,7 +6,7 @@ use super::watch::first_weights_version;
 use std::path::Path;
 use terrapn_core::config::{ConfigSet, WorldConfig};
 use terrapn_evaluation::report::{self, CurveSample, Results};
-use terrapn_onboard::collect::CollectSummary;
+use terrapn_robot::CollectSummary;
 
 /// Everything the report is written from.
 pub struct ReportInputs<'a> {

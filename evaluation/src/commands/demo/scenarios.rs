@@ -9,7 +9,7 @@ use terrapn_costnet::CostModel;
 use terrapn_evaluation::metrics::{summarise, PathPoint};
 use terrapn_evaluation::report::Results;
 use terrapn_evaluation::trial::EvalMethod;
-use terrapn_onboard::costmap::{picture, CostMapper, Sampling};
+use terrapn_robot::{picture, CostMapper, Sampling};
 use terrapn_sim::{SimOptions, Simulator};
 
 /// One trial's true path, with the method that drove it.

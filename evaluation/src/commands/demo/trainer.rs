@@ -131,6 +131,7 @@ pub fn free_port() -> anyhow::Result<u16> {
 /// exits at once.
 pub fn start(
     config_dir: &Path,
+    signing_key: Option<&Path>,
     out: &Path,
     listen: &str,
     seed: Option<u64>,
@@ -143,9 +144,11 @@ pub fn start(
         out.display()
     );
     let mut command = Command::new(&trainer_bin);
+    command.arg("--config-dir").arg(config_dir);
+    if let Some(key) = signing_key {
+        command.arg("--signing-key").arg(key);
+    }
     command
-        .arg("--config-dir")
-        .arg(config_dir)
         .args(["serve", "--listen", listen, "--store"])
         .arg(out.join("store.sqlite"))
         .arg("--checkpoint")

@@ -15,8 +15,9 @@ use std::path::Path;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use terrapn_core::config::{ConfigSet, WorldConfig};
-use terrapn_onboard::collect::{self, CollectOptions};
 use terrapn_onboard::link::{start_link, LinkPaths};
+use terrapn_onboard::sim_collect;
+use terrapn_robot::CollectOptions;
 
 /// The unseen drive's seed: the collection's plus one.
 pub fn unseen_seed(collection_seed: u64) -> u64 {
@@ -71,7 +72,7 @@ pub fn figures(d: &UnseenDrive) -> anyhow::Result<serde_json::Value> {
         "[demo] driving {} simulated minutes again (seed {}) in `{}`: the final weights on ground they never saw ...",
         d.minutes, d.seed, world.name
     );
-    let summary = collect::run(
+    let summary = sim_collect::run(
         d.config,
         &world,
         &link,

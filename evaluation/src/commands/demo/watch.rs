@@ -6,8 +6,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 use terrapn_core::config::{ConfigSet, WorldConfig};
-use terrapn_onboard::costmap::{picture, CostMapper, Sampling};
 use terrapn_onboard::link::weights::ActiveWeights;
+use terrapn_robot::{picture, CostMapper, Sampling};
 use terrapn_sim::{SimOptions, Simulator};
 
 /// Weights versions as they reach the robot: time, and a cost-map picture of a reference frame.

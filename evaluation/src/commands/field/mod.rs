@@ -22,8 +22,8 @@ use surfaces::{ScenarioSurfaces, SurfaceAtStart};
 use terrapn_core::config::{ConfigSet, WorldConfig};
 use terrapn_evaluation::metrics::{PathPoint, TrialMetrics};
 use terrapn_evaluation::trial::{run_trial, EvalMethod, TrialOptions};
-use terrapn_onboard::labels::aligner::AlignerStats;
 use terrapn_onboard::link::Link;
+use terrapn_robot::AlignerStats;
 
 /// One field trial, as the report lists it.
 #[derive(Debug, Clone, Serialize)]
@@ -68,7 +68,13 @@ pub fn run(config_dir: &Path, args: FieldArgs) -> anyhow::Result<()> {
     let out = args.out.clone();
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     let setup = seed::from_job(config_dir, &args.from, args.weights.as_deref(), &out)?;
-    let mut trainer = trainer::start(&setup.trainer_dir, &out, &setup.listen, Some(args.seed))?;
+    let mut trainer = trainer::start(
+        &setup.trainer_dir,
+        setup.signing_key.as_deref(),
+        &out,
+        &setup.listen,
+        Some(args.seed),
+    )?;
     let (_robot, link) = setup.start_robot_link(&out, &setup.connect)?;
     // The trials run on the config folder given (its labels, planner, world); the fleet's copy
     // only identifies the robot on the link.

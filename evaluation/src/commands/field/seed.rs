@@ -57,7 +57,7 @@ fn link_setup(config_dir: &Path, job: &Path) -> anyhow::Result<LinkSetup> {
     let port = trainer::free_port()?;
     let fleet = job.join("fleet");
     if !fleet.is_dir() {
-        return Ok(LinkSetup::plain(config_dir, port));
+        return LinkSetup::plain(config_dir, port);
     }
     let robot_id = ConfigSet::load(config_dir)?.link.robot_id;
     let robot_dir = fleet.join(&robot_id);
@@ -74,6 +74,7 @@ fn link_setup(config_dir: &Path, job: &Path) -> anyhow::Result<LinkSetup> {
         listen: endpoint.clone(),
         connect: endpoint,
         secure: true,
+        signing_key: None,
     })
 }
 
