@@ -9,7 +9,7 @@ use terrapn_core::config::{ConfigSet, WorldConfig};
 use terrapn_costnet::CostModel;
 use terrapn_evaluation::metrics::{summarise, PathPoint, Summary, TrialMetrics};
 use terrapn_evaluation::trial::{run_trial, EvalMethod, FixedModel, ModelSource, Trial, TrialOptions};
-use terrapn_onboard::link::{start_link, LinkPaths};
+use terrapn_onboard::link::{RunModel, TrainerLink};
 
 /// Optional weights (`--weights`): see [`terrapn_robot::load_verified`].
 pub fn load_model(config: &ConfigSet, path: Option<&Path>) -> anyhow::Result<Option<Arc<CostModel>>> {
@@ -41,30 +41,18 @@ pub fn run(config_dir: &Path, args: RunArgs) -> anyhow::Result<()> {
     };
     let trial = match &args.connect {
         Some(connect) => {
-            let spool = args
-                .spool
-                .clone()
-                .unwrap_or_else(|| config.link.default_spool(&config.dir, ""));
-            let link = start_link(
-                &config,
-                config_dir,
-                &LinkPaths {
-                    spool,
-                    weights_file: None,
-                    connect: Some(connect.clone()),
-                    zenoh_config: args.zenoh_config.clone(),
-                    allow_dev_key: args.allow_dev_key,
-                },
-                terrapn_protocol::PROTOCOL_VERSION,
-            )?;
-            if let (Some(model), Some(path)) = (&fixed, &args.weights) {
-                terrapn_onboard::link::refuse_rollback(model, path, &link)?;
+            let link = TrainerLink {
+                connect,
+                spool: args.spool.clone(),
+                spool_suffix: "",
+                zenoh_config: args.zenoh_config.clone(),
+                allow_dev_key: args.allow_dev_key,
             }
+            .start(&config, config_dir)?;
             // Fixed weights win; otherwise whatever the trainer pushes (applied between frames).
-            let trial = match &fixed {
-                Some(_) => run_trial(&config, &world, &FixedModel(fixed.clone()), Some(&link), &opts)?,
-                None => run_trial(&config, &world, link.weights.as_ref(), Some(&link), &opts)?,
-            };
+            let fixed = fixed.zip(args.weights.as_deref());
+            let model = RunModel::choose(fixed, Some(&link))?;
+            let trial = run_trial(&config, &world, model.source(Some(&link)), Some(&link), &opts)?;
             link.drain(Duration::from_secs(10));
             link.shutdown();
             trial

@@ -38,3 +38,13 @@ fn report(
     }
     Ok(())
 }
+
+/// `--weights FILE`, verified like weights from the network, with its path for error messages.
+fn fixed_weights<'a>(
+    config: &terrapn_core::config::ConfigSet,
+    weights: Option<&'a std::path::Path>,
+) -> anyhow::Result<Option<(std::sync::Arc<terrapn_costnet::CostModel>, &'a std::path::Path)>> {
+    weights
+        .map(|p| Ok((terrapn_robot::load_verified(config, p)?, p)))
+        .transpose()
+}

@@ -6,10 +6,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 use terrapn_core::config::{ConfigSet, Ros2Config};
-use terrapn_onboard::link::{start_link, Link, LinkPaths};
+use terrapn_onboard::link::{RunModel, TrainerLink};
 use terrapn_onboard::ros2::{drive, DriveOptions};
 use terrapn_robot::Method;
-use terrapn_robot::{FixedModel, ModelSource};
 
 pub fn run(config_dir: &Path, args: RunArgs) -> anyhow::Result<()> {
     let SourceKind::Ros2 = args.source;
@@ -26,20 +25,24 @@ pub fn run(config_dir: &Path, args: RunArgs) -> anyhow::Result<()> {
         .unwrap_or_else(|| config_dir.join("zenoh/ros2.json5"));
     let session =
         terrapn_protocol::session::zenoh_config(&session_file, "connect/endpoints", args.connect.as_deref())?;
-    let fixed = args
-        .weights
-        .as_deref()
-        .map(|p| terrapn_robot::load_verified(&config, p))
-        .transpose()?;
-    let link = trainer_link(&config, config_dir, &args)?;
-    if let (Some(model), Some(link), Some(path)) = (&fixed, &link, &args.weights) {
-        terrapn_onboard::link::refuse_rollback(model, path, link)?;
-    }
-    let fixed_source = FixedModel(fixed.clone());
-    let models: &dyn ModelSource = match (&fixed, &link) {
-        (None, Some(l)) => l.weights.as_ref(),
-        _ => &fixed_source,
+    let link = match &args.trainer {
+        Some(trainer) => Some(
+            TrainerLink {
+                connect: trainer,
+                spool: args.spool.clone(),
+                spool_suffix: "",
+                zenoh_config: args.trainer_zenoh_config.clone(),
+                allow_dev_key: args.allow_dev_key,
+            }
+            .start(&config, config_dir)?,
+        ),
+        None => None,
     };
+    let model = RunModel::choose(
+        super::fixed_weights(&config, args.weights.as_deref())?,
+        link.as_ref(),
+    )?;
+    let models = model.source(link.as_ref());
     let stop = Arc::new(AtomicBool::new(false));
     terrapn_onboard::shutdown::stop_on_signal(stop.clone())?;
     if let Some(s) = args.duration {
@@ -66,28 +69,4 @@ pub fn run(config_dir: &Path, args: RunArgs) -> anyhow::Result<()> {
         },
     )?;
     super::report(&outcome, link, args.json)
-}
-
-/// The link to the trainer, when `--trainer` names one: samples out, live weights in.
-fn trainer_link(config: &ConfigSet, config_dir: &Path, args: &RunArgs) -> anyhow::Result<Option<Link>> {
-    let Some(trainer) = &args.trainer else {
-        return Ok(None);
-    };
-    let spool = args
-        .spool
-        .clone()
-        .unwrap_or_else(|| config.link.default_spool(&config.dir, ""));
-    let paths = LinkPaths {
-        spool,
-        weights_file: None,
-        connect: Some(trainer.clone()),
-        zenoh_config: args.trainer_zenoh_config.clone(),
-        allow_dev_key: args.allow_dev_key,
-    };
-    Ok(Some(start_link(
-        config,
-        config_dir,
-        &paths,
-        terrapn_protocol::PROTOCOL_VERSION,
-    )?))
 }

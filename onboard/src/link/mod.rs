@@ -15,7 +15,38 @@ pub use stats::LinkStats;
 pub use weights::{ActiveWeights, WeightsSlot};
 
 use anyhow::Context;
-pub use open::{start_link, LinkPaths};
+pub use open::{start_link, LinkPaths, TrainerLink};
+
+/// A run's cost model: fixed weights (`--weights`, checked by `load_verified`) win over the link's;
+/// with neither, none. With both, a fixed file older than what the link has applied is refused as
+/// the rollback it is.
+pub struct RunModel {
+    fixed: terrapn_robot::FixedModel,
+    from_link: bool,
+}
+
+impl RunModel {
+    pub fn choose(
+        fixed: Option<(std::sync::Arc<terrapn_costnet::CostModel>, &std::path::Path)>,
+        link: Option<&Link>,
+    ) -> anyhow::Result<Self> {
+        if let (Some((model, path)), Some(link)) = (&fixed, link) {
+            refuse_rollback(model, path, link)?;
+        }
+        Ok(Self {
+            from_link: fixed.is_none() && link.is_some(),
+            fixed: terrapn_robot::FixedModel(fixed.map(|(model, _)| model)),
+        })
+    }
+
+    /// The model source the loop reads each cycle.
+    pub fn source<'a>(&'a self, link: Option<&'a Link>) -> &'a dyn terrapn_robot::ModelSource {
+        match link {
+            Some(l) if self.from_link => l.weights.as_ref(),
+            _ => &self.fixed,
+        }
+    }
+}
 
 /// Fixed weights (`--weights`) beside a link: a file older than what this robot has already applied
 /// (the link's persisted high-water mark) would be the rollback the link refuses from the network,

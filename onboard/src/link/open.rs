@@ -21,6 +21,35 @@ pub struct LinkPaths {
     pub allow_dev_key: bool,
 }
 
+/// A command's link to a trainer (`--connect`/`--trainer`): its spool (default `link.toml`'s state
+/// folder, `spool-<robot><suffix>`), the endpoint, the session file. The weights it applies are
+/// persisted in the spool; the robot's identity and keys come from the config.
+pub struct TrainerLink<'a> {
+    pub connect: &'a str,
+    pub spool: Option<PathBuf>,
+    /// Keeps two commands on one robot id from sharing a spool (e.g. `-replay`).
+    pub spool_suffix: &'a str,
+    pub zenoh_config: Option<PathBuf>,
+    pub allow_dev_key: bool,
+}
+
+impl TrainerLink<'_> {
+    pub fn start(&self, config: &ConfigSet, config_dir: &Path) -> anyhow::Result<Link> {
+        let spool = self
+            .spool
+            .clone()
+            .unwrap_or_else(|| config.link.default_spool(&config.dir, self.spool_suffix));
+        let paths = LinkPaths {
+            spool,
+            weights_file: None,
+            connect: Some(self.connect.to_string()),
+            zenoh_config: self.zenoh_config.clone(),
+            allow_dev_key: self.allow_dev_key,
+        };
+        start_link(config, config_dir, &paths, terrapn_protocol::PROTOCOL_VERSION)
+    }
+}
+
 /// Open the spool (resuming its seq numbering) and start the link in the background.
 pub fn start_link(
     config: &ConfigSet,
