@@ -39,12 +39,23 @@ fn report(
     Ok(())
 }
 
-/// `--weights FILE`, verified like weights from the network, with its path for error messages.
-fn fixed_weights<'a>(
+/// The trainer link when the command names one, and the model the loop reads: `--weights FILE`
+/// (verified like weights from the network) wins over the link's, and is refused if older than
+/// what the link has applied.
+fn link_and_model(
     config: &terrapn_core::config::ConfigSet,
-    weights: Option<&'a std::path::Path>,
-) -> anyhow::Result<Option<(std::sync::Arc<terrapn_costnet::CostModel>, &'a std::path::Path)>> {
-    weights
-        .map(|p| Ok((terrapn_robot::load_verified(config, p)?, p)))
-        .transpose()
+    config_dir: &std::path::Path,
+    trainer: Option<terrapn_onboard::link::TrainerLink>,
+    weights: Option<&std::path::Path>,
+) -> anyhow::Result<(
+    Option<terrapn_onboard::link::Link>,
+    terrapn_onboard::link::RunModel,
+)> {
+    // The file first: a bad one is refused before the link opens its spool.
+    let fixed = weights
+        .map(|p| Ok::<_, anyhow::Error>((terrapn_robot::load_verified(config, p)?, p)))
+        .transpose()?;
+    let link = trainer.map(|t| t.start(config, config_dir)).transpose()?;
+    let model = terrapn_onboard::link::RunModel::choose(fixed, link.as_ref())?;
+    Ok((link, model))
 }

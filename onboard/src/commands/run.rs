@@ -6,7 +6,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 use terrapn_core::config::{ConfigSet, Ros2Config};
-use terrapn_onboard::link::{RunModel, TrainerLink};
+use terrapn_onboard::link::TrainerLink;
 use terrapn_onboard::ros2::{drive, DriveOptions};
 use terrapn_robot::Method;
 
@@ -25,23 +25,14 @@ pub fn run(config_dir: &Path, args: RunArgs) -> anyhow::Result<()> {
         .unwrap_or_else(|| config_dir.join("zenoh/ros2.json5"));
     let session =
         terrapn_protocol::session::zenoh_config(&session_file, "connect/endpoints", args.connect.as_deref())?;
-    let link = match &args.trainer {
-        Some(trainer) => Some(
-            TrainerLink {
-                connect: trainer,
-                spool: args.spool.clone(),
-                spool_suffix: "",
-                zenoh_config: args.trainer_zenoh_config.clone(),
-                allow_dev_key: args.allow_dev_key,
-            }
-            .start(&config, config_dir)?,
-        ),
-        None => None,
-    };
-    let model = RunModel::choose(
-        super::fixed_weights(&config, args.weights.as_deref())?,
-        link.as_ref(),
-    )?;
+    let trainer = args.trainer.as_deref().map(|connect| TrainerLink {
+        connect,
+        spool: args.spool.clone(),
+        spool_suffix: "",
+        zenoh_config: args.trainer_zenoh_config.clone(),
+        allow_dev_key: args.allow_dev_key,
+    });
+    let (link, model) = super::link_and_model(&config, config_dir, trainer, args.weights.as_deref())?;
     let models = model.source(link.as_ref());
     let stop = Arc::new(AtomicBool::new(false));
     terrapn_onboard::shutdown::stop_on_signal(stop.clone())?;
