@@ -103,50 +103,100 @@ pub fn axes(img: &mut RgbImage, left: f64, top: f64, right: f64, bottom: f64) {
 
 /// Train and validation loss over time, with a mark where each weights version reached the robot.
 pub fn training_curve(curve: &[CurveSample], arrivals: &[(u64, f64)]) -> RgbImage {
-    let (w, h, left, bottom, top) = (900i64, 420i64, 70i64, 50i64, 30i64);
-    let mut img = RgbImage::from_pixel(w as u32, h as u32, Rgb([255, 255, 255]));
-    let finite = |v: f64| v.is_finite();
-    let t_max = curve
-        .iter()
-        .map(|c| c.t_s)
-        .chain(arrivals.iter().map(|a| a.1))
-        .fold(1.0f64, f64::max);
-    let l_max = curve
-        .iter()
-        .flat_map(|c| [c.train_loss, c.val_loss])
-        .filter(|v| finite(*v))
-        .fold(1e-6f64, f64::max)
-        * 1.1;
-    let px = |t: f64| left as f64 + (t / t_max) * (w - left - 20) as f64;
-    let py = |l: f64| (h - bottom) as f64 - (l / l_max) * (h - bottom - top) as f64;
+    let f = CurveFrame::fitting(curve, arrivals);
+    let mut img = RgbImage::from_pixel(f.w as u32, f.h as u32, Rgb([255, 255, 255]));
     axes(
         &mut img,
-        left as f64,
-        top as f64,
-        (w - 20) as f64,
-        (h - bottom) as f64,
+        f.left as f64,
+        f.top as f64,
+        (f.w - 20) as f64,
+        (f.h - f.bottom) as f64,
     );
+    draw_arrivals(&mut img, &f, arrivals);
+    draw_losses(&mut img, &f, curve);
+    draw_curve_captions(&mut img, &f);
+    img
+}
+
+/// The training curve's size and margins and the ranges its axes span: one place that turns a
+/// time and a loss into pixels, for every step that draws.
+struct CurveFrame {
+    w: i64,
+    h: i64,
+    left: i64,
+    bottom: i64,
+    top: i64,
+    /// The x axis's end (s): the last sample or arrival, at least 1.
+    t_max: f64,
+    /// The y axis's top: a tenth above the largest finite loss.
+    l_max: f64,
+}
+
+impl CurveFrame {
+    /// The frame whose axes hold every sample and every arrival.
+    fn fitting(curve: &[CurveSample], arrivals: &[(u64, f64)]) -> Self {
+        let t_max = curve
+            .iter()
+            .map(|c| c.t_s)
+            .chain(arrivals.iter().map(|a| a.1))
+            .fold(1.0f64, f64::max);
+        let l_max = curve
+            .iter()
+            .flat_map(|c| [c.train_loss, c.val_loss])
+            .filter(|v| v.is_finite())
+            .fold(1e-6f64, f64::max)
+            * 1.1;
+        Self {
+            w: 900,
+            h: 420,
+            left: 70,
+            bottom: 50,
+            top: 30,
+            t_max,
+            l_max,
+        }
+    }
+
+    /// The x of time `t` (s); the right 20 px stay free.
+    fn px(&self, t: f64) -> f64 {
+        self.left as f64 + (t / self.t_max) * (self.w - self.left - 20) as f64
+    }
+
+    /// The y of loss `l`.
+    fn py(&self, l: f64) -> f64 {
+        (self.h - self.bottom) as f64 - (l / self.l_max) * (self.h - self.bottom - self.top) as f64
+    }
+}
+
+/// A grey line where each weights version reached the robot, its version above the plot: so a
+/// drop in loss can be read against what the robot drove with.
+fn draw_arrivals(img: &mut RgbImage, f: &CurveFrame, arrivals: &[(u64, f64)]) {
     for (t, _) in arrivals.iter().map(|(v, t)| (*t, *v)) {
         draw::line(
-            &mut img,
-            px(t),
-            top as f64,
-            px(t),
-            (h - bottom) as f64,
+            img,
+            f.px(t),
+            f.top as f64,
+            f.px(t),
+            (f.h - f.bottom) as f64,
             Rgb([200, 200, 200]),
             1,
         );
     }
     for (v, t) in arrivals {
         draw::text(
-            &mut img,
-            px(*t) as i64 + 2,
-            top - 12,
+            img,
+            f.px(*t) as i64 + 2,
+            f.top - 12,
             &format!("v{v}"),
             Rgb([120, 120, 120]),
             1,
         );
     }
+}
+
+/// The train loss in blue and the validation loss in red, a segment only between finite values
+/// (a loss not yet measured is left out, not drawn at zero).
+fn draw_losses(img: &mut RgbImage, f: &CurveFrame, curve: &[CurveSample]) {
     let series: [(Getter, Rgb<u8>); 2] = [
         (|c| c.train_loss, Rgb([40, 90, 255])),
         (|c| c.val_loss, Rgb([230, 60, 30])),
@@ -154,38 +204,42 @@ pub fn training_curve(curve: &[CurveSample], arrivals: &[(u64, f64)]) -> RgbImag
     for (get, colour) in series {
         for pair in curve.windows(2) {
             let (a, b) = (get(&pair[0]), get(&pair[1]));
-            if finite(a) && finite(b) {
+            if a.is_finite() && b.is_finite() {
                 draw::line(
-                    &mut img,
-                    px(pair[0].t_s),
-                    py(a),
-                    px(pair[1].t_s),
-                    py(b),
+                    img,
+                    f.px(pair[0].t_s),
+                    f.py(a),
+                    f.px(pair[1].t_s),
+                    f.py(b),
                     colour,
                     2,
                 );
             }
         }
     }
+}
+
+/// The title that says what is drawn, the x axis's name and range, and the y axis's ends.
+fn draw_curve_captions(img: &mut RgbImage, f: &CurveFrame) {
+    let (t_max, l_max) = (f.t_max, f.l_max);
     draw::text(
-        &mut img,
-        left,
+        img,
+        f.left,
         8,
         "training curve: train loss (blue), validation loss (red); grey: a weights version reached the robot",
         Rgb([20, 20, 20]),
         1,
     );
     draw::text(
-        &mut img,
-        w / 2 - 80,
-        h - 20,
+        img,
+        f.w / 2 - 80,
+        f.h - 20,
         &format!("seconds since the trainer started (0 .. {t_max:.0})"),
         Rgb([20, 20, 20]),
         1,
     );
-    draw::text(&mut img, 4, top, &format!("{l_max:.2}"), Rgb([20, 20, 20]), 1);
-    draw::text(&mut img, 4, h - bottom - 8, "0", Rgb([20, 20, 20]), 1);
-    img
+    draw::text(img, 4, f.top, &format!("{l_max:.2}"), Rgb([20, 20, 20]), 1);
+    draw::text(img, 4, f.h - f.bottom - 8, "0", Rgb([20, 20, 20]), 1);
 }
 
 #[cfg(test)]

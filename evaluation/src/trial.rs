@@ -21,7 +21,7 @@ use terrapn_robot::picture;
 use terrapn_robot::AlignerStats;
 use terrapn_robot::Sensor;
 use terrapn_robot::{
-    Both, ControlLoop, CycleObserver, CycleOutput, GoalTarget, GroundSource, LoopParts, Stack,
+    Behaviour, Both, ControlLoop, CycleObserver, CycleOutput, GoalTarget, GroundSource, LoopParts, Stack,
 };
 use terrapn_sim::{SharedSim, SimOptions, SimRobot, Simulator};
 
@@ -112,22 +112,7 @@ pub fn run_trial(
     let goal = world_cfg
         .goal
         .ok_or_else(|| anyhow::anyhow!("world `{}` has no [goal]: nothing to drive to", world_cfg.name))?;
-    // Plain DWA and the oracle never look at the camera's image: render it only for TerraPN, for the
-    // pictures, for the labels a link streams, and for a recording (a recording is the robot's
-    // sensors, whichever planner drives). The oracle's view is the truth where the camera would see,
-    // taken every cycle (the camera runs at the control rate).
-    let render_camera =
-        opts.method == EvalMethod::Terrapn || opts.frame_every > 0 || link.is_some() || opts.record.is_some();
-    let sim = Simulator::new(
-        config,
-        world_cfg,
-        SimOptions {
-            seed: opts.seed,
-            render_camera,
-            start: None,
-            jitter_start: opts.jitter,
-        },
-    )?;
+    let sim = trial_simulator(config, world_cfg, link.is_some(), opts)?;
     let true_costs = oracle::surface_costs(&sim.world().surfaces);
     let shared = SimRobot::new(sim, opts.time_limit_s, opts.realtime).shared();
     let oracle = OracleProvider {
@@ -157,7 +142,47 @@ pub fn run_trial(
         mut behaviour,
     } = Stack::to_goal(config, &target, parts)?;
     let mut observer = TrialObserver::new(shared.clone(), true_costs, opts);
-    let mut recorder = match &opts.record {
+    let mut recorder = open_recorder(config, world_cfg, opts)?;
+    drive_observed(&mut lp, &mut behaviour, &shared, &mut observer, recorder.as_mut())?;
+    let recorded = recorder.map(McapRecorder::finish).transpose()?;
+    let (samples_written, label_stats) = finish_labels(&mut lp, link);
+    let mut trial = finish(observer, &lp, samples_written, (goal.x, goal.y, goal.tolerance));
+    trial.recorded = recorded;
+    trial.label_stats = label_stats;
+    Ok(trial)
+}
+
+/// The trial's simulator. Plain DWA and the oracle never look at the camera's image: render it only
+/// for TerraPN, for the pictures, for the labels a link streams (`labelling`), and for a recording
+/// (a recording is the robot's sensors, whichever planner drives). The oracle's view is the truth
+/// where the camera would see, taken every cycle (the camera runs at the control rate).
+fn trial_simulator(
+    config: &ConfigSet,
+    world_cfg: &WorldConfig,
+    labelling: bool,
+    opts: &TrialOptions,
+) -> anyhow::Result<Simulator> {
+    let render_camera =
+        opts.method == EvalMethod::Terrapn || opts.frame_every > 0 || labelling || opts.record.is_some();
+    Ok(Simulator::new(
+        config,
+        world_cfg,
+        SimOptions {
+            seed: opts.seed,
+            render_camera,
+            start: None,
+            jitter_start: opts.jitter,
+        },
+    )?)
+}
+
+/// The MCAP recorder of `--record`, when the trial is recorded.
+fn open_recorder(
+    config: &ConfigSet,
+    world_cfg: &WorldConfig,
+    opts: &TrialOptions,
+) -> anyhow::Result<Option<McapRecorder>> {
+    Ok(match &opts.record {
         Some(path) => Some(McapRecorder::create(
             path,
             &run_info(config, world_cfg, opts.method),
@@ -165,27 +190,40 @@ pub fn run_trial(
             !opts.realtime,
         )?),
         None => None,
-    };
+    })
+}
+
+/// Drives the loop to its end with the trial's observer beside it, and the recorder too when the
+/// trial is recorded (both see every cycle).
+fn drive_observed(
+    lp: &mut ControlLoop,
+    behaviour: &mut dyn Behaviour,
+    shared: &SharedSim,
+    observer: &mut TrialObserver,
+    recorder: Option<&mut McapRecorder>,
+) -> anyhow::Result<()> {
     let mut both;
-    let observers: &mut dyn CycleObserver = match recorder.as_mut() {
+    let observers: &mut dyn CycleObserver = match recorder {
         Some(r) => {
-            both = Both(&mut observer, r);
+            both = Both(observer, r);
             &mut both
         }
-        None => &mut observer,
+        None => observer,
     };
-    drive_simulated(&mut lp, &mut behaviour, &shared, observers, None)?;
-    let recorded = recorder.map(McapRecorder::finish).transpose()?;
+    drive_simulated(lp, behaviour, shared, observers, None)?;
+    Ok(())
+}
+
+/// The labeller's last samples handed to the link, and what it wrote and counted (0 and `None`
+/// without a link, where nothing was labelled).
+fn finish_labels(lp: &mut ControlLoop, link: Option<&Link>) -> (u64, Option<AlignerStats>) {
     let (mut samples_written, mut label_stats) = (0, None);
     if let (Some(r), Some(link)) = (lp.labeller_mut(), link) {
         r.finish(link);
         samples_written = r.written;
         label_stats = Some(r.stats());
     }
-    let mut trial = finish(observer, &lp, samples_written, (goal.x, goal.y, goal.tolerance));
-    trial.recorded = recorded;
-    trial.label_stats = label_stats;
-    Ok(trial)
+    (samples_written, label_stats)
 }
 
 /// What a recording of this trial says about itself: enough for a replay to drive the same way.

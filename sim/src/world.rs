@@ -58,78 +58,119 @@ pub struct World {
     height_blend: HeightBlend,
 }
 
-impl World {
-    pub fn new(config: &ConfigSet, world: &WorldConfig) -> Result<Self, SimError> {
-        let surfaces = config.surfaces.surfaces.clone();
-        let index = |name: &str| surfaces.iter().position(|s| s.name == name).map(|i| i as u8);
-        let missing = |key: &str, name: &str| {
-            SimError::Config(terrapn_core::config::ConfigError::Invalid {
-                file: world.name.clone().into(),
-                key: key.into(),
-                value: name.into(),
-                allowed: "a surface of surfaces.toml".into(),
-            })
-        };
-        let default_surface = index(&world.default_surface)
-            .ok_or_else(|| missing("default_surface", &world.default_surface))?;
-        let mut region_surface = Vec::with_capacity(world.regions.len());
-        for (i, r) in world.regions.iter().enumerate() {
-            region_surface
-                .push(index(&r.surface).ok_or_else(|| missing(&format!("region[{i}].surface"), &r.surface))?);
-        }
-        let cell = config.sim.surface_raster;
+/// The default surface's index and each region's, into `surfaces`: a name that
+/// `surfaces.toml` lacks is refused here, naming the key, rather than painted as some other surface.
+fn surface_indices(surfaces: &[SurfaceConfig], world: &WorldConfig) -> Result<(u8, Vec<u8>), SimError> {
+    let index = |name: &str| surfaces.iter().position(|s| s.name == name).map(|i| i as u8);
+    let missing = |key: &str, name: &str| {
+        SimError::Config(terrapn_core::config::ConfigError::Invalid {
+            file: world.name.clone().into(),
+            key: key.into(),
+            value: name.into(),
+            allowed: "a surface of surfaces.toml".into(),
+        })
+    };
+    let default_surface =
+        index(&world.default_surface).ok_or_else(|| missing("default_surface", &world.default_surface))?;
+    let mut region_surface = Vec::with_capacity(world.regions.len());
+    for (i, r) in world.regions.iter().enumerate() {
+        region_surface
+            .push(index(&r.surface).ok_or_else(|| missing(&format!("region[{i}].surface"), &r.surface))?);
+    }
+    Ok((default_surface, region_surface))
+}
+
+/// The raster's cell size and extent over the world's bounds, in cells and in 8×8 blocks.
+struct Grid {
+    cell: f64,
+    cols: usize,
+    rows: usize,
+    block_cols: usize,
+}
+
+impl Grid {
+    fn over(world: &WorldConfig, cell: f64) -> Self {
         let b = world.bounds;
         let cols = (b.width() / cell).ceil() as usize;
         let rows = (b.height() / cell).ceil() as usize;
         let block_cols = cols.div_ceil(BLOCK);
-        let mut raster = vec![default_surface; block_cols * rows.div_ceil(BLOCK) * BLOCK * BLOCK];
-        // Paint regions in order (later on top), scan-line by scan-line within each polygon's box.
-        for (r, &surface) in world.regions.iter().zip(&region_surface) {
-            let (min_x, max_x, min_y, max_y) = r.polygon.iter().fold(
-                (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY),
-                |(a, b2, c, d), p| (a.min(p[0]), b2.max(p[0]), c.min(p[1]), d.max(p[1])),
-            );
-            let c0 = (((min_x - b.min_x) / cell).floor().max(0.0) as usize).min(cols);
-            let c1 = (((max_x - b.min_x) / cell).ceil().max(0.0) as usize).min(cols);
-            let r0 = (((min_y - b.min_y) / cell).floor().max(0.0) as usize).min(rows);
-            let r1 = (((max_y - b.min_y) / cell).ceil().max(0.0) as usize).min(rows);
-            for row in r0..r1 {
-                let y = b.min_y + (row as f64 + 0.5) * cell;
-                for col in c0..c1 {
-                    let x = b.min_x + (col as f64 + 0.5) * cell;
-                    if point_in_polygon(&r.polygon, x, y) {
-                        raster[block_index(block_cols, row, col)] = surface;
-                    }
+        Self {
+            cell,
+            cols,
+            rows,
+            block_cols,
+        }
+    }
+}
+
+/// The surface raster: the default everywhere, then the regions painted in order (later on top),
+/// scan-line by scan-line within each polygon's box, so a lookup later costs one index.
+fn paint_regions(world: &WorldConfig, region_surface: &[u8], default_surface: u8, g: &Grid) -> Vec<u8> {
+    let (cell, cols, rows, block_cols) = (g.cell, g.cols, g.rows, g.block_cols);
+    let b = world.bounds;
+    let mut raster = vec![default_surface; block_cols * rows.div_ceil(BLOCK) * BLOCK * BLOCK];
+    for (r, &surface) in world.regions.iter().zip(region_surface) {
+        let (min_x, max_x, min_y, max_y) = r.polygon.iter().fold(
+            (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY),
+            |(a, b2, c, d), p| (a.min(p[0]), b2.max(p[0]), c.min(p[1]), d.max(p[1])),
+        );
+        let c0 = (((min_x - b.min_x) / cell).floor().max(0.0) as usize).min(cols);
+        let c1 = (((max_x - b.min_x) / cell).ceil().max(0.0) as usize).min(cols);
+        let r0 = (((min_y - b.min_y) / cell).floor().max(0.0) as usize).min(rows);
+        let r1 = (((max_y - b.min_y) / cell).ceil().max(0.0) as usize).min(rows);
+        for row in r0..r1 {
+            let y = b.min_y + (row as f64 + 0.5) * cell;
+            for col in c0..c1 {
+                let x = b.min_x + (col as f64 + 0.5) * cell;
+                if point_in_polygon(&r.polygon, x, y) {
+                    raster[block_index(block_cols, row, col)] = surface;
                 }
             }
         }
-        let obstacles = world
-            .obstacles
-            .iter()
-            .map(|o| match *o {
-                ObstacleConfig::Circle { x, y, radius, height } => Obstacle {
-                    shape: Shape::Circle(Circle { x, y, radius }),
-                    height,
-                },
-                ObstacleConfig::Box {
-                    x,
-                    y,
-                    length,
-                    width,
-                    yaw_deg,
-                    height,
-                } => Obstacle {
-                    shape: Shape::Box(OrientedBox {
-                        x,
-                        y,
-                        length,
-                        width,
-                        yaw: yaw_deg.to_radians(),
-                    }),
-                    height,
-                },
-            })
-            .collect();
+    }
+    raster
+}
+
+/// An obstacle of the world file as the simulator's shape (the box's yaw from degrees to radians).
+fn obstacle_of(o: &ObstacleConfig) -> Obstacle {
+    match *o {
+        ObstacleConfig::Circle { x, y, radius, height } => Obstacle {
+            shape: Shape::Circle(Circle { x, y, radius }),
+            height,
+        },
+        ObstacleConfig::Box {
+            x,
+            y,
+            length,
+            width,
+            yaw_deg,
+            height,
+        } => Obstacle {
+            shape: Shape::Box(OrientedBox {
+                x,
+                y,
+                length,
+                width,
+                yaw: yaw_deg.to_radians(),
+            }),
+            height,
+        },
+    }
+}
+
+impl World {
+    pub fn new(config: &ConfigSet, world: &WorldConfig) -> Result<Self, SimError> {
+        let surfaces = config.surfaces.surfaces.clone();
+        let (default_surface, region_surface) = surface_indices(&surfaces, world)?;
+        let grid = Grid::over(world, config.sim.surface_raster);
+        let raster = paint_regions(world, &region_surface, default_surface, &grid);
+        let obstacles = world.obstacles.iter().map(obstacle_of).collect();
+        let Grid {
+            cell,
+            cols,
+            rows,
+            block_cols,
+        } = grid;
         let mut world = Self {
             config: world.clone(),
             surfaces,

@@ -126,6 +126,18 @@ fn default_validation_guard_s() -> f64 {
 
 impl Validate for TrainerConfig {
     fn validate(&self, c: &Check) -> Result<(), ConfigError> {
+        self.validate_schedule(c)?;
+        self.validate_labels(c)?;
+        self.validate_novelty(c)?;
+        self.validate_limits(c)
+    }
+}
+
+/// The checks in groups, in the order they report (the first failing key is the one named).
+impl TrainerConfig {
+    /// The optimiser, the start thresholds, the publication and checkpoint steps and the
+    /// validation split: what decides when training runs and what it is measured on.
+    fn validate_schedule(&self, c: &Check) -> Result<(), ConfigError> {
         c.range_open_low("weights_valid_days", self.weights_valid_days, 0.0, 3650.0)?;
         c.int_range("batch_size", self.batch_size.into(), 1, 4096)?;
         c.range_open_low("learning_rate", self.learning_rate, 0.0, 1.0)?;
@@ -160,6 +172,11 @@ impl Validate for TrainerConfig {
         )?;
         c.range("weight_average_decay", self.weight_average_decay, 0.0, 0.9999)?;
         c.range("velocity_balance", self.velocity_balance, 0.0, 1.0)?;
+        Ok(())
+    }
+
+    /// The label weights, their scale and the calibration: what turns a felt response into a cost.
+    fn validate_labels(&self, c: &Check) -> Result<(), ConfigError> {
         for (i, w) in self.cost_weights.iter().enumerate() {
             c.range(&format!("cost_weights[{i}]"), *w, 0.0, 1000.0)?;
         }
@@ -171,6 +188,11 @@ impl Validate for TrainerConfig {
         c.range("calibration_percentiles[0]", lo, 0.0, 100.0)?;
         c.range("calibration_percentiles[1]", hi, lo + 1.0, 100.0)?;
         c.range("calibration_min_speed", self.calibration_min_speed, 0.0, 10.0)?;
+        Ok(())
+    }
+
+    /// The novelty prototypes and the appearance mixture: what prices a patch unlike the training data.
+    fn validate_novelty(&self, c: &Check) -> Result<(), ConfigError> {
         c.int_range("novelty_prototypes", self.novelty_prototypes.into(), 0, 1024)?;
         c.range_open_low(
             "novelty_radius_percentile",
@@ -199,6 +221,11 @@ impl Validate for TrainerConfig {
             0.0,
             std::f64::consts::FRAC_PI_2,
         )?;
+        Ok(())
+    }
+
+    /// Memory, refresh and per-robot bounds: what keeps one trainer's footprint bounded.
+    fn validate_limits(&self, c: &Check) -> Result<(), ConfigError> {
         c.int_range(
             "max_replay_samples",
             self.max_replay_samples.into(),

@@ -90,46 +90,10 @@ pub fn run(config_dir: &Path, args: SimVibrationArgs) -> anyhow::Result<()> {
             config.surfaces.names()
         );
     }
-    let window = config.labels.imu_window as usize;
     let mut out = Vec::new();
     for &speed in &args.speeds {
-        if args.turn_rate != 0.0 && speed / args.turn_rate.abs() > MAX_TURN_RADIUS {
-            anyhow::bail!(
-                "--turn-rate {}: a circle of radius {:.1} m at {speed} m/s leaves the 10 m wide world (radius ≤ {MAX_TURN_RADIUS} m)",
-                args.turn_rate,
-                speed / args.turn_rate.abs()
-            );
-        }
-        let drive = SteadyDrive {
-            surface: &args.surface,
-            speed,
-            turn_rate: args.turn_rate,
-            seconds: args.seconds,
-            seed: args.seed,
-        };
-        let imu = imu_at(&config, &drive)?;
-        let mut raw: Vec<f64> = imu
-            .chunks_exact(window)
-            .map(|w| principal_variances(w).0)
-            .collect();
-        let mut filtered = vibration_pc1(&config, &imu);
-        let median_channel_variance = std::array::from_fn(|c| {
-            let mut v: Vec<f64> = imu
-                .chunks_exact(window)
-                .map(|w| {
-                    let m = w.iter().map(|s| s[c]).sum::<f64>() / w.len() as f64;
-                    w.iter().map(|s| (s[c] - m).powi(2)).sum::<f64>() / w.len() as f64
-                })
-                .collect();
-            median(&mut v)
-        });
-        out.push(SpeedFigures {
-            speed,
-            windows: raw.len(),
-            median_pc1_raw: median(&mut raw),
-            median_pc1_vibration: median(&mut filtered),
-            median_channel_variance,
-        });
+        check_circle_fits(args.turn_rate, speed)?;
+        out.push(speed_figures(&config, &args, speed)?);
     }
     // The exponent of the medians against speed, to set beside a real recording's
     // (`terrapn-eval labels --imu-csv --wheel-csv`).
@@ -147,11 +111,77 @@ pub fn run(config_dir: &Path, args: SimVibrationArgs) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string(&json)?);
         return Ok(());
     }
+    print_text(&config, &args, &out, speed_exponent);
+    Ok(())
+}
+
+/// Refuses a circle at `speed` that would not fit the flat world (it is 10 m wide).
+fn check_circle_fits(turn_rate: f64, speed: f64) -> anyhow::Result<()> {
+    if turn_rate != 0.0 && speed / turn_rate.abs() > MAX_TURN_RADIUS {
+        anyhow::bail!(
+            "--turn-rate {}: a circle of radius {:.1} m at {speed} m/s leaves the 10 m wide world (radius ≤ {MAX_TURN_RADIUS} m)",
+            turn_rate,
+            speed / turn_rate.abs()
+        );
+    }
+    Ok(())
+}
+
+/// One steady drive at `speed` over the chosen surface, and the medians of its label windows:
+/// σ_PC1 raw and after the labels' high-pass, and each channel's variance.
+fn speed_figures(config: &ConfigSet, args: &SimVibrationArgs, speed: f64) -> anyhow::Result<SpeedFigures> {
+    let window = config.labels.imu_window as usize;
+    let drive = SteadyDrive {
+        surface: &args.surface,
+        speed,
+        turn_rate: args.turn_rate,
+        seconds: args.seconds,
+        seed: args.seed,
+    };
+    let imu = imu_at(config, &drive)?;
+    let mut raw: Vec<f64> = imu
+        .chunks_exact(window)
+        .map(|w| principal_variances(w).0)
+        .collect();
+    let mut filtered = vibration_pc1(config, &imu);
+    let median_channel_variance = median_channel_variances(&imu, window);
+    Ok(SpeedFigures {
+        speed,
+        windows: raw.len(),
+        median_pc1_raw: median(&mut raw),
+        median_pc1_vibration: median(&mut filtered),
+        median_channel_variance,
+    })
+}
+
+/// Each raw channel's median over the windows of its per-window variance: which axis the surface
+/// shakes, to set beside a real recording's.
+fn median_channel_variances(imu: &[ImuVector], window: usize) -> [f64; 6] {
+    std::array::from_fn(|c| {
+        let mut v: Vec<f64> = imu
+            .chunks_exact(window)
+            .map(|w| {
+                let m = w.iter().map(|s| s[c]).sum::<f64>() / w.len() as f64;
+                w.iter().map(|s| (s[c] - m).powi(2)).sum::<f64>() / w.len() as f64
+            })
+            .collect();
+        median(&mut v)
+    })
+}
+
+/// The figures for a person: a line per speed, then the speed exponent when there is one.
+fn print_text(
+    config: &ConfigSet,
+    args: &SimVibrationArgs,
+    out: &[SpeedFigures],
+    speed_exponent: Option<f64>,
+) {
+    let window = config.labels.imu_window as usize;
     println!(
         "{} at yaw rate {} rad/s (windows of {window} IMU samples, high-pass {} Hz):",
         args.surface, args.turn_rate, config.labels.vibration_highpass_hz
     );
-    for f in &out {
+    for f in out {
         let c = f.median_channel_variance;
         println!(
             "  {:.2} m/s: {} windows, median σ_PC1 raw {:.4}, vibration {:.4}; channel variances ax {:.4} ay {:.4} az {:.4} wx {:.5} wy {:.5} wz {:.5}",
@@ -161,5 +191,4 @@ pub fn run(config_dir: &Path, args: SimVibrationArgs) -> anyhow::Result<()> {
     if let Some(k) = speed_exponent {
         println!("  median σ_PC1 (vibration) ∝ v^{k:.2} over these speeds");
     }
-    Ok(())
 }

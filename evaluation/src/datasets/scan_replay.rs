@@ -52,7 +52,7 @@ pub struct ReplayReport {
 pub fn replay(config: &ConfigSet, path: &Path, every: usize, method: Method) -> anyhow::Result<ReplayReport> {
     let (scans, skipped) = read_log(path)?;
     let mut params = DwaParams::new(&config.robot, &config.navigation);
-    params.delta = 0.0;
+    params.critics.surface.weight = 0.0;
     let (mut v, mut w) = (0.0, 0.0);
     let mut report = ReplayReport {
         scans: 0,

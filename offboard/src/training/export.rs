@@ -10,7 +10,7 @@ use rand_chacha::ChaCha8Rng;
 use terrapn_core::config::TrainerConfig;
 use terrapn_costnet::appearance::{self, appearance_features, AppearanceFit, AppearanceModel};
 use terrapn_costnet::model::{NOVELTY_PROTOTYPES, NOVELTY_RADII};
-use terrapn_costnet::{tensors, APPEARANCE_FEATURES, IMAGE_FEATURES, PATCH};
+use terrapn_costnet::{tensors, CostNet, APPEARANCE_FEATURES, IMAGE_FEATURES, PATCH};
 use terrapn_protocol::{NamedTensor, NoveltyParams, TrainingMetrics, WeightsBody, COST_NET_ARCHITECTURE};
 
 /// Items sampled for k-means and for the novelty radius.
@@ -51,54 +51,10 @@ pub fn weights_body(
         radius: 0.0,
         full_ratio: config.novelty_full_ratio as f32,
     };
-    if config.novelty_prototypes > 0 && data.train.len() >= 2 * config.novelty_prototypes as usize {
-        let mut fit: Vec<&Item> = data.train.iter().collect();
-        fit.shuffle(trainer.rng());
-        fit.truncate(NOVELTY_FIT_ITEMS);
-        let fit_features = calibrate::features(&net, &fit);
-        let prototypes = kmeans(
-            &fit_features,
-            config.novelty_prototypes as usize,
-            8,
-            trainer.rng(),
-        );
-        // The radius comes from held-out samples: training points sit closer to their own centres.
-        let mut held: Vec<&Item> = if data.val.len() >= 50 {
-            data.val.iter().collect()
-        } else {
-            fit.clone()
-        };
-        held.shuffle(trainer.rng());
-        held.truncate(NOVELTY_RADIUS_ITEMS);
-        let nearest_of: Vec<(usize, f32)> = calibrate::features(&net, &held)
-            .iter()
-            .map(|f| nearest(&prototypes, f))
-            .collect();
-        let distances: Vec<f32> = nearest_of.iter().map(|(_, d)| *d).collect();
-        let radius = calibrate::percentile(&distances, config.novelty_radius_percentile);
-        if radius > 0.0 && radius.is_finite() {
-            novelty.radius = radius;
-            let radii = prototype_radii(
-                &nearest_of,
-                prototypes.len(),
-                config.novelty_radius_percentile,
-                radius * config.novelty_radius_floor as f32,
-            )
-            .into_iter()
-            .map(|r| r.unwrap_or(radius))
-            .collect::<Vec<f32>>();
-            let flat: Vec<f32> = prototypes.iter().flatten().copied().collect();
-            tensors.push(NamedTensor::from_values(
-                NOVELTY_PROTOTYPES,
-                &[prototypes.len() as u32, IMAGE_FEATURES as u32],
-                &flat,
-            ));
-            tensors.push(NamedTensor::from_values(
-                NOVELTY_RADII,
-                &[radii.len() as u32],
-                &radii,
-            ));
-        }
+    if let Some(fit) = fit_novelty(&net, data, config, trainer.rng()) {
+        novelty.radius = fit.radius;
+        tensors.push(fit.prototypes);
+        tensors.push(fit.radii);
     }
     if let Some(model) = appearance_model(data, config, version) {
         tensors.extend(model.to_tensors());
@@ -118,6 +74,72 @@ pub fn weights_body(
         velocity_scale,
         novelty,
         tensors,
+    })
+}
+
+/// The novelty prototypes as the robot reads them: the radius every prototype falls back to, and
+/// the tensors of the prototypes and of their own radii.
+struct NoveltyFit {
+    radius: f32,
+    prototypes: NamedTensor,
+    radii: NamedTensor,
+}
+
+/// K-means prototypes of the training patches' image features, with radii from held-out patches
+/// (`None` when novelty is off, the data too thin, or the radius degenerate). Its draws come from
+/// the trainer's stream (the appearance mixture has its own).
+fn fit_novelty(
+    net: &CostNet,
+    data: &Dataset,
+    config: &TrainerConfig,
+    rng: &mut ChaCha8Rng,
+) -> Option<NoveltyFit> {
+    let enough_data =
+        config.novelty_prototypes > 0 && data.train.len() >= 2 * config.novelty_prototypes as usize;
+    if !enough_data {
+        return None;
+    }
+    let mut fit: Vec<&Item> = data.train.iter().collect();
+    fit.shuffle(rng);
+    fit.truncate(NOVELTY_FIT_ITEMS);
+    let fit_features = calibrate::features(net, &fit);
+    let prototypes = kmeans(&fit_features, config.novelty_prototypes as usize, 8, rng);
+    // The radius comes from held-out samples: training points sit closer to their own centres.
+    let mut held: Vec<&Item> = if data.val.len() >= 50 {
+        data.val.iter().collect()
+    } else {
+        fit.clone()
+    };
+    held.shuffle(rng);
+    held.truncate(NOVELTY_RADIUS_ITEMS);
+    let nearest_of: Vec<(usize, f32)> = calibrate::features(net, &held)
+        .iter()
+        .map(|f| nearest(&prototypes, f))
+        .collect();
+    let distances: Vec<f32> = nearest_of.iter().map(|(_, d)| *d).collect();
+    let radius = calibrate::percentile(&distances, config.novelty_radius_percentile);
+    let usable = radius > 0.0 && radius.is_finite();
+    if !usable {
+        return None;
+    }
+    let radii = prototype_radii(
+        &nearest_of,
+        prototypes.len(),
+        config.novelty_radius_percentile,
+        radius * config.novelty_radius_floor as f32,
+    )
+    .into_iter()
+    .map(|r| r.unwrap_or(radius))
+    .collect::<Vec<f32>>();
+    let flat: Vec<f32> = prototypes.iter().flatten().copied().collect();
+    Some(NoveltyFit {
+        radius,
+        prototypes: NamedTensor::from_values(
+            NOVELTY_PROTOTYPES,
+            &[prototypes.len() as u32, IMAGE_FEATURES as u32],
+            &flat,
+        ),
+        radii: NamedTensor::from_values(NOVELTY_RADII, &[radii.len() as u32], &radii),
     })
 }
 

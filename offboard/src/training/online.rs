@@ -5,6 +5,7 @@
 //! the async side through a bounded channel of 4: if the link falls behind, the thread skips that
 //! publication (the next one supersedes it) rather than wait.
 
+use super::dataset::Readiness;
 use super::issuer::WeightsIssuer;
 use super::run::{RunError, TrainingRun};
 use crate::store::Store;
@@ -93,19 +94,7 @@ fn run(
     progress: &Mutex<Progress>,
 ) -> Result<(), RunError> {
     let store = Store::open(&opts.store)?;
-    let mut run = TrainingRun::open(
-        opts.config.clone(),
-        opts.velocity_scale,
-        Some(&opts.checkpoint_dir),
-    )?;
-    if run.resumed() {
-        tracing::info!(
-            step = run.state.step,
-            version = run.state.version,
-            "resumed training from checkpoint {}",
-            opts.checkpoint_dir.display()
-        );
-    }
+    let mut run = open_run(opts)?;
     run.refresh(&store)?;
     let mut announced_wait = false;
     let rate_window = Instant::now();
@@ -114,13 +103,7 @@ fn run(
         let ready = run.readiness();
         if !ready.ready && !run.started() {
             if !announced_wait {
-                tracing::info!(
-                    "training waits for {} samples over {} (v, ω) bins (has {} over {})",
-                    opts.config.min_samples,
-                    opts.config.min_velocity_bins,
-                    ready.samples,
-                    ready.occupied_bins
-                );
+                announce_wait(&opts.config, &ready);
                 announced_wait = true;
             }
             update(progress, &run, ready.occupied_bins, 0.0);
@@ -135,51 +118,100 @@ fn run(
                 "training starts"
             );
         }
-        let report = run.step()?;
-        if report
-            .step
-            .is_multiple_of(u64::from(opts.config.refresh_every_steps))
-        {
-            run.refresh(&store)?;
-        }
-        if let Some(h) = report.held_back {
-            tracing::info!(
-                step = report.step,
-                candidate = h.candidate,
-                published = h.published,
-                "weights held back: the candidate validates worse than the published network"
-            );
-        }
-        if report.publish_due {
-            match run.publish_body() {
-                Ok(body) => {
-                    let version = body.version;
-                    let msg = opts.issuer.sign(body, None).and_then(|signed| {
-                        encode_with_version(&signed, opts.protocol_version).map_err(|e| e.to_string())
-                    });
-                    match msg {
-                        Ok(bytes) => {
-                            if out.try_send((version, bytes)).is_err() {
-                                tracing::warn!(version, "link busy: weights publication skipped");
-                            }
-                        }
-                        Err(e) => tracing::error!("signing weights v{version}: {e}"),
-                    }
-                }
-                Err(e) => tracing::error!("{e}"),
-            }
-        }
-        if report.checkpoint_due {
-            if let Err(e) = run.checkpoint() {
-                tracing::error!("{e}");
-            }
-        }
+        train_step(opts, out, &store, &mut run)?;
         let rate = (run.state.step - first_step) as f64 / rate_window.elapsed().as_secs_f64().max(1e-3);
         update(progress, &run, ready.occupied_bins, rate);
     }
     run.checkpoint()?;
     tracing::info!(step = run.state.step, "training checkpointed on stop");
     Ok(())
+}
+
+/// Opens the run on the checkpoint directory, saying so when it resumes (so a restart after a
+/// failure shows where it took up again).
+fn open_run(opts: &OnlineOptions) -> Result<TrainingRun, RunError> {
+    let run = TrainingRun::open(
+        opts.config.clone(),
+        opts.velocity_scale,
+        Some(&opts.checkpoint_dir),
+    )?;
+    if run.resumed() {
+        tracing::info!(
+            step = run.state.step,
+            version = run.state.version,
+            "resumed training from checkpoint {}",
+            opts.checkpoint_dir.display()
+        );
+    }
+    Ok(run)
+}
+
+/// Says once what the training waits for, so a silent trainer reads as waiting, not stuck.
+fn announce_wait(config: &TrainerConfig, ready: &Readiness) {
+    tracing::info!(
+        "training waits for {} samples over {} (v, ω) bins (has {} over {})",
+        config.min_samples,
+        config.min_velocity_bins,
+        ready.samples,
+        ready.occupied_bins
+    );
+}
+
+/// One training step and what it asks for: a refresh of the replay from the store, a
+/// publication, a checkpoint. Only a step or refresh error ends the run; a failed publication or
+/// checkpoint is logged and the next one supersedes it.
+fn train_step(
+    opts: &OnlineOptions,
+    out: &WeightsSender,
+    store: &Store,
+    run: &mut TrainingRun,
+) -> Result<(), RunError> {
+    let report = run.step()?;
+    if report
+        .step
+        .is_multiple_of(u64::from(opts.config.refresh_every_steps))
+    {
+        run.refresh(store)?;
+    }
+    if let Some(h) = report.held_back {
+        tracing::info!(
+            step = report.step,
+            candidate = h.candidate,
+            published = h.published,
+            "weights held back: the candidate validates worse than the published network"
+        );
+    }
+    if report.publish_due {
+        publish(opts, out, run);
+    }
+    if report.checkpoint_due {
+        if let Err(e) = run.checkpoint() {
+            tracing::error!("{e}");
+        }
+    }
+    Ok(())
+}
+
+/// Signs and encodes the run's weights and offers them to the link without waiting: a busy link
+/// skips this publication rather than stall the training.
+fn publish(opts: &OnlineOptions, out: &WeightsSender, run: &mut TrainingRun) {
+    match run.publish_body() {
+        Ok(body) => {
+            let version = body.version;
+            let msg = opts.issuer.sign(body, None).and_then(|signed| {
+                encode_with_version(&signed, opts.protocol_version).map_err(|e| e.to_string())
+            });
+            match msg {
+                Ok(bytes) => {
+                    if out.try_send((version, bytes)).is_err() {
+                        tracing::warn!(version, "link busy: weights publication skipped");
+                    }
+                }
+                Err(e) => tracing::error!("signing weights v{version}: {e}"),
+            }
+        }
+        Err(e) => tracing::error!("{e}"),
+    }
 }
 
 fn update(progress: &Mutex<Progress>, run: &TrainingRun, bins: usize, steps_per_s: f64) {

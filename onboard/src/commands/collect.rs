@@ -4,37 +4,18 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 use terrapn_core::config::{ConfigSet, WorldConfig};
-use terrapn_onboard::link::{start_link, LinkPaths};
+use terrapn_onboard::link::{start_link, Link, LinkPaths, LinkStats};
 use terrapn_onboard::sim_collect;
-use terrapn_robot::CollectOptions;
+use terrapn_robot::{CollectOptions, CollectSummary};
 
 pub fn run(config_dir: &Path, args: CollectArgs) -> anyhow::Result<()> {
-    let mut config = ConfigSet::load(config_dir)?;
-    if let Some(id) = &args.robot_id {
-        config.link.robot_id = id.clone();
-    }
-    terrapn_protocol::keys::validate_robot_id(&config.link.robot_id)?;
+    let config = load_config(config_dir, &args)?;
     let world_path = args
         .world
         .clone()
         .unwrap_or_else(|| ConfigSet::training_world(&config.dir));
     let world = WorldConfig::load(&world_path, &config.surfaces)?;
-    let spool_dir = args
-        .spool
-        .clone()
-        .unwrap_or_else(|| config.link.default_spool(&config.dir, ""));
-    let link = start_link(
-        &config,
-        config_dir,
-        &LinkPaths {
-            spool: spool_dir.clone(),
-            weights_file: args.weights_file.clone(),
-            connect: args.connect.clone(),
-            zenoh_config: args.zenoh_config.clone(),
-            allow_dev_key: args.allow_dev_key,
-        },
-        args.protocol_version,
-    )?;
+    let link = open_link(&config, config_dir, &args)?;
     let stop = Arc::new(AtomicBool::new(false));
     link.stop_on_signal(stop.clone());
     let summary = sim_collect::run(
@@ -52,9 +33,50 @@ pub fn run(config_dir: &Path, args: CollectArgs) -> anyhow::Result<()> {
         },
         &stop,
     )?;
+    report_coverage(&summary, args.coverage_png.as_deref())?;
+    let end = close_link(link, args.drain_timeout);
+    let out = summary_json(&summary, &stop, &end)?;
+    println!("{out}");
+    Ok(())
+}
+
+/// The configuration with `--robot-id` applied, the id checked before anything is opened in its
+/// name.
+fn load_config(config_dir: &Path, args: &CollectArgs) -> anyhow::Result<ConfigSet> {
+    let mut config = ConfigSet::load(config_dir)?;
+    if let Some(id) = &args.robot_id {
+        config.link.robot_id = id.clone();
+    }
+    terrapn_protocol::keys::validate_robot_id(&config.link.robot_id)?;
+    Ok(config)
+}
+
+/// The trainer link on the spool of `--spool` (else the robot's default one).
+fn open_link(config: &ConfigSet, config_dir: &Path, args: &CollectArgs) -> anyhow::Result<Link> {
+    let spool_dir = args
+        .spool
+        .clone()
+        .unwrap_or_else(|| config.link.default_spool(&config.dir, ""));
+    start_link(
+        config,
+        config_dir,
+        &LinkPaths {
+            spool: spool_dir.clone(),
+            weights_file: args.weights_file.clone(),
+            connect: args.connect.clone(),
+            zenoh_config: args.zenoh_config.clone(),
+            allow_dev_key: args.allow_dev_key,
+        },
+        args.protocol_version,
+    )
+}
+
+/// The (v, ω) coverage table (and its picture when asked for) and the labelled samples per
+/// surface and speed, with a warning per empty speed bin: what tells the operator to drive more.
+fn report_coverage(summary: &CollectSummary, coverage_png: Option<&Path>) -> anyhow::Result<()> {
     if let Some(cov) = &summary.coverage {
         eprintln!("{}", cov.table());
-        if let Some(path) = &args.coverage_png {
+        if let Some(path) = coverage_png {
             cov.picture()
                 .save(path)
                 .map_err(|e| anyhow::anyhow!("writing {}: {e}", path.display()))?;
@@ -69,7 +91,23 @@ pub fn run(config_dir: &Path, args: CollectArgs) -> anyhow::Result<()> {
             tracing::warn!(surface, "a speed bin of this surface got no labelled sample");
         }
     }
-    let unacked = link.drain(Duration::from_secs_f64(args.drain_timeout));
+    Ok(())
+}
+
+/// Where the spool and the link stood when the collection closed them.
+struct LinkEnd {
+    unacked: u64,
+    acked: u64,
+    dropped: u64,
+    written: u64,
+    epoch: u64,
+    stats: Arc<LinkStats>,
+}
+
+/// Drains the spool to the trainer (up to `drain_timeout_s`), reads where it stands and shuts the
+/// link down: the summary reports what reached the trainer, not what was merely written.
+fn close_link(link: Link, drain_timeout_s: f64) -> LinkEnd {
+    let unacked = link.drain(Duration::from_secs_f64(drain_timeout_s));
     let (acked, dropped, written, epoch) = link
         .spool
         .lock()
@@ -77,7 +115,32 @@ pub fn run(config_dir: &Path, args: CollectArgs) -> anyhow::Result<()> {
     let stats = link.stats.clone();
     tracing::info!(unacked, "collection over: {unacked} samples remain unacked");
     link.shutdown();
-    let mut out = serde_json::to_value(&summary)?;
+    LinkEnd {
+        unacked,
+        acked,
+        dropped,
+        written,
+        epoch,
+        stats,
+    }
+}
+
+/// The run's summary with whether a signal stopped it, the link's end state and its weights
+/// statistics added, printed as one JSON object.
+fn summary_json(
+    summary: &CollectSummary,
+    stop: &AtomicBool,
+    end: &LinkEnd,
+) -> anyhow::Result<serde_json::Value> {
+    let LinkEnd {
+        unacked,
+        acked,
+        dropped,
+        written,
+        epoch,
+        ref stats,
+    } = *end;
+    let mut out = serde_json::to_value(summary)?;
     if let Some(map) = out.as_object_mut() {
         map.insert("interrupted".into(), stop.load(Ordering::Relaxed).into());
         map.insert("last_seq".into(), written.into());
@@ -98,6 +161,5 @@ pub fn run(config_dir: &Path, args: CollectArgs) -> anyhow::Result<()> {
         map.insert("trainer_heartbeats".into(), stats.trainer_heartbeats().into());
         map.insert("fast_resends".into(), stats.fast_resends().into());
     }
-    println!("{out}");
-    Ok(())
+    Ok(out)
 }

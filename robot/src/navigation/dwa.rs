@@ -1,179 +1,25 @@
 //! DWA over exact unicycle arcs: plain DWA (the paper's G1 = α·head + β·dist + γ·vel, fixed
 //! acceleration limits) and TerraPN (Algorithm 1: G2 = G1 − δ·sur, acceleration limits scaled by
-//! τ = cos C̄) from the same loop. The scoring terms are critics ([`super::critics`]); this file is the
-//! window, the candidates and the choice.
+//! τ = cos C̄) from the same loop. The scoring terms are critics ([`super::critics`]), each candidate's
+//! geometry is worked out once per cycle ([`super::candidates`]); this file is the window and the
+//! choice.
 //!
 //! A candidate is admissible when the robot, commanding it for one period and then braking, stops
 //! before its footprint touches a scan point (Fox et al. 1997), not when its whole time-sampled
 //! trajectory is clear: that made standing still the only way to be "safe" near any obstacle.
 
-use super::critics::{self, surface, Candidate, CostToGo, Scene};
+use super::candidates::Candidates;
+use super::critics::{self, surface, Candidate, Scene};
 use super::ground::{FlatGround, GroundCost};
-use super::obstacles::{Footprint, ObstacleField};
 use std::f64::consts::FRAC_PI_2;
-use terrapn_core::config::{NavigationConfig, RobotConfig};
 use terrapn_core::geometry::Pose2;
 
-/// The robot limits, sampling and critic weights of the planner: every number it uses.
-#[derive(Debug, Clone)]
-pub struct DwaParams {
-    pub v_max: f64,
-    pub omega_max: f64,
-    pub accel_max: f64,
-    pub omega_accel_max: f64,
-    pub half_length: f64,
-    pub half_width: f64,
-    /// Half the distance between the wheel tracks (m): `sur` is read under each.
-    pub track_half: f64,
-    pub margin: f64,
-    pub s_num: u32,
-    pub dt: f64,
-    pub v_samples: u32,
-    pub omega_samples: u32,
-    pub alpha: f64,
-    pub beta: f64,
-    pub gamma: f64,
-    /// Weight δ of `sur` (TerraPN only).
-    pub delta: f64,
-    /// Weight of the path-to-goal critic.
-    pub path_weight: f64,
-    /// How far along the global layer's route the heading critic aims (m; 0: at the goal).
-    pub heading_lookahead: f64,
-    /// The global layer's unknown-ground cost (rad), for the arc's own cost.
-    pub path_unknown_cost: f64,
-    /// Time over which a command must be reachable (the control period).
-    pub period: f64,
-    /// Free distance along an arc at which `dist` saturates (m).
-    pub clearance_horizon: f64,
-    /// Extra growth of the footprint for the second half of `dist` (m).
-    pub clearance_buffer: f64,
-    /// Braking the admissibility test counts on, as a fraction of the acceleration limits.
-    pub braking_fraction: f64,
-    /// Cost of ground no layer knows, in [0, π/2].
-    pub out_of_image_cost: f64,
-    /// Score each candidate's ground at its own speed (beyond the paper).
-    pub velocity_conditioned: bool,
-    /// Smallest τ: at τ = 0 a robot standing on costly ground could never start again.
-    pub tau_min: f64,
-    /// Within this distance of the goal the top speed falls with the distance (m).
-    pub goal_slowdown_m: f64,
-}
-
-/// Where the goal is, in the robot frame.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Goal {
-    /// Bearing (rad) the heading critic aims at: the goal's, or that of a point along the route to it
-    /// ([`super::navigator::Navigator::plan`]).
-    pub direction: f64,
-    /// Distance (m); `f64::INFINITY` for a direction only.
-    pub distance: f64,
-}
-
-impl Goal {
-    pub fn toward(direction: f64) -> Self {
-        Self {
-            direction,
-            distance: f64::INFINITY,
-        }
-    }
-
-    /// The goal at robot-frame point (x, y).
-    pub fn at(x: f64, y: f64) -> Self {
-        Self {
-            direction: y.atan2(x),
-            distance: x.hypot(y),
-        }
-    }
-}
-
-/// Which planner: TerraPN (G2, τ-scaled window) or plain DWA (G1, δ = 0, fixed limits).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Method {
-    Terrapn,
-    Dwa,
-}
-
-impl std::str::FromStr for Method {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "terrapn" => Ok(Self::Terrapn),
-            "dwa" => Ok(Self::Dwa),
-            other => Err(format!("unknown method `{other}` (terrapn or dwa)")),
-        }
-    }
-}
-
-impl DwaParams {
-    pub fn new(robot: &RobotConfig, nav: &NavigationConfig) -> Self {
-        Self {
-            v_max: robot.v_max,
-            omega_max: robot.omega_max,
-            accel_max: robot.accel_max,
-            omega_accel_max: robot.omega_accel_max,
-            half_length: robot.footprint.length / 2.0,
-            half_width: robot.footprint.width / 2.0,
-            track_half: robot.track_width / 2.0,
-            margin: nav.safety_margin,
-            s_num: nav.s_num,
-            dt: nav.dt,
-            v_samples: nav.v_samples,
-            omega_samples: nav.omega_samples,
-            alpha: nav.alpha,
-            beta: nav.beta,
-            gamma: nav.gamma,
-            delta: nav.delta,
-            path_weight: nav.path_weight,
-            heading_lookahead: nav.heading_lookahead_m,
-            path_unknown_cost: nav.rolling_map.unknown_cost,
-            period: 1.0 / nav.control_rate_hz,
-            clearance_horizon: nav.clearance_horizon_m,
-            clearance_buffer: nav.clearance_buffer_m,
-            braking_fraction: nav.braking_fraction,
-            out_of_image_cost: nav.out_of_image_cost,
-            velocity_conditioned: nav.velocity_conditioned_cost,
-            tau_min: nav.tau_min,
-            goal_slowdown_m: nav.goal_slowdown_m,
-        }
-    }
-
-    /// The footprint inflated by the safety margin.
-    pub fn footprint(&self) -> Footprint {
-        Footprint {
-            half_length: self.half_length + self.margin,
-            half_width: self.half_width + self.margin,
-        }
-    }
-
-    /// The braking (linear, angular) the admissibility test counts on: `braking_fraction` of the
-    /// acceleration limits. One place, so the planner and the back-up recovery judge alike.
-    pub fn braking_decel(&self) -> (f64, f64) {
-        (
-            self.braking_fraction * self.accel_max,
-            self.braking_fraction * self.omega_accel_max,
-        )
-    }
-
-    /// Length of the ground arc every candidate is judged on: what the full-speed trajectory covers.
-    pub fn arc_length(&self) -> f64 {
-        self.v_max * f64::from(self.s_num) * self.dt
-    }
-}
-
-/// One planning request: the robot's state and what it knows of the world this cycle.
-pub struct PlanRequest<'a> {
-    pub method: Method,
-    /// Measured velocities.
-    pub v: f64,
-    pub omega: f64,
-    pub goal: Goal,
-    /// Scan points in the robot frame.
-    pub points: &'a [(f64, f64)],
-    pub ground: &'a dyn GroundCost,
-    /// The global layer's cost-to-go, when there is one.
-    pub path: Option<&'a dyn CostToGo>,
-}
+// The planner's vocabulary, where its callers have always found it.
+pub use super::arcs::rollout;
+pub use super::goal::Goal;
+pub use super::method::Method;
+pub use super::params::DwaParams;
+pub use super::request::PlanRequest;
 
 /// Mean cost of trajectory points `traj[from..]` (unknown points cost `out_of_image`).
 fn mean_cost(traj: &[Pose2], from: usize, v: f64, ground: &dyn GroundCost, out_of_image: f64) -> f64 {
@@ -183,65 +29,6 @@ fn mean_cost(traj: &[Pose2], from: usize, v: f64, ground: &dyn GroundCost, out_o
         .map(|p| ground.cost(p.x, p.y, v).unwrap_or(out_of_image))
         .sum();
     sum / part.len().max(1) as f64
-}
-
-/// Curvature of the arc a candidate is judged on: ω / v, with v floored at half of v_max, so
-/// slowing down is no cheaper way to turn toward good ground, or away from an obstacle, than turning.
-pub fn judged_curvature(v: f64, omega: f64, p: &DwaParams) -> f64 {
-    omega / v.max(0.5 * p.v_max)
-}
-
-/// The ground a candidate is judged on: its arc ([`judged_curvature`]) over [`DwaParams::arc_length`],
-/// cut at `limit` metres (the goal: ground beyond it is never driven on). Judging the time-sampled
-/// trajectory instead would let a slow or stopped candidate avoid costly ground by not moving.
-pub fn ground_arc(v: f64, omega: f64, limit: f64, p: &DwaParams) -> Vec<Pose2> {
-    let length = p.arc_length();
-    let kappa = judged_curvature(v, omega, p);
-    let step = length / f64::from(p.s_num.max(1));
-    let mut arc = vec![Pose2::default()];
-    for i in 1..=p.s_num {
-        let s = f64::from(i) * step;
-        if s > limit {
-            break;
-        }
-        arc.push(Pose2::default().advance_arc(1.0, kappa, s));
-    }
-    arc
-}
-
-/// Whether (v, ω) turns on the spot.
-pub fn turns_in_place(v: f64, omega: f64) -> bool {
-    v.abs() < 1e-9 && omega.abs() > 1e-9
-}
-
-/// Whether the way straight ahead is blocked within half the clearance horizon. Then a candidate
-/// that turns on the spot is judged by the heading it turns to ([`turned_ground_arc`]): judged on
-/// a forward arc it never drives, blocked like every other, it scored no better than standing, and
-/// the robot stood nose-on to a wall with a free way beside it. In the open it keeps the forward
-/// arc's judgement, which does not credit turning on the spot over driving round.
-pub fn boxed_in(obstacles: &ObstacleField, p: &DwaParams) -> bool {
-    obstacles.free_distance(0.0, p.clearance_horizon, 0.05) < 0.5 * p.clearance_horizon
-}
-
-/// The heading (rad) a candidate turning on the spot at ω reaches over the trajectory's duration.
-pub fn turned_heading(omega: f64, p: &DwaParams) -> f64 {
-    omega * f64::from(p.s_num) * p.dt
-}
-
-/// The ground a turn on the spot leads to: a straight line of [`DwaParams::arc_length`] from the
-/// robot at the heading it turns to, cut at `limit` metres.
-pub fn turned_ground_arc(heading: f64, limit: f64, p: &DwaParams) -> Vec<Pose2> {
-    let start = Pose2::new(0.0, 0.0, heading);
-    let step = p.arc_length() / f64::from(p.s_num.max(1));
-    let mut arc = vec![start];
-    for i in 1..=p.s_num {
-        let s = f64::from(i) * step;
-        if s > limit {
-            break;
-        }
-        arc.push(start.advance_arc(1.0, 0.0, s));
-    }
-    arc
 }
 
 /// τ = cos(C̄), C̄ the mean cost over the second half of the current trajectory; in [tau_min, 1].
@@ -267,13 +54,6 @@ pub fn dynamic_window_scaled(v: f64, omega: f64, tau: f64, p: &DwaParams) -> ((f
     let w_lo = w_lo.max(-p.omega_max);
     let w_hi = w_hi.min(p.omega_max).max(w_lo);
     ((v_lo.min(p.v_max), v_hi), (w_lo, w_hi))
-}
-
-/// The trajectory of (v, ω): s_num + 1 poses from the robot's origin, Δt apart, on the exact arc.
-pub fn rollout(v: f64, omega: f64, s_num: u32, dt: f64) -> Vec<Pose2> {
-    (0..=s_num)
-        .map(|i| Pose2::default().advance_arc(v, omega, f64::from(i) * dt))
-        .collect()
 }
 
 /// The dynamic window around the current velocity, intersected with the limits (plain DWA: τ = 1).
@@ -368,107 +148,59 @@ pub struct ScoredCandidate {
 
 /// Score every admissible candidate of the window at `tau`, handing each to `visit` with the
 /// critics' unweighted scores (in [`critics::critics_for`]'s order) and the weighted total. The
-/// planner and its explanation share this loop, so what is explained is what was planned.
+/// planner and its explanation share this loop, so what is explained is what was planned. Returns
+/// the critics' names and weights.
 fn score_window(
     req: &PlanRequest,
     tau: f64,
     p: &DwaParams,
     mut visit: impl FnMut(Candidate, &[f64], f64),
-) -> Vec<critics::Weighted> {
+) -> Vec<(&'static str, f64)> {
     let ((v_lo, v_hi), (w_lo, w_hi)) = dynamic_window_scaled(req.v, req.omega, tau, p);
     let v_hi = v_hi.min(approach_speed(&req.goal, p).max(v_lo));
-    let footprint = p.footprint();
-    let reach =
-        p.clearance_horizon.max(p.arc_length()) + footprint.circumscribed() + p.clearance_buffer + 0.5;
-    let obstacles = ObstacleField::new(req.points, footprint, reach);
-    let wide = ObstacleField::new(
-        req.points,
-        Footprint {
-            half_length: footprint.half_length + p.clearance_buffer,
-            half_width: footprint.half_width + p.clearance_buffer,
-        },
-        reach,
-    );
     let scene = Scene {
         goal: req.goal,
-        ground: req.ground,
+        points: req.points,
         path: req.path,
-        v_now: req.v,
     };
-    let critics = critics::critics_for(req.method, p);
-    let decel = p.braking_decel();
+    let mut critics = critics::critics_for(req.method, &p.critics);
+    for c in &mut critics {
+        c.critic.prepare(&scene);
+    }
+    let mut candidates = Candidates::new(req, p);
     let mut scores = vec![0.0; critics.len()];
-    let boxed = boxed_in(&obstacles, p);
-    // Free distances depend on the arc alone, and every candidate slower than v_max / 2 is judged on
-    // the arc of its ω (`judged_curvature`): about half the candidates share one with another.
-    let mut free: Vec<(f64, f64, f64)> = Vec::new();
     for &cv in &samples(v_lo, v_hi, p.v_samples) {
         for &cw in &samples(w_lo, w_hi, p.omega_samples) {
-            if !obstacles.admissible(cv, cw, p.period, decel) {
+            let Some(candidate) = candidates.candidate(cv, cw) else {
                 continue;
-            }
-            let (arc, free_distance, free_distance_wide) = if boxed && turns_in_place(cv, cw) {
-                let heading = turned_heading(cw, p);
-                (
-                    turned_ground_arc(heading, req.goal.distance, p),
-                    obstacles.free_distance_after_turn(heading, p.clearance_horizon, 0.05),
-                    wide.free_distance_after_turn(heading, p.clearance_horizon, 0.05),
-                )
-            } else {
-                let kappa = judged_curvature(cv, cw, p);
-                let (d, w) = match free.iter().find(|f| f.0 == kappa) {
-                    Some(&(_, d, w)) => (d, w),
-                    None => {
-                        let d = obstacles.free_distance(kappa, p.clearance_horizon, 0.05);
-                        let w = wide.free_distance(kappa, p.clearance_horizon, 0.05);
-                        free.push((kappa, d, w));
-                        (d, w)
-                    }
-                };
-                (ground_arc(cv, cw, req.goal.distance, p), d, w)
             };
-            let candidate = Candidate {
-                v: cv,
-                omega: cw,
-                trajectory: rollout(cv, cw, p.s_num, p.dt),
-                arc,
-                free_distance,
-                free_distance_wide,
-            };
-            for (s, c) in scores.iter_mut().zip(&critics) {
-                *s = c.critic.score(&candidate, &scene, p);
+            for (s, c) in scores.iter_mut().zip(&mut critics) {
+                *s = c.critic.score(&candidate);
             }
             let total = scores.iter().zip(&critics).map(|(s, c)| c.weight * s).sum();
             visit(candidate, &scores, total);
         }
     }
-    critics
+    critics.iter().map(|c| (c.critic.name(), c.weight)).collect()
 }
 
 /// V_s ∩ V_a ∩ V_d' at a given τ (the window is what the lemma's comparison holds fixed): the limits,
 /// the admissible candidates, the (τ-scaled for TerraPN) dynamic window; the best by the method's
-/// critics. `sur` is reported for both methods, so the two can be compared.
+/// critics. `sur` is reported for both methods, so the two can be compared: the mean of the
+/// winner's track ground, which the candidate already carries.
 pub fn plan_in_window(req: &PlanRequest, tau: f64, p: &DwaParams) -> Option<Choice> {
-    // The best candidate and its score; `sur` is reported for the winner only (the hot path scores
-    // 231 candidates at 10 Hz, and the surface critic already read their ground).
     let mut best: Option<(Candidate, f64)> = None;
     score_window(req, tau, p, |candidate, _, total| {
         if best.as_ref().is_none_or(|(_, b)| total > *b) {
             best = Some((candidate, total));
         }
     });
-    let scene = Scene {
-        goal: req.goal,
-        ground: req.ground,
-        path: req.path,
-        v_now: req.v,
-    };
     best.map(|(c, score)| Choice {
         v: c.v,
         omega: c.omega,
         score,
         free_distance: c.free_distance,
-        sur: surface::sur(&c, &scene, p),
+        sur: surface::sur(&c.tracks, p.critics.surface.unknown_cost),
         tau,
     })
 }
@@ -490,7 +222,7 @@ pub fn explain_in_window(req: &PlanRequest, tau: f64, p: &DwaParams, k: usize) -
             critics: critics
                 .iter()
                 .zip(scores)
-                .map(|(w, s)| (w.critic.name(), s, w.weight))
+                .map(|(&(name, weight), s)| (name, s, weight))
                 .collect(),
             free_distance: c.free_distance,
         })

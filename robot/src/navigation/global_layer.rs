@@ -62,86 +62,19 @@ impl GlobalLayer {
     pub fn compute(inputs: &LayerInputs, cfg: &RollingMapConfig) -> Self {
         let map = inputs.map;
         let (side, res) = (map.side(), map.resolution());
-        let n = side * side;
         let (c0x, c0y) = map.centre(0);
         let corner = (c0x - res / 2.0, c0y - res / 2.0);
         let (lethal, near) = obstacle_cells(inputs, cfg, side, res, corner);
-        let mut step = vec![0.0f64; n];
-        for (i, s) in step.iter_mut().enumerate() {
-            let (x, y) = map.centre(i);
-            *s = cell_cost(map.cost_at(x, y), cfg, inputs) * (1.0 + f64::from(near[i]));
-        }
-        let mut dist = vec![f64::INFINITY; n];
-        let mut settled = vec![false; n];
-        let needed = needed_cells(inputs, &lethal);
-        let mut unsettled_needed = needed.iter().filter(|&&b| b).count();
-        let mut heap = BinaryHeap::new();
-        let seed = |i: usize, d: f64, dist: &mut Vec<f64>, heap: &mut BinaryHeap<_>| {
-            if !lethal[i] && d < dist[i] {
-                dist[i] = d;
-                heap.push(Reverse((d.to_bits(), i)));
-            }
-        };
-        match map.index(inputs.goal.0, inputs.goal.1) {
-            Some(g) => seed(g, 0.0, &mut dist, &mut heap),
-            None => {
-                let rate = cell_cost(None, cfg, inputs);
-                for i in border(side) {
-                    let (x, y) = map.centre(i);
-                    let d = (x - inputs.goal.0).hypot(y - inputs.goal.1) * rate;
-                    seed(i, d, &mut dist, &mut heap);
-                }
-            }
-        }
-        const NEIGHBOURS: [(i64, i64, f64); 8] = [
-            (1, 0, 1.0),
-            (-1, 0, 1.0),
-            (0, 1, 1.0),
-            (0, -1, 1.0),
-            (1, 1, std::f64::consts::SQRT_2),
-            (1, -1, std::f64::consts::SQRT_2),
-            (-1, 1, std::f64::consts::SQRT_2),
-            (-1, -1, std::f64::consts::SQRT_2),
-        ];
-        // Non-negative f64 bit patterns order like the values, so the heap pops the nearest cell.
-        while let Some(Reverse((bits, i))) = heap.pop() {
-            let d = f64::from_bits(bits);
-            if d > dist[i] || settled[i] {
-                continue;
-            }
-            settled[i] = true;
-            if needed[i] {
-                unsettled_needed -= 1;
-                if unsettled_needed == 0 {
-                    break;
-                }
-            }
-            let (ci, cj) = ((i % side) as i64, (i / side) as i64);
-            for (di, dj, len) in NEIGHBOURS {
-                let (ni, nj) = (ci + di, cj + dj);
-                if ni < 0 || nj < 0 || ni >= side as i64 || nj >= side as i64 {
-                    continue;
-                }
-                let k = nj as usize * side + ni as usize;
-                if lethal[k] {
-                    continue;
-                }
-                let nd = d + len * res * 0.5 * (step[i] + step[k]);
-                if nd < dist[k] {
-                    dist[k] = nd;
-                    heap.push(Reverse((nd.to_bits(), k)));
-                }
-            }
-        }
+        let step = step_costs(inputs, cfg, &near);
+        let mut search = Search::new(side, res, step, lethal);
+        let needed = needed_cells(inputs, &search.lethal);
+        search.seed_goal(inputs, cfg);
+        search.run(&needed);
         Self {
             side,
             resolution: res,
             corner,
-            cost_to_go: dist
-                .iter()
-                .zip(&settled)
-                .map(|(&d, &done)| if done { d as f32 } else { f32::INFINITY })
-                .collect(),
+            cost_to_go: search.cost_to_go(),
         }
     }
 
@@ -236,6 +169,130 @@ impl GlobalLayer {
             layer: self,
             pose: *pose,
         }
+    }
+}
+
+/// The per-metre cost of driving over each cell: its ground's, raised near obstacles and at spots
+/// a recovery marked (`near`).
+fn step_costs(inputs: &LayerInputs, cfg: &RollingMapConfig, near: &[f32]) -> Vec<f64> {
+    let map = inputs.map;
+    let side = map.side();
+    let mut step = vec![0.0f64; side * side];
+    for (i, s) in step.iter_mut().enumerate() {
+        let (x, y) = map.centre(i);
+        *s = cell_cost(map.cost_at(x, y), cfg, inputs) * (1.0 + f64::from(near[i]));
+    }
+    step
+}
+
+/// The 8 neighbours of a cell, as (column, row) offsets and the distance to them in cells.
+const NEIGHBOURS: [(i64, i64, f64); 8] = [
+    (1, 0, 1.0),
+    (-1, 0, 1.0),
+    (0, 1, 1.0),
+    (0, -1, 1.0),
+    (1, 1, std::f64::consts::SQRT_2),
+    (1, -1, std::f64::consts::SQRT_2),
+    (-1, 1, std::f64::consts::SQRT_2),
+    (-1, -1, std::f64::consts::SQRT_2),
+];
+
+/// Dijkstra's state over the window's cells, from the goal outwards: the grid it runs on, the
+/// best cost-to-go found so far, the cells finished, and the frontier.
+struct Search {
+    side: usize,
+    res: f64,
+    /// Per-metre cost of each cell ([`step_costs`]).
+    step: Vec<f64>,
+    /// Impassable cells: never entered, never seeded.
+    lethal: Vec<bool>,
+    dist: Vec<f64>,
+    settled: Vec<bool>,
+    heap: BinaryHeap<Reverse<(u64, usize)>>,
+}
+
+impl Search {
+    fn new(side: usize, res: f64, step: Vec<f64>, lethal: Vec<bool>) -> Self {
+        let n = side * side;
+        Self {
+            side,
+            res,
+            step,
+            lethal,
+            dist: vec![f64::INFINITY; n],
+            settled: vec![false; n],
+            heap: BinaryHeap::new(),
+        }
+    }
+
+    /// Offers cell `i` at cost-to-go `d`, unless it is lethal or already cheaper.
+    fn seed(&mut self, i: usize, d: f64) {
+        if !self.lethal[i] && d < self.dist[i] {
+            self.dist[i] = d;
+            self.heap.push(Reverse((d.to_bits(), i)));
+        }
+    }
+
+    /// The goal's cell at 0; a goal outside the window seeds every border cell with its
+    /// straight-line distance to the goal at the unknown-ground rate.
+    fn seed_goal(&mut self, inputs: &LayerInputs, cfg: &RollingMapConfig) {
+        let map = inputs.map;
+        match map.index(inputs.goal.0, inputs.goal.1) {
+            Some(g) => self.seed(g, 0.0),
+            None => {
+                let rate = cell_cost(None, cfg, inputs);
+                for i in border(self.side) {
+                    let (x, y) = map.centre(i);
+                    let d = (x - inputs.goal.0).hypot(y - inputs.goal.1) * rate;
+                    self.seed(i, d);
+                }
+            }
+        }
+    }
+
+    /// Settles cells nearest first until the frontier is empty or every `needed` cell is settled.
+    fn run(&mut self, needed: &[bool]) {
+        let side = self.side;
+        let mut unsettled_needed = needed.iter().filter(|&&b| b).count();
+        // Non-negative f64 bit patterns order like the values, so the heap pops the nearest cell.
+        while let Some(Reverse((bits, i))) = self.heap.pop() {
+            let d = f64::from_bits(bits);
+            if d > self.dist[i] || self.settled[i] {
+                continue;
+            }
+            self.settled[i] = true;
+            if needed[i] {
+                unsettled_needed -= 1;
+                if unsettled_needed == 0 {
+                    break;
+                }
+            }
+            let (ci, cj) = ((i % side) as i64, (i / side) as i64);
+            for (di, dj, len) in NEIGHBOURS {
+                let (ni, nj) = (ci + di, cj + dj);
+                if ni < 0 || nj < 0 || ni >= side as i64 || nj >= side as i64 {
+                    continue;
+                }
+                let k = nj as usize * side + ni as usize;
+                if self.lethal[k] {
+                    continue;
+                }
+                let nd = d + len * self.res * 0.5 * (self.step[i] + self.step[k]);
+                if nd < self.dist[k] {
+                    self.dist[k] = nd;
+                    self.heap.push(Reverse((nd.to_bits(), k)));
+                }
+            }
+        }
+    }
+
+    /// The settled cells' cost-to-go; the cells the search had not finished read as unreachable.
+    fn cost_to_go(&self) -> Vec<f32> {
+        self.dist
+            .iter()
+            .zip(&self.settled)
+            .map(|(&d, &done)| if done { d as f32 } else { f32::INFINITY })
+            .collect()
     }
 }
 

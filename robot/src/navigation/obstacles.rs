@@ -12,6 +12,9 @@
 
 use terrapn_core::geometry::Pose2;
 
+/// The step (m) along an arc at which the planner and the clearance critic test free distances.
+pub const FREE_DISTANCE_STEP: f64 = 0.05;
+
 /// The inflated footprint: half length and half width (m), margin included.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Footprint {

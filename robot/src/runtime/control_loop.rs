@@ -15,9 +15,9 @@ use crate::ports::{SampleSink, TelemetrySink};
 use crate::samples::SampleRecorder;
 use std::time::Instant;
 use terrapn_core::config::ConfigSet;
-use terrapn_core::geometry::CameraModel;
+use terrapn_core::geometry::{CameraModel, Pose2};
 use terrapn_core::robot_io::{SensorEvent, StopReason, VelocityCommand};
-use terrapn_core::sensors::CameraFrame;
+use terrapn_core::sensors::{CameraFrame, WheelOdometry};
 
 /// The true surface under a ground point, where something outside the runtime knows it (the
 /// simulator). It only sorts labelled samples into the coverage table; no label or cost reads it.
@@ -96,6 +96,25 @@ pub struct CycleOutput {
     pub model_version: u64,
     /// Perception and planning time (ms), for cycles that got as far as planning.
     pub timings: Option<(f64, f64)>,
+}
+
+/// What a cycle that stops the robot returns: a stop command for `why`, nothing mapped or timed.
+fn stopped(t: f64, why: StopReason) -> CycleOutput {
+    CycleOutput {
+        command: VelocityCommand::stop(t, why),
+        finished: false,
+        frame: None,
+        mapped: false,
+        model_version: 0,
+        timings: None,
+    }
+}
+
+/// A planning cycle's times (ms), for its telemetry.
+struct CycleTimes {
+    perception_ms: f64,
+    planning_ms: f64,
+    cycle_ms: f64,
 }
 
 pub struct ControlLoop<'a> {
@@ -201,48 +220,18 @@ impl<'a> ControlLoop<'a> {
         behaviour: &mut dyn Behaviour,
     ) -> CycleOutput {
         let started = Instant::now();
-        let frame = self.sensing.ingest(events, self.labeller.as_mut());
-        if let Some(goal) = self.sensing.new_goal.take() {
-            if behaviour.new_goal(&goal) {
-                self.stats.goals_taken += 1;
-                tracing::info!(x = goal.x, y = goal.y, "new goal");
+        let frame = self.take_messages(t, events, behaviour);
+        let (odom, pose) = match self.ready_to_plan(t, behaviour) {
+            Ok(ready) => ready,
+            Err((why, finished)) => {
+                return CycleOutput {
+                    finished,
+                    frame,
+                    ..stopped(t, why)
+                };
             }
-        }
-        self.label(t, frame.as_ref());
-        self.stats.cycles += 1;
-        self.stats.frames_received = self.sensing.frames_received;
-        let stop = |why| CycleOutput {
-            command: VelocityCommand::stop(t, why),
-            finished: false,
-            frame: None,
-            mapped: false,
-            model_version: 0,
-            timings: None,
         };
-        if !self.watchdog_clear(t) {
-            return CycleOutput {
-                frame,
-                ..stop(StopReason::StaleSensor)
-            };
-        }
-        let (Some(odom), Some(pose)) = (self.sensing.odom, self.sensing.pose()) else {
-            return CycleOutput {
-                frame,
-                ..stop(StopReason::NoPose)
-            };
-        };
-        if behaviour.done(&pose) {
-            return CycleOutput {
-                finished: true,
-                frame,
-                ..stop(StopReason::Goal)
-            };
-        }
-        let model = self.parts.models.current();
-        let version = model.as_ref().map_or(0, |m| m.version);
-        if model.is_some() && self.stats.model_versions.last() != Some(&version) {
-            self.stats.model_versions.push(version);
-        }
+        let (model, version) = self.take_model();
         let t_perception = Instant::now();
         let mapped = self.perceive(frame.as_ref(), model);
         let perception_ms = t_perception.elapsed().as_secs_f64() * 1e3;
@@ -255,22 +244,12 @@ impl<'a> ControlLoop<'a> {
         };
         let cycle_ms = started.elapsed().as_secs_f64() * 1e3;
         self.stats.max_cycle_ms = self.stats.max_cycle_ms.max(cycle_ms);
-        if let Some(sink) = self.parts.telemetry {
-            telemetry::publish(
-                sink,
-                &CycleReport {
-                    robot_id: &self.robot_id,
-                    pose: &pose,
-                    command: &command,
-                    map: self.map.as_ref(),
-                    model_version: version,
-                    perception_ms,
-                    planning_ms,
-                    cycle_ms,
-                    late_cycles: self.stats.late_cycles,
-                },
-            );
-        }
+        let times = CycleTimes {
+            perception_ms,
+            planning_ms,
+            cycle_ms,
+        };
+        self.publish_telemetry(&pose, &command, version, &times);
         CycleOutput {
             command,
             finished: false,
@@ -278,6 +257,77 @@ impl<'a> ControlLoop<'a> {
             mapped,
             model_version: version,
             timings: Some((perception_ms, planning_ms)),
+        }
+    }
+
+    /// The cycle's messages into the sensing state (a new goal to the behaviour, the frame to the
+    /// labeller), counted; the cycle's camera frame, if one came.
+    fn take_messages(
+        &mut self,
+        t: f64,
+        events: impl Iterator<Item = SensorEvent>,
+        behaviour: &mut dyn Behaviour,
+    ) -> Option<CameraFrame> {
+        let frame = self.sensing.ingest(events, self.labeller.as_mut());
+        if let Some(goal) = self.sensing.new_goal.take() {
+            if behaviour.new_goal(&goal) {
+                self.stats.goals_taken += 1;
+                tracing::info!(x = goal.x, y = goal.y, "new goal");
+            }
+        }
+        self.label(t, frame.as_ref());
+        self.stats.cycles += 1;
+        self.stats.frames_received = self.sensing.frames_received;
+        frame
+    }
+
+    /// The odometry and pose to plan from, or why the robot stops this cycle (and whether the
+    /// behaviour has finished): a stale sensor, no pose yet, or the goal reached.
+    fn ready_to_plan(
+        &mut self,
+        t: f64,
+        behaviour: &dyn Behaviour,
+    ) -> Result<(WheelOdometry, Pose2), (StopReason, bool)> {
+        if !self.watchdog_clear(t) {
+            return Err((StopReason::StaleSensor, false));
+        }
+        let (Some(odom), Some(pose)) = (self.sensing.odom, self.sensing.pose()) else {
+            return Err((StopReason::NoPose, false));
+        };
+        if behaviour.done(&pose) {
+            return Err((StopReason::Goal, true));
+        }
+        Ok((odom, pose))
+    }
+
+    /// The cost model for this cycle, one snapshot for the whole cycle, and its version (0: none);
+    /// a version the loop has not used before is recorded.
+    fn take_model(&mut self) -> (Option<std::sync::Arc<terrapn_costnet::CostModel>>, u64) {
+        let model = self.parts.models.current();
+        let version = model.as_ref().map_or(0, |m| m.version);
+        if model.is_some() && self.stats.model_versions.last() != Some(&version) {
+            self.stats.model_versions.push(version);
+        }
+        (model, version)
+    }
+
+    /// The cycle's telemetry to its sink, when one is plugged in.
+    fn publish_telemetry(&self, pose: &Pose2, command: &VelocityCommand, version: u64, times: &CycleTimes) {
+        if let Some(sink) = self.parts.telemetry {
+            telemetry::publish(
+                sink,
+                &CycleReport {
+                    robot_id: &self.robot_id,
+                    pose,
+                    command,
+                    map: self.map.as_ref(),
+                    model_version: version,
+                    perception_ms: times.perception_ms,
+                    planning_ms: times.planning_ms,
+                    cycle_ms: times.cycle_ms,
+                    late_cycles: self.stats.late_cycles,
+                },
+            );
         }
     }
 

@@ -20,52 +20,18 @@ pub fn trials_by_index(
 /// trial index, the version above each trial; a red ring where most of its views are flagged
 /// unfamiliar (so the move from the unfamiliar price to a felt one shows); `unknown_cost` grey.
 pub fn cost_by_version(trials: &[FieldTrial], unknown_cost: f64) -> RgbImage {
-    let (w, h, left, bottom, top) = (900i64, 420i64, 70i64, 50i64, 40i64);
-    let mut img = RgbImage::from_pixel(w as u32, h as u32, Rgb([255, 255, 255]));
-    let max_cost = std::f64::consts::FRAC_PI_2;
-    let n = trials.len().max(2) as f64;
-    let px = |i: usize| left as f64 + (i as f64 / (n - 1.0)) * (w - left - 160) as f64;
-    let py = |c: f64| (h - bottom) as f64 - (c / max_cost).clamp(0.0, 1.0) * (h - bottom - top) as f64;
-    let right = px(trials.len().max(2) - 1);
-    terrapn_evaluation::report::axes(&mut img, left as f64, top as f64, right, (h - bottom) as f64);
-    let grey = Rgb([170, 170, 170]);
-    for tick in [0.0, 0.5, 1.0, 1.5] {
-        draw::text(
-            &mut img,
-            left - 34,
-            py(tick) as i64 - 3,
-            &format!("{tick:.1}"),
-            Rgb([20, 20, 20]),
-            1,
-        );
-    }
-    draw::line(
-        &mut img,
-        left as f64,
-        py(unknown_cost),
-        right,
-        py(unknown_cost),
-        grey,
-        1,
-    );
-    for (i, t) in trials.iter().enumerate() {
-        draw::text(
-            &mut img,
-            px(i) as i64 - 6,
-            top - 14,
-            &format!("v{}", t.version_at_start),
-            Rgb([120, 120, 120]),
-            1,
-        );
-        draw::text(
-            &mut img,
-            px(i) as i64 - 3,
-            h - bottom + 6,
-            &format!("{}", t.index),
-            Rgb([20, 20, 20]),
-            1,
-        );
-    }
+    let f = Frame {
+        w: 900,
+        h: 420,
+        left: 70,
+        bottom: 50,
+        top: 40,
+        n: trials.len().max(2) as f64,
+    };
+    let mut img = RgbImage::from_pixel(f.w as u32, f.h as u32, Rgb([255, 255, 255]));
+    let right = f.px(trials.len().max(2) - 1);
+    draw_axes(&mut img, &f, right, unknown_cost);
+    label_trials(&mut img, &f, trials);
     let surfaces: Vec<(String, bool)> = trials
         .first()
         .map(|t| {
@@ -76,50 +42,165 @@ pub fn cost_by_version(trials: &[FieldTrial], unknown_cost: f64) -> RgbImage {
         })
         .unwrap_or_default();
     for (k, (name, trained)) in surfaces.iter().enumerate() {
-        let colour = draw::ramp(k as f64 / (surfaces.len().max(2) - 1) as f64);
-        let cost = |t: &FieldTrial| t.surfaces.get(k).map(|s| f64::from(s.median_cost));
-        for (i, pair) in trials.windows(2).enumerate() {
-            if let (Some(a), Some(b)) = (cost(&pair[0]), cost(&pair[1])) {
-                if *trained || i % 2 == 0 {
-                    draw::line(&mut img, px(i), py(a), px(i + 1), py(b), colour, 2);
-                }
-            }
-        }
-        for (i, t) in trials.iter().enumerate() {
-            if let Some(s) = t.surfaces.get(k) {
-                let c = f64::from(s.median_cost);
-                draw::filled_circle(&mut img, px(i), py(c), 3.0, colour);
-                if s.familiar_share < 0.5 {
-                    draw::circle_outline(&mut img, px(i), py(c), 6.0, Rgb([200, 30, 30]));
-                }
-            }
-        }
-        let label = if *trained {
-            name.clone()
-        } else {
-            format!("{name} (untrained)")
+        let series = Series {
+            k,
+            name,
+            trained: *trained,
+            colour: draw::ramp(k as f64 / (surfaces.len().max(2) - 1) as f64),
         };
-        let y = top + 16 * k as i64;
-        draw::filled_rect(&mut img, w - 150, y, 14, 8, colour);
-        draw::text(&mut img, w - 130, y, &label, Rgb([20, 20, 20]), 1);
+        draw_surface(&mut img, &f, trials, &series);
+        draw_legend_entry(&mut img, &f, &series);
     }
+    draw_captions(&mut img, &f);
+    img
+}
+
+/// The highest cost drawn (rad): the y axis runs from zero to it, higher costs sit on the top.
+const MAX_COST: f64 = std::f64::consts::FRAC_PI_2;
+
+/// The picture's size and margins, and the trial count that spaces the x axis: one place that
+/// turns a trial index and a cost into pixels, for every step that draws.
+struct Frame {
+    w: i64,
+    h: i64,
+    left: i64,
+    bottom: i64,
+    top: i64,
+    /// The trial count, at least 2 (so one trial still has an axis to sit on).
+    n: f64,
+}
+
+impl Frame {
+    /// The x of trial `i`; the right 160 px are kept for the legend.
+    fn px(&self, i: usize) -> f64 {
+        self.left as f64 + (i as f64 / (self.n - 1.0)) * (self.w - self.left - 160) as f64
+    }
+
+    /// The y of cost `c`, clamped into the plot.
+    fn py(&self, c: f64) -> f64 {
+        (self.h - self.bottom) as f64
+            - (c / MAX_COST).clamp(0.0, 1.0) * (self.h - self.bottom - self.top) as f64
+    }
+}
+
+/// The axes, the cost ticks and the grey `unknown_cost` line the unfamiliar views are priced at.
+fn draw_axes(img: &mut RgbImage, f: &Frame, right: f64, unknown_cost: f64) {
+    terrapn_evaluation::report::axes(img, f.left as f64, f.top as f64, right, (f.h - f.bottom) as f64);
+    let grey = Rgb([170, 170, 170]);
+    for tick in [0.0, 0.5, 1.0, 1.5] {
+        draw::text(
+            img,
+            f.left - 34,
+            f.py(tick) as i64 - 3,
+            &format!("{tick:.1}"),
+            Rgb([20, 20, 20]),
+            1,
+        );
+    }
+    draw::line(
+        img,
+        f.left as f64,
+        f.py(unknown_cost),
+        right,
+        f.py(unknown_cost),
+        grey,
+        1,
+    );
+}
+
+/// Each trial's weights version above the plot and its index below, so a cost change can be
+/// read against the version that caused it.
+fn label_trials(img: &mut RgbImage, f: &Frame, trials: &[FieldTrial]) {
+    for (i, t) in trials.iter().enumerate() {
+        draw::text(
+            img,
+            f.px(i) as i64 - 6,
+            f.top - 14,
+            &format!("v{}", t.version_at_start),
+            Rgb([120, 120, 120]),
+            1,
+        );
+        draw::text(
+            img,
+            f.px(i) as i64 - 3,
+            f.h - f.bottom + 6,
+            &format!("{}", t.index),
+            Rgb([20, 20, 20]),
+            1,
+        );
+    }
+}
+
+/// One surface's line: its place among the trials' surfaces, its name, whether the network was
+/// trained on it, and its colour.
+struct Series<'a> {
+    k: usize,
+    name: &'a str,
+    trained: bool,
+    colour: Rgb<u8>,
+}
+
+/// Surface `k`'s line over the trials (every other segment when untrained, so it reads dashed),
+/// a dot per trial and a red ring where novelty flags most of its views.
+fn draw_surface(img: &mut RgbImage, f: &Frame, trials: &[FieldTrial], series: &Series) {
+    let Series {
+        k, trained, colour, ..
+    } = *series;
+    let cost = |t: &FieldTrial| t.surfaces.get(k).map(|s| f64::from(s.median_cost));
+    for (i, pair) in trials.windows(2).enumerate() {
+        if let (Some(a), Some(b)) = (cost(&pair[0]), cost(&pair[1])) {
+            if trained || i % 2 == 0 {
+                draw::line(img, f.px(i), f.py(a), f.px(i + 1), f.py(b), colour, 2);
+            }
+        }
+    }
+    for (i, t) in trials.iter().enumerate() {
+        if let Some(s) = t.surfaces.get(k) {
+            let c = f64::from(s.median_cost);
+            draw::filled_circle(img, f.px(i), f.py(c), 3.0, colour);
+            if s.familiar_share < 0.5 {
+                draw::circle_outline(img, f.px(i), f.py(c), 6.0, Rgb([200, 30, 30]));
+            }
+        }
+    }
+}
+
+/// Surface `k`'s swatch and name in the legend column, marked when it was never trained on.
+fn draw_legend_entry(img: &mut RgbImage, f: &Frame, series: &Series) {
+    let Series {
+        k,
+        name,
+        trained,
+        colour,
+    } = *series;
+    let label = if trained {
+        name.to_string()
+    } else {
+        format!("{name} (untrained)")
+    };
+    let y = f.top + 16 * k as i64;
+    draw::filled_rect(img, f.w - 150, y, 14, 8, colour);
+    draw::text(img, f.w - 130, y, &label, Rgb([20, 20, 20]), 1);
+}
+
+/// The title that says what is drawn, and the x axis's name.
+fn draw_captions(img: &mut RgbImage, f: &Frame) {
     draw::text(
-        &mut img,
-        left,
+        img,
+        f.left,
         8,
         "median cost (rad) of each scenario surface at each trial's start; red ring: novelty flags it; grey: unknown_cost",
         Rgb([20, 20, 20]),
         1,
     );
     draw::text(
-        &mut img,
-        w / 2 - 120,
-        h - 20,
+        img,
+        f.w / 2 - 120,
+        f.h - 20,
         "trial (weights version above)",
         Rgb([20, 20, 20]),
         1,
     );
-    img
 }
 
 #[cfg(test)]

@@ -1,16 +1,25 @@
 //! Speed (the paper's `vel`): v / v_max.
 
 use super::{Candidate, Critic, Scene};
-use crate::navigation::dwa::DwaParams;
 
-pub struct Speed;
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpeedParams {
+    /// Weight γ.
+    pub weight: f64,
+    /// The speed that scores 1 (m/s).
+    pub v_max: f64,
+}
 
-impl Critic for Speed {
+pub struct Speed(pub SpeedParams);
+
+impl<'a> Critic<'a> for Speed {
     fn name(&self) -> &'static str {
         "speed"
     }
 
-    fn score(&self, c: &Candidate, _scene: &Scene, p: &DwaParams) -> f64 {
-        (c.v / p.v_max).clamp(0.0, 1.0)
+    fn prepare(&mut self, _scene: &Scene<'a>) {}
+
+    fn score(&mut self, c: &Candidate) -> f64 {
+        (c.v / self.0.v_max).clamp(0.0, 1.0)
     }
 }

@@ -3,10 +3,22 @@
 //! obstacle shapes, never the planner's own scan-point test.
 
 use super::*;
+use crate::navigation::arcs::{curvature_arc, judged_curvature};
+use crate::navigation::critics::clearance::ClearanceParams;
+use crate::navigation::critics::heading::HeadingParams;
+use crate::navigation::critics::path::PathParams;
+use crate::navigation::critics::speed::SpeedParams;
+use crate::navigation::critics::surface::SurfaceParams;
+use crate::navigation::critics::CriticParams;
+use crate::navigation::obstacles::Footprint;
 use rand::{Rng, SeedableRng};
 use std::f64::consts::FRAC_PI_4;
 
 pub(crate) fn params() -> DwaParams {
+    let footprint = Footprint {
+        half_length: 0.495 + 0.05,
+        half_width: 0.335 + 0.05,
+    };
     DwaParams {
         v_max: 0.6,
         omega_max: 1.0,
@@ -20,21 +32,37 @@ pub(crate) fn params() -> DwaParams {
         dt: 0.25,
         v_samples: 11,
         omega_samples: 21,
-        alpha: 2.4,
-        beta: 3.2,
-        gamma: 0.1,
-        delta: 50.0,
-        path_weight: 4.0,
-        path_unknown_cost: 0.6,
         period: 0.1,
         clearance_horizon: 2.0,
-        clearance_buffer: 0.25,
         braking_fraction: 0.5,
         out_of_image_cost: 1.0,
         velocity_conditioned: false,
         tau_min: 0.1,
         goal_slowdown_m: 2.0,
         heading_lookahead: 0.0,
+        critics: CriticParams {
+            heading: HeadingParams { weight: 2.4 },
+            clearance: ClearanceParams {
+                weight: 3.2,
+                horizon: 2.0,
+                buffer: 0.25,
+                footprint,
+                arc_length: 0.6 * 15.0 * 0.25,
+            },
+            speed: SpeedParams {
+                weight: 0.1,
+                v_max: 0.6,
+            },
+            path: PathParams {
+                weight: 4.0,
+                unknown_cost: 0.6,
+                tau_min: 0.1,
+            },
+            surface: SurfaceParams {
+                weight: 50.0,
+                unknown_cost: 1.0,
+            },
+        },
     }
 }
 
@@ -170,10 +198,11 @@ fn hand_computed_arc_and_samples() {
     assert_eq!(samples(0.3, 0.3, 11), vec![0.3]);
     assert_eq!(dynamic_window(0.0, 0.0, &params()), ((0.0, 0.1), (-0.2, 0.2)));
     // The ground arc: 15 steps of 0.15 m (v_max · dt); cut at a goal 1 m ahead after 6 of them.
-    let arc = ground_arc(0.3, 0.0, f64::INFINITY, &params());
+    let p = params();
+    let arc = curvature_arc(judged_curvature(0.3, 0.0, &p), f64::INFINITY, &p);
     assert_eq!(arc.len(), 16);
     assert!((arc[15].x - 2.25).abs() < 1e-9);
-    let cut = ground_arc(0.3, 0.0, 1.0, &params());
+    let cut = curvature_arc(judged_curvature(0.3, 0.0, &p), 1.0, &p);
     assert_eq!(cut.len(), 7);
     assert!((cut[6].x - 0.9).abs() < 1e-9);
 }
