@@ -66,6 +66,8 @@ pub enum StopReason {
     Overrun,
     /// The source ended or the run was asked to stop.
     Shutdown,
+    /// A person drives (teleoperation): the robot watches and commands nothing.
+    Teleop,
 }
 
 /// Why the robot moves (or does not).

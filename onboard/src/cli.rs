@@ -52,8 +52,12 @@ pub struct RunArgs {
     #[arg(long)]
     pub zenoh_config: Option<PathBuf>,
     /// Goal X,Y in the odometry frame (m); /goal_pose re-targets it.
+    #[arg(long, required_unless_present = "teleop", conflicts_with = "teleop")]
+    pub goal: Option<String>,
+    /// A person drives (teaching by driving): the robot publishes no /cmd_vel at all, and labels,
+    /// maps and streams what it is driven over, taking live weights as they come.
     #[arg(long)]
-    pub goal: String,
+    pub teleop: bool,
     /// terrapn (surface-aware, needs the camera and a cost model) or dwa (obstacles only).
     #[arg(long, default_value = "terrapn")]
     pub method: String,

@@ -30,7 +30,7 @@ pub use runtime::run as run_loop;
 pub use runtime::{
     load_verified, Behaviour, Both, ControlLoop, CycleObserver, CycleOutput, CycleState, Decision, GoToGoal,
     GoalSpec, GoalTarget, GroundProvider, GroundSource, LoopParts, LoopStats, NoObserver, RunEnd, RunIo,
-    Stack, SurfaceTruth,
+    Stack, SurfaceTruth, Watch,
 };
 
 // The ports the adapters implement.

@@ -7,7 +7,7 @@
 use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
-use terrapn_tests::harness::{free_port, repo_root, serial, Proc};
+use terrapn_tests::harness::{free_port, repo_root, serial, start_trainer, store_stats, Proc};
 use zenoh::Wait;
 
 /// rosbags' RIHS01 hashes (fixtures/ros2/golden.json).
@@ -25,7 +25,8 @@ struct Recorded {
     topic: String,
     ros_type: String,
     stamp: f64,
-    cdr: Vec<u8>,
+    /// Shared: every camera frame of the teleop test carries the same image.
+    cdr: Arc<Vec<u8>>,
 }
 
 /// The sensor messages of the checked-in recording, and the goal it drove to.
@@ -58,7 +59,7 @@ fn recording() -> (Vec<Recorded>, (f64, f64)) {
             topic,
             ros_type: schema.name.clone(),
             stamp: f64::from(sec) + f64::from(nanosec) * 1e-9,
-            cdr: m.data.to_vec(),
+            cdr: Arc::new(m.data.to_vec()),
         });
     }
     out.sort_by(|a, b| a.stamp.total_cmp(&b.stamp));
@@ -167,7 +168,7 @@ fn play(session: &zenoh::Session, msgs: &[Recorded]) {
             .entry(key.clone())
             .or_insert_with(|| session.declare_publisher(key.clone()).wait().expect("publisher"));
         let stamp = wall0 + (m.stamp - t0);
-        let mut cdr = m.cdr.clone();
+        let mut cdr = m.cdr.as_ref().clone();
         cdr[4..8].copy_from_slice(&(stamp.floor() as i32).to_le_bytes());
         cdr[8..12].copy_from_slice(
             &(((stamp - stamp.floor()) * 1e9) as u32)
@@ -414,4 +415,117 @@ fn check_costmap(p: &[u8]) {
     assert!(p[104..]
         .iter()
         .all(|&c| c as i8 == -1 || (0..=100).contains(&(c as i8))));
+}
+
+/// sensor_msgs/Image by hand (CDR, little endian): header (stamp, frame_id), height, width,
+/// encoding, is_bigendian, step, data; every field aligned to its size from after the 4-byte
+/// encapsulation header. A mid-grey 640 × 480 rgb8 frame: what a camera on flat ground might show.
+fn grey_image(frame_id: &str) -> Vec<u8> {
+    let (width, height) = (640u32, 480u32);
+    let mut b = vec![0u8, 1, 0, 0];
+    let align = |b: &mut Vec<u8>, n: usize| {
+        while !(b.len() - 4).is_multiple_of(n) {
+            b.push(0);
+        }
+    };
+    let string = |b: &mut Vec<u8>, s: &str| {
+        b.extend_from_slice(&(s.len() as u32 + 1).to_le_bytes());
+        b.extend_from_slice(s.as_bytes());
+        b.push(0);
+    };
+    b.extend_from_slice(&[0; 8]); // stamp, set by `play`
+    string(&mut b, frame_id);
+    align(&mut b, 4);
+    b.extend_from_slice(&height.to_le_bytes());
+    b.extend_from_slice(&width.to_le_bytes());
+    string(&mut b, "rgb8");
+    b.push(0); // is_bigendian
+    align(&mut b, 4);
+    b.extend_from_slice(&(3 * width).to_le_bytes());
+    b.extend_from_slice(&(3 * width * height).to_le_bytes());
+    b.resize(b.len() + (3 * width * height) as usize, 128);
+    b
+}
+
+/// The recording with a camera frame every 0.1 s from its first stamp to its last.
+fn recording_with_camera() -> (Vec<Recorded>, (f64, f64)) {
+    let (mut msgs, goal) = recording();
+    let image = Arc::new(grey_image("camera"));
+    let (first, last) = (msgs[0].stamp, msgs[msgs.len() - 1].stamp);
+    let frames = ((last - first) / 0.1).floor() as usize;
+    msgs.extend((0..frames).map(|k| Recorded {
+        topic: "/camera/image_raw".into(),
+        ros_type: "sensor_msgs/msg/Image".into(),
+        stamp: first + 0.1 * k as f64 + 0.05,
+        cdr: image.clone(),
+    }));
+    msgs.sort_by(|a, b| a.stamp.total_cmp(&b.stamp));
+    (msgs, goal)
+}
+
+#[test]
+fn a_robot_driven_by_hand_publishes_no_cmd_vel_and_its_samples_reach_the_trainer() {
+    let _serial = serial();
+    let tmp = tempfile::tempdir().expect("tmp");
+    let (msgs, _goal) = recording_with_camera();
+    let (port, trainer_port) = (free_port(), free_port());
+    let graph = router(port);
+    let (heard, _cmd_sub) = listen_cmd_vel(&graph);
+    let store = tmp.path().join("store.sqlite");
+    let _trainer = start_trainer(trainer_port, &store, tmp.path(), "trainer", &[]);
+    let (connect, trainer) = (
+        format!("tcp/127.0.0.1:{port}"),
+        format!("tcp/127.0.0.1:{trainer_port}"),
+    );
+    let spool = tmp.path().join("spool").display().to_string();
+    let args = [
+        "run",
+        "--source",
+        "ros2",
+        "--connect",
+        &connect,
+        "--teleop",
+        "--trainer",
+        &trainer,
+        "--spool",
+        &spool,
+        "--json",
+    ];
+    let mut robot = Proc::spawn("terrapn-onboard", &args, tmp.path(), "robot");
+    let keys = wait_for_graph(&graph, &robot);
+    assert!(
+        !keys.iter().any(|k| k.contains("cmd_vel")),
+        "a cmd_vel endpoint is on the graph: {keys:?}"
+    );
+    assert!(keys
+        .iter()
+        .any(|k| k.contains("/MP/") && k.contains("terrain_costmap")));
+    play(&graph, &msgs);
+    std::thread::sleep(Duration::from_secs(3));
+    let keys = liveliness_keys(&graph);
+    assert!(
+        !keys.iter().any(|k| k.contains("cmd_vel")),
+        "a cmd_vel endpoint is on the graph: {keys:?}"
+    );
+    robot.terminate();
+    robot.wait(Duration::from_secs(30));
+    let out = robot.summary();
+    assert_eq!(heard.lock().expect("commands").len(), 0, "cmd_vel heard: {out}");
+    assert_eq!(out["teleop"], true, "{out}");
+    assert_eq!(out["outputs"]["commands"], 0, "{out}");
+    let written = out["samples_written"].as_u64().expect("samples_written");
+    assert!(written > 0, "nothing labelled while driven by hand: {out}");
+    // Every sample the robot labelled is stored once (the spool drains before the robot exits).
+    let deadline = Instant::now() + Duration::from_secs(20);
+    let mut stored = store_stats(&store, "husky1");
+    while stored["count"].as_u64() != Some(written) && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(500));
+        stored = store_stats(&store, "husky1");
+    }
+    assert_eq!(
+        stored["count"].as_u64(),
+        Some(written),
+        "store: {stored}, robot: {out}"
+    );
+    assert_eq!(stored["missing"], 0, "{stored}");
 }

@@ -1,4 +1,5 @@
-//! `run --source ros2`: the robot's runtime on a live ROS 2 graph, going to a goal.
+//! `run --source ros2`: the robot's runtime on a live ROS 2 graph, going to a goal, or watching a
+//! person drive it (`--teleop`).
 
 use crate::cli::{RunArgs, SourceKind};
 use std::path::Path;
@@ -7,14 +8,18 @@ use std::sync::Arc;
 use std::time::Duration;
 use terrapn_core::config::{ConfigSet, Ros2Config};
 use terrapn_onboard::link::TrainerLink;
-use terrapn_onboard::ros2::{drive, DriveOptions};
+use terrapn_onboard::ros2::{drive, DriveMode, DriveOptions};
 use terrapn_robot::Method;
 
 pub fn run(config_dir: &Path, args: RunArgs) -> anyhow::Result<()> {
     let SourceKind::Ros2 = args.source;
     let config = ConfigSet::load(config_dir)?;
     let ros2 = Ros2Config::load(config_dir)?;
-    let goal = super::parse_goal(&args.goal)?;
+    let mode = match (&args.goal, args.teleop) {
+        (_, true) => DriveMode::Teleop,
+        (Some(goal), false) => DriveMode::ToGoal(super::parse_goal(goal)?),
+        (None, false) => anyhow::bail!("--goal X,Y is needed unless a person drives (--teleop)"),
+    };
     let method: Method = args
         .method
         .parse()
@@ -52,7 +57,7 @@ pub fn run(config_dir: &Path, args: RunArgs) -> anyhow::Result<()> {
         DriveOptions {
             ros2: &ros2,
             session,
-            goal,
+            mode,
             method,
             models,
             link: link.as_ref(),

@@ -1,8 +1,11 @@
 //! The robot's runtime on a live ROS 2 graph: sensors from the graph in, `cmd_vel`, the terrain
 //! cost map and the camera cost image out, going to a goal in the odometry frame (re-targeted by
-//! `/goal_pose`). Samples go to the trainer when a link is given.
+//! `/goal_pose`), or watching while a person drives it (teleoperation: no `cmd_vel` at all).
+//! Samples go to the trainer when a link is given.
 
-use super::outputs::{CommandsOut, CostImageObserver, PublishingCostmap, Ros2OutputStats, Ros2Outputs};
+use super::outputs::{
+    Commands, CommandsOut, CostImageObserver, PublishingCostmap, Ros2OutputStats, Ros2Outputs,
+};
 use super::source::{Ros2InputStats, Ros2Source};
 use super::Ros2Node;
 use crate::link::Link;
@@ -12,14 +15,15 @@ use terrapn_core::config::{ConfigSet, Ros2Config};
 use terrapn_core::geometry::Pose2;
 use terrapn_robot::Method;
 use terrapn_robot::ModelSource;
-use terrapn_robot::{GoalTarget, GroundSource, LoopParts, LoopStats, RunEnd, RunIo, Stack};
+use terrapn_robot::{
+    Behaviour, ControlLoop, GoalTarget, GroundSource, LoopParts, LoopStats, RunEnd, RunIo, Stack,
+};
 
 pub struct DriveOptions<'a> {
     pub ros2: &'a Ros2Config,
     /// The Zenoh session that joins the ROS 2 graph (rmw_zenoh's: a peer of the host's router).
     pub session: zenoh::Config,
-    /// (x, y, tolerance) in the odometry frame.
-    pub goal: [f64; 3],
+    pub mode: DriveMode,
     pub method: Method,
     pub models: &'a dyn ModelSource,
     pub link: Option<&'a Link>,
@@ -27,9 +31,20 @@ pub struct DriveOptions<'a> {
     pub stop: &'a AtomicBool,
 }
 
+/// Who drives.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum DriveMode {
+    /// The robot, to (x, y, tolerance) in the odometry frame.
+    ToGoal([f64; 3]),
+    /// A person (teleoperation): the robot labels, maps and learns, and publishes no `cmd_vel`.
+    Teleop,
+}
+
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct DriveOutcome {
     pub method: String,
+    /// A person drove; no command was published.
+    pub teleop: bool,
     /// The goal was reached (`false`: stopped from outside).
     pub finished: bool,
     pub stats: LoopStats,
@@ -51,26 +66,22 @@ pub fn drive(config: &ConfigSet, opts: DriveOptions) -> anyhow::Result<DriveOutc
             odom_frame: opts.ros2.frames.odom.clone(),
         },
     )?;
-    let outputs = Ros2Outputs::declare(&node, opts.ros2)?;
+    let commands = match opts.mode {
+        DriveMode::ToGoal(_) => Commands::Publish,
+        DriveMode::Teleop => Commands::Withheld,
+    };
+    let outputs = Ros2Outputs::declare(&node, opts.ros2, commands)?;
     tracing::info!(
         zid = %node.info().zid,
         node = %opts.ros2.node_name,
         domain = opts.ros2.domain_id,
+        teleop = opts.mode == DriveMode::Teleop,
         "on the ROS 2 graph"
     );
-    let target = GoalTarget {
-        goal: (opts.goal[0], opts.goal[1]),
-        tolerance: opts.goal[2],
-        // The rolling map re-centres on the robot once odometry arrives.
-        start: Pose2::default(),
-    };
     let parts = LoopParts::new(opts.models, GroundSource::for_method(opts.method)).with_uplink(opts.link);
-    let Stack {
-        control: mut lp,
-        behaviour: mut goal_to_goal,
-    } = Stack::to_goal(config, &target, parts)?;
+    let (mut lp, mut driver) = stack(config, opts.mode, parts)?;
     let mut behaviour = PublishingCostmap {
-        inner: &mut goal_to_goal,
+        inner: driver.as_mut(),
         outputs: &outputs,
     };
     let end = terrapn_robot::run_loop(
@@ -90,6 +101,7 @@ pub fn drive(config: &ConfigSet, opts: DriveOptions) -> anyhow::Result<DriveOutc
     }
     let outcome = DriveOutcome {
         method: format!("{:?}", opts.method).to_lowercase(),
+        teleop: opts.mode == DriveMode::Teleop,
         finished: end == RunEnd::Finished,
         stats: lp.stats.clone(),
         inputs: source.stats(),
@@ -100,4 +112,28 @@ pub fn drive(config: &ConfigSet, opts: DriveOptions) -> anyhow::Result<DriveOutc
     drop(outputs);
     node.close();
     Ok(outcome)
+}
+
+/// The loop and its behaviour for `mode`: the drive to the goal, or watching a person drive.
+fn stack<'a>(
+    config: &ConfigSet,
+    mode: DriveMode,
+    parts: LoopParts<'a>,
+) -> anyhow::Result<(ControlLoop<'a>, Box<dyn Behaviour>)> {
+    Ok(match mode {
+        DriveMode::ToGoal(goal) => {
+            let target = GoalTarget {
+                goal: (goal[0], goal[1]),
+                tolerance: goal[2],
+                // The rolling map re-centres on the robot once odometry arrives.
+                start: Pose2::default(),
+            };
+            let Stack { control, behaviour } = Stack::to_goal(config, &target, parts)?;
+            (control, Box::new(behaviour))
+        }
+        DriveMode::Teleop => {
+            let Stack { control, behaviour } = Stack::watching(config, parts)?;
+            (control, Box::new(behaviour))
+        }
+    })
 }

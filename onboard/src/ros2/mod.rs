@@ -22,5 +22,5 @@ pub mod node;
 pub mod outputs;
 pub mod source;
 
-pub use drive::{drive, DriveOptions, DriveOutcome};
+pub use drive::{drive, DriveMode, DriveOptions, DriveOutcome};
 pub use node::{Ros2Error, Ros2Node};

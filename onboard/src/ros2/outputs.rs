@@ -60,9 +60,18 @@ impl OutputCounts {
     }
 }
 
-/// The three publishers, declared together so the graph shows them from the start.
+/// Whether the robot commands its own motion, or a person drives it (teleoperation).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Commands {
+    Publish,
+    /// No `cmd_vel` publisher is declared at all: the graph shows none, so nothing of ours can
+    /// fight the operator's teleop node for the robot, and a stop from our watchdog never reaches it.
+    Withheld,
+}
+
+/// The publishers, declared together so the graph shows them from the start.
 pub struct Ros2Outputs {
-    cmd_vel: Ros2Publisher,
+    cmd_vel: Option<Ros2Publisher>,
     costmap: Ros2Publisher,
     cost_image: Ros2Publisher,
     odom_frame: String,
@@ -73,11 +82,15 @@ pub struct Ros2Outputs {
 }
 
 impl Ros2Outputs {
-    pub fn declare(node: &Ros2Node, cfg: &Ros2Config) -> Result<Self, Ros2Error> {
+    pub fn declare(node: &Ros2Node, cfg: &Ros2Config, commands: Commands) -> Result<Self, Ros2Error> {
         let t = &cfg.topics;
         let topic = |name, ty, qos| node.publisher(&Topic { name, ty, qos });
+        let cmd_vel = match commands {
+            Commands::Publish => Some(topic(&t.cmd_vel, &schema::TWIST, Qos::DEFAULT)?),
+            Commands::Withheld => None,
+        };
         Ok(Self {
-            cmd_vel: topic(&t.cmd_vel, &schema::TWIST, Qos::DEFAULT)?,
+            cmd_vel,
             costmap: topic(&t.costmap, &schema::OCCUPANCY_GRID, Qos::LATCHED)?,
             cost_image: topic(&t.costmap_image, &schema::IMAGE, Qos::DEFAULT)?,
             odom_frame: cfg.frames.odom.clone(),
@@ -127,13 +140,15 @@ pub fn occupancy(map: &RollingCostMap) -> Vec<i8> {
         .collect()
 }
 
-/// The command sink: each cycle's command on `cmd_vel`.
+/// The command sink: each cycle's command on `cmd_vel`, or nowhere when commands are withheld.
 pub struct CommandsOut<'a>(pub &'a Ros2Outputs);
 
 impl CommandSink for CommandsOut<'_> {
     fn send(&mut self, command: &VelocityCommand) -> Result<(), RobotIoError> {
-        let r = self.0.cmd_vel.put(messages::twist(command.v, command.omega));
-        self.0.counts.sent(&self.0.counts.commands, r);
+        if let Some(cmd_vel) = &self.0.cmd_vel {
+            let r = cmd_vel.put(messages::twist(command.v, command.omega));
+            self.0.counts.sent(&self.0.counts.commands, r);
+        }
         Ok(())
     }
 }

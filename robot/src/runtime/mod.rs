@@ -7,7 +7,9 @@
 //! - [`ground`]: which ground the planner reads (learned, none, or provided from outside).
 //! - [`behaviour`]: what the robot is trying to do; [`behaviour::GoToGoal`] plans with the navigator.
 //! - [`control_loop`]: one cycle, watchdog → model → cost map → ground → decision → command.
-//! - [`stack`]: the loop and its drive to a goal, set up once for every sensor source.
+//! - [`watch`]: a person drives and the robot only senses, labels and maps (teaching by driving).
+//! - [`stack`]: the loop and its behaviour (a drive to a goal, or watching), set up once for every
+//!   sensor source.
 //! - [`scheduler`]: cycles at the control rate, deadline and late cycles, observers beside the loop.
 //! - [`telemetry`]: the per-cycle record the link publishes.
 //!
@@ -24,6 +26,7 @@ pub mod scheduler;
 pub mod sensing;
 pub mod stack;
 pub mod telemetry;
+pub mod watch;
 
 pub use behaviour::{Behaviour, CycleState, Decision, GoToGoal, GoalSpec};
 pub use control_loop::{ControlLoop, CycleOutput, LoopParts, LoopStats, SurfaceTruth};
@@ -31,3 +34,4 @@ pub use ground::{GroundProvider, GroundSource};
 pub use model::load_verified;
 pub use scheduler::{run, Both, CycleObserver, NoObserver, RunEnd, RunIo};
 pub use stack::{GoalTarget, Stack};
+pub use watch::Watch;
