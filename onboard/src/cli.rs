@@ -32,6 +32,29 @@ pub enum Command {
     /// Drive the robot to a goal on a live ROS 2 graph (rmw_zenoh's wire format; topics, frames,
     /// domain and distro from ros2.toml): sensors in, cmd_vel and the terrain cost map out.
     Run(RunArgs),
+    /// Listen to the robot's inputs on the ROS 2 graph for a few seconds and say, per input, what
+    /// was heard and what is wrong, each with its fix; exit status 1 when the robot could not drive.
+    Doctor(DoctorArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct DoctorArgs {
+    #[arg(long, value_enum)]
+    pub source: SourceKind,
+    /// The Zenoh router of the ROS 2 graph (default from the session file: tcp/localhost:7447).
+    #[arg(long)]
+    pub connect: Option<String>,
+    /// Zenoh session file for the ROS 2 graph (default <config-dir>/zenoh/ros2.json5).
+    #[arg(long)]
+    pub zenoh_config: Option<PathBuf>,
+    /// How long to listen (s).
+    #[arg(long, default_value_t = 5.0)]
+    pub seconds: f64,
+    /// The planner the robot will run: terrapn needs the camera, dwa does not.
+    #[arg(long, default_value = "terrapn")]
+    pub method: String,
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Where the robot's sensor data comes from in `run`.

@@ -16,6 +16,7 @@ fn main() -> std::process::ExitCode {
         Command::CheckConfig => commands::check_config::run(&cli.config_dir),
         Command::Replay(args) => commands::replay::run(&cli.config_dir, args),
         Command::Run(args) => commands::run::run(&cli.config_dir, args),
+        Command::Doctor(args) => commands::doctor::run(&cli.config_dir, args),
     };
     terrapn_core::process::exit_code(result)
 }

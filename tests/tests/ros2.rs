@@ -27,6 +27,8 @@ struct Recorded {
     stamp: f64,
     /// Shared: every camera frame of the teleop test carries the same image.
     cdr: Arc<Vec<u8>>,
+    /// Seconds added to the stamp when played (a publisher on another clock).
+    skew_s: f64,
 }
 
 /// The sensor messages of the checked-in recording, and the goal it drove to.
@@ -60,6 +62,7 @@ fn recording() -> (Vec<Recorded>, (f64, f64)) {
             ros_type: schema.name.clone(),
             stamp: f64::from(sec) + f64::from(nanosec) * 1e-9,
             cdr: Arc::new(m.data.to_vec()),
+            skew_s: 0.0,
         });
     }
     out.sort_by(|a, b| a.stamp.total_cmp(&b.stamp));
@@ -167,7 +170,7 @@ fn play(session: &zenoh::Session, msgs: &[Recorded]) {
         let publisher = publishers
             .entry(key.clone())
             .or_insert_with(|| session.declare_publisher(key.clone()).wait().expect("publisher"));
-        let stamp = wall0 + (m.stamp - t0);
+        let stamp = wall0 + (m.stamp - t0) + m.skew_s;
         let mut cdr = m.cdr.as_ref().clone();
         cdr[4..8].copy_from_slice(&(stamp.floor() as i32).to_le_bytes());
         cdr[8..12].copy_from_slice(
@@ -448,9 +451,9 @@ fn grey_image(frame_id: &str) -> Vec<u8> {
 }
 
 /// The recording with a camera frame every 0.1 s from its first stamp to its last.
-fn recording_with_camera() -> (Vec<Recorded>, (f64, f64)) {
+fn recording_with_camera(camera_frame: &str) -> (Vec<Recorded>, (f64, f64)) {
     let (mut msgs, goal) = recording();
-    let image = Arc::new(grey_image("camera"));
+    let image = Arc::new(grey_image(camera_frame));
     let (first, last) = (msgs[0].stamp, msgs[msgs.len() - 1].stamp);
     let frames = ((last - first) / 0.1).floor() as usize;
     msgs.extend((0..frames).map(|k| Recorded {
@@ -458,6 +461,7 @@ fn recording_with_camera() -> (Vec<Recorded>, (f64, f64)) {
         ros_type: "sensor_msgs/msg/Image".into(),
         stamp: first + 0.1 * k as f64 + 0.05,
         cdr: image.clone(),
+        skew_s: 0.0,
     }));
     msgs.sort_by(|a, b| a.stamp.total_cmp(&b.stamp));
     (msgs, goal)
@@ -467,7 +471,7 @@ fn recording_with_camera() -> (Vec<Recorded>, (f64, f64)) {
 fn a_robot_driven_by_hand_publishes_no_cmd_vel_and_its_samples_reach_the_trainer() {
     let _serial = serial();
     let tmp = tempfile::tempdir().expect("tmp");
-    let (msgs, _goal) = recording_with_camera();
+    let (msgs, _goal) = recording_with_camera("camera");
     let (port, trainer_port) = (free_port(), free_port());
     let graph = router(port);
     let (heard, _cmd_sub) = listen_cmd_vel(&graph);
@@ -528,4 +532,108 @@ fn a_robot_driven_by_hand_publishes_no_cmd_vel_and_its_samples_reach_the_trainer
         "store: {stored}, robot: {out}"
     );
     assert_eq!(stored["missing"], 0, "{stored}");
+}
+
+#[test]
+fn doctor_names_a_missing_topic_a_wrong_frame_and_a_stamp_off_the_clock_and_exits_1() {
+    let _serial = serial();
+    let tmp = tempfile::tempdir().expect("tmp");
+    // No /scan at all; the camera in `cam_optical` where ros2.toml says `camera`; wheel odometry
+    // stamped 5 s ahead of the clock.
+    let (mut msgs, _goal) = recording_with_camera("cam_optical");
+    msgs.retain(|m| m.topic != "/scan");
+    for m in msgs.iter_mut().filter(|m| m.topic == "/odom") {
+        m.skew_s = 5.0;
+    }
+    let port = free_port();
+    let graph = router(port);
+    let connect = format!("tcp/127.0.0.1:{port}");
+    let args = [
+        "doctor",
+        "--source",
+        "ros2",
+        "--connect",
+        &connect,
+        "--seconds",
+        "6",
+        "--json",
+    ];
+    let mut doctor = Proc::spawn("terrapn-onboard", &args, tmp.path(), "doctor");
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while liveliness_keys(&graph)
+        .iter()
+        .filter(|k| k.contains("/MS/"))
+        .count()
+        < 5
+    {
+        assert!(
+            Instant::now() < deadline,
+            "doctor not on the graph:\n{}",
+            doctor.log_tail()
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    play(&graph, &msgs);
+    let status = doctor.wait(Duration::from_secs(30));
+    assert_eq!(status.code(), Some(1), "{}", doctor.log_tail());
+    let out = doctor.summary();
+    assert_eq!(out["can_drive"], false, "{out}");
+    let row = |input: &str| {
+        out["inputs"]
+            .as_array()
+            .and_then(|rows| rows.iter().find(|r| r["input"] == input))
+            .cloned()
+            .unwrap_or_else(|| panic!("no row for {input}: {out}"))
+    };
+    let problems = |input: &str| -> Vec<(String, String, bool)> {
+        row(input)["problems"]
+            .as_array()
+            .map(|ps| {
+                ps.iter()
+                    .map(|p| {
+                        (
+                            p["what"].as_str().unwrap_or("").to_string(),
+                            p["fix"].as_str().unwrap_or("").to_string(),
+                            p["blocks_driving"] == true,
+                        )
+                    })
+                    .collect()
+            })
+            .unwrap_or_default()
+    };
+    // The missing topic: named, with the key to set, blocking.
+    let scan = problems("scan");
+    assert!(
+        scan.iter().any(|(what, fix, blocks)| *blocks
+            && what.contains("nothing heard on /scan")
+            && fix.contains("topics.scan")),
+        "{scan:?}"
+    );
+    // The wrong frame: named with the config key, a warning.
+    let camera = problems("camera");
+    assert!(
+        camera.iter().any(|(what, fix, blocks)| !blocks
+            && what.contains("`cam_optical`")
+            && fix.contains("frames.camera = \"cam_optical\"")),
+        "{camera:?}"
+    );
+    assert_eq!(
+        row("camera")["image"],
+        serde_json::json!(["rgb8", 640, 480]),
+        "{out}"
+    );
+    // The stamp 5 s off: measured within 0.5 s of what was played, blocking, with its fix.
+    let offset = row("wheel_odometry")["stamp_offset_s"].as_f64().expect("offset");
+    assert!((offset - 5.0).abs() < 0.5, "{offset}");
+    let odom = problems("wheel_odometry");
+    assert!(
+        odom.iter()
+            .any(|(what, fix, blocks)| *blocks && what.contains("+5.0 s") && fix.contains("chrony")),
+        "{odom:?}"
+    );
+    // What was played correctly has no problem, and its rate is the recording's.
+    assert!(problems("imu").is_empty(), "{:?}", problems("imu"));
+    let imu_rate = row("imu")["rate_hz"].as_f64().expect("imu rate");
+    assert!((imu_rate - 100.0).abs() < 15.0, "imu at {imu_rate} Hz");
+    assert_eq!(row("imu")["dds_type"], "sensor_msgs::msg::dds_::Imu_");
 }

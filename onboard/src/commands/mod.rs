@@ -3,6 +3,7 @@
 pub mod check_config;
 #[cfg(feature = "sim")]
 pub mod collect;
+pub mod doctor;
 pub mod replay;
 pub mod run;
 

@@ -9,12 +9,14 @@
 //! - [`node`]: the session, publishers and subscriptions.
 //! - [`source`]: the graph's sensor topics as the runtime's sensor source.
 //! - [`outputs`]: `cmd_vel`, the terrain OccupancyGrid and the camera cost image.
-//! - [`drive`]: the runtime going to a goal on the graph.
+//! - [`drive`]: the runtime going to a goal on the graph, or watching a person drive it.
+//! - [`doctor`]: a bring-up check of every input, each problem with its fix.
 //!
 //! Messages are CDR ([`crate::ros2msg`]), checked against the Python `rosbags` package; the
 //! attachment against eclipse-zenoh's own serializer.
 
 pub mod attachment;
+pub mod doctor;
 pub mod drive;
 pub mod graph;
 pub mod names;

@@ -46,6 +46,20 @@ pub fn subscription_key(domain: u32, topic: &str, ty: &MessageType) -> String {
     format!("{domain}/{}/{}/*", topic_chunk(topic), dds_type_name(ty.name))
 }
 
+/// The key that hears every type published on `topic`.
+pub fn any_type_key(domain: u32, topic: &str) -> String {
+    format!("{domain}/{}/*/*", topic_chunk(topic))
+}
+
+/// The DDS type name and type hash a data key ends with.
+pub fn type_of_key(key: &str) -> Option<(&str, &str)> {
+    let mut chunks = key.rsplitn(3, '/');
+    let hash = chunks.next()?;
+    let ty = chunks.next()?;
+    chunks.next()?;
+    Some((ty, hash))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -81,5 +95,16 @@ mod tests {
         let other =
             KeyExpr::try_from(data_key(1, "/scan", &schema::LASER_SCAN, Ros2Distro::Jazzy)).expect("key");
         assert!(!sub.intersects(&other), "another domain is another graph");
+    }
+
+    #[test]
+    fn the_type_and_hash_come_back_from_a_key() {
+        let key = data_key(0, "/odom/lidar", &schema::ODOMETRY, Ros2Distro::Humble);
+        assert_eq!(
+            type_of_key(&key),
+            Some(("nav_msgs::msg::dds_::Odometry_", "TypeHashNotSupported"))
+        );
+        assert_eq!(any_type_key(3, "/odom/lidar"), "3/odom/lidar/*/*");
+        assert_eq!(type_of_key("0/x"), None);
     }
 }

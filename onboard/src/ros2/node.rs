@@ -5,7 +5,7 @@
 
 use super::attachment::{gid_of, Attachment};
 use super::graph::{endpoint_token, node_token, Endpoint, EntityKind, NodeInfo, Qos};
-use super::names::{data_key, subscription_key};
+use super::names::{any_type_key, data_key, subscription_key};
 use crate::ros2msg::MessageType;
 use std::sync::atomic::{AtomicI64, AtomicU32, Ordering};
 use std::sync::Mutex;
@@ -167,6 +167,38 @@ impl Ros2Node {
             .session
             .declare_subscriber(key.clone())
             .callback(move |sample| on_sample(&sample.payload().to_bytes()))
+            .wait()
+            .map_err(|e| Ros2Error::Declare {
+                what: "a subscriber",
+                key,
+                reason: e.to_string(),
+            })?;
+        if let Ok(mut s) = self.subscribers.lock() {
+            s.push(subscriber);
+        }
+        self.declare_token(endpoint_token(
+            &self.info,
+            id,
+            EntityKind::Subscription,
+            &self.endpoint(topic),
+        ))
+    }
+
+    /// Subscribe to `topic` whatever type is published on it (the token still says the type the
+    /// robot reads): `on_sample` gets each sample's key (its last two chunks name the publisher's
+    /// type and type hash) and payload, from Zenoh's thread. A bring-up check uses it to name a
+    /// publisher of the wrong type instead of hearing nothing.
+    pub fn subscribe_any_type(
+        &self,
+        topic: &Topic,
+        on_sample: impl Fn(&str, &[u8]) + Send + Sync + 'static,
+    ) -> Result<(), Ros2Error> {
+        let key = any_type_key(self.info.domain, topic.name);
+        let id = self.next_entity.fetch_add(1, Ordering::Relaxed);
+        let subscriber = self
+            .session
+            .declare_subscriber(key.clone())
+            .callback(move |sample| on_sample(sample.key_expr().as_str(), &sample.payload().to_bytes()))
             .wait()
             .map_err(|e| Ros2Error::Declare {
                 what: "a subscriber",

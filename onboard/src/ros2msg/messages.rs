@@ -59,6 +59,21 @@ fn read_header(r: &mut CdrReader) -> Result<(f64, String), CdrError> {
     Ok((seconds_of(sec, nanosec), r.string()?))
 }
 
+/// The stamp (s) and frame id of any message that starts with a std_msgs/Header (every sensor
+/// message the robot reads): what a bring-up check compares with the robot's clock and frames.
+pub fn read_stamp_and_frame(bytes: &[u8]) -> Result<(f64, String), CdrError> {
+    read_header(&mut CdrReader::new(bytes)?)
+}
+
+/// A sensor_msgs/Image's encoding, width and height, without its pixels.
+pub fn read_image_layout(bytes: &[u8]) -> Result<(String, u32, u32), CdrError> {
+    let mut r = CdrReader::new(bytes)?;
+    read_header(&mut r)?;
+    let height = r.u32()?;
+    let width = r.u32()?;
+    Ok((r.string()?, width, height))
+}
+
 /// geometry_msgs/Twist: v forward (m/s), ω about z (rad/s).
 pub fn twist(v: f64, omega: f64) -> Vec<u8> {
     let mut w = CdrWriter::new();

@@ -1,0 +1,96 @@
+//! `doctor --source ros2`: the bring-up check, printed as a table a person reads at the robot (or
+//! as JSON), exit status 1 when the robot could not drive with what was heard.
+
+use crate::cli::{DoctorArgs, SourceKind};
+use std::path::Path;
+use std::time::Duration;
+use terrapn_core::config::{ConfigSet, Ros2Config};
+use terrapn_onboard::ros2::doctor::{examine, DoctorOptions, DoctorReport};
+use terrapn_robot::Method;
+
+pub fn run(config_dir: &Path, args: DoctorArgs) -> anyhow::Result<()> {
+    let SourceKind::Ros2 = args.source;
+    anyhow::ensure!(
+        args.seconds.is_finite() && (0.5..=600.0).contains(&args.seconds),
+        "--seconds {}: between 0.5 and 600",
+        args.seconds
+    );
+    let method: Method = args
+        .method
+        .parse()
+        .map_err(|e| anyhow::anyhow!("--method {}: {e}", args.method))?;
+    let config = ConfigSet::load(config_dir)?;
+    let ros2 = Ros2Config::load(config_dir)?;
+    let session_file = args
+        .zenoh_config
+        .clone()
+        .unwrap_or_else(|| config_dir.join("zenoh/ros2.json5"));
+    let session =
+        terrapn_protocol::session::zenoh_config(&session_file, "connect/endpoints", args.connect.as_deref())?;
+    eprintln!("listening to the robot's inputs for {} s ...", args.seconds);
+    let report = examine(
+        &config,
+        DoctorOptions {
+            ros2: &ros2,
+            session,
+            listen: Duration::from_secs_f64(args.seconds),
+            camera_needed: method == Method::Terrapn,
+        },
+    )?;
+    if args.json {
+        println!("{}", serde_json::to_string(&report)?);
+    } else {
+        print_table(&report);
+    }
+    let blocking = report
+        .inputs
+        .iter()
+        .flat_map(|r| &r.problems)
+        .filter(|p| p.blocks_driving)
+        .count();
+    anyhow::ensure!(
+        report.can_drive,
+        "the robot could not drive with what it heard: {blocking} problem(s) above"
+    );
+    Ok(())
+}
+
+fn print_table(report: &DoctorReport) {
+    println!(
+        "{:<26} {:<20} {:>6} {:>8} {:<12} {:>9}  type",
+        "input", "topic", "heard", "rate Hz", "frame", "stamp Δ s"
+    );
+    for r in &report.inputs {
+        let rate = r.rate_hz.map_or("-".into(), |v| format!("{v:.1}"));
+        let offset = r.stamp_offset_s.map_or("-".into(), |v| format!("{v:+.2}"));
+        let mut ty = r.dds_type.clone().unwrap_or_else(|| "-".into());
+        if let Some((encoding, w, h)) = &r.image {
+            ty = format!("{ty} {encoding} {w}×{h}");
+        }
+        println!(
+            "{:<26} {:<20} {:>6} {:>8} {:<12} {:>9}  {ty}",
+            format!("{}{}", r.input, if r.required { "" } else { " (labels only)" }),
+            r.topic,
+            r.heard,
+            rate,
+            r.frame_id.as_deref().unwrap_or("-"),
+            offset
+        );
+        for p in &r.problems {
+            let mark = if p.blocks_driving { "✗" } else { "!" };
+            println!("    {mark} {}\n      fix: {}", p.what, p.fix);
+        }
+    }
+    println!("camera model: {}", report.camera_model);
+    if let Some(hint) = &report.hint {
+        println!("{hint}");
+    }
+    println!(
+        "{}",
+        if report.can_drive {
+            "the robot can drive with what it heard"
+        } else {
+            "the robot could NOT drive with what it heard (✗ above)"
+        }
+    );
+}
