@@ -153,11 +153,18 @@ fn wait_for_graph(session: &zenoh::Session, robot: &Proc) -> Vec<String> {
 /// Play `msgs` at their recorded pace, restamped onto the wall clock; `/scan` as a Humble publisher
 /// would (no type hash), the rest as Jazzy.
 fn play(session: &zenoh::Session, msgs: &[Recorded]) {
+    play_paced(session, msgs, 1.0, None);
+}
+
+/// Play `msgs` `speed` times faster than recorded, restamped from `stamp_zero` (a simulator's
+/// clock) or from the wall clock now.
+fn play_paced(session: &zenoh::Session, msgs: &[Recorded], speed: f64, stamp_zero: Option<f64>) {
     let mut publishers = BTreeMap::new();
     let mut seqs: BTreeMap<String, i64> = BTreeMap::new();
-    let (t0, start, wall0) = (msgs[0].stamp, Instant::now(), unix_now());
+    let (t0, start) = (msgs[0].stamp, Instant::now());
+    let zero = stamp_zero.unwrap_or_else(unix_now);
     for m in msgs {
-        let due = start + Duration::from_secs_f64(m.stamp - t0);
+        let due = start + Duration::from_secs_f64((m.stamp - t0) / speed);
         if let Some(wait) = due.checked_duration_since(Instant::now()) {
             std::thread::sleep(wait);
         }
@@ -170,7 +177,7 @@ fn play(session: &zenoh::Session, msgs: &[Recorded]) {
         let publisher = publishers
             .entry(key.clone())
             .or_insert_with(|| session.declare_publisher(key.clone()).wait().expect("publisher"));
-        let stamp = wall0 + (m.stamp - t0) + m.skew_s;
+        let stamp = zero + (m.stamp - t0) + m.skew_s;
         let mut cdr = m.cdr.as_ref().clone();
         cdr[4..8].copy_from_slice(&(stamp.floor() as i32).to_le_bytes());
         cdr[8..12].copy_from_slice(
@@ -636,4 +643,99 @@ fn doctor_names_a_missing_topic_a_wrong_frame_and_a_stamp_off_the_clock_and_exit
     let imu_rate = row("imu")["rate_hz"].as_f64().expect("imu rate");
     assert!((imu_rate - 100.0).abs() < 15.0, "imu at {imu_rate} Hz");
     assert_eq!(row("imu")["dds_type"], "sensor_msgs::msg::dds_::Imu_");
+}
+
+/// rosgraph_msgs/Clock by hand: encapsulation, then builtin_interfaces/Time (set by `play_paced`).
+fn clock_message() -> Vec<u8> {
+    vec![0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0]
+}
+
+#[test]
+fn on_a_simulators_clock_at_twice_real_time_the_robot_cycles_every_tenth_of_a_simulated_second() {
+    let _serial = serial();
+    let tmp = tempfile::tempdir().expect("tmp");
+    let config =
+        terrapn_tests::harness::config_copy(&[("ros2.toml", "use_sim_time = false", "use_sim_time = true")]);
+    let (mut msgs, goal) = recording();
+    // The simulator's /clock every 10 ms of simulated time, over the recording.
+    let (first, last) = (msgs[0].stamp, msgs[msgs.len() - 1].stamp);
+    let clock = Arc::new(clock_message());
+    let ticks = ((last - first) / 0.01).floor() as usize;
+    msgs.extend((0..=ticks).map(|k| Recorded {
+        topic: "/clock".into(),
+        ros_type: "rosgraph_msgs/msg/Clock".into(),
+        stamp: first + 0.01 * k as f64,
+        cdr: clock.clone(),
+        skew_s: 0.0,
+    }));
+    msgs.sort_by(|a, b| a.stamp.total_cmp(&b.stamp));
+    let port = free_port();
+    let graph = router(port);
+    let (heard, _cmd_sub) = listen_cmd_vel(&graph);
+    let (goal_arg, connect) = (format!("{},{}", goal.0, goal.1), format!("tcp/127.0.0.1:{port}"));
+    let config_dir = config.path().display().to_string();
+    let args = [
+        "--config-dir",
+        &config_dir,
+        "run",
+        "--source",
+        "ros2",
+        "--connect",
+        &connect,
+        "--goal",
+        &goal_arg,
+        "--method",
+        "dwa",
+        "--json",
+    ];
+    let mut robot = Proc::spawn("terrapn-onboard", &args, tmp.path(), "robot");
+    wait_for_graph(&graph, &robot);
+    // Simulated time starts at 1000 s, far from the wall clock: only /clock makes these stamps fresh.
+    let (sim_zero, speed) = (1000.0, 2.0);
+    let stream_start = Instant::now();
+    play_paced(&graph, &msgs, speed, Some(sim_zero));
+    let stream_end = Instant::now();
+    std::thread::sleep(Duration::from_secs(2));
+    let late = late_costmap(&graph);
+    robot.terminate();
+    robot.wait(Duration::from_secs(30));
+    let out = robot.summary();
+    let cmds: Vec<Command> = heard.lock().expect("commands").iter().map(decode_twist).collect();
+    let during: Vec<&Command> = cmds
+        .iter()
+        .filter(|c| c.at > stream_start + Duration::from_millis(500) && c.at < stream_end)
+        .collect();
+    assert!(
+        during.len() > 30,
+        "{} commands while the clock ran: {out}",
+        during.len()
+    );
+    // Cycles 0.1 s apart on the simulated clock: 0.05 s of wall time at 2×.
+    let gaps: Vec<f64> = during
+        .windows(2)
+        .map(|w| (w[1].source_ns - w[0].source_ns) as f64 * 1e-9 * speed)
+        .collect();
+    let period = median(gaps);
+    assert!(
+        (0.09..=0.11).contains(&period),
+        "cycles {period:.3} simulated s apart"
+    );
+    let simulated = last - first;
+    let cycles = out["stats"]["cycles"].as_f64().expect("cycles");
+    assert!(
+        (cycles - simulated / 0.1).abs() <= 0.1 * simulated / 0.1 + 2.0,
+        "{cycles} cycles over {simulated:.1} simulated s"
+    );
+    assert!(
+        during.iter().any(|c| c.v > 0.05),
+        "the robot never drove on the simulated clock: {out}"
+    );
+    assert_eq!(out["inputs"]["stamps_off_clock"], 0, "{out}");
+    // The terrain cost map is stamped on the simulated clock.
+    let sec = i32::from_le_bytes(late[4..8].try_into().expect("sec"));
+    assert!(
+        (f64::from(sec) - sim_zero) >= -1.0 && f64::from(sec) <= sim_zero + simulated + 1.0,
+        "cost map stamped {sec} s, simulated time ran {sim_zero}–{:.0} s",
+        sim_zero + simulated
+    );
 }

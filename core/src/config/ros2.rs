@@ -23,6 +23,11 @@ pub struct Ros2Config {
     /// Messages held between two cycles; when full the oldest is dropped (and counted).
     pub queue_messages: u32,
     pub costmap_hz: f64,
+    /// Run on the graph's `/clock` (`rosgraph_msgs/Clock`, a simulator's) instead of the system
+    /// clock, as a ROS 2 node with `use_sim_time` does: stamps are checked against it and the cycle
+    /// runs on it, pausing while it pauses. Older files without the key run on the system clock.
+    #[serde(default)]
+    pub use_sim_time: bool,
     pub topics: Ros2Topics,
     pub frames: Ros2Frames,
 }
@@ -39,6 +44,13 @@ pub struct Ros2Topics {
     pub cmd_vel: String,
     pub costmap: String,
     pub costmap_image: String,
+    /// The simulator's clock, read with `use_sim_time` (older files: `/clock`).
+    #[serde(default = "default_clock_topic")]
+    pub clock: String,
+}
+
+fn default_clock_topic() -> String {
+    "/clock".into()
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -58,7 +70,7 @@ impl Ros2Config {
 
 impl Ros2Topics {
     /// (key, topic) pairs, for checks and listings.
-    pub fn all(&self) -> [(&'static str, &str); 9] {
+    pub fn all(&self) -> [(&'static str, &str); 10] {
         [
             ("topics.camera", &self.camera),
             ("topics.imu", &self.imu),
@@ -69,6 +81,7 @@ impl Ros2Topics {
             ("topics.cmd_vel", &self.cmd_vel),
             ("topics.costmap", &self.costmap),
             ("topics.costmap_image", &self.costmap_image),
+            ("topics.clock", &self.clock),
         ]
     }
 }

@@ -11,6 +11,7 @@ use super::Ros2Node;
 use crate::link::Link;
 use crate::ros2msg::events::DecodeContext;
 use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
 use terrapn_core::config::{ConfigSet, Ros2Config};
 use terrapn_core::geometry::Pose2;
 use terrapn_robot::Method;
@@ -27,8 +28,9 @@ pub struct DriveOptions<'a> {
     pub method: Method,
     pub models: &'a dyn ModelSource,
     pub link: Option<&'a Link>,
-    /// Set from outside (a signal, a time limit) to stop after the current cycle.
-    pub stop: &'a AtomicBool,
+    /// Set from outside (a signal, a time limit) to stop after the current cycle (or while waiting
+    /// on a paused simulator's clock).
+    pub stop: &'a Arc<AtomicBool>,
 }
 
 /// Who drives.
@@ -65,17 +67,19 @@ pub fn drive(config: &ConfigSet, opts: DriveOptions) -> anyhow::Result<DriveOutc
             track_width: config.robot.track_width,
             odom_frame: opts.ros2.frames.odom.clone(),
         },
-    )?;
+    )?
+    .with_stop(opts.stop.clone());
     let commands = match opts.mode {
         DriveMode::ToGoal(_) => Commands::Publish,
         DriveMode::Teleop => Commands::Withheld,
     };
-    let outputs = Ros2Outputs::declare(&node, opts.ros2, commands)?;
+    let outputs = Ros2Outputs::declare(&node, opts.ros2, commands, source.epoch())?;
     tracing::info!(
         zid = %node.info().zid,
         node = %opts.ros2.node_name,
         domain = opts.ros2.domain_id,
         teleop = opts.mode == DriveMode::Teleop,
+        use_sim_time = opts.ros2.use_sim_time,
         "on the ROS 2 graph"
     );
     let parts = LoopParts::new(opts.models, GroundSource::for_method(opts.method)).with_uplink(opts.link);
@@ -91,7 +95,7 @@ pub fn drive(config: &ConfigSet, opts: DriveOptions) -> anyhow::Result<DriveOutc
             source: &mut source,
             sink: &mut CommandsOut(&outputs),
             observer: &mut CostImageObserver(&outputs),
-            stop: Some(opts.stop),
+            stop: Some(opts.stop.as_ref()),
         },
     )?;
     let mut samples_written = 0;

@@ -6,6 +6,7 @@
 
 use super::graph::Qos;
 use super::node::{Ros2Error, Ros2Node, Ros2Publisher, Topic};
+use super::source::RobotEpoch;
 use crate::ros2msg::messages::{self, OccupancyGrid};
 use crate::ros2msg::schema;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -78,11 +79,18 @@ pub struct Ros2Outputs {
     camera_frame: String,
     costmap_period: f64,
     last_costmap: std::sync::Mutex<Option<f64>>,
+    /// Robot time → graph-clock stamps (the system clock's, or the simulator's).
+    epoch: RobotEpoch,
     pub counts: OutputCounts,
 }
 
 impl Ros2Outputs {
-    pub fn declare(node: &Ros2Node, cfg: &Ros2Config, commands: Commands) -> Result<Self, Ros2Error> {
+    pub fn declare(
+        node: &Ros2Node,
+        cfg: &Ros2Config,
+        commands: Commands,
+        epoch: RobotEpoch,
+    ) -> Result<Self, Ros2Error> {
         let t = &cfg.topics;
         let topic = |name, ty, qos| node.publisher(&Topic { name, ty, qos });
         let cmd_vel = match commands {
@@ -97,6 +105,7 @@ impl Ros2Outputs {
             camera_frame: cfg.frames.camera.clone(),
             costmap_period: 1.0 / cfg.costmap_hz,
             last_costmap: std::sync::Mutex::new(None),
+            epoch,
             counts: OutputCounts::default(),
         })
     }
@@ -113,7 +122,7 @@ impl Ros2Outputs {
         let data = occupancy(map);
         let side = map.side() as u32;
         let bytes = messages::occupancy_grid(&OccupancyGrid {
-            t,
+            t: self.epoch.stamp(t),
             frame: &self.odom_frame,
             resolution: map.resolution() as f32,
             width: side,
@@ -162,7 +171,13 @@ impl CycleObserver for CostImageObserver<'_> {
             return;
         };
         let (w, h, data) = map.mono8_view(COST_IMAGE_DIVISOR);
-        let bytes = messages::image_mono8(output.command.t, w, h, &data, &self.0.camera_frame);
+        let bytes = messages::image_mono8(
+            self.0.epoch.stamp(output.command.t),
+            w,
+            h,
+            &data,
+            &self.0.camera_frame,
+        );
         let r = self.0.cost_image.put(bytes);
         self.0.counts.sent(&self.0.counts.cost_images, r);
     }

@@ -4,17 +4,18 @@
 //! queues up to `queue_messages`, past which the oldest is dropped and counted, which only happens
 //! when the loop has stalled.
 //!
-//! Time: the robot's clock is the wall clock, counted from the first cycle. Message times are their
-//! header stamps on the same clock, so a driver must stamp with the system time (ROS 2's default;
-//! `use_sim_time` stamps are not supported). A stamp more than [`STAMP_TOLERANCE_S`] from the wall
-//! clock is counted (`stamps_off_clock`) and warned about once: the watchdog would take such a
-//! stream for stale.
+//! Time: the robot's clock is the graph's clock counted from the first cycle: the system clock, or
+//! with `use_sim_time` the simulator's `/clock` (the cycle then waits for the simulated time, and
+//! pauses while the simulator does). Message times are their header stamps on the same clock. A
+//! stamp more than [`STAMP_TOLERANCE_S`] from that clock is counted (`stamps_off_clock`) and warned
+//! about once: the watchdog would take such a stream for stale. A `/clock` that goes back (a
+//! simulator reset) is refused and counted: the robot's clock never runs backwards.
 
 use super::graph::Qos;
 use super::node::{unix_time_ns, Ros2Error, Ros2Node, Topic};
 use crate::ros2msg::events::{DecodeContext, SensorStream};
 use std::collections::VecDeque;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use terrapn_core::config::Ros2Config;
@@ -48,19 +49,89 @@ struct Counters {
     stamps_off_clock: AtomicU64,
 }
 
+/// The graph-clock time (s: unix time, or the simulator's with `use_sim_time`) of the robot
+/// clock's zero, shared with the outputs, which stamp what they publish on the graph's clock.
+#[derive(Debug, Clone)]
+pub struct RobotEpoch(Arc<AtomicU64>);
+
+impl RobotEpoch {
+    fn new(at: f64) -> Self {
+        Self(Arc::new(AtomicU64::new(at.to_bits())))
+    }
+
+    pub fn get(&self) -> f64 {
+        f64::from_bits(self.0.load(Ordering::Relaxed))
+    }
+
+    fn set(&self, at: f64) {
+        self.0.store(at.to_bits(), Ordering::Relaxed);
+    }
+
+    /// Robot time `t` as a graph-clock stamp.
+    pub fn stamp(&self, t: f64) -> f64 {
+        self.get() + t
+    }
+}
+
+/// The simulator's clock, as the latest `/clock` said (never backwards).
+#[derive(Debug)]
+struct SimClock {
+    /// f64 bits; NaN until the first `/clock`.
+    now_bits: AtomicU64,
+    went_back: AtomicU64,
+}
+
+impl SimClock {
+    fn new() -> Self {
+        Self {
+            now_bits: AtomicU64::new(f64::NAN.to_bits()),
+            went_back: AtomicU64::new(0),
+        }
+    }
+
+    fn now(&self) -> Option<f64> {
+        Some(f64::from_bits(self.now_bits.load(Ordering::Relaxed))).filter(|t| t.is_finite())
+    }
+
+    /// Take a `/clock` reading; one earlier than the last is refused and counted.
+    fn advance(&self, t: f64) {
+        match self.now() {
+            Some(now) if t < now => {
+                if self.went_back.fetch_add(1, Ordering::Relaxed) == 0 {
+                    tracing::error!(
+                        "/clock went back from {now:.3} s to {t:.3} s (a simulator reset?): the robot \
+                         keeps its clock and waits for the simulator to pass {now:.3} s again; restart \
+                         the robot after resetting a simulation"
+                    );
+                }
+            }
+            _ => self.now_bits.store(t.to_bits(), Ordering::Relaxed),
+        }
+    }
+}
+
 /// Shared between Zenoh's callbacks and the cycle.
 struct Inbox {
     queue: Mutex<VecDeque<SensorEvent>>,
     camera: Mutex<Option<CameraFrame>>,
     capacity: usize,
-    /// Unix time (s, as f64 bits) of the robot clock's zero.
-    epoch_bits: AtomicU64,
+    epoch: RobotEpoch,
+    /// The simulator's clock with `use_sim_time`; `None`: the system clock.
+    sim: Option<Arc<SimClock>>,
     counters: Counters,
 }
 
 impl Inbox {
     fn epoch(&self) -> f64 {
-        f64::from_bits(self.epoch_bits.load(Ordering::Relaxed))
+        self.epoch.get()
+    }
+
+    /// The graph clock now (`None` before a simulator's first `/clock`).
+    fn graph_now(&self) -> Option<f64> {
+        match &self.sim {
+            Some(sim) => sim.now(),
+            None => Some(unix_time_ns() as f64 * 1e-9),
+        }
     }
 
     fn take(&self, stream: SensorStream, bytes: &[u8], ctx: &DecodeContext) {
@@ -78,17 +149,24 @@ impl Inbox {
             }
         };
         self.counters.received[k].fetch_add(1, Ordering::Relaxed);
-        let now = unix_time_ns() as f64 * 1e-9;
         let stamp = event.time();
-        if (stamp - now).abs() > STAMP_TOLERANCE_S
-            && self.counters.stamps_off_clock.fetch_add(1, Ordering::Relaxed) == 0
+        if let Some(now) = self
+            .graph_now()
+            .filter(|now| (stamp - now).abs() > STAMP_TOLERANCE_S)
         {
-            tracing::warn!(
-                "ROS 2 {}: header stamp {stamp:.3} is {:.1} s from the wall clock; the robot runs on \
-                 the system clock (no use_sim_time), so this stream will look stale",
-                stream.name(),
-                stamp - now
-            );
+            if self.counters.stamps_off_clock.fetch_add(1, Ordering::Relaxed) == 0 {
+                tracing::warn!(
+                    "ROS 2 {}: header stamp {stamp:.3} is {:.1} s from the robot's clock ({}), so \
+                     this stream will look stale",
+                    stream.name(),
+                    stamp - now,
+                    if self.sim.is_some() {
+                        "/clock, use_sim_time"
+                    } else {
+                        "the system clock"
+                    }
+                );
+            }
         }
         let event = shifted(event, -self.epoch());
         match event {
@@ -139,6 +217,8 @@ pub struct Ros2Source {
     /// When the first cycle started (the robot clock's zero), and how many cycles have run.
     start: Option<Instant>,
     cycle: u64,
+    /// Set from outside to end a run that waits on a paused simulator.
+    stop: Option<Arc<AtomicBool>>,
 }
 
 impl Ros2Source {
@@ -148,9 +228,25 @@ impl Ros2Source {
             queue: Mutex::new(VecDeque::new()),
             camera: Mutex::new(None),
             capacity: cfg.queue_messages as usize,
-            epoch_bits: AtomicU64::new((unix_time_ns() as f64 * 1e-9).to_bits()),
+            epoch: RobotEpoch::new(unix_time_ns() as f64 * 1e-9),
+            sim: cfg.use_sim_time.then(|| Arc::new(SimClock::new())),
             counters: Counters::default(),
         });
+        if let Some(sim) = &inbox.sim {
+            let sim = sim.clone();
+            node.subscribe(
+                &Topic {
+                    name: &cfg.topics.clock,
+                    ty: &crate::ros2msg::schema::CLOCK,
+                    qos: Qos::SENSOR_DATA,
+                },
+                move |bytes| {
+                    if let Ok(t) = crate::ros2msg::messages::read_clock(bytes) {
+                        sim.advance(t);
+                    }
+                },
+            )?;
+        }
         let t = &cfg.topics;
         for (stream, topic) in [
             (SensorStream::Imu, &t.imu),
@@ -181,7 +277,20 @@ impl Ros2Source {
             inbox,
             start: None,
             cycle: 0,
+            stop: None,
         })
+    }
+
+    /// End the run (`next_cycle` gives `None`) when `stop` is set while waiting on a paused
+    /// simulator's clock; on the system clock a cycle never waits longer than a period.
+    pub fn with_stop(mut self, stop: Arc<AtomicBool>) -> Self {
+        self.stop = Some(stop);
+        self
+    }
+
+    /// Where the robot clock's zero is on the graph's clock, for stamping outputs.
+    pub fn epoch(&self) -> RobotEpoch {
+        self.inbox.epoch.clone()
     }
 
     pub fn stats(&self) -> Ros2InputStats {
@@ -202,11 +311,11 @@ impl Ros2Source {
         }
     }
 
-    /// Start the robot clock now: what arrived before belongs to no cycle and is dropped.
-    fn start_clock(&mut self) -> Instant {
+    /// Start the robot clock at graph time `at`: what arrived before belongs to no cycle and is
+    /// dropped.
+    fn start_clock(&mut self, at: f64) -> Instant {
         let now = Instant::now();
-        let unix = unix_time_ns() as f64 * 1e-9;
-        self.inbox.epoch_bits.store(unix.to_bits(), Ordering::Relaxed);
+        self.inbox.epoch.set(at);
         if let Ok(mut q) = self.inbox.queue.lock() {
             q.clear();
         }
@@ -218,14 +327,36 @@ impl Ros2Source {
     }
 }
 
-impl SensorSource for Ros2Source {
-    /// Wait for the next cycle's slot (`cycle × period` after the first), take what arrived, and
-    /// return the slot's time. A loop that fell more than a period behind skips the slots it
-    /// missed instead of running them back to back.
-    fn next_cycle(&mut self, period: f64, out: &mut Vec<SensorEvent>) -> Result<Option<f64>, RobotIoError> {
+impl Ros2Source {
+    /// Wait until graph time `due` on the simulator's clock; `false` when stopped meanwhile.
+    fn wait_for_sim(&self, sim: &SimClock, due: f64) -> bool {
+        while sim.now().is_none_or(|now| now < due) {
+            if self.stop.as_ref().is_some_and(|s| s.load(Ordering::Relaxed)) {
+                return false;
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        true
+    }
+
+    /// Take what arrived, oldest first.
+    fn drain(&self, out: &mut Vec<SensorEvent>) {
+        let first = out.len();
+        if let Ok(mut q) = self.inbox.queue.lock() {
+            out.extend(q.drain(..));
+        }
+        if let Some(frame) = self.inbox.camera.lock().ok().and_then(|mut c| c.take()) {
+            out.push(SensorEvent::Camera(frame));
+        }
+        // Streams arrive interleaved in any order; the loop takes them oldest first.
+        out[first..].sort_by(|a, b| a.time().total_cmp(&b.time()));
+    }
+
+    /// The next cycle on the system clock.
+    fn next_wall_cycle(&mut self, period: f64) -> f64 {
         let start = match self.start {
             Some(s) => s,
-            None => self.start_clock(),
+            None => self.start_clock(unix_time_ns() as f64 * 1e-9),
         };
         self.cycle += 1;
         let elapsed = start.elapsed().as_secs_f64();
@@ -237,20 +368,49 @@ impl SensorSource for Ros2Source {
         if let Some(wait) = due.checked_duration_since(Instant::now()) {
             std::thread::sleep(wait);
         }
-        let first = out.len();
-        if let Ok(mut q) = self.inbox.queue.lock() {
-            out.extend(q.drain(..));
-        }
-        if let Some(frame) = self.inbox.camera.lock().ok().and_then(|mut c| c.take()) {
-            out.push(SensorEvent::Camera(frame));
-        }
-        // Streams arrive interleaved in any order; the loop takes them oldest first.
-        out[first..].sort_by(|a, b| a.time().total_cmp(&b.time()));
-        Ok(Some(self.cycle as f64 * period))
+        self.cycle as f64 * period
     }
 
+    /// The next cycle on the simulator's clock (`None`: stopped while waiting for it).
+    fn next_sim_cycle(&mut self, sim: &SimClock, period: f64) -> Option<f64> {
+        if self.start.is_none() {
+            // The robot clock starts at the first simulated time heard.
+            if !self.wait_for_sim(sim, f64::NEG_INFINITY) {
+                return None;
+            }
+            let at = sim.now()?;
+            self.start_clock(at);
+        }
+        let epoch = self.inbox.epoch();
+        self.cycle += 1;
+        let elapsed = sim.now().map_or(0.0, |now| now - epoch);
+        let behind = (elapsed / period).floor() as u64;
+        if behind > self.cycle {
+            self.cycle = behind;
+        }
+        let t = self.cycle as f64 * period;
+        self.wait_for_sim(sim, epoch + t).then_some(t)
+    }
+}
+
+impl SensorSource for Ros2Source {
+    /// Wait for the next cycle's slot (`cycle × period` after the first, on the system clock or
+    /// the simulator's), take what arrived, and return the slot's time. A loop that fell more than a
+    /// period behind skips the slots it missed instead of running them back to back.
+    fn next_cycle(&mut self, period: f64, out: &mut Vec<SensorEvent>) -> Result<Option<f64>, RobotIoError> {
+        let t = match self.inbox.sim.clone() {
+            None => Some(self.next_wall_cycle(period)),
+            Some(sim) => self.next_sim_cycle(&sim, period),
+        };
+        if t.is_some() {
+            self.drain(out);
+        }
+        Ok(t)
+    }
+
+    /// On the system clock only: a simulator's clock may run at any rate.
     fn realtime(&self) -> bool {
-        true
+        self.inbox.sim.is_none()
     }
 }
 
@@ -266,7 +426,8 @@ mod tests {
             queue: Mutex::new(VecDeque::new()),
             camera: Mutex::new(None),
             capacity,
-            epoch_bits: AtomicU64::new(epoch.to_bits()),
+            epoch: RobotEpoch::new(epoch),
+            sim: None,
             counters: Counters::default(),
         }
     }
@@ -287,6 +448,18 @@ mod tests {
             },
             &Frames::default(),
         )
+    }
+
+    #[test]
+    fn a_simulators_clock_never_runs_backwards() {
+        let sim = SimClock::new();
+        assert_eq!(sim.now(), None, "no time before the first /clock");
+        sim.advance(5.0);
+        sim.advance(4.0);
+        assert_eq!(sim.now(), Some(5.0), "a reset is refused");
+        assert_eq!(sim.went_back.load(Ordering::Relaxed), 1);
+        sim.advance(5.5);
+        assert_eq!(sim.now(), Some(5.5));
     }
 
     #[test]

@@ -74,6 +74,17 @@ pub fn read_image_layout(bytes: &[u8]) -> Result<(String, u32, u32), CdrError> {
     Ok((r.string()?, width, height))
 }
 
+/// rosgraph_msgs/Clock: a simulator's time (s).
+pub fn read_clock(bytes: &[u8]) -> Result<f64, CdrError> {
+    let mut r = CdrReader::new(bytes)?;
+    let sec = r.i32()?;
+    let nanosec = r.u32()?;
+    if nanosec >= 1_000_000_000 {
+        return Err(CdrError::Invalid("nanosec ≥ 10⁹"));
+    }
+    Ok(seconds_of(sec, nanosec))
+}
+
 /// geometry_msgs/Twist: v forward (m/s), ω about z (rad/s).
 pub fn twist(v: f64, omega: f64) -> Vec<u8> {
     let mut w = CdrWriter::new();

@@ -55,6 +55,11 @@ pub mod schema {
         schema: include_str!("schemas/nav_msgs__OccupancyGrid.msg"),
         rihs01: "RIHS01_8d348150c12913a31ee0ec170fbf25089e4745d17035792a1ba94d6f0bc0cfc7",
     };
+    pub const CLOCK: MessageType = MessageType {
+        name: "rosgraph_msgs/msg/Clock",
+        schema: include_str!("schemas/rosgraph_msgs__Clock.msg"),
+        rihs01: "RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564",
+    };
 }
 
 #[cfg(test)]

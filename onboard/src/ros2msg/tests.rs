@@ -193,6 +193,16 @@ fn occupancy_grid_matches_rosbags() {
     assert_eq!(messages::occupancy_grid(&grid), bytes);
 }
 
+#[test]
+fn clock_matches_rosbags() {
+    let (i, bytes) = case("clock");
+    assert_eq!(messages::read_clock(&bytes), Ok(t(&i)));
+    assert!(
+        messages::read_clock(&bytes[..8]).is_err(),
+        "a short clock is an error"
+    );
+}
+
 /// The type hashes in the keys are rosbags' RIHS01 (REP-2011) for Jazzy.
 #[test]
 fn type_hashes_are_rosbags_rihs01() {
@@ -207,6 +217,7 @@ fn type_hashes_are_rosbags_rihs01() {
         IMAGE,
         POSE_STAMPED,
         OCCUPANCY_GRID,
+        CLOCK,
     ] {
         assert_eq!(hashes[ty.name].as_str(), Some(ty.rihs01), "{}", ty.name);
     }
