@@ -650,14 +650,14 @@ fn clock_message() -> Vec<u8> {
     vec![0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0]
 }
 
-#[test]
-fn on_a_simulators_clock_at_twice_real_time_the_robot_cycles_every_tenth_of_a_simulated_second() {
-    let _serial = serial();
-    let tmp = tempfile::tempdir().expect("tmp");
-    let config =
-        terrapn_tests::harness::config_copy(&[("ros2.toml", "use_sim_time = false", "use_sim_time = true")]);
+/// A config folder with `use_sim_time = true`.
+fn sim_time_config() -> tempfile::TempDir {
+    terrapn_tests::harness::config_copy(&[("ros2.toml", "use_sim_time = false", "use_sim_time = true")])
+}
+
+/// The recording with the simulator's /clock every 10 ms of simulated time.
+fn recording_with_clock() -> (Vec<Recorded>, (f64, f64)) {
     let (mut msgs, goal) = recording();
-    // The simulator's /clock every 10 ms of simulated time, over the recording.
     let (first, last) = (msgs[0].stamp, msgs[msgs.len() - 1].stamp);
     let clock = Arc::new(clock_message());
     let ticks = ((last - first) / 0.01).floor() as usize;
@@ -669,6 +669,16 @@ fn on_a_simulators_clock_at_twice_real_time_the_robot_cycles_every_tenth_of_a_si
         skew_s: 0.0,
     }));
     msgs.sort_by(|a, b| a.stamp.total_cmp(&b.stamp));
+    (msgs, goal)
+}
+
+#[test]
+fn on_a_simulators_clock_at_twice_real_time_the_robot_cycles_every_tenth_of_a_simulated_second() {
+    let _serial = serial();
+    let tmp = tempfile::tempdir().expect("tmp");
+    let config = sim_time_config();
+    let (msgs, goal) = recording_with_clock();
+    let (first, last) = (msgs[0].stamp, msgs[msgs.len() - 1].stamp);
     let port = free_port();
     let graph = router(port);
     let (heard, _cmd_sub) = listen_cmd_vel(&graph);
@@ -738,4 +748,61 @@ fn on_a_simulators_clock_at_twice_real_time_the_robot_cycles_every_tenth_of_a_si
         "cost map stamped {sec} s, simulated time ran {sim_zero}–{:.0} s",
         sim_zero + simulated
     );
+}
+
+#[test]
+fn doctor_judges_stamps_against_the_simulators_clock_with_use_sim_time() {
+    let _serial = serial();
+    let tmp = tempfile::tempdir().expect("tmp");
+    let config = sim_time_config();
+    let (msgs, _goal) = recording_with_clock();
+    let port = free_port();
+    let graph = router(port);
+    let (connect, config_dir) = (
+        format!("tcp/127.0.0.1:{port}"),
+        config.path().display().to_string(),
+    );
+    let args = [
+        "--config-dir",
+        &config_dir,
+        "doctor",
+        "--source",
+        "ros2",
+        "--connect",
+        &connect,
+        "--seconds",
+        "4",
+        "--method",
+        "dwa",
+        "--json",
+    ];
+    let mut doctor = Proc::spawn("terrapn-onboard", &args, tmp.path(), "doctor");
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while liveliness_keys(&graph)
+        .iter()
+        .filter(|k| k.contains("/MS/"))
+        .count()
+        < 6
+    {
+        assert!(
+            Instant::now() < deadline,
+            "doctor not on the graph:\n{}",
+            doctor.log_tail()
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    // Simulated time from 1000 s at 2×: every stamp is 1000 s off the wall clock, none off /clock.
+    play_paced(&graph, &msgs, 2.0, Some(1000.0));
+    let status = doctor.wait(Duration::from_secs(30));
+    let out = doctor.summary();
+    assert_eq!(status.code(), Some(0), "{out}\n{}", doctor.log_tail());
+    assert_eq!(out["can_drive"], true, "{out}");
+    let rows = out["inputs"].as_array().expect("rows");
+    let clock = rows.iter().find(|r| r["input"] == "clock").expect("a clock row");
+    assert!(clock["heard"].as_u64().unwrap_or(0) > 100, "{clock}");
+    for input in ["wheel_odometry", "scan", "imu"] {
+        let row = rows.iter().find(|r| r["input"] == input).expect("row");
+        let offset = row["stamp_offset_s"].as_f64().expect("offset");
+        assert!(offset.abs() < 0.5, "{input}: {offset} s off the simulated clock");
+    }
 }

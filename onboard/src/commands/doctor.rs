@@ -82,6 +82,7 @@ fn print_table(report: &DoctorReport) {
         }
     }
     println!("camera model: {}", report.camera_model);
+    println!("robot clock: {}", report.robot_clock);
     if let Some(hint) = &report.hint {
         println!("{hint}");
     }

@@ -10,7 +10,7 @@ use crate::ros2::source::STAMP_TOLERANCE_S;
 /// What the robot expects of one input.
 #[derive(Debug, Clone)]
 pub struct Expectation {
-    /// The input's name in the report: camera, imu, wheel_odometry, lidar_odometry, scan.
+    /// The input's name in the report: camera, imu, wheel_odometry, lidar_odometry, scan, clock.
     pub input: &'static str,
     pub topic: String,
     /// The DDS type name the robot reads.
@@ -98,12 +98,12 @@ pub fn diagnose(e: &Expectation, h: &Heard, listened_s: f64) -> Vec<Problem> {
     if let Some(offset) = h.stamp_offset().filter(|o| o.abs() > STAMP_TOLERANCE_S) {
         problem(
             format!(
-                "{}: stamped {offset:+.1} s from this machine's clock (tolerance {STAMP_TOLERANCE_S} s): \
+                "{}: stamped {offset:+.1} s from the robot's clock (tolerance {STAMP_TOLERANCE_S} s): \
                  the watchdog takes it for stale",
                 e.input
             ),
-            "stamp on this machine's clock: sync the machines (chrony/NTP); use_sim_time is not \
-             supported"
+            "stamp on the robot's clock: sync the machines (chrony/NTP), or with a simulator set \
+             use_sim_time = true in ros2.toml"
                 .into(),
             true,
         );

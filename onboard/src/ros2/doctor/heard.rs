@@ -3,7 +3,18 @@
 //! Zenoh's thread, so each update is a short lock; bounded whatever the publisher's rate.
 
 use crate::ros2::names::type_of_key;
-use crate::ros2msg::messages::{read_image_layout, read_stamp_and_frame};
+use crate::ros2msg::messages::{read_clock, read_image_layout, read_stamp_and_frame};
+
+/// How an input's payload is laid out, for what can be read of it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Layout {
+    /// A std_msgs/Header first.
+    Header,
+    /// A sensor_msgs/Image.
+    Image,
+    /// A rosgraph_msgs/Clock: no header; its time is kept as `clock`.
+    Clock,
+}
 
 /// At most this many stamp offsets are kept (the median of the newest is reported).
 const MAX_OFFSETS: usize = 2048;
@@ -25,14 +36,18 @@ pub struct Heard {
     pub first_error: Option<String>,
     /// An image's encoding, width and height.
     pub image: Option<(String, u32, u32)>,
+    /// The last time a clock input said.
+    pub clock: Option<f64>,
 }
 
 impl Heard {
-    /// Take one sample that arrived at `now` (s), an image if `is_image`.
-    pub fn take(&mut self, key: &str, payload: &[u8], now: f64, is_image: bool) {
+    /// Take one sample that arrived at `arrival` (s, this machine's clock); header stamps are
+    /// compared with `clock_now`, the robot's clock then (the arrival time, or a simulator's latest
+    /// `/clock`; `None`: not known yet).
+    pub fn take(&mut self, key: &str, payload: &[u8], arrival: f64, clock_now: Option<f64>, layout: Layout) {
         self.count += 1;
-        self.first.get_or_insert(now);
-        self.last = Some(now);
+        self.first.get_or_insert(arrival);
+        self.last = Some(arrival);
         if let Some((ty, hash)) = type_of_key(key) {
             if self.dds_type.as_deref() != Some(ty) {
                 self.dds_type = Some(ty.to_string());
@@ -41,19 +56,28 @@ impl Heard {
                 self.type_hash = Some(hash.to_string());
             }
         }
+        if layout == Layout::Clock {
+            match read_clock(payload) {
+                Ok(t) => self.clock = Some(t),
+                Err(e) => self.failed(e.to_string()),
+            }
+            return;
+        }
         match read_stamp_and_frame(payload) {
             Ok((stamp, frame)) => {
-                if self.offsets.len() >= MAX_OFFSETS {
-                    self.offsets.remove(0);
+                if let Some(now) = clock_now {
+                    if self.offsets.len() >= MAX_OFFSETS {
+                        self.offsets.remove(0);
+                    }
+                    self.offsets.push(stamp - now);
                 }
-                self.offsets.push(stamp - now);
                 if self.frame_id.as_deref() != Some(frame.as_str()) {
                     self.frame_id = Some(frame);
                 }
             }
             Err(e) => self.failed(e.to_string()),
         }
-        if is_image {
+        if layout == Layout::Image {
             match read_image_layout(payload) {
                 Ok(layout) => self.image = Some(layout),
                 Err(e) => self.failed(e.to_string()),
@@ -107,12 +131,8 @@ mod tests {
         // Five messages 0.1 s apart, each stamped 2.5 s behind its arrival.
         for k in 0..5 {
             let now = 100.0 + 0.1 * f64::from(k);
-            h.take(
-                key,
-                &header(97, 500_000_000 + k as u32 * 100_000_000, "odom"),
-                now,
-                false,
-            );
+            let payload = header(97, 500_000_000 + k as u32 * 100_000_000, "odom");
+            h.take(key, &payload, now, Some(now), Layout::Header);
         }
         assert_eq!(h.count, 5);
         assert!((h.rate_hz().expect("rate") - 10.0).abs() < 1e-9);
@@ -121,8 +141,31 @@ mod tests {
         assert_eq!(h.type_hash.as_deref(), Some("TypeHashNotSupported"));
         assert_eq!(h.frame_id.as_deref(), Some("odom"));
         // Garbage is counted with its reason, not taken.
-        h.take(key, &[1, 2, 3], 101.0, false);
+        h.take(key, &[1, 2, 3], 101.0, Some(101.0), Layout::Header);
         assert_eq!((h.count, h.undecodable), (6, 1));
         assert!(h.first_error.is_some());
+    }
+
+    #[test]
+    fn a_clock_has_no_header_and_keeps_its_time() {
+        let mut c = Heard::default();
+        // rosgraph_msgs/Clock of 12.25 s: encapsulation, sec 12, nanosec 250 000 000.
+        let mut payload = vec![0, 1, 0, 0];
+        payload.extend_from_slice(&12i32.to_le_bytes());
+        payload.extend_from_slice(&250_000_000u32.to_le_bytes());
+        c.take(
+            "0/clock/rosgraph_msgs::msg::dds_::Clock_/x",
+            &payload,
+            5.0,
+            None,
+            Layout::Clock,
+        );
+        assert_eq!((c.count, c.undecodable, c.clock), (1, 0, Some(12.25)));
+        assert!(c.offsets.is_empty() && c.frame_id.is_none());
+        // With the robot's clock unknown, a header's stamp gives no offset but its frame is kept.
+        let mut h = Heard::default();
+        h.take("0/odom/a/b", &header(1, 0, "odom"), 5.0, None, Layout::Header);
+        assert!(h.offsets.is_empty());
+        assert_eq!(h.frame_id.as_deref(), Some("odom"));
     }
 }

@@ -10,9 +10,9 @@ pub mod heard;
 use super::graph::Qos;
 use super::names::dds_type_name;
 use super::node::{unix_time_ns, Ros2Error, Ros2Node, Topic};
-use crate::ros2msg::events::SensorStream;
+use crate::ros2msg::{schema, MessageType};
 use diagnose::{diagnose, Expectation, Problem};
-use heard::Heard;
+use heard::{Heard, Layout};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 use terrapn_core::config::{ConfigSet, Ros2Config};
@@ -48,95 +48,113 @@ pub struct DoctorReport {
     pub inputs: Vec<InputRow>,
     /// What the robot does about its camera's mount and intrinsics.
     pub camera_model: String,
+    /// The clock stamps are judged against: the system clock, or the simulator's `/clock`.
+    pub robot_clock: String,
     /// No problem blocks driving.
     pub can_drive: bool,
     /// Said when nothing at all was heard: the graph itself is likely out of reach.
     pub hint: Option<String>,
 }
 
-/// The inputs the robot reads and what it expects of each.
-pub fn expectations(
-    config: &ConfigSet,
-    ros2: &Ros2Config,
-    camera_needed: bool,
-) -> Vec<(SensorStream, Expectation)> {
+/// One input the robot reads: its message type, how it is laid out, and what is expected of it.
+pub struct Input {
+    pub ty: MessageType,
+    pub layout: Layout,
+    pub expect: Expectation,
+}
+
+/// The inputs the robot reads and what it expects of each (the simulator's `/clock` too with
+/// `use_sim_time`).
+pub fn expectations(config: &ConfigSet, ros2: &Ros2Config, camera_needed: bool) -> Vec<Input> {
     let nav = &config.navigation;
     // The watchdog's limit: a stream older than stale_after_periods control periods stops the robot.
     let watchdog_rate = nav.control_rate_hz / nav.stale_after_periods;
     let t = &ros2.topics;
-    let row = |stream: SensorStream, input, topic: &str, required, min_rate| Expectation {
-        input,
-        topic: topic.to_string(),
-        dds_type: dds_type_name(stream.message_type().name),
-        required,
-        min_rate_hz: min_rate,
-        nominal_rate_hz: None,
-        frame: None,
-        image_size: None,
+    let input = |ty: MessageType, input, topic: &str, required, min_rate| Input {
+        ty,
+        layout: Layout::Header,
+        expect: Expectation {
+            input,
+            topic: topic.to_string(),
+            dds_type: dds_type_name(ty.name),
+            required,
+            min_rate_hz: min_rate,
+            nominal_rate_hz: None,
+            frame: None,
+            image_size: None,
+        },
     };
-    let camera = Expectation {
-        nominal_rate_hz: Some(config.camera.rate_hz),
-        frame: Some((ros2.frames.camera.clone(), "frames.camera")),
-        image_size: Some((config.camera.width, config.camera.height)),
-        ..row(
-            SensorStream::Camera,
-            "camera",
-            &t.camera,
-            camera_needed,
-            camera_needed.then_some(watchdog_rate),
-        )
-    };
-    let wheel = Expectation {
-        frame: Some((ros2.frames.odom.clone(), "frames.odom")),
-        ..row(
-            SensorStream::WheelOdometry,
-            "wheel_odometry",
-            &t.wheel_odometry,
-            true,
-            Some(watchdog_rate),
-        )
-    };
-    vec![
-        (SensorStream::Camera, camera),
-        (
-            SensorStream::Imu,
-            row(SensorStream::Imu, "imu", &t.imu, false, None),
-        ),
-        (SensorStream::WheelOdometry, wheel),
-        (
-            SensorStream::LidarOdometry,
-            row(
-                SensorStream::LidarOdometry,
-                "lidar_odometry",
-                &t.lidar_odometry,
-                false,
-                None,
-            ),
-        ),
-        (
-            SensorStream::Scan,
-            row(SensorStream::Scan, "scan", &t.scan, true, Some(watchdog_rate)),
-        ),
-    ]
+    let mut camera = input(
+        schema::IMAGE,
+        "camera",
+        &t.camera,
+        camera_needed,
+        camera_needed.then_some(watchdog_rate),
+    );
+    camera.layout = Layout::Image;
+    camera.expect.nominal_rate_hz = Some(config.camera.rate_hz);
+    camera.expect.frame = Some((ros2.frames.camera.clone(), "frames.camera"));
+    camera.expect.image_size = Some((config.camera.width, config.camera.height));
+    let mut wheel = input(
+        schema::ODOMETRY,
+        "wheel_odometry",
+        &t.wheel_odometry,
+        true,
+        Some(watchdog_rate),
+    );
+    wheel.expect.frame = Some((ros2.frames.odom.clone(), "frames.odom"));
+    let mut inputs = vec![
+        camera,
+        input(schema::IMU, "imu", &t.imu, false, None),
+        wheel,
+        input(schema::ODOMETRY, "lidar_odometry", &t.lidar_odometry, false, None),
+        input(schema::LASER_SCAN, "scan", &t.scan, true, Some(watchdog_rate)),
+    ];
+    if ros2.use_sim_time {
+        // The cycle runs on it: it must tick at least at the control rate.
+        let mut clock = input(schema::CLOCK, "clock", &t.clock, true, Some(nav.control_rate_hz));
+        clock.layout = Layout::Clock;
+        inputs.push(clock);
+    }
+    inputs
+}
+
+/// The robot's clock now: a simulator's latest `/clock` with `use_sim_time`, else this machine's.
+#[derive(Clone)]
+struct RobotClock(Option<Arc<Mutex<Option<f64>>>>);
+
+impl RobotClock {
+    fn now(&self, arrival: f64) -> Option<f64> {
+        match &self.0 {
+            None => Some(arrival),
+            Some(sim) => sim.lock().ok().and_then(|t| *t),
+        }
+    }
 }
 
 /// Listen for `opts.listen` and judge every input.
 pub fn examine(config: &ConfigSet, opts: DoctorOptions) -> Result<DoctorReport, Ros2Error> {
     let node = Ros2Node::open(opts.session, opts.ros2)?;
     let inputs = expectations(config, opts.ros2, opts.camera_needed);
+    let clock = RobotClock(opts.ros2.use_sim_time.then(Arc::default));
     let mut heard = Vec::new();
-    for (stream, e) in &inputs {
+    for input in &inputs {
         let slot = Arc::new(Mutex::new(Heard::default()));
-        let (into, is_image) = (slot.clone(), *stream == SensorStream::Camera);
+        let (into, layout, clock) = (slot.clone(), input.layout, clock.clone());
         node.subscribe_any_type(
             &Topic {
-                name: &e.topic,
-                ty: &stream.message_type(),
+                name: &input.expect.topic,
+                ty: &input.ty,
                 qos: Qos::SENSOR_DATA,
             },
             move |key, payload| {
-                if let Ok(mut h) = into.lock() {
-                    h.take(key, payload, unix_time_ns() as f64 * 1e-9, is_image);
+                let arrival = unix_time_ns() as f64 * 1e-9;
+                let Ok(mut h) = into.lock() else { return };
+                h.take(key, payload, arrival, clock.now(arrival), layout);
+                if let (Layout::Clock, Some(sim), Some(t)) = (layout, &clock.0, h.clock) {
+                    if let Ok(mut now) = sim.lock() {
+                        *now = Some(t);
+                    }
                 }
             },
         )?;
@@ -148,9 +166,9 @@ pub fn examine(config: &ConfigSet, opts: DoctorOptions) -> Result<DoctorReport, 
     let rows: Vec<InputRow> = inputs
         .iter()
         .zip(&heard)
-        .map(|((_, e), slot)| {
+        .map(|(input, slot)| {
             let h = slot.lock().map(|h| h.clone()).unwrap_or_default();
-            row_of(e, &h, listened_s)
+            row_of(&input.expect, &h, listened_s)
         })
         .collect();
     let hint = rows.iter().all(|r| r.heard == 0).then(|| {
@@ -166,6 +184,11 @@ pub fn examine(config: &ConfigSet, opts: DoctorOptions) -> Result<DoctorReport, 
         can_drive: rows.iter().all(|r| r.problems.iter().all(|p| !p.blocks_driving)),
         inputs: rows,
         camera_model: "camera.toml (camera_info and the /tf_static mount are not read yet)".into(),
+        robot_clock: if opts.ros2.use_sim_time {
+            format!("{} (use_sim_time)", opts.ros2.topics.clock)
+        } else {
+            "the system clock".into()
+        },
     })
 }
 
