@@ -806,3 +806,123 @@ fn doctor_judges_stamps_against_the_simulators_clock_with_use_sim_time() {
         assert!(offset.abs() < 0.5, "{input}: {offset} s off the simulated clock");
     }
 }
+
+/// sensor_msgs/CameraInfo by hand (CDR): header, height, width, distortion model, D, K, R, P,
+/// binning, ROI; each field aligned to its size from after the encapsulation header.
+fn camera_info_cdr(k: [f64; 9], d: &[f64]) -> Vec<u8> {
+    let mut b = vec![0u8, 1, 0, 0];
+    let align = |b: &mut Vec<u8>, n: usize| {
+        while !(b.len() - 4).is_multiple_of(n) {
+            b.push(0);
+        }
+    };
+    let string = |b: &mut Vec<u8>, s: &str| {
+        b.extend_from_slice(&(s.len() as u32 + 1).to_le_bytes());
+        b.extend_from_slice(s.as_bytes());
+        b.push(0);
+    };
+    let f64s = |b: &mut Vec<u8>, vs: &[f64]| {
+        for v in vs {
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+    };
+    b.extend_from_slice(&(unix_now() as i32).to_le_bytes());
+    b.extend_from_slice(&0u32.to_le_bytes());
+    string(&mut b, "camera");
+    align(&mut b, 4);
+    b.extend_from_slice(&480u32.to_le_bytes());
+    b.extend_from_slice(&640u32.to_le_bytes());
+    string(&mut b, "plumb_bob");
+    align(&mut b, 4);
+    b.extend_from_slice(&(d.len() as u32).to_le_bytes());
+    align(&mut b, 8);
+    f64s(&mut b, d);
+    f64s(&mut b, &k);
+    f64s(&mut b, &[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]);
+    f64s(
+        &mut b,
+        &[k[0], 0.0, k[2], 0.0, 0.0, k[4], k[5], 0.0, 0.0, 0.0, 1.0, 0.0],
+    );
+    for v in [0u32, 0, 0, 0, 0, 0] {
+        b.extend_from_slice(&v.to_le_bytes());
+    }
+    b.push(0); // do_rectify
+    b
+}
+
+/// Publish `payload` on /camera/camera_info every 100 ms until `stop`.
+fn publish_camera_info(graph: &zenoh::Session, payload: Vec<u8>, stop: Arc<std::sync::atomic::AtomicBool>) {
+    let key = format!(
+        "0/camera/camera_info/sensor_msgs::msg::dds_::CameraInfo_/{}",
+        type_hash("sensor_msgs/msg/CameraInfo")
+    );
+    let publisher = graph.declare_publisher(key).wait().expect("publisher");
+    let mut seq = 0;
+    while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+        seq += 1;
+        publisher
+            .put(payload.clone())
+            .attachment(attachment(seq, 0xCD))
+            .wait()
+            .expect("put");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+#[test]
+fn the_cameras_intrinsics_come_from_camera_info_and_a_distorted_camera_is_refused() {
+    let _serial = serial();
+    let tmp = tempfile::tempdir().expect("tmp");
+    let port = free_port();
+    let graph = Arc::new(router(port));
+    let connect = format!("tcp/127.0.0.1:{port}");
+    let args = [
+        "run",
+        "--source",
+        "ros2",
+        "--connect",
+        &connect,
+        "--teleop",
+        "--duration",
+        "3",
+        "--json",
+    ];
+    let k = [400.0, 0.0, 321.5, 0.0, 410.0, 239.5, 0.0, 0.0, 1.0];
+    for (d, tag) in [
+        (vec![0.0; 5], "rectified"),
+        (vec![0.1, -0.02, 0.0, 0.0, 0.0], "distorted"),
+    ] {
+        let stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let publisher = {
+            let (graph, stop, payload) = (graph.clone(), stop.clone(), camera_info_cdr(k, &d));
+            std::thread::spawn(move || publish_camera_info(&graph, payload, stop))
+        };
+        let mut robot = Proc::spawn("terrapn-onboard", &args, tmp.path(), tag);
+        let status = robot.wait(Duration::from_secs(30));
+        stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        publisher.join().expect("publisher");
+        if tag == "rectified" {
+            assert!(status.success(), "{}", robot.log_tail());
+            let camera = &robot.summary()["camera"];
+            assert_eq!(camera["from"], "/camera/camera_info", "{camera}");
+            let got: Vec<f64> = ["fx", "fy", "cx", "cy"]
+                .iter()
+                .map(|n| camera[n].as_f64().expect("f"))
+                .collect();
+            assert_eq!(got, vec![400.0, 410.0, 321.5, 239.5], "{camera}");
+            assert!(
+                robot.log().contains("fx 400 px (camera.toml 460"),
+                "{}",
+                robot.log_tail()
+            );
+        } else {
+            assert_eq!(status.code(), Some(1), "{}", robot.log_tail());
+            let log = robot.log();
+            assert!(
+                log.contains("plumb_bob") && log.contains("image_rect_color"),
+                "{}",
+                robot.log_tail()
+            );
+        }
+    }
+}

@@ -28,6 +28,10 @@ pub struct Ros2Config {
     /// runs on it, pausing while it pauses. Older files without the key run on the system clock.
     #[serde(default)]
     pub use_sim_time: bool,
+    /// How long `run` waits at start for the camera's `camera_info` (s; 0: camera.toml only). Heard
+    /// in time, its size and intrinsics replace camera.toml's.
+    #[serde(default = "default_camera_info_wait")]
+    pub camera_info_wait_s: f64,
     pub topics: Ros2Topics,
     pub frames: Ros2Frames,
 }
@@ -47,10 +51,21 @@ pub struct Ros2Topics {
     /// The simulator's clock, read with `use_sim_time` (older files: `/clock`).
     #[serde(default = "default_clock_topic")]
     pub clock: String,
+    /// The camera's sensor_msgs/CameraInfo (older files: `/camera/camera_info`).
+    #[serde(default = "default_camera_info_topic")]
+    pub camera_info: String,
 }
 
 fn default_clock_topic() -> String {
     "/clock".into()
+}
+
+fn default_camera_info_topic() -> String {
+    "/camera/camera_info".into()
+}
+
+fn default_camera_info_wait() -> f64 {
+    2.0
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -70,7 +85,7 @@ impl Ros2Config {
 
 impl Ros2Topics {
     /// (key, topic) pairs, for checks and listings.
-    pub fn all(&self) -> [(&'static str, &str); 10] {
+    pub fn all(&self) -> [(&'static str, &str); 11] {
         [
             ("topics.camera", &self.camera),
             ("topics.imu", &self.imu),
@@ -82,6 +97,7 @@ impl Ros2Topics {
             ("topics.costmap", &self.costmap),
             ("topics.costmap_image", &self.costmap_image),
             ("topics.clock", &self.clock),
+            ("topics.camera_info", &self.camera_info),
         ]
     }
 }
@@ -128,6 +144,7 @@ impl Validate for Ros2Config {
         )?;
         c.int_range("queue_messages", self.queue_messages.into(), 16, 1_000_000)?;
         c.range_open_low("costmap_hz", self.costmap_hz, 0.0, 50.0)?;
+        c.range("camera_info_wait_s", self.camera_info_wait_s, 0.0, 60.0)?;
         let mut seen = std::collections::HashSet::new();
         for (key, topic) in self.topics.all() {
             c.rule(

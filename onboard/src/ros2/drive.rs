@@ -3,6 +3,7 @@
 //! `/goal_pose`), or watching while a person drives it (teleoperation: no `cmd_vel` at all).
 //! Samples go to the trainer when a link is given.
 
+use super::camera_info::{self, CameraSource};
 use super::outputs::{
     Commands, CommandsOut, CostImageObserver, PublishingCostmap, Ros2OutputStats, Ros2Outputs,
 };
@@ -12,6 +13,7 @@ use crate::link::Link;
 use crate::ros2msg::events::DecodeContext;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
+use std::time::Duration;
 use terrapn_core::config::{ConfigSet, Ros2Config};
 use terrapn_core::geometry::Pose2;
 use terrapn_robot::Method;
@@ -56,10 +58,16 @@ pub struct DriveOutcome {
     pub zid: String,
     /// Labelled samples handed to the link's spool (0 without a link).
     pub samples_written: u64,
+    /// The camera model the run used, and where it came from.
+    pub camera: CameraSource,
 }
 
 pub fn drive(config: &ConfigSet, opts: DriveOptions) -> anyhow::Result<DriveOutcome> {
     let node = Ros2Node::open(opts.session, opts.ros2)?;
+    let camera_needed =
+        opts.mode == DriveMode::Teleop || opts.method == Method::Terrapn || opts.link.is_some();
+    let (config, camera) = graph_camera(config, &node, opts.ros2, camera_needed)?;
+    let config = &config;
     let mut source = Ros2Source::subscribe(
         &node,
         opts.ros2,
@@ -67,6 +75,7 @@ pub fn drive(config: &ConfigSet, opts: DriveOptions) -> anyhow::Result<DriveOutc
             track_width: config.robot.track_width,
             odom_frame: opts.ros2.frames.odom.clone(),
         },
+        (config.camera.width, config.camera.height),
     )?
     .with_stop(opts.stop.clone());
     let commands = match opts.mode {
@@ -112,6 +121,7 @@ pub fn drive(config: &ConfigSet, opts: DriveOptions) -> anyhow::Result<DriveOutc
         outputs: outputs.counts.snapshot(),
         zid: node.info().zid.clone(),
         samples_written,
+        camera,
     };
     drop(outputs);
     node.close();
@@ -140,4 +150,41 @@ fn stack<'a>(
             (control, Box::new(behaviour))
         }
     })
+}
+
+/// The config with the graph's `camera_info` over camera.toml's camera, when the robot needs the
+/// camera and one comes within `camera_info_wait_s`; a distorted or uncalibrated one is an error.
+fn graph_camera(
+    config: &ConfigSet,
+    node: &Ros2Node,
+    ros2: &Ros2Config,
+    needed: bool,
+) -> anyhow::Result<(ConfigSet, CameraSource)> {
+    let mut config = config.clone();
+    let topic = &ros2.topics.camera_info;
+    if !needed || ros2.camera_info_wait_s <= 0.0 {
+        let source = CameraSource::of("camera.toml", &config.camera);
+        return Ok((config, source));
+    }
+    let wait = Duration::from_secs_f64(ros2.camera_info_wait_s);
+    let Some(info) = camera_info::wait_for(node, topic, wait)? else {
+        tracing::info!(
+            "no camera_info on {topic} within {} s: the camera model is camera.toml's",
+            ros2.camera_info_wait_s
+        );
+        let source = CameraSource::of("camera.toml", &config.camera);
+        return Ok((config, source));
+    };
+    let (camera, changed) = camera_info::apply(&info, topic, &config.camera)?;
+    if changed.is_empty() {
+        tracing::info!("camera model from {topic}: the same as camera.toml's");
+    } else {
+        tracing::warn!(
+            "camera model from {topic}, not camera.toml: {}",
+            changed.join("; ")
+        );
+    }
+    config.camera = camera;
+    let source = CameraSource::of(topic, &config.camera);
+    Ok((config, source))
 }

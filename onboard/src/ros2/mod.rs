@@ -8,6 +8,7 @@
 //! - [`graph`]: liveliness tokens, so ROS 2 tools see the node and its topics.
 //! - [`node`]: the session, publishers and subscriptions.
 //! - [`source`]: the graph's sensor topics as the runtime's sensor source.
+//! - [`camera_info`]: the camera's size and intrinsics from the graph, over camera.toml's.
 //! - [`outputs`]: `cmd_vel`, the terrain OccupancyGrid and the camera cost image.
 //! - [`drive`]: the runtime going to a goal on the graph, or watching a person drive it.
 //! - [`doctor`]: a bring-up check of every input, each problem with its fix.
@@ -16,6 +17,7 @@
 //! attachment against eclipse-zenoh's own serializer.
 
 pub mod attachment;
+pub mod camera_info;
 pub mod doctor;
 pub mod drive;
 pub mod graph;

@@ -38,6 +38,8 @@ pub struct Ros2InputStats {
     pub frames_superseded: u64,
     /// Messages whose header stamp was more than [`STAMP_TOLERANCE_S`] from the wall clock.
     pub stamps_off_clock: u64,
+    /// Camera frames refused because their size is not the camera model's.
+    pub images_wrong_size: u64,
 }
 
 #[derive(Default)]
@@ -47,6 +49,7 @@ struct Counters {
     dropped: AtomicU64,
     frames_superseded: AtomicU64,
     stamps_off_clock: AtomicU64,
+    images_wrong_size: AtomicU64,
 }
 
 /// The graph-clock time (s: unix time, or the simulator's with `use_sim_time`) of the robot
@@ -118,6 +121,8 @@ struct Inbox {
     epoch: RobotEpoch,
     /// The simulator's clock with `use_sim_time`; `None`: the system clock.
     sim: Option<Arc<SimClock>>,
+    /// The camera model's image size: a frame of another size is refused.
+    image_size: Option<(u32, u32)>,
     counters: Counters,
 }
 
@@ -149,6 +154,20 @@ impl Inbox {
             }
         };
         self.counters.received[k].fetch_add(1, Ordering::Relaxed);
+        if let (SensorEvent::Camera(f), Some(size)) = (&event, self.image_size) {
+            if f.image.dimensions() != size {
+                if self.counters.images_wrong_size.fetch_add(1, Ordering::Relaxed) == 0 {
+                    let (w, h) = f.image.dimensions();
+                    tracing::warn!(
+                        "ROS 2 camera: a {w}×{h} image where the camera model (camera_info or camera.toml) \
+                         is {}×{}: refused, counting the rest",
+                        size.0,
+                        size.1
+                    );
+                }
+                return;
+            }
+        }
         let stamp = event.time();
         if let Some(now) = self
             .graph_now()
@@ -222,14 +241,21 @@ pub struct Ros2Source {
 }
 
 impl Ros2Source {
-    /// Subscribe to every sensor stream of `cfg.topics` on `node`.
-    pub fn subscribe(node: &Ros2Node, cfg: &Ros2Config, ctx: DecodeContext) -> Result<Self, Ros2Error> {
+    /// Subscribe to every sensor stream of `cfg.topics` on `node`; camera frames must be
+    /// `image_size` (the camera model's).
+    pub fn subscribe(
+        node: &Ros2Node,
+        cfg: &Ros2Config,
+        ctx: DecodeContext,
+        image_size: (u32, u32),
+    ) -> Result<Self, Ros2Error> {
         let inbox = Arc::new(Inbox {
             queue: Mutex::new(VecDeque::new()),
             camera: Mutex::new(None),
             capacity: cfg.queue_messages as usize,
             epoch: RobotEpoch::new(unix_time_ns() as f64 * 1e-9),
             sim: cfg.use_sim_time.then(|| Arc::new(SimClock::new())),
+            image_size: Some(image_size),
             counters: Counters::default(),
         });
         if let Some(sim) = &inbox.sim {
@@ -308,6 +334,7 @@ impl Ros2Source {
             dropped: c.dropped.load(Ordering::Relaxed),
             frames_superseded: c.frames_superseded.load(Ordering::Relaxed),
             stamps_off_clock: c.stamps_off_clock.load(Ordering::Relaxed),
+            images_wrong_size: c.images_wrong_size.load(Ordering::Relaxed),
         }
     }
 
@@ -428,6 +455,7 @@ mod tests {
             capacity,
             epoch: RobotEpoch::new(epoch),
             sim: None,
+            image_size: None,
             counters: Counters::default(),
         }
     }

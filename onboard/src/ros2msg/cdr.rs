@@ -179,6 +179,10 @@ impl<'a> CdrReader<'a> {
         let n = self.count(4)?;
         (0..n).map(|_| self.f32()).collect()
     }
+    pub fn f64_seq(&mut self) -> Result<Vec<f64>, CdrError> {
+        let n = self.count(8)?;
+        (0..n).map(|_| self.f64()).collect()
+    }
     pub fn bytes_seq(&mut self) -> Result<&'a [u8], CdrError> {
         let n = self.count(1)?;
         self.take(n, 1)

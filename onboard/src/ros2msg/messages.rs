@@ -74,6 +74,38 @@ pub fn read_image_layout(bytes: &[u8]) -> Result<(String, u32, u32), CdrError> {
     Ok((r.string()?, width, height))
 }
 
+/// What the robot reads of a sensor_msgs/CameraInfo: the image size, the distortion and the
+/// intrinsic matrix K (row-major 3 × 3).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CameraInfo {
+    pub t: f64,
+    pub frame_id: String,
+    pub width: u32,
+    pub height: u32,
+    pub distortion_model: String,
+    pub d: Vec<f64>,
+    pub k: [f64; 9],
+}
+
+pub fn read_camera_info(bytes: &[u8]) -> Result<CameraInfo, CdrError> {
+    let mut r = CdrReader::new(bytes)?;
+    let (t, frame_id) = read_header(&mut r)?;
+    let height = r.u32()?;
+    let width = r.u32()?;
+    let distortion_model = r.string()?;
+    let d = r.f64_seq()?;
+    let k = r.f64s::<9>()?;
+    Ok(CameraInfo {
+        t,
+        frame_id,
+        width,
+        height,
+        distortion_model,
+        d,
+        k,
+    })
+}
+
 /// rosgraph_msgs/Clock: a simulator's time (s).
 pub fn read_clock(bytes: &[u8]) -> Result<f64, CdrError> {
     let mut r = CdrReader::new(bytes)?;

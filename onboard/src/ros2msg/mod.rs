@@ -55,6 +55,11 @@ pub mod schema {
         schema: include_str!("schemas/nav_msgs__OccupancyGrid.msg"),
         rihs01: "RIHS01_8d348150c12913a31ee0ec170fbf25089e4745d17035792a1ba94d6f0bc0cfc7",
     };
+    pub const CAMERA_INFO: MessageType = MessageType {
+        name: "sensor_msgs/msg/CameraInfo",
+        schema: include_str!("schemas/sensor_msgs__CameraInfo.msg"),
+        rihs01: "RIHS01_b3dfd68ff46c9d56c80fd3bd4ed22c7a4ddce8c8348f2f59c299e73118e7e275",
+    };
     pub const CLOCK: MessageType = MessageType {
         name: "rosgraph_msgs/msg/Clock",
         schema: include_str!("schemas/rosgraph_msgs__Clock.msg"),

@@ -194,6 +194,23 @@ fn occupancy_grid_matches_rosbags() {
 }
 
 #[test]
+fn camera_info_matches_rosbags() {
+    let (i, bytes) = case("camera_info");
+    let info = messages::read_camera_info(&bytes).expect("camera_info");
+    let floats = |k: &str| -> Vec<f64> { i[k].as_array().expect("array").iter().map(f).collect() };
+    assert_eq!(info.t, t(&i));
+    assert_eq!(info.frame_id, i["frame_id"].as_str().expect("frame"));
+    assert_eq!((u64::from(info.width), u64::from(info.height)), (640, 480));
+    assert_eq!(info.distortion_model, "plumb_bob");
+    assert_eq!(info.d, floats("d"));
+    assert_eq!(info.k.to_vec(), floats("k"));
+    assert!(
+        messages::read_camera_info(&bytes[..60]).is_err(),
+        "a cut CameraInfo is an error"
+    );
+}
+
+#[test]
 fn clock_matches_rosbags() {
     let (i, bytes) = case("clock");
     assert_eq!(messages::read_clock(&bytes), Ok(t(&i)));
@@ -218,6 +235,7 @@ fn type_hashes_are_rosbags_rihs01() {
         POSE_STAMPED,
         OCCUPANCY_GRID,
         CLOCK,
+        CAMERA_INFO,
     ] {
         assert_eq!(hashes[ty.name].as_str(), Some(ty.rihs01), "{}", ty.name);
     }

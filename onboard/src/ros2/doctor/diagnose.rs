@@ -10,7 +10,8 @@ use crate::ros2::source::STAMP_TOLERANCE_S;
 /// What the robot expects of one input.
 #[derive(Debug, Clone)]
 pub struct Expectation {
-    /// The input's name in the report: camera, imu, wheel_odometry, lidar_odometry, scan, clock.
+    /// The input's name in the report: camera, camera_info, imu, wheel_odometry, lidar_odometry,
+    /// scan, clock.
     pub input: &'static str,
     pub topic: String,
     /// The DDS type name the robot reads.

@@ -110,6 +110,12 @@ pub fn expectations(config: &ConfigSet, ros2: &Ros2Config, camera_needed: bool) 
         input(schema::ODOMETRY, "lidar_odometry", &t.lidar_odometry, false, None),
         input(schema::LASER_SCAN, "scan", &t.scan, true, Some(watchdog_rate)),
     ];
+    if ros2.camera_info_wait_s > 0.0 {
+        // Optional: without it the camera model is camera.toml's.
+        let mut info = input(schema::CAMERA_INFO, "camera_info", &t.camera_info, false, None);
+        info.expect.frame = Some((ros2.frames.camera.clone(), "frames.camera"));
+        inputs.insert(1, info);
+    }
     if ros2.use_sim_time {
         // The cycle runs on it: it must tick at least at the control rate.
         let mut clock = input(schema::CLOCK, "clock", &t.clock, true, Some(nav.control_rate_hz));
@@ -183,7 +189,10 @@ pub fn examine(config: &ConfigSet, opts: DoctorOptions) -> Result<DoctorReport, 
         hint,
         can_drive: rows.iter().all(|r| r.problems.iter().all(|p| !p.blocks_driving)),
         inputs: rows,
-        camera_model: "camera.toml (camera_info and the /tf_static mount are not read yet)".into(),
+        camera_model:
+            "intrinsics from camera_info when it comes within camera_info_wait_s, else camera.toml; \
+                       the mount from camera.toml (/tf_static is not read yet)"
+                .into(),
         robot_clock: if opts.ros2.use_sim_time {
             format!("{} (use_sim_time)", opts.ros2.topics.clock)
         } else {
