@@ -50,7 +50,8 @@ pub struct DoctorArgs {
     /// How long to listen (s).
     #[arg(long, default_value_t = 5.0)]
     pub seconds: f64,
-    /// The planner the robot will run: terrapn needs the camera, dwa does not.
+    /// The planner the robot will run: terrapn needs the camera (so does any run that labels,
+    /// with --trainer or --teleop); dwa without a trainer does not.
     #[arg(long, default_value = "terrapn")]
     pub method: String,
     #[arg(long)]

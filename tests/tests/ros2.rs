@@ -541,6 +541,46 @@ fn a_robot_driven_by_hand_publishes_no_cmd_vel_and_its_samples_reach_the_trainer
     assert_eq!(stored["missing"], 0, "{stored}");
 }
 
+/// Wait until `n` subscriptions of the process are on the graph.
+fn wait_for_subscriptions(graph: &zenoh::Session, proc: &Proc, n: usize) {
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while liveliness_keys(graph)
+        .iter()
+        .filter(|k| k.contains("/MS/"))
+        .count()
+        < n
+    {
+        assert!(
+            Instant::now() < deadline,
+            "not on the graph:\n{}",
+            proc.log_tail()
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+/// The doctor report's row for `input`.
+fn doctor_row(out: &serde_json::Value, input: &str) -> serde_json::Value {
+    out["inputs"]
+        .as_array()
+        .and_then(|rows| rows.iter().find(|r| r["input"] == input))
+        .cloned()
+        .unwrap_or_else(|| panic!("no row for {input}: {out}"))
+}
+
+/// A row's problems as (what, fix, blocks driving).
+fn problems_of(row: &serde_json::Value) -> Vec<(String, String, bool)> {
+    let text = |p: &serde_json::Value, k: &str| p[k].as_str().unwrap_or("").to_string();
+    row["problems"]
+        .as_array()
+        .map(|ps| {
+            ps.iter()
+                .map(|p| (text(p, "what"), text(p, "fix"), p["blocks_driving"] == true))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
 #[test]
 fn doctor_names_a_missing_topic_a_wrong_frame_and_a_stamp_off_the_clock_and_exits_1() {
     let _serial = serial();
@@ -566,48 +606,14 @@ fn doctor_names_a_missing_topic_a_wrong_frame_and_a_stamp_off_the_clock_and_exit
         "--json",
     ];
     let mut doctor = Proc::spawn("terrapn-onboard", &args, tmp.path(), "doctor");
-    let deadline = Instant::now() + Duration::from_secs(20);
-    while liveliness_keys(&graph)
-        .iter()
-        .filter(|k| k.contains("/MS/"))
-        .count()
-        < 5
-    {
-        assert!(
-            Instant::now() < deadline,
-            "doctor not on the graph:\n{}",
-            doctor.log_tail()
-        );
-        std::thread::sleep(Duration::from_millis(100));
-    }
+    wait_for_subscriptions(&graph, &doctor, 5);
     play(&graph, &msgs);
     let status = doctor.wait(Duration::from_secs(30));
     assert_eq!(status.code(), Some(1), "{}", doctor.log_tail());
     let out = doctor.summary();
     assert_eq!(out["can_drive"], false, "{out}");
-    let row = |input: &str| {
-        out["inputs"]
-            .as_array()
-            .and_then(|rows| rows.iter().find(|r| r["input"] == input))
-            .cloned()
-            .unwrap_or_else(|| panic!("no row for {input}: {out}"))
-    };
-    let problems = |input: &str| -> Vec<(String, String, bool)> {
-        row(input)["problems"]
-            .as_array()
-            .map(|ps| {
-                ps.iter()
-                    .map(|p| {
-                        (
-                            p["what"].as_str().unwrap_or("").to_string(),
-                            p["fix"].as_str().unwrap_or("").to_string(),
-                            p["blocks_driving"] == true,
-                        )
-                    })
-                    .collect()
-            })
-            .unwrap_or_default()
-    };
+    let row = |input: &str| doctor_row(&out, input);
+    let problems = |input: &str| problems_of(&row(input));
     // The missing topic: named, with the key to set, blocking.
     let scan = problems("scan");
     assert!(
@@ -777,31 +783,17 @@ fn doctor_judges_stamps_against_the_simulators_clock_with_use_sim_time() {
         "--json",
     ];
     let mut doctor = Proc::spawn("terrapn-onboard", &args, tmp.path(), "doctor");
-    let deadline = Instant::now() + Duration::from_secs(20);
-    while liveliness_keys(&graph)
-        .iter()
-        .filter(|k| k.contains("/MS/"))
-        .count()
-        < 6
-    {
-        assert!(
-            Instant::now() < deadline,
-            "doctor not on the graph:\n{}",
-            doctor.log_tail()
-        );
-        std::thread::sleep(Duration::from_millis(100));
-    }
+    wait_for_subscriptions(&graph, &doctor, 6);
     // Simulated time from 1000 s at 2×: every stamp is 1000 s off the wall clock, none off /clock.
     play_paced(&graph, &msgs, 2.0, Some(1000.0));
     let status = doctor.wait(Duration::from_secs(30));
     let out = doctor.summary();
     assert_eq!(status.code(), Some(0), "{out}\n{}", doctor.log_tail());
     assert_eq!(out["can_drive"], true, "{out}");
-    let rows = out["inputs"].as_array().expect("rows");
-    let clock = rows.iter().find(|r| r["input"] == "clock").expect("a clock row");
+    let clock = doctor_row(&out, "clock");
     assert!(clock["heard"].as_u64().unwrap_or(0) > 100, "{clock}");
     for input in ["wheel_odometry", "scan", "imu"] {
-        let row = rows.iter().find(|r| r["input"] == input).expect("row");
+        let row = doctor_row(&out, input);
         let offset = row["stamp_offset_s"].as_f64().expect("offset");
         assert!(offset.abs() < 0.5, "{input}: {offset} s off the simulated clock");
     }

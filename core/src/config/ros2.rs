@@ -32,6 +32,10 @@ pub struct Ros2Config {
     /// in time, its size and intrinsics replace camera.toml's.
     #[serde(default = "default_camera_info_wait")]
     pub camera_info_wait_s: f64,
+    /// `topics.camera` is a rectified image (image_proc's `image_rect_color`): its intrinsics are
+    /// camera_info's P, and the raw image's distortion D does not apply.
+    #[serde(default)]
+    pub camera_info_rectified: bool,
     pub topics: Ros2Topics,
     pub frames: Ros2Frames,
 }

@@ -21,12 +21,7 @@ pub fn run(config_dir: &Path, args: DoctorArgs) -> anyhow::Result<()> {
         .map_err(|e| anyhow::anyhow!("--method {}: {e}", args.method))?;
     let config = ConfigSet::load(config_dir)?;
     let ros2 = Ros2Config::load(config_dir)?;
-    let session_file = args
-        .zenoh_config
-        .clone()
-        .unwrap_or_else(|| config_dir.join("zenoh/ros2.json5"));
-    let session =
-        terrapn_protocol::session::zenoh_config(&session_file, "connect/endpoints", args.connect.as_deref())?;
+    let session = super::graph_session(config_dir, args.zenoh_config.as_deref(), args.connect.as_deref())?;
     eprintln!("listening to the robot's inputs for {} s ...", args.seconds);
     let report = examine(
         &config,
@@ -69,7 +64,7 @@ fn print_table(report: &DoctorReport) {
         }
         println!(
             "{:<26} {:<20} {:>6} {:>8} {:<12} {:>9}  {ty}",
-            format!("{}{}", r.input, if r.required { "" } else { " (labels only)" }),
+            format!("{}{}", r.input, if r.required { "" } else { " (optional)" }),
             r.topic,
             r.heard,
             rate,

@@ -7,6 +7,24 @@ pub mod doctor;
 pub mod replay;
 pub mod run;
 
+/// The Zenoh session that joins the ROS 2 graph: `zenoh_config` (default
+/// `<config-dir>/zenoh/ros2.json5`), its router overridden by `connect`.
+fn graph_session(
+    config_dir: &std::path::Path,
+    zenoh_config: Option<&std::path::Path>,
+    connect: Option<&str>,
+) -> anyhow::Result<zenoh::Config> {
+    let file = zenoh_config.map_or_else(
+        || config_dir.join("zenoh/ros2.json5"),
+        std::path::Path::to_path_buf,
+    );
+    Ok(terrapn_protocol::session::zenoh_config(
+        &file,
+        "connect/endpoints",
+        connect,
+    )?)
+}
+
 /// `X,Y` → (x, y) and the default goal tolerance (0.5 m).
 fn parse_goal(s: &str) -> anyhow::Result<[f64; 3]> {
     let parts: Vec<f64> = s

@@ -24,12 +24,12 @@ pub fn run(config_dir: &Path, args: RunArgs) -> anyhow::Result<()> {
         .method
         .parse()
         .map_err(|e| anyhow::anyhow!("--method {}: {e}", args.method))?;
-    let session_file = args
-        .zenoh_config
-        .clone()
-        .unwrap_or_else(|| config_dir.join("zenoh/ros2.json5"));
-    let session =
-        terrapn_protocol::session::zenoh_config(&session_file, "connect/endpoints", args.connect.as_deref())?;
+    anyhow::ensure!(
+        !(args.teleop && method == Method::Dwa),
+        "--teleop with --method dwa: plain DWA reads no ground cost, so there would be no terrain cost \
+         map to watch; leave --method at terrapn"
+    );
+    let session = super::graph_session(config_dir, args.zenoh_config.as_deref(), args.connect.as_deref())?;
     let trainer = args.trainer.as_deref().map(|connect| TrainerLink {
         connect,
         spool: args.spool.clone(),

@@ -12,7 +12,7 @@ use crate::ros2msg::messages::{read_camera_info, CameraInfo};
 use crate::ros2msg::schema;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
-use terrapn_core::config::CameraConfig;
+use terrapn_core::config::{CameraConfig, Ros2Config};
 
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum CameraInfoError {
@@ -22,14 +22,24 @@ pub enum CameraInfoError {
     )]
     NoFocalLength { topic: String, fx: f64, fy: f64 },
     #[error(
-        "{topic}: distortion model `{model}` with D = {d:?}: the robot cuts patches with a pinhole model and \
-         would put them on the wrong ground; publish the rectified image (image_proc's image_rect_color, \
-         whose camera_info has D = 0) and point topics.camera and topics.camera_info at it"
+        "{topic}: distortion model `{model}` with D = {d:?}: the robot cuts patches with a pinhole model \
+         and would put them on the wrong ground; point topics.camera at the rectified image (image_proc's \
+         image_rect_color) and set camera_info_rectified = true in ros2.toml (the intrinsics then come \
+         from P)"
     )]
     Distorted {
         topic: String,
         model: String,
         d: Vec<f64>,
+    },
+    #[error(
+        "{topic}: binning {binning:?}, region of interest {roi:?}: the images are not the calibrated \
+         size; turn binning and the ROI off in the camera driver"
+    )]
+    Binned {
+        topic: String,
+        binning: (u32, u32),
+        roi: [u32; 4],
     },
     #[error("{topic}: image size {width}×{height}: a camera_info must give the image's size")]
     NoSize { topic: String, width: u32, height: u32 },
@@ -62,13 +72,19 @@ impl CameraSource {
     }
 }
 
-/// camera.toml's camera with `info`'s size and intrinsics, and a line per value that changed.
+/// camera.toml's camera with `info`'s size and intrinsics (K, or P for a rectified image), and a
+/// line per value that changed.
 pub fn apply(
     info: &CameraInfo,
     topic: &str,
     toml: &CameraConfig,
+    ros2: &Ros2Config,
 ) -> Result<(CameraConfig, Vec<String>), CameraInfoError> {
-    let [fx, _, cx, _, fy, cy, ..] = info.k;
+    let (fx, fy, cx, cy) = if ros2.camera_info_rectified {
+        (info.p[0], info.p[5], info.p[2], info.p[6])
+    } else {
+        (info.k[0], info.k[4], info.k[2], info.k[5])
+    };
     if !(fx.is_finite() && fy.is_finite() && fx > 0.0 && fy > 0.0 && cx.is_finite() && cy.is_finite()) {
         return Err(CameraInfoError::NoFocalLength {
             topic: topic.into(),
@@ -83,7 +99,14 @@ pub fn apply(
             height: info.height,
         });
     }
-    if info.d.iter().any(|&c| c != 0.0) {
+    if info.binning.0 > 1 || info.binning.1 > 1 || info.roi[2] != 0 || info.roi[3] != 0 {
+        return Err(CameraInfoError::Binned {
+            topic: topic.into(),
+            binning: info.binning,
+            roi: info.roi,
+        });
+    }
+    if !ros2.camera_info_rectified && info.d.iter().any(|&c| c != 0.0) {
         return Err(CameraInfoError::Distorted {
             topic: topic.into(),
             model: info.distortion_model.clone(),
@@ -149,10 +172,18 @@ mod tests {
     use super::*;
     use terrapn_core::config::ConfigSet;
 
+    fn dir() -> std::path::PathBuf {
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config")
+    }
+
     fn toml() -> CameraConfig {
-        ConfigSet::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config"))
-            .expect("config")
-            .camera
+        ConfigSet::load(&dir()).expect("config").camera
+    }
+
+    fn ros2(rectified: bool) -> Ros2Config {
+        let mut r = Ros2Config::load(&dir()).expect("ros2.toml");
+        r.camera_info_rectified = rectified;
+        r
     }
 
     fn info(k: [f64; 9], d: Vec<f64>) -> CameraInfo {
@@ -164,6 +195,10 @@ mod tests {
             distortion_model: "plumb_bob".into(),
             d,
             k,
+            // The rectified image's projection: other intrinsics than K, to tell them apart.
+            p: [380.0, 0.0, 318.0, 0.0, 0.0, 385.0, 242.0, 0.0, 0.0, 0.0, 1.0, 0.0],
+            binning: (0, 0),
+            roi: [0; 4],
         }
     }
 
@@ -171,7 +206,8 @@ mod tests {
     fn the_graphs_intrinsics_replace_camera_toml_and_the_differences_are_named() {
         let file = toml();
         let k = [400.0, 0.0, 321.5, 0.0, 410.0, 239.5, 0.0, 0.0, 1.0];
-        let (camera, changed) = apply(&info(k, vec![0.0; 5]), "/camera/camera_info", &file).expect("apply");
+        let (camera, changed) =
+            apply(&info(k, vec![0.0; 5]), "/camera/camera_info", &file, &ros2(false)).expect("apply");
         assert_eq!(
             (camera.fx, camera.fy, camera.cx, camera.cy),
             (400.0, 410.0, 321.5, 239.5)
@@ -185,7 +221,7 @@ mod tests {
         );
         // The same values as camera.toml: nothing to say.
         let same = [file.fx, 0.0, file.cx, 0.0, file.fy, file.cy, 0.0, 0.0, 1.0];
-        assert!(apply(&info(same, vec![]), "t", &file)
+        assert!(apply(&info(same, vec![]), "t", &file, &ros2(false))
             .expect("apply")
             .1
             .is_empty());
@@ -195,13 +231,31 @@ mod tests {
     fn a_distorted_or_uncalibrated_camera_is_refused_with_the_fix() {
         let file = toml();
         let k = [400.0, 0.0, 320.0, 0.0, 400.0, 240.0, 0.0, 0.0, 1.0];
-        let e = apply(&info(k, vec![0.1, 0.0, 0.0, 0.0, 0.0]), "/c", &file).expect_err("distorted");
+        let e =
+            apply(&info(k, vec![0.1, 0.0, 0.0, 0.0, 0.0]), "/c", &file, &ros2(false)).expect_err("distorted");
         assert!(
             e.to_string().contains("plumb_bob") && e.to_string().contains("image_rect_color"),
             "{e}"
         );
+        assert!(e.to_string().contains("camera_info_rectified = true"), "{e}");
         let zero = [0.0, 0.0, 320.0, 0.0, 0.0, 240.0, 0.0, 0.0, 1.0];
-        let e = apply(&info(zero, vec![]), "/c", &file).expect_err("uncalibrated");
+        let e = apply(&info(zero, vec![]), "/c", &file, &ros2(false)).expect_err("uncalibrated");
         assert!(matches!(e, CameraInfoError::NoFocalLength { .. }), "{e}");
+        let mut binned = info(k, vec![]);
+        binned.binning = (2, 2);
+        let e = apply(&binned, "/c", &file, &ros2(false)).expect_err("binned");
+        assert!(matches!(e, CameraInfoError::Binned { .. }), "{e}");
+    }
+
+    #[test]
+    fn a_rectified_image_takes_p_and_ignores_the_raw_distortion() {
+        let k = [400.0, 0.0, 320.0, 0.0, 400.0, 240.0, 0.0, 0.0, 1.0];
+        let distorted = info(k, vec![0.1, -0.02, 0.0, 0.0, 0.0]);
+        let (camera, _) = apply(&distorted, "/c", &toml(), &ros2(true)).expect("rectified");
+        // info()'s P, not its K.
+        assert_eq!(
+            (camera.fx, camera.fy, camera.cx, camera.cy),
+            (380.0, 385.0, 318.0, 242.0)
+        );
     }
 }

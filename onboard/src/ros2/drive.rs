@@ -175,7 +175,7 @@ fn graph_camera(
         let source = CameraSource::of("camera.toml", &config.camera);
         return Ok((config, source));
     };
-    let (camera, changed) = camera_info::apply(&info, topic, &config.camera)?;
+    let (camera, changed) = camera_info::apply(&info, topic, &config.camera, ros2)?;
     if changed.is_empty() {
         tracing::info!("camera model from {topic}: the same as camera.toml's");
     } else {

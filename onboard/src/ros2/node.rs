@@ -162,26 +162,7 @@ impl Ros2Node {
         on_sample: impl Fn(&[u8]) + Send + Sync + 'static,
     ) -> Result<(), Ros2Error> {
         let key = subscription_key(self.info.domain, topic.name, topic.ty);
-        let id = self.next_entity.fetch_add(1, Ordering::Relaxed);
-        let subscriber = self
-            .session
-            .declare_subscriber(key.clone())
-            .callback(move |sample| on_sample(&sample.payload().to_bytes()))
-            .wait()
-            .map_err(|e| Ros2Error::Declare {
-                what: "a subscriber",
-                key,
-                reason: e.to_string(),
-            })?;
-        if let Ok(mut s) = self.subscribers.lock() {
-            s.push(subscriber);
-        }
-        self.declare_token(endpoint_token(
-            &self.info,
-            id,
-            EntityKind::Subscription,
-            &self.endpoint(topic),
-        ))
+        self.declare_subscription(topic, key, move |sample| on_sample(&sample.payload().to_bytes()))
     }
 
     /// Subscribe to `topic` whatever type is published on it (the token still says the type the
@@ -194,11 +175,23 @@ impl Ros2Node {
         on_sample: impl Fn(&str, &[u8]) + Send + Sync + 'static,
     ) -> Result<(), Ros2Error> {
         let key = any_type_key(self.info.domain, topic.name);
+        self.declare_subscription(topic, key, move |sample| {
+            on_sample(sample.key_expr().as_str(), &sample.payload().to_bytes())
+        })
+    }
+
+    /// A subscriber on `key`, kept for the node's life, and its graph token for `topic`.
+    fn declare_subscription(
+        &self,
+        topic: &Topic,
+        key: String,
+        callback: impl Fn(zenoh::sample::Sample) + Send + Sync + 'static,
+    ) -> Result<(), Ros2Error> {
         let id = self.next_entity.fetch_add(1, Ordering::Relaxed);
         let subscriber = self
             .session
             .declare_subscriber(key.clone())
-            .callback(move |sample| on_sample(sample.key_expr().as_str(), &sample.payload().to_bytes()))
+            .callback(callback)
             .wait()
             .map_err(|e| Ros2Error::Declare {
                 what: "a subscriber",

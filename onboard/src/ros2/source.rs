@@ -1,5 +1,5 @@
 //! A live ROS 2 graph as the runtime's sensor source. Zenoh's threads decode each message as it
-//! arrives into a bounded inbox; each control cycle waits for its slot on the wall clock and takes
+//! arrives into a bounded inbox; each control cycle waits for its slot on the robot's clock and takes
 //! what arrived. Camera frames are kept newest-only (a cycle maps one frame); everything else
 //! queues up to `queue_messages`, past which the oldest is dropped and counted, which only happens
 //! when the loop has stalled.
@@ -22,7 +22,8 @@ use terrapn_core::config::Ros2Config;
 use terrapn_core::robot_io::{RobotIoError, SensorEvent, SensorSource};
 use terrapn_core::sensors::CameraFrame;
 
-/// How far a header stamp may be from the wall clock before it is counted as off the clock (s).
+/// How far a header stamp may be from the robot's clock (the system clock, or `/clock` with
+/// `use_sim_time`) before it is counted as off the clock (s).
 pub const STAMP_TOLERANCE_S: f64 = 1.0;
 
 /// What came in, per stream, and what was lost on the way.
@@ -36,7 +37,7 @@ pub struct Ros2InputStats {
     pub dropped: u64,
     /// Camera frames replaced by a newer one before a cycle took them (normal above 10 Hz).
     pub frames_superseded: u64,
-    /// Messages whose header stamp was more than [`STAMP_TOLERANCE_S`] from the wall clock.
+    /// Messages whose header stamp was more than [`STAMP_TOLERANCE_S`] from the robot's clock.
     pub stamps_off_clock: u64,
     /// Camera frames refused because their size is not the camera model's.
     pub images_wrong_size: u64,
@@ -96,19 +97,24 @@ impl SimClock {
         Some(f64::from_bits(self.now_bits.load(Ordering::Relaxed))).filter(|t| t.is_finite())
     }
 
-    /// Take a `/clock` reading; one earlier than the last is refused and counted.
+    /// Take a `/clock` reading; one earlier than the last is refused and counted (one atomic
+    /// update, so two callbacks at once cannot store the older of their two readings).
     fn advance(&self, t: f64) {
-        match self.now() {
-            Some(now) if t < now => {
-                if self.went_back.fetch_add(1, Ordering::Relaxed) == 0 {
-                    tracing::error!(
-                        "/clock went back from {now:.3} s to {t:.3} s (a simulator reset?): the robot \
-                         keeps its clock and waits for the simulator to pass {now:.3} s again; restart \
-                         the robot after resetting a simulation"
-                    );
-                }
+        let moved = self
+            .now_bits
+            .fetch_update(Ordering::Relaxed, Ordering::Relaxed, |bits| {
+                let now = f64::from_bits(bits);
+                (!now.is_finite() || t >= now).then_some(t.to_bits())
+            });
+        if let Err(bits) = moved {
+            let now = f64::from_bits(bits);
+            if self.went_back.fetch_add(1, Ordering::Relaxed) == 0 {
+                tracing::error!(
+                    "/clock went back from {now:.3} s to {t:.3} s (a simulator reset?): the robot keeps \
+                     its clock and waits for the simulator to pass {now:.3} s again; restart the robot \
+                     after resetting a simulation"
+                );
             }
-            _ => self.now_bits.store(t.to_bits(), Ordering::Relaxed),
         }
     }
 }
@@ -187,6 +193,12 @@ impl Inbox {
                 );
             }
         }
+        // The queue's lock is held from reading the epoch to storing the event, and the clock's
+        // start sets the epoch under it: an event is never shifted by one epoch and kept past the
+        // other's start (the lock order is queue, then camera, here and at the start).
+        let Ok(mut q) = self.queue.lock() else {
+            return;
+        };
         let event = shifted(event, -self.epoch());
         match event {
             SensorEvent::Camera(f) => {
@@ -197,18 +209,16 @@ impl Inbox {
                 }
             }
             other => {
-                if let Ok(mut q) = self.queue.lock() {
-                    if q.len() >= self.capacity {
-                        q.pop_front();
-                        if self.counters.dropped.fetch_add(1, Ordering::Relaxed) == 0 {
-                            tracing::warn!(
-                                "ROS 2 inbox full ({} messages): dropping the oldest; the control loop is not keeping up",
-                                self.capacity
-                            );
-                        }
+                if q.len() >= self.capacity {
+                    q.pop_front();
+                    if self.counters.dropped.fetch_add(1, Ordering::Relaxed) == 0 {
+                        tracing::warn!(
+                            "ROS 2 inbox full ({} messages): dropping the oldest; the control loop is not keeping up",
+                            self.capacity
+                        );
                     }
-                    q.push_back(other);
                 }
+                q.push_back(other);
             }
         }
     }
@@ -342,12 +352,12 @@ impl Ros2Source {
     /// dropped.
     fn start_clock(&mut self, at: f64) -> Instant {
         let now = Instant::now();
-        self.inbox.epoch.set(at);
         if let Ok(mut q) = self.inbox.queue.lock() {
+            self.inbox.epoch.set(at);
             q.clear();
-        }
-        if let Ok(mut c) = self.inbox.camera.lock() {
-            *c = None;
+            if let Ok(mut c) = self.inbox.camera.lock() {
+                *c = None;
+            }
         }
         self.start = Some(now);
         now

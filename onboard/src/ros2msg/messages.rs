@@ -74,8 +74,8 @@ pub fn read_image_layout(bytes: &[u8]) -> Result<(String, u32, u32), CdrError> {
     Ok((r.string()?, width, height))
 }
 
-/// What the robot reads of a sensor_msgs/CameraInfo: the image size, the distortion and the
-/// intrinsic matrix K (row-major 3 × 3).
+/// A sensor_msgs/CameraInfo: the image size, the distortion, the intrinsic matrix K of the raw
+/// image and the projection P of the rectified one (both row-major), binning and region of interest.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CameraInfo {
     pub t: f64,
@@ -85,6 +85,10 @@ pub struct CameraInfo {
     pub distortion_model: String,
     pub d: Vec<f64>,
     pub k: [f64; 9],
+    pub p: [f64; 12],
+    pub binning: (u32, u32),
+    /// x_offset, y_offset, height, width (all 0: the full image).
+    pub roi: [u32; 4],
 }
 
 pub fn read_camera_info(bytes: &[u8]) -> Result<CameraInfo, CdrError> {
@@ -95,6 +99,11 @@ pub fn read_camera_info(bytes: &[u8]) -> Result<CameraInfo, CdrError> {
     let distortion_model = r.string()?;
     let d = r.f64_seq()?;
     let k = r.f64s::<9>()?;
+    let _rectification = r.f64s::<9>()?;
+    let p = r.f64s::<12>()?;
+    let binning = (r.u32()?, r.u32()?);
+    let roi = [r.u32()?, r.u32()?, r.u32()?, r.u32()?];
+    let _do_rectify = r.u8()?;
     Ok(CameraInfo {
         t,
         frame_id,
@@ -103,6 +112,9 @@ pub fn read_camera_info(bytes: &[u8]) -> Result<CameraInfo, CdrError> {
         distortion_model,
         d,
         k,
+        p,
+        binning,
+        roi,
     })
 }
 

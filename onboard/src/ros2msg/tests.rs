@@ -204,6 +204,12 @@ fn camera_info_matches_rosbags() {
     assert_eq!(info.distortion_model, "plumb_bob");
     assert_eq!(info.d, floats("d"));
     assert_eq!(info.k.to_vec(), floats("k"));
+    // make_golden.py's P: K's focal lengths and centre, as for an undistorted camera.
+    assert_eq!(
+        info.p.to_vec(),
+        vec![400.0, 0.0, 321.5, 0.0, 0.0, 410.0, 239.5, 0.0, 0.0, 0.0, 1.0, 0.0]
+    );
+    assert_eq!((info.binning, info.roi), ((0, 0), [0; 4]));
     assert!(
         messages::read_camera_info(&bytes[..60]).is_err(),
         "a cut CameraInfo is an error"

@@ -1,8 +1,8 @@
 //! Cost map → planner → command: the planner ([`dwa`]: the window and the choice), its numbers
 //! ([`params`]), the candidates' judged ground ([`arcs`], [`candidates`]) and the critics that score
-//! them ([`critics`]), the scan points it keeps clear of ([`obstacles`]), the ground costs it reads ([`ground`]), the remembered cost map
-//! and its global layer ([`rolling_map`], [`global_layer`]), backing out of dead ends
-//! ([`recovery`]), and the sensor watchdog ([`watchdog`]).
+//! them ([`critics`]), the scan points it keeps clear of ([`obstacles`]), the ground costs it reads
+//! ([`ground`]), the remembered cost map and its global layer ([`rolling_map`], [`global_layer`]),
+//! backing out of dead ends ([`recovery`]), and the sensor watchdog ([`watchdog`]).
 //! The planner on a real robot's scans is checked in `terrapn-evaluation`'s datasets.
 
 pub mod arcs;

@@ -1,7 +1,7 @@
 //! The robot's stack, set up one way for every sensor source: the control loop on its ground, and
-//! the drive to a goal with the planner that ground asks for (or, when a person drives, watching). A live ROS 2 graph, a recorded log and
-//! the evaluation's simulated trials all build it here, so they cannot drift apart on which planner,
-//! which ground or whether the plan is surface-aware.
+//! the drive to a goal with the planner that ground asks for (or, when a person drives, watching).
+//! A live ROS 2 graph, a recorded log and the evaluation's simulated trials all build it here, so
+//! they cannot drift apart on which planner, which ground or whether the plan is surface-aware.
 
 use super::{ControlLoop, GoToGoal, GoalSpec, LoopParts, Watch};
 use crate::navigation::dwa::DwaParams;

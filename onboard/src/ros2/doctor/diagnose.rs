@@ -189,6 +189,7 @@ mod tests {
     fn heard(n: u64, offset: f64, frame: &str) -> Heard {
         Heard {
             count: n,
+            timed: n,
             first: (n > 0).then_some(0.0),
             last: (n > 0).then_some(0.1 * (n.max(1) - 1) as f64),
             dds_type: Some("nav_msgs::msg::dds_::Odometry_".into()),

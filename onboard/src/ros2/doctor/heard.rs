@@ -1,9 +1,13 @@
 //! What a bring-up check heard on one topic: how many messages, when, of which type, in which
-//! frame, stamped how far from this machine's clock, and for images their layout. Filled from
-//! Zenoh's thread, so each update is a short lock; bounded whatever the publisher's rate.
+//! frame, stamped how far from the robot's clock (the system's, or a simulator's `/clock`), and for
+//! images their layout. Filled from Zenoh's thread, so each update is a short lock; bounded
+//! whatever the publisher's rate.
 
 use crate::ros2::names::type_of_key;
-use crate::ros2msg::messages::{read_clock, read_image_layout, read_stamp_and_frame};
+use crate::ros2msg::cdr::CdrError;
+use crate::ros2msg::messages::{
+    read_camera_info, read_clock, read_image_layout, read_stamp_and_frame, CameraInfo,
+};
 
 /// How an input's payload is laid out, for what can be read of it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -14,6 +18,8 @@ pub enum Layout {
     Image,
     /// A rosgraph_msgs/Clock: no header; its time is kept as `clock`.
     Clock,
+    /// A sensor_msgs/CameraInfo, kept whole (the robot's camera model would come from it).
+    CameraInfo,
 }
 
 /// At most this many stamp offsets are kept (the median of the newest is reported).
@@ -22,6 +28,8 @@ const MAX_OFFSETS: usize = 2048;
 #[derive(Debug, Clone, Default)]
 pub struct Heard {
     pub count: u64,
+    /// Messages that arrived with the robot's clock known (what the rate is counted on).
+    pub timed: u64,
     /// Arrival times (s, this machine's clock) of the first and the last message.
     pub first: Option<f64>,
     pub last: Option<f64>,
@@ -38,16 +46,26 @@ pub struct Heard {
     pub image: Option<(String, u32, u32)>,
     /// The last time a clock input said.
     pub clock: Option<f64>,
+    /// The last camera_info.
+    pub camera_info: Option<CameraInfo>,
 }
 
 impl Heard {
-    /// Take one sample that arrived at `arrival` (s, this machine's clock); header stamps are
-    /// compared with `clock_now`, the robot's clock then (the arrival time, or a simulator's latest
-    /// `/clock`; `None`: not known yet).
+    /// Take one sample that arrived at `arrival` (s, this machine's clock). `clock_now` is the
+    /// robot's clock then (the arrival time, or a simulator's latest `/clock`; `None`: not known
+    /// yet): header stamps are compared with it, and rates are counted on it, as the watchdog
+    /// counts them (a clock's own rate on the arrival times).
     pub fn take(&mut self, key: &str, payload: &[u8], arrival: f64, clock_now: Option<f64>, layout: Layout) {
         self.count += 1;
-        self.first.get_or_insert(arrival);
-        self.last = Some(arrival);
+        let at = match layout {
+            Layout::Clock => Some(arrival),
+            _ => clock_now,
+        };
+        if let Some(at) = at {
+            self.timed += 1;
+            self.first.get_or_insert(at);
+            self.last = Some(at);
+        }
         if let Some((ty, hash)) = type_of_key(key) {
             if self.dds_type.as_deref() != Some(ty) {
                 self.dds_type = Some(ty.to_string());
@@ -56,44 +74,41 @@ impl Heard {
                 self.type_hash = Some(hash.to_string());
             }
         }
-        if layout == Layout::Clock {
-            match read_clock(payload) {
-                Ok(t) => self.clock = Some(t),
-                Err(e) => self.failed(e.to_string()),
-            }
-            return;
-        }
-        match read_stamp_and_frame(payload) {
-            Ok((stamp, frame)) => {
-                if let Some(now) = clock_now {
-                    if self.offsets.len() >= MAX_OFFSETS {
-                        self.offsets.remove(0);
-                    }
-                    self.offsets.push(stamp - now);
-                }
-                if self.frame_id.as_deref() != Some(frame.as_str()) {
-                    self.frame_id = Some(frame);
-                }
-            }
-            Err(e) => self.failed(e.to_string()),
-        }
-        if layout == Layout::Image {
-            match read_image_layout(payload) {
-                Ok(layout) => self.image = Some(layout),
-                Err(e) => self.failed(e.to_string()),
-            }
+        if let Err(e) = self.read(payload, clock_now, layout) {
+            self.undecodable += 1;
+            self.first_error.get_or_insert(e.to_string());
         }
     }
 
-    fn failed(&mut self, why: String) {
-        self.undecodable += 1;
-        self.first_error.get_or_insert(why);
+    /// What can be read of one payload (a message that fails counts once, whatever failed).
+    fn read(&mut self, payload: &[u8], clock_now: Option<f64>, layout: Layout) -> Result<(), CdrError> {
+        match layout {
+            Layout::Clock => {
+                self.clock = Some(read_clock(payload)?);
+                return Ok(());
+            }
+            Layout::CameraInfo => self.camera_info = Some(read_camera_info(payload)?),
+            Layout::Image => self.image = Some(read_image_layout(payload)?),
+            Layout::Header => {}
+        }
+        let (stamp, frame) = read_stamp_and_frame(payload)?;
+        if let Some(now) = clock_now {
+            if self.offsets.len() >= MAX_OFFSETS {
+                self.offsets.remove(0);
+            }
+            self.offsets.push(stamp - now);
+        }
+        if self.frame_id.as_deref() != Some(frame.as_str()) {
+            self.frame_id = Some(frame);
+        }
+        Ok(())
     }
 
-    /// Messages per second between the first and the last arrival (`None` below two messages).
+    /// Messages per second of the robot's clock between the first and the last arrival (`None`
+    /// below two messages).
     pub fn rate_hz(&self) -> Option<f64> {
         match (self.first, self.last) {
-            (Some(a), Some(b)) if self.count >= 2 && b > a => Some((self.count - 1) as f64 / (b - a)),
+            (Some(a), Some(b)) if self.timed >= 2 && b > a => Some((self.timed - 1) as f64 / (b - a)),
             _ => None,
         }
     }

@@ -1,6 +1,6 @@
 //! `doctor`: a bring-up check. It joins the ROS 2 graph as the robot would, listens to every input
 //! for a few seconds, and says per input what it heard (type and type hash, rate, frame, stamp
-//! offset to this machine's clock, image layout) and what is wrong, each problem with its fix. The
+//! offset to the robot's clock, image layout) and what is wrong, each problem with its fix. The
 //! most common first-day failure is a robot that does nothing with no message saying why; this is
 //! the message.
 
@@ -113,12 +113,13 @@ pub fn expectations(config: &ConfigSet, ros2: &Ros2Config, camera_needed: bool) 
     if ros2.camera_info_wait_s > 0.0 {
         // Optional: without it the camera model is camera.toml's.
         let mut info = input(schema::CAMERA_INFO, "camera_info", &t.camera_info, false, None);
+        info.layout = Layout::CameraInfo;
         info.expect.frame = Some((ros2.frames.camera.clone(), "frames.camera"));
         inputs.insert(1, info);
     }
     if ros2.use_sim_time {
-        // The cycle runs on it: it must tick at least at the control rate.
-        let mut clock = input(schema::CLOCK, "clock", &t.clock, true, Some(nav.control_rate_hz));
+        // The cycle runs on it; any steady rate will do (gazebo's default is 10 Hz).
+        let mut clock = input(schema::CLOCK, "clock", &t.clock, true, None);
         clock.layout = Layout::Clock;
         inputs.push(clock);
     }
@@ -140,8 +141,11 @@ impl RobotClock {
 
 /// Listen for `opts.listen` and judge every input.
 pub fn examine(config: &ConfigSet, opts: DoctorOptions) -> Result<DoctorReport, Ros2Error> {
-    let node = Ros2Node::open(opts.session, opts.ros2)?;
-    let inputs = expectations(config, opts.ros2, opts.camera_needed);
+    // Its own node name: it may run beside the robot.
+    let mut as_node = opts.ros2.clone();
+    as_node.node_name = format!("{}_doctor", opts.ros2.node_name);
+    let node = Ros2Node::open(opts.session, &as_node)?;
+    let mut inputs = expectations(config, opts.ros2, opts.camera_needed);
     let clock = RobotClock(opts.ros2.use_sim_time.then(Arc::default));
     let mut heard = Vec::new();
     for input in &inputs {
@@ -169,14 +173,19 @@ pub fn examine(config: &ConfigSet, opts: DoctorOptions) -> Result<DoctorReport, 
     std::thread::sleep(opts.listen);
     node.close();
     let listened_s = opts.listen.as_secs_f64();
-    let rows: Vec<InputRow> = inputs
+    let heard: Vec<Heard> = heard
+        .iter()
+        .map(|slot| slot.lock().map(|h| h.clone()).unwrap_or_default())
+        .collect();
+    let info_problem = camera_from_info(config, opts.ros2, &mut inputs, &heard);
+    let mut rows: Vec<InputRow> = inputs
         .iter()
         .zip(&heard)
-        .map(|(input, slot)| {
-            let h = slot.lock().map(|h| h.clone()).unwrap_or_default();
-            row_of(&input.expect, &h, listened_s)
-        })
+        .map(|(input, h)| row_of(&input.expect, h, listened_s))
         .collect();
+    if let (Some(problem), Some(row)) = (info_problem, rows.iter_mut().find(|r| r.input == "camera_info")) {
+        row.problems.push(problem);
+    }
     let hint = rows.iter().all(|r| r.heard == 0).then(|| {
         format!(
             "nothing heard on any topic: is the ROS 2 graph's router reachable (--connect, \
@@ -199,6 +208,31 @@ pub fn examine(config: &ConfigSet, opts: DoctorOptions) -> Result<DoctorReport, 
             "the system clock".into()
         },
     })
+}
+
+/// What `run` would do with the camera_info heard: judge the camera's images against its size,
+/// and a camera_info `run` would refuse (distorted, uncalibrated) is a problem that blocks.
+fn camera_from_info(
+    config: &ConfigSet,
+    ros2: &Ros2Config,
+    inputs: &mut [Input],
+    heard: &[Heard],
+) -> Option<Problem> {
+    let k = inputs.iter().position(|i| i.layout == Layout::CameraInfo)?;
+    let info = heard[k].camera_info.as_ref()?;
+    match super::camera_info::apply(info, &ros2.topics.camera_info, &config.camera, ros2) {
+        Ok((camera, _)) => {
+            if let Some(image) = inputs.iter_mut().find(|i| i.layout == Layout::Image) {
+                image.expect.image_size = Some((camera.width, camera.height));
+            }
+            None
+        }
+        Err(e) => Some(Problem {
+            what: format!("camera_info: `run` would refuse it: {e}"),
+            fix: "see above; or set camera_info_wait_s = 0 in ros2.toml to use camera.toml".into(),
+            blocks_driving: true,
+        }),
+    }
 }
 
 fn row_of(e: &Expectation, h: &Heard, listened_s: f64) -> InputRow {

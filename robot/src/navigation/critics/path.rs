@@ -69,7 +69,7 @@ fn length(arc: &[Pose2]) -> f64 {
 /// Cost of driving the candidate's first `points` arc points, in metres of free ground.
 fn arc_cost(c: &Candidate, points: usize, p: &PathParams) -> f64 {
     let mut cost = 0.0;
-    for (w, tracks) in c.arc[..points].windows(2).zip(&c.tracks[1..]) {
+    for (w, tracks) in c.arc[..points].windows(2).zip(c.tracks.iter().skip(1)) {
         let seg = (w[1].x - w[0].x).hypot(w[1].y - w[0].y);
         let ground: f64 = tracks.iter().map(|t| t.unwrap_or(p.unknown_cost)).sum::<f64>() / 2.0;
         cost += seg * metre_cost(ground, p.tau_min);
