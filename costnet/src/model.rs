@@ -10,7 +10,7 @@ use super::net::{CostNet, IMAGE_FEATURES, PATCH, VELOCITIES};
 use super::tensors::{self, TensorError};
 use burn::prelude::*;
 use std::f32::consts::FRAC_PI_2;
-use terrapn_protocol::{CostCalibration, NoveltyParams, WeightsBody, COST_NET_ARCHITECTURE};
+use terrapn_protocol::{CostCalibration, NoveltyParams, SlipCostParams, WeightsBody, COST_NET_ARCHITECTURE};
 
 /// Name of the novelty prototypes [K, IMAGE_FEATURES] in [`WeightsBody::tensors`].
 pub const NOVELTY_PROTOTYPES: &str = "novelty.prototypes";
@@ -38,6 +38,9 @@ pub struct CostFunction {
     pub label_scale: [f32; 4],
     pub cost_weights: [f32; 4],
     pub calibration: CostCalibration,
+    /// The no-progress term: beside the calibrated cost, never inside it (slip is already a share
+    /// of the commanded travel, so it needs neither the asinh nor the calibration).
+    pub slip: SlipCostParams,
 }
 
 impl CostFunction {
@@ -57,6 +60,44 @@ impl CostFunction {
         let CostCalibration { c_low, c_high } = self.calibration;
         let span = (c_high - c_low).max(1e-6);
         FRAC_PI_2 * soft_unit((raw - c_low) / span)
+    }
+
+    /// The share of the commanded travel lost over the labels' odometry window, from λ̃'s d_error
+    /// and the mean |v| of the velocity history it was felt (or is predicted) at; 0 with the term off.
+    pub fn slip_ratio(&self, scaled: [f32; 4], speed: f32) -> f32 {
+        let SlipCostParams {
+            window_s,
+            min_travel_m,
+            ..
+        } = self.slip;
+        if window_s <= 0.0 {
+            return 0.0;
+        }
+        let d_error = scaled[2].sinh() * self.label_scale[2];
+        -d_error / (speed.abs() * window_s).max(min_travel_m.max(1e-6))
+    }
+
+    /// The least cost slip alone gives, in [0, π/2].
+    pub fn slip_cost(&self, scaled: [f32; 4], speed: f32) -> f32 {
+        let SlipCostParams {
+            window_s, from, full, ..
+        } = self.slip;
+        if window_s <= 0.0 {
+            return 0.0;
+        }
+        let x = (self.slip_ratio(scaled, speed) - from) / (full - from).max(1e-6);
+        if x.is_nan() {
+            return 0.0;
+        }
+        FRAC_PI_2 * x.clamp(0.0, 1.0)
+    }
+
+    /// The cost in [0, π/2] of λ̃ felt at `speed`: the calibrated cost, raised to the slip term's
+    /// and to the novelty floor.
+    pub fn cost(&self, scaled: [f32; 4], speed: f32, novelty_floor: f32) -> f32 {
+        self.calibrated(self.raw(scaled))
+            .max(self.slip_cost(scaled, speed))
+            .max(novelty_floor)
     }
 
     /// λ from the network's λ̃.
@@ -91,6 +132,15 @@ pub fn soft_unit(x: f32) -> f32 {
     } else {
         x
     }
+}
+
+/// Mean |v| of a velocity history ([v, ω] pairs), 0 for an empty one: the speed a label was felt
+/// at, as `terrapn_protocol::Sample::speed` computes it.
+pub fn mean_speed(history: &[[f32; 2]]) -> f32 {
+    if history.is_empty() {
+        return 0.0;
+    }
+    history.iter().map(|v| v[0].abs()).sum::<f32>() / history.len() as f32
 }
 
 /// λ̃_k = asinh(λ_k / s_k).
@@ -284,6 +334,7 @@ impl CostModel {
                 label_scale: body.label_scale,
                 cost_weights: body.cost_weights,
                 calibration: body.calibration,
+                slip: body.slip,
             },
             velocity_scale: body.velocity_scale,
             novelty,
@@ -369,17 +420,19 @@ impl CostModel {
         values.chunks_exact(4).map(|c| [c[0], c[1], c[2], c[3]]).collect()
     }
 
-    /// Calibrated cost with the novelty floor, from λ̃ and the patch's floor.
-    pub fn cost_of(&self, scaled: [f32; 4], novelty_floor: f32) -> f32 {
-        self.cost.calibrated(self.cost.raw(scaled)).max(novelty_floor)
+    /// The cost of λ̃ predicted at a history of mean |v| `speed`, with the patch's novelty floor
+    /// ([`CostFunction::cost`]).
+    pub fn cost_of(&self, scaled: [f32; 4], speed: f32, novelty_floor: f32) -> f32 {
+        self.cost.cost(scaled, speed, novelty_floor)
     }
 
-    /// Calibrated cost in [0, π/2] of every patch at one velocity history, novelty floor included.
+    /// Cost in [0, π/2] of every patch at one velocity history, slip and novelty floor included.
     pub fn costs(&self, features: &ImageFeatures, history: &[[f32; 2]]) -> Vec<f32> {
+        let speed = mean_speed(history);
         self.scaled_lambda(features, history)
             .into_iter()
             .zip(&features.novelty_floor)
-            .map(|(l, floor)| self.cost_of(l, *floor))
+            .map(|(l, floor)| self.cost_of(l, speed, *floor))
             .collect()
     }
 }
@@ -428,10 +481,64 @@ mod tests {
                 c_low: 1.0,
                 c_high: 3.0,
             },
+            slip: SlipCostParams::default(),
         };
         // Raw 2 is the middle: π/4. Raw 0.2 and 0.6 are both below c_low, and stay apart and in order.
         assert!((f.calibrated(2.0) - FRAC_PI_2 / 2.0).abs() < 1e-6);
         let (a, b) = (f.calibrated(0.2), f.calibrated(0.6));
         assert!(0.0 < a && a < b && b < FRAC_PI_2 * CALIBRATION_TAIL, "{a} {b}");
+    }
+
+    /// A label scale of 0.05 for d_error, a 1.2 s window, 0.15 m of least travel, the term from
+    /// ρ 0.2 to 0.5; calibration c_low 10, c_high 20, so every raw cost here calibrates near 0.
+    fn slip_function() -> CostFunction {
+        CostFunction {
+            label_scale: [1.0, 1.0, 0.05, 1.0],
+            cost_weights: [1.0; 4],
+            calibration: CostCalibration {
+                c_low: 10.0,
+                c_high: 20.0,
+            },
+            slip: SlipCostParams {
+                window_s: 1.2,
+                min_travel_m: 0.15,
+                from: 0.2,
+                full: 0.5,
+            },
+        }
+    }
+
+    fn with_d_error(d_error: f32) -> [f32; 4] {
+        [0.0, 0.0, (d_error / 0.05).asinh(), 0.0]
+    }
+
+    #[test]
+    fn slip_prices_the_share_of_travel_lost_by_hand() {
+        let f = slip_function();
+        // 0.4 m/s for 1.2 s commands 0.48 m. Lost 0.168 m: ρ = 0.35, halfway from 0.2 to 0.5: π/4.
+        let l = with_d_error(-0.168);
+        assert!((f.slip_ratio(l, 0.4) - 0.35).abs() < 1e-5);
+        assert!(
+            (f.slip_cost(l, 0.4) - FRAC_PI_2 / 2.0).abs() < 1e-4,
+            "{}",
+            f.slip_cost(l, 0.4)
+        );
+        // The whole 0.48 m lost (stuck): π/2, above anything the calibration gives raw 0.
+        let stuck = with_d_error(-0.48);
+        assert!((f.cost(stuck, 0.4, 0.0) - FRAC_PI_2).abs() < 1e-5);
+        // Slow: 0.05 m/s commands 0.06 m, below the 0.15 m judged: ρ = 0.03 / 0.15 = 0.2, no cost.
+        let slow = with_d_error(-0.03);
+        assert!((f.slip_ratio(slow, 0.05) - 0.2).abs() < 1e-5);
+        assert_eq!(f.slip_cost(slow, 0.05), 0.0);
+        // Travel beyond the wheels' (d_error > 0, pushed downhill) is not slip.
+        assert_eq!(f.slip_cost(with_d_error(0.3), 0.4), 0.0);
+        // Off: nothing, whatever the error.
+        let off = CostFunction {
+            slip: SlipCostParams::default(),
+            ..f
+        };
+        assert_eq!(off.slip_cost(stuck, 0.4), 0.0);
+        // Cost is the largest of the three: a novelty floor above the slip term wins.
+        assert!((f.cost(l, 0.4, 1.5) - 1.5).abs() < 1e-6);
     }
 }

@@ -67,6 +67,7 @@ pub fn weights_body(version: u64, params: usize) -> WeightsBody {
             radius: 0.0,
             full_ratio: 2.0,
         },
+        slip: SlipCostParams::default(),
         tensors: vec![
             NamedTensor::from_values("a", &[a.len() as u32], &a),
             NamedTensor::from_values("b", &[b.len() as u32], &b),

@@ -216,6 +216,10 @@ pub struct WeightsBody {
     /// The velocity input is (v / velocity_scale[0], ω / velocity_scale[1]).
     pub velocity_scale: [f32; 2],
     pub novelty: NoveltyParams,
+    /// Ground the robot cannot leave costs the most there is (`SlipCostParams`). Absent from
+    /// weights made before 2026-12-23, which decode with the term off.
+    #[serde(default)]
+    pub slip: SlipCostParams,
     /// The network's parameters, named by module path with a `net.` prefix, plus the novelty
     /// model's `novelty.prototypes` [K, features].
     pub tensors: Vec<NamedTensor>,
@@ -228,6 +232,27 @@ pub struct WeightsBody {
 pub struct NoveltyParams {
     pub radius: f32,
     pub full_ratio: f32,
+}
+
+/// The no-progress term of the cost: ground where the wheels turn and the robot does not move on.
+///
+/// The paper's cost weighs the odometry error after the same compression as vibration, so a robot
+/// sitting in mud (which barely vibrates) priced the mud below gravel it drove through. Slip is a
+/// share of the commanded travel, so it needs no compression: with d_error the predicted (or
+/// felt) Δd_lidar − Δd_odom over `window_s` and v̄ the mean |v| of the velocity history,
+/// ρ = −d_error / max(v̄ · window_s, min_travel_m), and the cost is at least
+/// π/2 · clamp((ρ − from) / (full − from), 0, 1). `window_s` 0 turns it off.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct SlipCostParams {
+    /// The labels' odometry interval (s): `labels.toml: odometry_window_s` of the robots.
+    pub window_s: f32,
+    /// Below this commanded travel over the window (m) slip is not judged: the robot's own
+    /// `labels.toml: stuck_min_wheel_m`.
+    pub min_travel_m: f32,
+    /// Slip ratio where the term starts to cost.
+    pub from: f32,
+    /// Slip ratio where it reaches π/2.
+    pub full: f32,
 }
 
 /// Weights as they travel and as they are stored in `.tpn` files: the body's bytes, their SHA-256,

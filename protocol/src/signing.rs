@@ -237,11 +237,22 @@ pub fn check_weights(body: &WeightsBody, policy: &WeightsPolicy) -> Result<(), W
             &body.calibration.c_high,
             &body.novelty.radius,
             &body.novelty.full_ratio,
+            &body.slip.window_s,
+            &body.slip.min_travel_m,
+            &body.slip.from,
+            &body.slip.full,
         ]);
     if scalars.into_iter().any(|x| !x.is_finite()) {
         return Err(WeightsRejection::NonFinite(
-            "label_scale / cost_weights / velocity_scale / calibration / novelty".into(),
+            "label_scale / cost_weights / velocity_scale / calibration / novelty / slip".into(),
         ));
+    }
+    let slip = &body.slip;
+    if slip.window_s < 0.0 || (slip.window_s > 0.0 && (slip.min_travel_m <= 0.0 || slip.full <= slip.from)) {
+        return Err(WeightsRejection::Malformed(format!(
+            "slip term: window_s {} (≥ 0), min_travel_m {} (> 0), from {} < full {} needed",
+            slip.window_s, slip.min_travel_m, slip.from, slip.full
+        )));
     }
     for t in &body.tensors {
         let values = t.values().map_err(WeightsRejection::Malformed)?;

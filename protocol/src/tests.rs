@@ -187,6 +187,69 @@ fn tampered_weights_are_rejected_with_their_reason() {
     ));
 }
 
+#[test]
+fn weights_made_before_the_slip_term_decode_with_it_off_and_a_malformed_one_is_refused() {
+    // A body as the trainer wrote it before 2026-12-23: the same CBOR map without `slip`.
+    let body = WeightsBody {
+        slip: SlipCostParams {
+            window_s: 1.2,
+            min_travel_m: 0.15,
+            from: 0.2,
+            full: 0.5,
+        },
+        ..weights_body(3, 10)
+    };
+    let mut value = ciborium::Value::serialized(&body).expect("to value");
+    let ciborium::Value::Map(entries) = &mut value else {
+        panic!("a body is a CBOR map");
+    };
+    let before = entries.len();
+    entries.retain(|(k, _)| k.as_text() != Some("slip"));
+    assert_eq!(entries.len(), before - 1, "the body names its slip field `slip`");
+    let mut old = Vec::new();
+    ciborium::into_writer(&value, &mut old).expect("encode");
+    let decoded: WeightsBody = ciborium::from_reader(old.as_slice()).expect("an old body decodes");
+    assert_eq!(decoded.slip, SlipCostParams::default());
+    assert_eq!(decoded.slip.window_s, 0.0, "off");
+    check_weights(&decoded, &floor(1)).expect("an old body passes the checks");
+    check_weights(&body, &floor(1)).expect("a well-formed slip term passes");
+
+    for bad in [
+        SlipCostParams {
+            full: 0.2,
+            ..body.slip
+        },
+        SlipCostParams {
+            min_travel_m: 0.0,
+            ..body.slip
+        },
+        SlipCostParams {
+            window_s: -1.0,
+            ..body.slip
+        },
+    ] {
+        let b = WeightsBody {
+            slip: bad,
+            ..body.clone()
+        };
+        assert!(
+            matches!(check_weights(&b, &floor(1)), Err(WeightsRejection::Malformed(_))),
+            "{bad:?}"
+        );
+    }
+    let nan = WeightsBody {
+        slip: SlipCostParams {
+            from: f32::NAN,
+            ..body.slip
+        },
+        ..body.clone()
+    };
+    assert!(matches!(
+        check_weights(&nan, &floor(1)),
+        Err(WeightsRejection::NonFinite(_))
+    ));
+}
+
 fn floor(floor: u64) -> WeightsPolicy<'static> {
     WeightsPolicy {
         floor,

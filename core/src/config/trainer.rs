@@ -74,6 +74,14 @@ pub struct TrainerConfig {
     /// ... and π/2 at the mean plus this many.
     #[serde(default = "default_appearance_full_sigmas")]
     pub appearance_full_sigmas: f64,
+    /// Ground where the wheels lose this share of the commanded travel starts to cost more than
+    /// its vibration says (the no-progress term, `terrapn_protocol::SlipCostParams`) ...
+    #[serde(default = "default_slip_cost_from")]
+    pub slip_cost_from: f64,
+    /// ... and costs π/2 from this share on (0: the term is off). Absent from older folders: the
+    /// shipped defaults.
+    #[serde(default = "default_slip_cost_full")]
+    pub slip_cost_full: f64,
     /// At most this many samples are kept in memory for replay (the newest win); 7.5 kB each.
     pub max_replay_samples: u32,
     /// Re-read new samples from the store every this many steps.
@@ -114,6 +122,14 @@ fn default_appearance_unfamiliar_cost() -> f64 {
 
 fn default_appearance_full_sigmas() -> f64 {
     6.0
+}
+
+fn default_slip_cost_from() -> f64 {
+    0.2
+}
+
+fn default_slip_cost_full() -> f64 {
+    0.5
 }
 
 fn default_validation_block_s() -> f64 {
@@ -221,6 +237,10 @@ impl TrainerConfig {
             0.0,
             std::f64::consts::FRAC_PI_2,
         )?;
+        c.range("slip_cost_from", self.slip_cost_from, 0.0, 1.0)?;
+        if self.slip_cost_full != 0.0 {
+            c.range_open_low("slip_cost_full", self.slip_cost_full, self.slip_cost_from, 2.0)?;
+        }
         Ok(())
     }
 

@@ -91,7 +91,7 @@ pub fn predict(config_dir: &Path, args: PredictArgs) -> anyhow::Result<()> {
     };
     let lambda = model.cost.unscale(l);
     let floor = features.novelty_floor.first().copied().unwrap_or(0.0);
-    let cost = model.cost_of(l, floor);
+    let cost = model.cost_of(l, args.v as f32, floor);
     let report = serde_json::json!({
         "weights_version": model.version,
         "lambda": lambda,

@@ -157,7 +157,7 @@ fn score(
             model
                 .scaled_lambda(&features, &history)
                 .into_iter()
-                .map(|l| model.cost_of(l, 0.0))
+                .map(|l| model.cost_of(l, v as f32, 0.0))
                 .collect()
         })
         .collect();

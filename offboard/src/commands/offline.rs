@@ -9,13 +9,9 @@ use terrapn_core::config::ConfigSet;
 use terrapn_offboard::store::Store;
 use terrapn_offboard::training::eval::{evaluate, EvalOptions};
 use terrapn_offboard::training::issuer::WeightsIssuer;
+use terrapn_offboard::training::robot_facts::RobotFacts;
 use terrapn_offboard::training::run::TrainingRun;
 use terrapn_protocol::{encode, TrustedKeys, WeightsPolicy};
-
-/// The velocity input's scale: the robot's limits.
-pub fn velocity_scale(config: &ConfigSet) -> [f32; 2] {
-    [config.robot.v_max as f32, config.robot.omega_max as f32]
-}
 
 fn open_store(path: &Path) -> anyhow::Result<Store> {
     Ok(Store::open(super::existing(path)?)?)
@@ -32,7 +28,7 @@ pub fn train_command(ctx: &super::ConfigFolder, args: &TrainArgs) -> anyhow::Res
     let store = open_store(&args.store)?;
     let mut run = TrainingRun::open(
         config.trainer.clone(),
-        velocity_scale(&config),
+        RobotFacts::from_config(&config),
         args.checkpoint.as_deref(),
     )?;
     run.refresh(&store)?;

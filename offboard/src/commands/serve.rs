@@ -1,13 +1,14 @@
 //! `serve`: the trainer's side of the link (store and ack samples, serve the latest weights) and,
 //! unless `--no-train`, online training that publishes each better model.
 
-use super::{offline::velocity_scale, runtime, stop_on_signal, ConfigFolder};
+use super::{runtime, stop_on_signal, ConfigFolder};
 use crate::cli::ServeArgs;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 use terrapn_offboard::serve::{self, ServeOptions};
 use terrapn_offboard::training::issuer::WeightsIssuer;
 use terrapn_offboard::training::online::OnlineOptions;
+use terrapn_offboard::training::robot_facts::RobotFacts;
 use terrapn_protocol::TrustedKeys;
 
 pub fn run(ctx: &ConfigFolder, args: ServeArgs) -> anyhow::Result<()> {
@@ -23,7 +24,7 @@ pub fn run(ctx: &ConfigFolder, args: ServeArgs) -> anyhow::Result<()> {
             checkpoint_dir: args.checkpoint.unwrap_or_else(|| default_checkpoint(&args.store)),
             store: args.store.clone(),
             config: config.trainer.clone(),
-            velocity_scale: velocity_scale(&config),
+            robot: RobotFacts::from_config(&config),
             issuer: WeightsIssuer::from_config(&ctx.dir, &config)?,
             protocol_version: args.protocol_version,
         })

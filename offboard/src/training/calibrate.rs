@@ -6,7 +6,7 @@ use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use terrapn_costnet::model::{scale_label, CostFunction};
 use terrapn_costnet::{CostNet, IMAGE_FEATURES, PATCH};
-use terrapn_protocol::CostCalibration;
+use terrapn_protocol::{CostCalibration, SlipCostParams};
 
 /// The `p`-th percentile (0–100) of `values`, linearly interpolated; 0 for no values.
 pub fn percentile(values: &[f32], p: f64) -> f32 {
@@ -80,6 +80,8 @@ fn raw_percentiles<'a>(
             c_low: 0.0,
             c_high: 1.0,
         },
+        // The calibration spans the raw cost alone; slip is priced beside it.
+        slip: SlipCostParams::default(),
     };
     let raw: Vec<f32> = items.map(|i| f.raw(scale_label(i.label, label_scale))).collect();
     let c_low = percentile(&raw, percentiles[0]);

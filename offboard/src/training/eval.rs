@@ -38,7 +38,7 @@ use serde::Serialize;
 use std::collections::{BTreeMap, HashMap};
 use terrapn_core::speed_bins::SpeedBins;
 use terrapn_core::stats::spearman_interval95;
-use terrapn_costnet::model::velocity_input;
+use terrapn_costnet::model::{mean_speed, velocity_input};
 use terrapn_costnet::{CostModel, PATCH, VELOCITIES};
 
 #[derive(Debug, Serialize)]
@@ -165,28 +165,31 @@ fn predict(model: &CostModel, store: &Store, opts: &EvalOptions) -> Result<Vec<P
                 .collect();
             let scaled = model.scaled_lambda_each(&features, &vel);
             let bins = speed_bins(opts);
-            let reference: Vec<f32> = held
+            let histories: Vec<Vec<[f32; 2]>> = held
                 .iter()
-                .flat_map(|s| {
-                    let history = reference_history(bins, bins.bin_of(s.sample.speed()));
-                    velocity_input(&history, model.velocity_scale)
-                })
+                .map(|s| reference_history(bins, bins.bin_of(s.sample.speed())))
+                .collect();
+            let reference: Vec<f32> = histories
+                .iter()
+                .flat_map(|h| velocity_input(h, model.velocity_scale))
                 .collect();
             let at_bin_speed = model.scaled_lambda_each(&features, &reference);
-            for (((s, l), reference), (floor, novelty)) in held
+            for ((((s, l), reference), history), (floor, novelty)) in held
                 .iter()
                 .zip(scaled)
                 .zip(at_bin_speed)
+                .zip(&histories)
                 .zip(features.novelty_floor.iter().zip(&features.novelty_distance))
             {
+                let speed = s.sample.speed() as f32;
                 let lambda = model.cost.unscale(l);
                 let target = model.cost.scale(s.sample.label);
                 let surface = s.sample.surface.clone();
                 preds.push(Prediction {
                     robot: s.robot_id.clone(),
-                    cost: f64::from(model.cost_of(l, *floor)),
-                    cost_at_bin_speed: f64::from(model.cost_of(reference, *floor)),
-                    cost_without_novelty: f64::from(model.cost_of(l, 0.0)),
+                    cost: f64::from(model.cost_of(l, speed, *floor)),
+                    cost_at_bin_speed: f64::from(model.cost_of(reference, mean_speed(history), *floor)),
+                    cost_without_novelty: f64::from(model.cost_of(l, speed, 0.0)),
                     abs_err: std::array::from_fn(|k| f64::from((lambda[k] - s.sample.label[k]).abs())),
                     loss: (0..4).map(|k| f64::from((l[k] - target[k]).abs())).sum::<f64>() / 4.0,
                     label_pc1: f64::from(s.sample.label[0]),

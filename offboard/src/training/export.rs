@@ -3,6 +3,7 @@
 
 use super::calibrate::{self, kmeans, nearest};
 use super::dataset::{Dataset, Item};
+use super::robot_facts::RobotFacts;
 use super::trainer::Trainer;
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
@@ -31,7 +32,7 @@ pub fn weights_body(
     trainer: &mut Trainer,
     data: &Dataset,
     config: &TrainerConfig,
-    velocity_scale: [f32; 2],
+    robot: &RobotFacts,
     version: u64,
     metrics: TrainingMetrics,
 ) -> Result<WeightsBody, String> {
@@ -71,8 +72,9 @@ pub fn weights_body(
         label_scale: trainer.label_scale,
         cost_weights,
         calibration,
-        velocity_scale,
+        velocity_scale: robot.velocity_scale,
         novelty,
+        slip: robot.slip(config),
         tensors,
     })
 }

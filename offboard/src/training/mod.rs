@@ -20,6 +20,7 @@ pub mod export;
 pub mod issuer;
 pub mod metrics;
 pub mod online;
+pub mod robot_facts;
 pub mod run;
 pub mod split;
 pub mod trainer;

@@ -7,6 +7,7 @@
 
 use super::dataset::Readiness;
 use super::issuer::WeightsIssuer;
+use super::robot_facts::RobotFacts;
 use super::run::{RunError, TrainingRun};
 use crate::store::Store;
 use std::path::PathBuf;
@@ -42,7 +43,8 @@ pub struct OnlineOptions {
     pub store: PathBuf,
     pub checkpoint_dir: PathBuf,
     pub config: TrainerConfig,
-    pub velocity_scale: [f32; 2],
+    /// The robots' facts the weights carry ([`RobotFacts`]).
+    pub robot: RobotFacts,
     pub issuer: WeightsIssuer,
     pub protocol_version: u16,
 }
@@ -130,11 +132,7 @@ fn run(
 /// Opens the run on the checkpoint directory, saying so when it resumes (so a restart after a
 /// failure shows where it took up again).
 fn open_run(opts: &OnlineOptions) -> Result<TrainingRun, RunError> {
-    let run = TrainingRun::open(
-        opts.config.clone(),
-        opts.velocity_scale,
-        Some(&opts.checkpoint_dir),
-    )?;
+    let run = TrainingRun::open(opts.config.clone(), opts.robot, Some(&opts.checkpoint_dir))?;
     if run.resumed() {
         tracing::info!(
             step = run.state.step,
@@ -263,7 +261,7 @@ mod tests {
             config: terrapn_core::config::ConfigSet::load(&config_dir)
                 .expect("config")
                 .trainer,
-            velocity_scale: [0.6, 1.0],
+            robot: RobotFacts::shipped(),
             issuer: WeightsIssuer::new(WeightsSigner::generate(), "test", Duration::from_secs(60)),
             protocol_version: terrapn_protocol::PROTOCOL_VERSION,
         };

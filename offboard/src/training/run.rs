@@ -5,6 +5,7 @@ use super::balance::{self, Balance};
 use super::calibrate;
 use super::dataset::{Dataset, Item, Readiness};
 use super::export;
+use super::robot_facts::RobotFacts;
 use super::split::Split;
 use super::trainer::{Trainer, TrainerError, TrainerParams};
 use crate::store::{Store, StoreError};
@@ -102,7 +103,8 @@ pub struct StepReport {
 
 pub struct TrainingRun {
     pub config: TrainerConfig,
-    pub velocity_scale: [f32; 2],
+    /// The robots' facts the weights carry (velocity scale, the slip term's window).
+    pub robot: RobotFacts,
     pub data: Dataset,
     trainer: Option<Trainer>,
     /// The network at its lowest validation loss so far, with that loss.
@@ -125,9 +127,10 @@ impl TrainingRun {
     /// A run that resumes from `checkpoint_dir` when it holds a checkpoint.
     pub fn open(
         config: TrainerConfig,
-        velocity_scale: [f32; 2],
+        robot: RobotFacts,
         checkpoint_dir: Option<&Path>,
     ) -> Result<Self, RunError> {
+        let velocity_scale = robot.velocity_scale;
         let data = Dataset::new(
             config.max_replay_samples as usize,
             Split::from(&config),
@@ -152,7 +155,7 @@ impl TrainingRun {
             session_started: Instant::now(),
             session_base_s: 0.0,
             config,
-            velocity_scale,
+            robot,
         };
         if let Some(top) = checkpoint_dir {
             let dir = &terrapn_core::durable::current_generation(top);
@@ -377,11 +380,11 @@ impl TrainingRun {
         // Durable before anything leaves: a crash after publishing and before the next
         // checkpoint must not hand the same version number to different weights.
         self.persist_published_version(version)?;
-        let (config, velocity_scale) = (self.config.clone(), self.velocity_scale);
+        let (config, robot) = (self.config.clone(), self.robot);
         let Some(trainer) = self.trainer.as_mut() else {
             return Err(RunError::Export("no trainer yet: nothing to publish".into()));
         };
-        let body = export::weights_body(trainer, &self.data, &config, velocity_scale, version, metrics)
+        let body = export::weights_body(trainer, &self.data, &config, &robot, version, metrics)
             .map_err(RunError::Export)?;
         self.state.version = version;
         self.published_net = Some(trainer.snapshot()?);
@@ -509,7 +512,7 @@ mod tests {
         let guard = crate::training::burn_rng_guard();
         let dir = tempfile::tempdir().expect("tmp");
         let store = simulated_store(&dir.path().join("s.sqlite"));
-        let mut run = TrainingRun::open(config(), [0.6, 1.0], None).expect("run");
+        let mut run = TrainingRun::open(config(), RobotFacts::shipped(), None).expect("run");
         run.refresh(&store).expect("refresh");
         (guard, dir, run)
     }
@@ -636,7 +639,7 @@ mod tests {
         let store = simulated_store(&dir.path().join("s.sqlite"));
         let mut cfg = config();
         cfg.validation_batches = 1000; // the whole split, as eval reads it
-        let mut run = TrainingRun::open(cfg.clone(), [0.6, 1.0], None).expect("run");
+        let mut run = TrainingRun::open(cfg.clone(), RobotFacts::shipped(), None).expect("run");
         run.refresh(&store).expect("refresh");
         for _ in 0..10 {
             run.step().expect("step");
@@ -698,7 +701,7 @@ mod tests {
         }
         let mut uniform = config();
         uniform.velocity_balance = 0.0;
-        let mut run = TrainingRun::open(uniform, [0.6, 1.0], None).expect("run");
+        let mut run = TrainingRun::open(uniform, RobotFacts::shipped(), None).expect("run");
         let store = simulated_store(&dir.path().join("uniform.sqlite"));
         run.refresh(&store).expect("refresh");
         assert!(run.data.train_weights.is_empty());
@@ -710,7 +713,7 @@ mod tests {
         let dir = tempfile::tempdir().expect("tmp");
         let store = simulated_store(&dir.path().join("s.sqlite"));
         let ckpt = dir.path().join("ckpt");
-        let mut run = TrainingRun::open(config(), [0.6, 1.0], Some(&ckpt)).expect("run");
+        let mut run = TrainingRun::open(config(), RobotFacts::shipped(), Some(&ckpt)).expect("run");
         run.refresh(&store).expect("refresh");
         for _ in 0..20 {
             run.step().expect("step");
@@ -719,7 +722,7 @@ mod tests {
         run.checkpoint().expect("checkpoint");
         let val = run.validation_loss();
         drop(run);
-        let mut resumed = TrainingRun::open(config(), [0.6, 1.0], Some(&ckpt)).expect("resume");
+        let mut resumed = TrainingRun::open(config(), RobotFacts::shipped(), Some(&ckpt)).expect("resume");
         assert!(resumed.resumed());
         assert_eq!((resumed.state.step, resumed.state.version), (20, body.version));
         resumed.refresh(&store).expect("refresh");
@@ -735,7 +738,7 @@ mod tests {
         let dir = tempfile::tempdir().expect("tmp");
         let store = simulated_store(&dir.path().join("s.sqlite"));
         let ckpt = dir.path().join("ckpt");
-        let mut run = TrainingRun::open(config(), [0.6, 1.0], Some(&ckpt)).expect("run");
+        let mut run = TrainingRun::open(config(), RobotFacts::shipped(), Some(&ckpt)).expect("run");
         run.refresh(&store).expect("refresh");
         for _ in 0..5 {
             run.step().expect("step");
@@ -745,7 +748,7 @@ mod tests {
         let first = run.publish_body().expect("body").version;
         let second = run.publish_body().expect("body").version;
         drop(run); // killed: the last checkpoint predates both versions
-        let mut resumed = TrainingRun::open(config(), [0.6, 1.0], Some(&ckpt)).expect("resume");
+        let mut resumed = TrainingRun::open(config(), RobotFacts::shipped(), Some(&ckpt)).expect("resume");
         assert_eq!(resumed.state.step, 5, "the checkpoint is the older one");
         resumed.refresh(&store).expect("refresh");
         resumed.step().expect("step");
