@@ -82,6 +82,11 @@ pub struct TrainerConfig {
     /// shipped defaults.
     #[serde(default = "default_slip_cost_full")]
     pub slip_cost_full: f64,
+    /// The quantile of the odometry error d_error the network fits (0.5: the median, the authors'
+    /// MAE; lower: the worse slip of what was felt on ground that looks alike). Absent from older
+    /// folders: the shipped default.
+    #[serde(default = "default_d_error_quantile")]
+    pub d_error_quantile: f64,
     /// At most this many samples are kept in memory for replay (the newest win); 7.5 kB each.
     pub max_replay_samples: u32,
     /// Re-read new samples from the store every this many steps.
@@ -130,6 +135,10 @@ fn default_slip_cost_from() -> f64 {
 
 fn default_slip_cost_full() -> f64 {
     0.5
+}
+
+fn default_d_error_quantile() -> f64 {
+    0.25
 }
 
 fn default_validation_block_s() -> f64 {
@@ -241,6 +250,7 @@ impl TrainerConfig {
         if self.slip_cost_full != 0.0 {
             c.range_open_low("slip_cost_full", self.slip_cost_full, self.slip_cost_from, 2.0)?;
         }
+        c.range_open_low("d_error_quantile", self.d_error_quantile, 0.0, 0.5)?;
         Ok(())
     }
 

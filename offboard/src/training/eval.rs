@@ -1,8 +1,9 @@
 //! `terrapn-trainer eval`: how well a set of weights predicts the held-out samples of a store.
 //!
 //! - `mae`: mean |λ̂ − λ| per component, in the label's own units;
-//! - `held_out_loss`: the training objective, mean |λ̃̂ − λ̃| over the four normalised components
-//!   (λ̃ = asinh(λ / s) with the weights' own label scale). Raw-unit `mae` is dominated by the heavy
+//! - `held_out_loss`: mean |λ̃̂ − λ̃| over the four normalised components (λ̃ = asinh(λ / s) with
+//!   the weights' own label scale): the training objective when `d_error_quantile` is 0.5 (the
+//!   trainer validates on its quantile loss otherwise, which the weights do not record). Raw-unit `mae` is dominated by the heavy
 //!   tail of IMU variance; this is the figure that says whether one version fits better than another
 //!   of the same run (same label scale);
 //! - `spearman_roughness`: Spearman's ρ between each held-out sample's predicted cost (at its own

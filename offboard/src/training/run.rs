@@ -219,6 +219,7 @@ impl TrainingRun {
             seed: self.config.seed,
             learning_rate: self.config.learning_rate,
             average_decay: self.config.weight_average_decay as f32,
+            d_error_quantile: self.config.d_error_quantile as f32,
         }
     }
 
@@ -639,6 +640,8 @@ mod tests {
         let store = simulated_store(&dir.path().join("s.sqlite"));
         let mut cfg = config();
         cfg.validation_batches = 1000; // the whole split, as eval reads it
+        // eval reports the L1; the trainer validates on its quantile loss, which is the L1 at 0.5.
+        cfg.d_error_quantile = 0.5;
         let mut run = TrainingRun::open(cfg.clone(), RobotFacts::shipped(), None).expect("run");
         run.refresh(&store).expect("refresh");
         for _ in 0..10 {

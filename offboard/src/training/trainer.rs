@@ -4,7 +4,8 @@
 //! `weight_average_decay` > 0, else the raw network (see [`super::average`] for why).
 //!
 //! Loss is the mean absolute error on λ̃ = asinh(λ / label_scale) (the authors used MAE; asinh tames
-//! the heavy tails of IMU variance, see `CostFunction`). Patches are flipped left–right at random: ground textures have no
+//! the heavy tails of IMU variance, see `CostFunction`), except that d_error may fit a lower
+//! quantile than the median (`d_error_quantile`, [`quantile_loss`]). Patches are flipped left–right at random: ground textures have no
 //! handedness, and it doubles the look of a small dataset.
 
 use super::average::{AverageError, WeightAverage};
@@ -33,6 +34,9 @@ pub struct TrainerParams {
     pub learning_rate: f64,
     /// Decay of the weight average (0: no average, the raw network is what goes out).
     pub average_decay: f32,
+    /// The quantile of d_error the network predicts (`trainer.toml: d_error_quantile`): 0.5 is the
+    /// authors' MAE; below it, the robot prices ground by the worse end of the slip it felt there.
+    pub d_error_quantile: f32,
 }
 
 pub struct Trainer {
@@ -41,6 +45,8 @@ pub struct Trainer {
     device: Device,
     learning_rate: f64,
     pub label_scale: [f32; 4],
+    /// Per-component quantile of λ̃ the loss fits ([`quantile_loss`]).
+    quantiles: [f32; 4],
     rng: ChaCha8Rng,
     /// The average of the recent steps' networks; `None` when the decay is 0.
     average: Option<WeightAverage>,
@@ -85,6 +91,23 @@ fn batch_tensors(
     (p, v, y)
 }
 
+/// Mean pinball loss of `pred` against `y` ([B, 4]), component k fitting its quantile q_k, scaled
+/// by 2 so that q = 0.5 is exactly the mean absolute error: 2 · mean(q · (y − ŷ)⁺ + (1 − q) · (ŷ − y)⁺).
+///
+/// Why a quantile for d_error: the mud a robot can enter and then sinks in gives mostly partial-slip
+/// labels (the start of the sinking) and a few stuck ones; the median follows the many, so mud seen
+/// from the approach stayed cheap (docs/training.md, "The no-progress term"). A lower quantile of
+/// d_error prices ground by the worse end of what the robot felt on ground that looks like it.
+pub fn quantile_loss(pred: Tensor<2>, y: Tensor<2>, quantiles: [f32; 4]) -> Tensor<1> {
+    let [b, k] = pred.dims();
+    let q: Vec<f32> = (0..b).flat_map(|_| quantiles).collect();
+    let q = Tensor::<2>::from_data(TensorData::new(q, [b, k]), &pred.device());
+    let e = y - pred;
+    let under = e.clone().clamp_min(0.0);
+    let over = e.neg().clamp_min(0.0);
+    (under * q.clone() + over * (q.neg() + 1.0)).mean() * 2.0
+}
+
 fn flip_left_right(patch: &[u8]) -> Vec<u8> {
     let mut out = patch.to_vec();
     for (row_in, row_out) in patch.chunks_exact(PATCH * 3).zip(out.chunks_exact_mut(PATCH * 3)) {
@@ -108,6 +131,7 @@ impl Trainer {
             device,
             learning_rate: params.learning_rate,
             label_scale,
+            quantiles: [0.5, 0.5, params.d_error_quantile, 0.5],
             rng: ChaCha8Rng::seed_from_u64(params.seed),
             average,
         })
@@ -129,7 +153,7 @@ impl Trainer {
     pub fn step(&mut self, items: &[&Item]) -> Result<f32, TrainerError> {
         let (p, v, y) = batch_tensors(items, self.label_scale, Some(&mut self.rng), &self.device);
         let pred = self.net.forward(p, v);
-        let loss = (pred - y).abs().mean();
+        let loss = quantile_loss(pred, y, self.quantiles);
         let value = loss.clone().into_scalar::<f32>();
         let grads = GradientsParams::from_grads(loss.backward(), &self.net);
         let net = std::mem::replace(&mut self.net, CostNet::new(&Device::flex()));
@@ -140,8 +164,9 @@ impl Trainer {
         Ok(value)
     }
 
-    /// Mean absolute error on λ̃ over `items` of [`Self::inference`]'s network (the average when there
-    /// is one), in inference mode, in batches of `batch`.
+    /// The loss ([`quantile_loss`]; the mean absolute error when every quantile is 0.5) on λ̃ over
+    /// `items` of [`Self::inference`]'s network (the average when there is one), in inference mode,
+    /// in batches of `batch`.
     pub fn loss(&self, items: &[&Item], batch: usize) -> Result<f32, TrainerError> {
         Ok(self.loss_with(&self.inference()?, items, batch))
     }
@@ -163,7 +188,7 @@ impl Trainer {
         let (mut sum, mut count) = (0.0f64, 0usize);
         for chunk in items.chunks(batch.max(1)) {
             let (p, v, y) = batch_tensors(chunk, self.label_scale, None, &device);
-            let err = (net.forward(p, v) - y).abs().mean().into_scalar::<f32>();
+            let err = quantile_loss(net.forward(p, v), y, self.quantiles).into_scalar::<f32>();
             sum += f64::from(err) * chunk.len() as f64;
             count += chunk.len();
         }
@@ -289,6 +314,21 @@ fn load_net(file: &Path, device: &Device) -> Result<CostNet, TrainerError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_quantile_loss_weighs_each_side_by_hand() {
+        let device = Device::flex();
+        let loss = |y: [f32; 4], q: [f32; 4]| {
+            let t = |v: [f32; 4]| Tensor::<2>::from_data(TensorData::new(v.to_vec(), [1, 4]), &device);
+            quantile_loss(t([0.0; 4]), t(y), q).into_scalar::<f32>()
+        };
+        let q = [0.5, 0.5, 0.25, 0.5];
+        // d_error's target above the prediction: 2 · 0.25 · 1 / 4; below it: 2 · 0.75 · 1 / 4.
+        assert!((loss([0.0, 0.0, 1.0, 0.0], q) - 0.125).abs() < 1e-6);
+        assert!((loss([0.0, 0.0, -1.0, 0.0], q) - 0.375).abs() < 1e-6);
+        // Every quantile 0.5 is the mean absolute error: (2 + 1 + 3 + 0.5) / 4.
+        assert!((loss([2.0, -1.0, 3.0, -0.5], [0.5; 4]) - 1.625).abs() < 1e-6);
+    }
     use terrapn_costnet::tensors;
 
     /// What goes out is the average of the steps' networks: checked against an average kept here, by
@@ -312,6 +352,7 @@ mod tests {
             seed: 3,
             learning_rate: 0.01,
             average_decay: 0.5,
+            d_error_quantile: 0.5,
         };
         let mut trainer = Trainer::new(params, [1.0; 4]).expect("trainer");
         let raw = |t: &Trainer| {
