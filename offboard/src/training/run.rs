@@ -639,9 +639,9 @@ mod tests {
         let dir = tempfile::tempdir().expect("tmp");
         let store = simulated_store(&dir.path().join("s.sqlite"));
         let mut cfg = config();
-        cfg.validation_batches = 1000; // the whole split, as eval reads it
         // eval reports the L1; the trainer validates on its quantile loss, which is the L1 at 0.5.
         cfg.d_error_quantile = 0.5;
+        cfg.validation_batches = 1000; // the whole split, as eval reads it
         let mut run = TrainingRun::open(cfg.clone(), RobotFacts::shipped(), None).expect("run");
         run.refresh(&store).expect("refresh");
         for _ in 0..10 {
