@@ -172,6 +172,7 @@ pub fn eval(config_dir: &Path, store: &Path, weights: &Path, all: bool, json: bo
             v_max: config.robot.v_max,
             speed_bins: 3,
             all_samples: all,
+            d_error_quantile: config.trainer.d_error_quantile,
         },
     )?;
     if json {

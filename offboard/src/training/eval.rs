@@ -1,9 +1,9 @@
 //! `terrapn-trainer eval`: how well a set of weights predicts the held-out samples of a store.
 //!
 //! - `mae`: mean |λ̂ − λ| per component, in the label's own units;
-//! - `held_out_loss`: mean |λ̃̂ − λ̃| over the four normalised components (λ̃ = asinh(λ / s) with
-//!   the weights' own label scale): the training objective when `d_error_quantile` is 0.5 (the
-//!   trainer validates on its quantile loss otherwise, which the weights do not record). Raw-unit `mae` is dominated by the heavy
+//! - `held_out_loss`: the training objective over the four normalised components (λ̃ = asinh(λ / s)
+//!   with the weights' own label scale): mean |λ̃̂ − λ̃|, d_error's term the pinball loss of
+//!   `trainer.toml: d_error_quantile` (`training::trainer::quantile_loss`; the L1 at 0.5). Raw-unit `mae` is dominated by the heavy
 //!   tail of IMU variance; this is the figure that says whether one version fits better than another
 //!   of the same run (same label scale);
 //! - `spearman_roughness`: Spearman's ρ between each held-out sample's predicted cost (at its own
@@ -96,6 +96,9 @@ pub struct EvalOptions<'a> {
     pub speed_bins: usize,
     /// Evaluate every sample, not only the held-out split (for stores the trainer never saw).
     pub all_samples: bool,
+    /// The quantile of d_error the trainer fits (`trainer.toml: d_error_quantile`): `held_out_loss`
+    /// is then the training objective the trainer validated on, not a plain L1 beside it.
+    pub d_error_quantile: f64,
 }
 
 /// Per robot of a fleet: whether the weights fit each robot's data alike.
@@ -192,7 +195,7 @@ fn predict(model: &CostModel, store: &Store, opts: &EvalOptions) -> Result<Vec<P
                     cost_at_bin_speed: f64::from(model.cost_of(reference, mean_speed(history), *floor)),
                     cost_without_novelty: f64::from(model.cost_of(l, speed, 0.0)),
                     abs_err: std::array::from_fn(|k| f64::from((lambda[k] - s.sample.label[k]).abs())),
-                    loss: (0..4).map(|k| f64::from((l[k] - target[k]).abs())).sum::<f64>() / 4.0,
+                    loss: objective(l, target, opts.d_error_quantile),
                     label_pc1: f64::from(s.sample.label[0]),
                     roughness: surface.as_ref().and_then(|n| opts.roughness.get(n).copied()),
                     surface,
@@ -341,6 +344,19 @@ pub fn evaluate(model: &CostModel, store: &Store, opts: &EvalOptions) -> Result<
     })
 }
 
+/// The trainer's loss on one sample, in f64 ([`super::trainer::quantile_loss`] is its burn twin):
+/// 2 · mean over k of q_k (y − ŷ)⁺ + (1 − q_k) (ŷ − y)⁺, q = 0.5 but for d_error's.
+fn objective(pred: [f32; 4], target: [f32; 4], d_error_quantile: f64) -> f64 {
+    (0..4)
+        .map(|k| {
+            let q = if k == 2 { d_error_quantile } else { 0.5 };
+            let e = f64::from(target[k]) - f64::from(pred[k]);
+            2.0 * (q * e.max(0.0) + (1.0 - q) * (-e).max(0.0))
+        })
+        .sum::<f64>()
+        / 4.0
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -363,6 +379,7 @@ mod tests {
             v_max: 0.6,
             speed_bins: 3,
             all_samples: true,
+            d_error_quantile: 0.5,
         }
     }
 

@@ -631,16 +631,22 @@ mod tests {
         assert_eq!(run.restore_best(), None);
     }
 
-    /// `eval`'s `held_out_loss` (CostModel inference on the store) against the trainer's own loss
-    /// (burn on the dataset's validation split): two implementations of the same L1 on λ̃.
+    /// `eval`'s `held_out_loss` (CostModel inference on the store, f64) against the trainer's own
+    /// loss (burn on the dataset's validation split): two implementations of the same objective on
+    /// λ̃, at the shipped d_error quantile and at the L1's 0.5.
     #[test]
     fn eval_held_out_loss_matches_the_trainers_validation_loss() {
         let _rng = crate::training::burn_rng_guard();
+        for quantile in [config().d_error_quantile, 0.5] {
+            held_out_loss_agrees_at(quantile);
+        }
+    }
+
+    fn held_out_loss_agrees_at(quantile: f64) {
         let dir = tempfile::tempdir().expect("tmp");
         let store = simulated_store(&dir.path().join("s.sqlite"));
         let mut cfg = config();
-        // eval reports the L1; the trainer validates on its quantile loss, which is the L1 at 0.5.
-        cfg.d_error_quantile = 0.5;
+        cfg.d_error_quantile = quantile;
         cfg.validation_batches = 1000; // the whole split, as eval reads it
         let mut run = TrainingRun::open(cfg.clone(), RobotFacts::shipped(), None).expect("run");
         run.refresh(&store).expect("refresh");
@@ -658,13 +664,14 @@ mod tests {
                 v_max: 0.6,
                 speed_bins: 1,
                 all_samples: false,
+                d_error_quantile: quantile,
             },
         )
         .expect("eval");
         assert_eq!(report.held_out_samples, run.data.val.len());
         assert!(
             (report.held_out_loss - trainer_loss).abs() < 1e-3 * trainer_loss.max(1.0),
-            "eval {} vs trainer {trainer_loss}",
+            "at quantile {quantile}: eval {} vs trainer {trainer_loss}",
             report.held_out_loss
         );
     }
