@@ -46,13 +46,10 @@ impl RobotFacts {
 
 #[cfg(test)]
 impl RobotFacts {
-    /// The shipped config's figures (v_max 0.6, ω_max 1.0, a 1.2 s window, 0.15 m).
+    /// The facts of the shipped `config/` folder, read from it (not restated here).
     pub fn shipped() -> Self {
-        Self {
-            velocity_scale: [0.6, 1.0],
-            odometry_window_s: 1.2,
-            min_travel_m: 0.15,
-        }
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config");
+        Self::from_config(&ConfigSet::load(&dir).expect("the shipped config"))
     }
 }
 
