@@ -457,6 +457,34 @@ fn grey_image(frame_id: &str) -> Vec<u8> {
     b
 }
 
+/// sensor_msgs/CompressedImage by hand: header (stamp, frame_id), format, data; the data a JPEG of
+/// the same mid-grey 640 × 480 frame, as image_transport's `compressed` plugin names it.
+fn grey_jpeg(frame_id: &str) -> Vec<u8> {
+    let grey = image::RgbImage::from_pixel(640, 480, image::Rgb([128, 128, 128]));
+    let mut jpeg = Vec::new();
+    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, 90)
+        .encode_image(&grey)
+        .expect("jpeg");
+    let mut b = vec![0u8, 1, 0, 0];
+    let string = |b: &mut Vec<u8>, s: &str| {
+        b.extend_from_slice(&(s.len() as u32 + 1).to_le_bytes());
+        b.extend_from_slice(s.as_bytes());
+        b.push(0);
+    };
+    b.extend_from_slice(&[0; 8]); // stamp, set by `play`
+    string(&mut b, frame_id);
+    while !(b.len() - 4).is_multiple_of(4) {
+        b.push(0);
+    }
+    string(&mut b, "rgb8; jpeg compressed rgb8");
+    while !(b.len() - 4).is_multiple_of(4) {
+        b.push(0);
+    }
+    b.extend_from_slice(&(jpeg.len() as u32).to_le_bytes());
+    b.extend_from_slice(&jpeg);
+    b
+}
+
 /// The recording with a camera frame every 0.1 s from its first stamp to its last.
 fn recording_with_camera(camera_frame: &str) -> (Vec<Recorded>, (f64, f64)) {
     let (mut msgs, goal) = recording();
@@ -476,9 +504,42 @@ fn recording_with_camera(camera_frame: &str) -> (Vec<Recorded>, (f64, f64)) {
 
 #[test]
 fn a_robot_driven_by_hand_publishes_no_cmd_vel_and_its_samples_reach_the_trainer() {
+    let (msgs, _goal) = recording_with_camera("camera");
+    driven_by_hand(None, &msgs);
+}
+
+/// A camera driver that publishes only image_transport's `compressed` topic (JPEG, made here by the
+/// image crate's encoder): with `camera_transport = "compressed"` the robot decodes it and labels
+/// what it is driven over, as from raw frames.
+#[test]
+fn a_compressed_camera_teaches_like_a_raw_one() {
+    let config = terrapn_tests::harness::config_copy(&[
+        (
+            "ros2.toml",
+            "camera_transport = \"raw\"",
+            "camera_transport = \"compressed\"",
+        ),
+        (
+            "ros2.toml",
+            "camera = \"/camera/image_raw\"",
+            "camera = \"/camera/image_raw/compressed\"",
+        ),
+    ]);
+    let (mut msgs, _goal) = recording_with_camera("camera");
+    let jpeg = Arc::new(grey_jpeg("camera"));
+    for m in msgs.iter_mut().filter(|m| m.topic == "/camera/image_raw") {
+        m.topic = "/camera/image_raw/compressed".into();
+        m.ros_type = "sensor_msgs/msg/CompressedImage".into();
+        m.cdr = jpeg.clone();
+    }
+    driven_by_hand(Some(config.path()), &msgs);
+}
+
+/// The robot driven by hand over `msgs` (`config`: its config folder, else the repository's):
+/// no cmd_vel on the graph, and every sample it labelled reaches the trainer's store once.
+fn driven_by_hand(config: Option<&std::path::Path>, msgs: &[Recorded]) {
     let _serial = serial();
     let tmp = tempfile::tempdir().expect("tmp");
-    let (msgs, _goal) = recording_with_camera("camera");
     let (port, trainer_port) = (free_port(), free_port());
     let graph = router(port);
     let (heard, _cmd_sub) = listen_cmd_vel(&graph);
@@ -489,7 +550,13 @@ fn a_robot_driven_by_hand_publishes_no_cmd_vel_and_its_samples_reach_the_trainer
         format!("tcp/127.0.0.1:{trainer_port}"),
     );
     let spool = tmp.path().join("spool").display().to_string();
+    let config_dir = config.map_or_else(
+        || repo_root().join("config").display().to_string(),
+        |c| c.display().to_string(),
+    );
     let args = [
+        "--config-dir",
+        &config_dir,
         "run",
         "--source",
         "ros2",
@@ -511,7 +578,7 @@ fn a_robot_driven_by_hand_publishes_no_cmd_vel_and_its_samples_reach_the_trainer
     assert!(keys
         .iter()
         .any(|k| k.contains("/MP/") && k.contains("terrain_costmap")));
-    play(&graph, &msgs);
+    play(&graph, msgs);
     std::thread::sleep(Duration::from_secs(3));
     let keys = liveliness_keys(&graph);
     assert!(

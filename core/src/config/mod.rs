@@ -28,7 +28,7 @@ pub use load::{load_toml, parse_toml, ConfigSet, Validate};
 pub use navigation::{LocalisationConfig, NavigationConfig, RecoveryConfig, RollingMapConfig};
 pub use perception::PerceptionConfig;
 pub use robot::{Footprint, RobotConfig};
-pub use ros2::{is_ros_name, Ros2Config, Ros2Distro, Ros2Frames, Ros2Topics};
+pub use ros2::{is_ros_name, CameraTransport, Ros2Config, Ros2Distro, Ros2Frames, Ros2Topics};
 pub use sensors::{ImuConfig, LidarConfig, LidarOdometryConfig, SensorsConfig, WheelOdometryConfig};
 pub use sim::SimConfig;
 pub use surfaces::{SurfaceConfig, SurfacesConfig};

@@ -12,6 +12,18 @@ pub enum Ros2Distro {
     Jazzy,
 }
 
+/// How the camera's frames arrive on `topics.camera`, named as image_transport names its plugins.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CameraTransport {
+    /// sensor_msgs/Image, rgb8 or bgr8.
+    #[default]
+    Raw,
+    /// sensor_msgs/CompressedImage, JPEG or PNG (image_transport's `compressed`, e.g.
+    /// `/camera/image_raw/compressed`), decoded on arrival, off the control loop.
+    Compressed,
+}
+
 /// `ros2.toml`: the robot on a ROS 2 graph over Zenoh (rmw_zenoh's wire format).
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -36,6 +48,9 @@ pub struct Ros2Config {
     /// camera_info's P, and the raw image's distortion D does not apply.
     #[serde(default)]
     pub camera_info_rectified: bool,
+    /// What `topics.camera` carries (older files: raw images).
+    #[serde(default)]
+    pub camera_transport: CameraTransport,
     pub topics: Ros2Topics,
     pub frames: Ros2Frames,
 }

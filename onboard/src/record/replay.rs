@@ -9,7 +9,7 @@
 use super::cycle_record::CycleRecord;
 use super::run_info::RunInfo;
 use super::topics;
-use crate::ros2msg::events::{DecodeContext, SensorStream};
+use crate::ros2msg::events::{CameraInput, DecodeContext, SensorStream};
 use crate::ros2msg::messages;
 use std::io::BufReader;
 use std::path::{Path, PathBuf};
@@ -51,6 +51,8 @@ impl ReplaySource {
             decode: DecodeContext {
                 track_width,
                 odom_frame: messages::Frames::default().odom,
+                // The recorder writes every camera frame as a raw sensor_msgs/Image.
+                camera: CameraInput::Raw,
             },
             info: None,
             recorded: Vec::new(),

@@ -10,7 +10,7 @@ use super::outputs::{
 use super::source::{Ros2InputStats, Ros2Source};
 use super::Ros2Node;
 use crate::link::Link;
-use crate::ros2msg::events::DecodeContext;
+use crate::ros2msg::events::{CameraInput, DecodeContext};
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use std::time::Duration;
@@ -74,6 +74,10 @@ pub fn drive(config: &ConfigSet, opts: DriveOptions) -> anyhow::Result<DriveOutc
         DecodeContext {
             track_width: config.robot.track_width,
             odom_frame: opts.ros2.frames.odom.clone(),
+            camera: CameraInput::new(
+                opts.ros2.camera_transport,
+                (config.camera.width, config.camera.height),
+            ),
         },
         (config.camera.width, config.camera.height),
     )?

@@ -292,7 +292,7 @@ impl Ros2Source {
             (SensorStream::Camera, &t.camera),
             (SensorStream::Goal, &t.goal),
         ] {
-            let ty = stream.message_type();
+            let ty = stream.message_type_in(&ctx);
             // Goals are sparse commands from an operator: ROS 2's default (reliable) profile.
             let qos = if stream == SensorStream::Goal {
                 Qos::DEFAULT
@@ -454,6 +454,8 @@ impl SensorSource for Ros2Source {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::ros2msg::compressed;
+    use crate::ros2msg::events::CameraInput;
     use crate::ros2msg::messages::{self, Frames};
     use terrapn_core::geometry::Pose2;
     use terrapn_core::sensors::{ImuSample, WheelOdometry};
@@ -474,6 +476,7 @@ mod tests {
         DecodeContext {
             track_width: 0.5,
             odom_frame: "odom".into(),
+            camera: CameraInput::Raw,
         }
     }
 
@@ -560,5 +563,50 @@ mod tests {
         assert_eq!(inbox.counters.frames_superseded.load(Ordering::Relaxed), 2);
         let frame = inbox.camera.lock().expect("slot").take().expect("a frame");
         assert!((frame.t - 0.2).abs() < 1e-6);
+    }
+
+    /// A JPEG made here (the image crate's encoder) on a compressed camera topic: the frame the
+    /// cycle takes is the decoded picture; a frame of another size than the camera model's is
+    /// refused before decoding and counted, as a raw one is.
+    #[test]
+    fn a_compressed_camera_frame_is_decoded_on_arrival() {
+        let now = unix_time_ns() as f64 * 1e-9;
+        let mut inbox = inbox(16, now);
+        inbox.image_size = Some((16, 8));
+        let ctx = DecodeContext {
+            camera: CameraInput::Compressed { max: (16, 8) },
+            ..ctx()
+        };
+        let picture = image::RgbImage::from_fn(16, 8, |x, _| {
+            if x < 8 {
+                image::Rgb([230, 30, 30])
+            } else {
+                image::Rgb([30, 30, 230])
+            }
+        });
+        let jpeg = |img: &image::RgbImage| {
+            let mut out = Vec::new();
+            image::codecs::jpeg::JpegEncoder::new_with_quality(&mut out, 95)
+                .encode_image(img)
+                .expect("encode");
+            out
+        };
+        let bytes =
+            compressed::compressed_image(now, "rgb8; jpeg compressed rgb8", &jpeg(&picture), "camera");
+        inbox.take(SensorStream::Camera, &bytes, &ctx);
+        let frame = inbox.camera.lock().expect("slot").take().expect("a frame");
+        assert_eq!(frame.image.dimensions(), (16, 8));
+        let (left, right) = (frame.image.get_pixel(2, 4), frame.image.get_pixel(13, 4));
+        assert!(left[0] > 180 && left[2] < 80, "left {left:?}");
+        assert!(right[2] > 180 && right[0] < 80, "right {right:?}");
+
+        let big = image::RgbImage::new(32, 8);
+        let bytes = compressed::compressed_image(now, "rgb8; jpeg compressed rgb8", &jpeg(&big), "camera");
+        inbox.take(SensorStream::Camera, &bytes, &ctx);
+        assert!(inbox.camera.lock().expect("slot").is_none());
+        assert_eq!(
+            inbox.counters.undecodable[stream_index(SensorStream::Camera)].load(Ordering::Relaxed),
+            1
+        );
     }
 }

@@ -20,6 +20,9 @@ pub enum CdrError {
     SequenceTooLong { count: usize, left: usize },
     #[error("CDR: {0}")]
     Invalid(&'static str),
+    /// A compressed image's payload that the image decoder refused (its reason).
+    #[error("compressed image: {0}")]
+    Image(String),
 }
 
 pub struct CdrWriter {

@@ -2,7 +2,8 @@
 //! [`SensorEvent`]: the same for a recorded log and for a live ROS 2 graph.
 
 use super::cdr::CdrError;
-use super::{messages, schema, MessageType};
+use super::{compressed, messages, schema, MessageType};
+use terrapn_core::config::CameraTransport;
 use terrapn_core::robot_io::SensorEvent;
 
 /// A stream the runtime reads.
@@ -16,6 +17,26 @@ pub enum SensorStream {
     Goal,
 }
 
+/// How camera frames arrive.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CameraInput {
+    /// sensor_msgs/Image, rgb8 or bgr8.
+    Raw,
+    /// sensor_msgs/CompressedImage (JPEG or PNG), decoded to at most `max` (width, height) pixels:
+    /// the camera model's size, which a frame must have anyway.
+    Compressed { max: (u32, u32) },
+}
+
+impl CameraInput {
+    /// The input for ros2.toml's `camera_transport`, with the camera model's `size`.
+    pub fn new(transport: CameraTransport, size: (u32, u32)) -> Self {
+        match transport {
+            CameraTransport::Raw => Self::Raw,
+            CameraTransport::Compressed => Self::Compressed { max: size },
+        }
+    }
+}
+
 /// What decoding needs besides the bytes.
 #[derive(Debug, Clone)]
 pub struct DecodeContext {
@@ -23,6 +44,7 @@ pub struct DecodeContext {
     pub track_width: f64,
     /// Goals are taken in this frame only.
     pub odom_frame: String,
+    pub camera: CameraInput,
 }
 
 impl SensorStream {
@@ -42,6 +64,14 @@ impl SensorStream {
             Self::Scan => schema::LASER_SCAN,
             Self::Camera => schema::IMAGE,
             Self::Goal => schema::POSE_STAMPED,
+        }
+    }
+
+    /// The message type of this stream as `ctx` receives it (the camera's depends on its transport).
+    pub fn message_type_in(self, ctx: &DecodeContext) -> MessageType {
+        match (self, ctx.camera) {
+            (Self::Camera, CameraInput::Compressed { .. }) => schema::COMPRESSED_IMAGE,
+            _ => self.message_type(),
         }
     }
 
@@ -66,7 +96,10 @@ impl SensorStream {
             }
             Self::LidarOdometry => SensorEvent::LidarOdometry(messages::read_lidar_odometry(data)?),
             Self::Scan => SensorEvent::Scan(messages::read_laser_scan(data)?),
-            Self::Camera => SensorEvent::Camera(messages::read_camera_frame(data)?),
+            Self::Camera => SensorEvent::Camera(match ctx.camera {
+                CameraInput::Raw => messages::read_camera_frame(data)?,
+                CameraInput::Compressed { max } => compressed::read_compressed_frame(data, max)?,
+            }),
             Self::Goal => SensorEvent::Goal(messages::read_goal_pose(data, &ctx.odom_frame)?),
         })
     }

@@ -42,7 +42,7 @@ pub fn seconds_of(sec: i32, nanosec: u32) -> f64 {
     f64::from(sec) + f64::from(nanosec) * 1e-9
 }
 
-fn header(w: &mut CdrWriter, t: f64, frame: &str) {
+pub(super) fn header(w: &mut CdrWriter, t: f64, frame: &str) {
     let (sec, nanosec) = time_of(t);
     w.i32(sec);
     w.u32(nanosec);
@@ -50,7 +50,7 @@ fn header(w: &mut CdrWriter, t: f64, frame: &str) {
 }
 
 /// The header's time (s) and frame id.
-fn read_header(r: &mut CdrReader) -> Result<(f64, String), CdrError> {
+pub(super) fn read_header(r: &mut CdrReader) -> Result<(f64, String), CdrError> {
     let sec = r.i32()?;
     let nanosec = r.u32()?;
     if nanosec >= 1_000_000_000 {

@@ -4,6 +4,7 @@
 //! `fixtures/ros2/make_golden.py`).
 
 pub mod cdr;
+pub mod compressed;
 pub mod events;
 pub mod messages;
 
@@ -44,6 +45,11 @@ pub mod schema {
         name: "sensor_msgs/msg/Image",
         schema: include_str!("schemas/sensor_msgs__Image.msg"),
         rihs01: "RIHS01_d31d41a9a4c4bc8eae9be757b0beed306564f7526c88ea6a4588fb9582527d47",
+    };
+    pub const COMPRESSED_IMAGE: MessageType = MessageType {
+        name: "sensor_msgs/msg/CompressedImage",
+        schema: include_str!("schemas/sensor_msgs__CompressedImage.msg"),
+        rihs01: "RIHS01_15640771531571185e2efc8a100baf923961a4d15d5569652e6cb6691e8e371a",
     };
     pub const POSE_STAMPED: MessageType = MessageType {
         name: "geometry_msgs/msg/PoseStamped",

@@ -226,6 +226,79 @@ fn clock_matches_rosbags() {
     );
 }
 
+/// Pillow's PNG and JPEG of a two-colour frame, in rosbags' CDR: the decoded frame has the inputs'
+/// size, stamp and colours (exact for PNG; JPEG is lossy, within a few levels on flat 8 × 8 blocks),
+/// the layout is read without decoding, and our writer's bytes are rosbags'.
+#[test]
+fn compressed_images_match_rosbags_and_pillow() {
+    use super::compressed::{compressed_image, read_compressed_frame, read_compressed_layout};
+    for (name, tolerance) in [("compressed_png", 0), ("compressed_jpeg", 6)] {
+        let (i, bytes) = case(name);
+        let frame = read_compressed_frame(&bytes, (16, 8)).expect(name);
+        assert_eq!(frame.t, t(&i), "{name}");
+        assert_eq!(frame.image.dimensions(), (16, 8), "{name}");
+        let colour = |k: &str| -> Vec<i64> {
+            i[k].as_array()
+                .expect("rgb")
+                .iter()
+                .map(|c| c.as_i64().expect("level"))
+                .collect()
+        };
+        for (x, y) in [(0, 0), (7, 7), (3, 4), (8, 0), (15, 7), (12, 3)] {
+            let want = colour(if x < 8 { "left" } else { "right" });
+            let got = frame.image.get_pixel(x, y).0;
+            for c in 0..3 {
+                let off = (i64::from(got[c]) - want[c]).abs();
+                assert!(
+                    off <= tolerance,
+                    "{name} ({x}, {y}) channel {c}: {got:?} against {want:?}"
+                );
+            }
+        }
+        let format = i["format"].as_str().expect("format");
+        assert_eq!(
+            read_compressed_layout(&bytes),
+            Ok((format.to_string(), 16, 8)),
+            "{name}"
+        );
+        let mut r = super::cdr::CdrReader::new(&bytes).expect("cdr");
+        let (_, frame_id) = messages::read_header(&mut r).expect("header");
+        assert_eq!(r.string().as_deref(), Ok(format));
+        let data = r.bytes_seq().expect("data");
+        assert_eq!(
+            compressed_image(t(&i), format, data, &frame_id),
+            bytes,
+            "{name}: our writer"
+        );
+    }
+}
+
+/// Hostile compressed frames are errors, never panics or big allocations: larger than the camera
+/// model, cut anywhere, or not JPEG or PNG.
+#[test]
+fn compressed_images_refuse_what_they_cannot_trust() {
+    use super::compressed::{compressed_image, read_compressed_frame};
+    let (_, bytes) = case("compressed_jpeg");
+    assert!(
+        read_compressed_frame(&bytes, (15, 8)).is_err(),
+        "wider than the camera model"
+    );
+    assert!(
+        read_compressed_frame(&bytes, (16, 7)).is_err(),
+        "taller than the camera model"
+    );
+    for cut in (0..bytes.len()).step_by(7) {
+        assert!(
+            read_compressed_frame(&bytes[..cut], (16, 8)).is_err(),
+            "cut at {cut}"
+        );
+    }
+    let gif = compressed_image(1.0, "gif", b"GIF89a\x10\x00\x08\x00", "camera");
+    assert!(read_compressed_frame(&gif, (16, 8)).is_err(), "a GIF");
+    let text = compressed_image(1.0, "jpeg", b"not an image at all", "camera");
+    assert!(read_compressed_frame(&text, (16, 8)).is_err(), "no codec");
+}
+
 /// The type hashes in the keys are rosbags' RIHS01 (REP-2011) for Jazzy.
 #[test]
 fn type_hashes_are_rosbags_rihs01() {
@@ -242,6 +315,7 @@ fn type_hashes_are_rosbags_rihs01() {
         OCCUPANCY_GRID,
         CLOCK,
         CAMERA_INFO,
+        COMPRESSED_IMAGE,
     ] {
         assert_eq!(hashes[ty.name].as_str(), Some(ty.rihs01), "{}", ty.name);
     }

@@ -159,7 +159,10 @@ fn image_problems(e: &Expectation, h: &Heard, problem: &mut impl FnMut(String, S
             true,
         );
     }
-    if encoding != "rgb8" && encoding != "bgr8" {
+    // A CompressedImage names its codec in its own bytes (refused as undecodable if not JPEG or
+    // PNG); the raw encodings apply to sensor_msgs/Image only.
+    let compressed = e.dds_type.ends_with("CompressedImage_");
+    if !compressed && encoding != "rgb8" && encoding != "bgr8" {
         problem(
             format!("{}: encoding `{encoding}`; the robot reads rgb8 or bgr8", e.input),
             "set the driver's output encoding to rgb8 or bgr8 (or convert with image_proc)".into(),
@@ -241,5 +244,43 @@ mod tests {
         let p = diagnose(&odometry(), &h, 5.0);
         assert_eq!(p.len(), 1, "{p:?}");
         assert!(p[0].blocks_driving && p[0].what.contains("2.0 Hz"), "{p:?}");
+    }
+
+    /// A camera heard at 640 × 480 in `encoding` (a compressed one's format string).
+    fn camera(dds_type: &str, encoding: &str, size: (u32, u32)) -> (Expectation, Heard) {
+        let e = Expectation {
+            input: "camera",
+            topic: "/camera/image_raw".into(),
+            dds_type: dds_type.into(),
+            frame: Some(("camera".into(), "frames.camera")),
+            image_size: Some((640, 480)),
+            ..odometry()
+        };
+        let h = Heard {
+            image: Some((encoding.into(), size.0, size.1)),
+            dds_type: Some(dds_type.into()),
+            ..heard(50, 0.0, "camera")
+        };
+        (e, h)
+    }
+
+    #[test]
+    fn a_raw_image_needs_rgb_and_a_compressed_one_only_the_size() {
+        const RAW: &str = "sensor_msgs::msg::dds_::Image_";
+        const COMPRESSED: &str = "sensor_msgs::msg::dds_::CompressedImage_";
+        let (e, h) = camera(RAW, "mono8", (640, 480));
+        let p = diagnose(&e, &h, 5.0);
+        assert!(
+            p.len() == 1 && p[0].what.contains("mono8") && p[0].blocks_driving,
+            "{p:?}"
+        );
+        let (e, h) = camera(COMPRESSED, "bgr8; jpeg compressed bgr8", (640, 480));
+        assert_eq!(diagnose(&e, &h, 5.0), vec![]);
+        let (e, h) = camera(COMPRESSED, "bgr8; jpeg compressed bgr8", (1280, 720));
+        let p = diagnose(&e, &h, 5.0);
+        assert!(
+            p.len() == 1 && p[0].what.contains("1280×720") && p[0].blocks_driving,
+            "{p:?}"
+        );
     }
 }

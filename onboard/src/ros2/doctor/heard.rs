@@ -5,6 +5,7 @@
 
 use crate::ros2::names::type_of_key;
 use crate::ros2msg::cdr::CdrError;
+use crate::ros2msg::compressed::read_compressed_layout;
 use crate::ros2msg::messages::{
     read_camera_info, read_clock, read_image_layout, read_stamp_and_frame, CameraInfo,
 };
@@ -16,6 +17,8 @@ pub enum Layout {
     Header,
     /// A sensor_msgs/Image.
     Image,
+    /// A sensor_msgs/CompressedImage (its format string and the codec's width and height).
+    CompressedImage,
     /// A rosgraph_msgs/Clock: no header; its time is kept as `clock`.
     Clock,
     /// A sensor_msgs/CameraInfo, kept whole (the robot's camera model would come from it).
@@ -42,7 +45,7 @@ pub struct Heard {
     /// Messages whose header (or image layout) could not be read, and the first reason.
     pub undecodable: u64,
     pub first_error: Option<String>,
-    /// An image's encoding, width and height.
+    /// An image's encoding (a compressed one's format string), width and height.
     pub image: Option<(String, u32, u32)>,
     /// The last time a clock input said.
     pub clock: Option<f64>,
@@ -89,6 +92,7 @@ impl Heard {
             }
             Layout::CameraInfo => self.camera_info = Some(read_camera_info(payload)?),
             Layout::Image => self.image = Some(read_image_layout(payload)?),
+            Layout::CompressedImage => self.image = Some(read_compressed_layout(payload)?),
             Layout::Header => {}
         }
         let (stamp, frame) = read_stamp_and_frame(payload)?;

@@ -15,7 +15,7 @@ use diagnose::{diagnose, Expectation, Problem};
 use heard::{Heard, Layout};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
-use terrapn_core::config::{ConfigSet, Ros2Config};
+use terrapn_core::config::{CameraTransport, ConfigSet, Ros2Config};
 
 pub struct DoctorOptions<'a> {
     pub ros2: &'a Ros2Config,
@@ -84,14 +84,18 @@ pub fn expectations(config: &ConfigSet, ros2: &Ros2Config, camera_needed: bool) 
             image_size: None,
         },
     };
+    let (camera_type, camera_layout) = match ros2.camera_transport {
+        CameraTransport::Raw => (schema::IMAGE, Layout::Image),
+        CameraTransport::Compressed => (schema::COMPRESSED_IMAGE, Layout::CompressedImage),
+    };
     let mut camera = input(
-        schema::IMAGE,
+        camera_type,
         "camera",
         &t.camera,
         camera_needed,
         camera_needed.then_some(watchdog_rate),
     );
-    camera.layout = Layout::Image;
+    camera.layout = camera_layout;
     camera.expect.nominal_rate_hz = Some(config.camera.rate_hz);
     camera.expect.frame = Some((ros2.frames.camera.clone(), "frames.camera"));
     camera.expect.image_size = Some((config.camera.width, config.camera.height));
