@@ -100,6 +100,11 @@ pub struct RunArgs {
     /// Stop after this many seconds (default: at the goal, or on SIGINT/SIGTERM).
     #[arg(long)]
     pub duration: Option<f64>,
+    /// Before driving, run the bring-up check (`doctor`) for this many seconds and refuse to start
+    /// on a problem that blocks driving, printing its fix. Off (0) by default: a robot started
+    /// before its drivers would be refused.
+    #[arg(long, default_value_t = 0.0)]
+    pub check: f64,
     /// Accept a link.toml that trusts the repository's DEVELOPMENT signing key (tests, demos);
     /// without it such a link refuses to start.
     #[arg(long, env = "TERRAPN_ALLOW_DEV_KEY", value_parser = clap::builder::FalseyValueParser::new())]

@@ -718,6 +718,77 @@ fn doctor_names_a_missing_topic_a_wrong_frame_and_a_stamp_off_the_clock_and_exit
     assert_eq!(row("imu")["dds_type"], "sensor_msgs::msg::dds_::Imu_");
 }
 
+/// `run --check`: the bring-up check before driving. With `/scan` missing the robot refuses to
+/// start, names the topic and commands nothing; with the whole recording it drives.
+#[test]
+fn run_with_a_check_refuses_to_drive_on_a_graph_without_a_scan() {
+    let _serial = serial();
+    let tmp = tempfile::tempdir().expect("tmp");
+    let (mut msgs, goal) = recording_with_camera("camera");
+    msgs.retain(|m| m.topic != "/scan");
+    let port = free_port();
+    let graph = router(port);
+    let (heard, _cmd_sub) = listen_cmd_vel(&graph);
+    let (goal_arg, connect) = (format!("{},{}", goal.0, goal.1), format!("tcp/127.0.0.1:{port}"));
+    let args = [
+        "run",
+        "--source",
+        "ros2",
+        "--connect",
+        &connect,
+        "--goal",
+        &goal_arg,
+        "--method",
+        "dwa",
+        "--check",
+        "5",
+        "--json",
+    ];
+    let mut robot = Proc::spawn("terrapn-onboard", &args, tmp.path(), "robot");
+    wait_for_subscriptions(&graph, &robot, 4);
+    play(&graph, &msgs);
+    let status = robot.wait(Duration::from_secs(30));
+    let log = robot.log_tail();
+    assert!(!status.success(), "it drove without a scan:\n{log}");
+    assert!(
+        log.contains("not driving") && log.contains("nothing heard on /scan"),
+        "{log}"
+    );
+    assert_eq!(heard.lock().expect("commands").len(), 0, "commanded: {log}");
+
+    // The whole recording: the check passes within its 2 s and the robot drives on what is left.
+    let (msgs, _) = recording_with_camera("camera");
+    let args = [
+        "run",
+        "--source",
+        "ros2",
+        "--connect",
+        &connect,
+        "--goal",
+        &goal_arg,
+        "--method",
+        "dwa",
+        "--check",
+        "2",
+        "--json",
+    ];
+    let mut robot = Proc::spawn("terrapn-onboard", &args, tmp.path(), "robot-ok");
+    wait_for_subscriptions(&graph, &robot, 4);
+    play(&graph, &msgs);
+    robot.terminate();
+    robot.wait(Duration::from_secs(30));
+    let log = robot.log_tail();
+    assert!(log.contains("the robot can drive with what it heard"), "{log}");
+    let driving = heard
+        .lock()
+        .expect("commands")
+        .iter()
+        .map(decode_twist)
+        .filter(|c| c.v > 0.0)
+        .count();
+    assert!(driving > 10, "{driving} driving commands after the check:\n{log}");
+}
+
 /// rosgraph_msgs/Clock by hand: encapsulation, then builtin_interfaces/Time (set by `play_paced`).
 fn clock_message() -> Vec<u8> {
     vec![0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0]

@@ -35,7 +35,7 @@ pub fn run(config_dir: &Path, args: DoctorArgs) -> anyhow::Result<()> {
     if args.json {
         println!("{}", serde_json::to_string(&report)?);
     } else {
-        print_table(&report);
+        print_table(&report, &mut std::io::stdout().lock())?;
     }
     let blocking = report
         .inputs
@@ -50,11 +50,14 @@ pub fn run(config_dir: &Path, args: DoctorArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn print_table(report: &DoctorReport) {
-    println!(
+/// The report as a table into `out` (stdout for `doctor`, stderr for `run --check`, whose stdout
+/// may be JSON).
+pub(crate) fn print_table(report: &DoctorReport, out: &mut impl std::io::Write) -> std::io::Result<()> {
+    writeln!(
+        out,
         "{:<26} {:<20} {:>6} {:>8} {:<12} {:>9}  type",
         "input", "topic", "heard", "rate Hz", "frame", "stamp Δ s"
-    );
+    )?;
     for r in &report.inputs {
         let rate = r.rate_hz.map_or("-".into(), |v| format!("{v:.1}"));
         let offset = r.stamp_offset_s.map_or("-".into(), |v| format!("{v:+.2}"));
@@ -62,7 +65,8 @@ fn print_table(report: &DoctorReport) {
         if let Some((encoding, w, h)) = &r.image {
             ty = format!("{ty} {encoding} {w}×{h}");
         }
-        println!(
+        writeln!(
+            out,
             "{:<26} {:<20} {:>6} {:>8} {:<12} {:>9}  {ty}",
             format!("{}{}", r.input, if r.required { "" } else { " (optional)" }),
             r.topic,
@@ -70,23 +74,25 @@ fn print_table(report: &DoctorReport) {
             rate,
             r.frame_id.as_deref().unwrap_or("-"),
             offset
-        );
+        )?;
         for p in &r.problems {
             let mark = if p.blocks_driving { "✗" } else { "!" };
-            println!("    {mark} {}\n      fix: {}", p.what, p.fix);
+            writeln!(out, "    {mark} {}\n      fix: {}", p.what, p.fix)?;
         }
     }
-    println!("camera model: {}", report.camera_model);
-    println!("robot clock: {}", report.robot_clock);
+    writeln!(out, "camera model: {}", report.camera_model)?;
+    writeln!(out, "robot clock: {}", report.robot_clock)?;
     if let Some(hint) = &report.hint {
-        println!("{hint}");
+        writeln!(out, "{hint}")?;
     }
-    println!(
+    writeln!(
+        out,
         "{}",
         if report.can_drive {
             "the robot can drive with what it heard"
         } else {
             "the robot could NOT drive with what it heard (✗ above)"
         }
-    );
+    )?;
+    Ok(())
 }

@@ -8,6 +8,7 @@ use std::sync::Arc;
 use std::time::Duration;
 use terrapn_core::config::{ConfigSet, Ros2Config};
 use terrapn_onboard::link::TrainerLink;
+use terrapn_onboard::ros2::doctor::{examine, DoctorOptions};
 use terrapn_onboard::ros2::{drive, DriveMode, DriveOptions};
 use terrapn_robot::Method;
 
@@ -30,6 +31,10 @@ pub fn run(config_dir: &Path, args: RunArgs) -> anyhow::Result<()> {
          map to watch; leave --method at terrapn"
     );
     let session = super::graph_session(config_dir, args.zenoh_config.as_deref(), args.connect.as_deref())?;
+    if args.check > 0.0 {
+        let camera_needed = args.teleop || method == Method::Terrapn || args.trainer.is_some();
+        check_before_driving(&config, &ros2, session.clone(), args.check, camera_needed)?;
+    }
     let trainer = args.trainer.as_deref().map(|connect| TrainerLink {
         connect,
         spool: args.spool.clone(),
@@ -65,4 +70,44 @@ pub fn run(config_dir: &Path, args: RunArgs) -> anyhow::Result<()> {
         },
     )?;
     super::report(&outcome, link, args.json)
+}
+
+/// `run --check S`: the bring-up check for `seconds`, its table on stderr (stdout may be JSON);
+/// an error naming the problems when one blocks driving, so nothing is commanded on a bad graph.
+fn check_before_driving(
+    config: &ConfigSet,
+    ros2: &Ros2Config,
+    session: zenoh::Config,
+    seconds: f64,
+    camera_needed: bool,
+) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        seconds.is_finite() && (0.5..=600.0).contains(&seconds),
+        "--check {seconds}: between 0.5 and 600 seconds (0: no check)"
+    );
+    eprintln!("bring-up check: listening to the robot's inputs for {seconds} s ...");
+    let report = examine(
+        config,
+        DoctorOptions {
+            ros2,
+            session,
+            listen: Duration::from_secs_f64(seconds),
+            camera_needed,
+        },
+    )?;
+    super::doctor::print_table(&report, &mut std::io::stderr().lock())?;
+    let blocking: Vec<&str> = report
+        .inputs
+        .iter()
+        .flat_map(|r| &r.problems)
+        .filter(|p| p.blocks_driving)
+        .map(|p| p.what.as_str())
+        .collect();
+    anyhow::ensure!(
+        report.can_drive,
+        "not driving: the bring-up check found {} problem(s) that block driving: {}",
+        blocking.len(),
+        blocking.join("; ")
+    );
+    Ok(())
 }
