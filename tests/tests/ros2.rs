@@ -730,23 +730,28 @@ fn run_with_a_check_refuses_to_drive_on_a_graph_without_a_scan() {
     let graph = router(port);
     let (heard, _cmd_sub) = listen_cmd_vel(&graph);
     let (goal_arg, connect) = (format!("{},{}", goal.0, goal.1), format!("tcp/127.0.0.1:{port}"));
-    let args = [
-        "run",
-        "--source",
-        "ros2",
-        "--connect",
-        &connect,
-        "--goal",
-        &goal_arg,
-        "--method",
-        "dwa",
-        "--check",
-        "5",
-        "--json",
-    ];
-    let mut robot = Proc::spawn("terrapn-onboard", &args, tmp.path(), "robot");
-    wait_for_subscriptions(&graph, &robot, 4);
-    play(&graph, &msgs);
+    // The robot with a `check_s` check, on the graph once the check listens, `msgs` played.
+    let checked_run = |check_s: &str, name: &str, msgs: &[Recorded]| {
+        let args = [
+            "run",
+            "--source",
+            "ros2",
+            "--connect",
+            &connect,
+            "--goal",
+            &goal_arg,
+            "--method",
+            "dwa",
+            "--check",
+            check_s,
+            "--json",
+        ];
+        let robot = Proc::spawn("terrapn-onboard", &args, tmp.path(), name);
+        wait_for_subscriptions(&graph, &robot, 4);
+        play(&graph, msgs);
+        robot
+    };
+    let mut robot = checked_run("5", "robot", &msgs);
     let status = robot.wait(Duration::from_secs(30));
     let log = robot.log_tail();
     assert!(!status.success(), "it drove without a scan:\n{log}");
@@ -758,23 +763,7 @@ fn run_with_a_check_refuses_to_drive_on_a_graph_without_a_scan() {
 
     // The whole recording: the check passes within its 2 s and the robot drives on what is left.
     let (msgs, _) = recording_with_camera("camera");
-    let args = [
-        "run",
-        "--source",
-        "ros2",
-        "--connect",
-        &connect,
-        "--goal",
-        &goal_arg,
-        "--method",
-        "dwa",
-        "--check",
-        "2",
-        "--json",
-    ];
-    let mut robot = Proc::spawn("terrapn-onboard", &args, tmp.path(), "robot-ok");
-    wait_for_subscriptions(&graph, &robot, 4);
-    play(&graph, &msgs);
+    let mut robot = checked_run("2", "robot-ok", &msgs);
     robot.terminate();
     robot.wait(Duration::from_secs(30));
     let log = robot.log_tail();
