@@ -10,7 +10,9 @@ use super::net::{CostNet, IMAGE_FEATURES, PATCH, VELOCITIES};
 use super::tensors::{self, TensorError};
 use burn::prelude::*;
 use std::f32::consts::FRAC_PI_2;
-use terrapn_protocol::{CostCalibration, NoveltyParams, SlipCostParams, WeightsBody, COST_NET_ARCHITECTURE};
+use terrapn_protocol::{
+    CostCalibration, NoveltyParams, SlipCostParams, WeightsBody, COST_NET_ARCHITECTURE, D_ERROR,
+};
 
 /// Name of the novelty prototypes [K, IMAGE_FEATURES] in [`WeightsBody::tensors`].
 pub const NOVELTY_PROTOTYPES: &str = "novelty.prototypes";
@@ -73,7 +75,7 @@ impl CostFunction {
         if window_s <= 0.0 {
             return 0.0;
         }
-        let d_error = scaled[2].sinh() * self.label_scale[2];
+        let d_error = scaled[D_ERROR].sinh() * self.label_scale[D_ERROR];
         -d_error / (speed.abs() * window_s).max(min_travel_m.max(1e-6))
     }
 

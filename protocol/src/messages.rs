@@ -8,6 +8,10 @@ use serde::{Deserialize, Serialize};
 /// The cost network's architecture id: weights for any other architecture are refused.
 pub const COST_NET_ARCHITECTURE: &str = "terrapn-costnet-v1";
 
+/// Where d_error (the odometry error over the labels' window, m) sits in a label
+/// λ = [σ_PC1, σ_PC2, d_error, θ_error]: the slip term and the trainer's quantile read it.
+pub const D_ERROR: usize = 2;
+
 /// One labelled training sample: what the robot saw, how it was moving, and what it then felt.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Sample {

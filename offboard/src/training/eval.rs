@@ -347,9 +347,10 @@ pub fn evaluate(model: &CostModel, store: &Store, opts: &EvalOptions) -> Result<
 /// The trainer's loss on one sample, in f64 ([`super::trainer::quantile_loss`] is its burn twin):
 /// 2 · mean over k of q_k (y − ŷ)⁺ + (1 − q_k) (ŷ − y)⁺, q = 0.5 but for d_error's.
 fn objective(pred: [f32; 4], target: [f32; 4], d_error_quantile: f64) -> f64 {
+    let quantiles = super::trainer::component_quantiles(d_error_quantile as f32);
     (0..4)
         .map(|k| {
-            let q = if k == 2 { d_error_quantile } else { 0.5 };
+            let q = f64::from(quantiles[k]);
             let e = f64::from(target[k]) - f64::from(pred[k]);
             2.0 * (q * e.max(0.0) + (1.0 - q) * (-e).max(0.0))
         })

@@ -108,6 +108,13 @@ pub fn quantile_loss(pred: Tensor<2>, y: Tensor<2>, quantiles: [f32; 4]) -> Tens
     (under * q.clone() + over * (q.neg() + 1.0)).mean() * 2.0
 }
 
+/// The quantile each component of λ̃ is fitted at: the median, but d_error at `d_error_quantile`.
+pub fn component_quantiles(d_error_quantile: f32) -> [f32; 4] {
+    let mut q = [0.5; 4];
+    q[terrapn_protocol::D_ERROR] = d_error_quantile;
+    q
+}
+
 fn flip_left_right(patch: &[u8]) -> Vec<u8> {
     let mut out = patch.to_vec();
     for (row_in, row_out) in patch.chunks_exact(PATCH * 3).zip(out.chunks_exact_mut(PATCH * 3)) {
@@ -131,7 +138,7 @@ impl Trainer {
             device,
             learning_rate: params.learning_rate,
             label_scale,
-            quantiles: [0.5, 0.5, params.d_error_quantile, 0.5],
+            quantiles: component_quantiles(params.d_error_quantile),
             rng: ChaCha8Rng::seed_from_u64(params.seed),
             average,
         })
@@ -314,6 +321,7 @@ fn load_net(file: &Path, device: &Device) -> Result<CostNet, TrainerError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use terrapn_costnet::tensors;
 
     #[test]
     fn the_quantile_loss_weighs_each_side_by_hand() {
@@ -323,13 +331,14 @@ mod tests {
             quantile_loss(t([0.0; 4]), t(y), q).into_scalar::<f32>()
         };
         let q = [0.5, 0.5, 0.25, 0.5];
+        // λ = [σ_PC1, σ_PC2, d_error, θ_error]: only d_error's component leaves the median.
+        assert_eq!(component_quantiles(0.25), q);
         // d_error's target above the prediction: 2 · 0.25 · 1 / 4; below it: 2 · 0.75 · 1 / 4.
         assert!((loss([0.0, 0.0, 1.0, 0.0], q) - 0.125).abs() < 1e-6);
         assert!((loss([0.0, 0.0, -1.0, 0.0], q) - 0.375).abs() < 1e-6);
         // Every quantile 0.5 is the mean absolute error: (2 + 1 + 3 + 0.5) / 4.
         assert!((loss([2.0, -1.0, 3.0, -0.5], [0.5; 4]) - 1.625).abs() < 1e-6);
     }
-    use terrapn_costnet::tensors;
 
     /// What goes out is the average of the steps' networks: checked against an average kept here, by
     /// hand, of the raw network after each step (the trainer's own `net`, exported independently).
