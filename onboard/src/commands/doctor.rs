@@ -37,12 +37,7 @@ pub fn run(config_dir: &Path, args: DoctorArgs) -> anyhow::Result<()> {
     } else {
         print_table(&report, &mut std::io::stdout().lock())?;
     }
-    let blocking = report
-        .inputs
-        .iter()
-        .flat_map(|r| &r.problems)
-        .filter(|p| p.blocks_driving)
-        .count();
+    let blocking = report.blocking().count();
     anyhow::ensure!(
         report.can_drive,
         "the robot could not drive with what it heard: {blocking} problem(s) above"

@@ -9,7 +9,7 @@ use std::time::Duration;
 use terrapn_core::config::{ConfigSet, Ros2Config};
 use terrapn_onboard::link::TrainerLink;
 use terrapn_onboard::ros2::doctor::{examine, DoctorOptions};
-use terrapn_onboard::ros2::{drive, DriveMode, DriveOptions};
+use terrapn_onboard::ros2::{drive, needs_camera, DriveMode, DriveOptions};
 use terrapn_robot::Method;
 
 pub fn run(config_dir: &Path, args: RunArgs) -> anyhow::Result<()> {
@@ -32,7 +32,7 @@ pub fn run(config_dir: &Path, args: RunArgs) -> anyhow::Result<()> {
     );
     let session = super::graph_session(config_dir, args.zenoh_config.as_deref(), args.connect.as_deref())?;
     if args.check > 0.0 {
-        let camera_needed = args.teleop || method == Method::Terrapn || args.trainer.is_some();
+        let camera_needed = needs_camera(args.teleop, method, args.trainer.is_some());
         check_before_driving(&config, &ros2, session.clone(), args.check, camera_needed)?;
     }
     let trainer = args.trainer.as_deref().map(|connect| TrainerLink {
@@ -96,13 +96,7 @@ fn check_before_driving(
         },
     )?;
     super::doctor::print_table(&report, &mut std::io::stderr().lock())?;
-    let blocking: Vec<&str> = report
-        .inputs
-        .iter()
-        .flat_map(|r| &r.problems)
-        .filter(|p| p.blocks_driving)
-        .map(|p| p.what.as_str())
-        .collect();
+    let blocking: Vec<&str> = report.blocking().map(|p| p.what.as_str()).collect();
     anyhow::ensure!(
         report.can_drive,
         "not driving: the bring-up check found {} problem(s) that block driving: {}",

@@ -62,10 +62,15 @@ pub struct DriveOutcome {
     pub camera: CameraSource,
 }
 
+/// Whether a run needs the camera: to price ground (TerraPN) or to label what it drives over (a
+/// person driving it, or a trainer to stream samples to).
+pub fn needs_camera(teleop: bool, method: Method, with_trainer: bool) -> bool {
+    teleop || method == Method::Terrapn || with_trainer
+}
+
 pub fn drive(config: &ConfigSet, opts: DriveOptions) -> anyhow::Result<DriveOutcome> {
     let node = Ros2Node::open(opts.session, opts.ros2)?;
-    let camera_needed =
-        opts.mode == DriveMode::Teleop || opts.method == Method::Terrapn || opts.link.is_some();
+    let camera_needed = needs_camera(opts.mode == DriveMode::Teleop, opts.method, opts.link.is_some());
     let (config, camera) = graph_camera(config, &node, opts.ros2, camera_needed)?;
     let config = &config;
     let mut source = Ros2Source::subscribe(

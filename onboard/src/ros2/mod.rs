@@ -26,5 +26,5 @@ pub mod node;
 pub mod outputs;
 pub mod source;
 
-pub use drive::{drive, DriveMode, DriveOptions, DriveOutcome};
+pub use drive::{drive, needs_camera, DriveMode, DriveOptions, DriveOutcome};
 pub use node::{Ros2Error, Ros2Node};

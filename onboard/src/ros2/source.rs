@@ -566,8 +566,8 @@ mod tests {
     }
 
     /// A JPEG made here (the image crate's encoder) on a compressed camera topic: the frame the
-    /// cycle takes is the decoded picture; a frame of another size than the camera model's is
-    /// refused before decoding and counted, as a raw one is.
+    /// cycle takes is the decoded picture; a frame larger than the camera model is refused by the
+    /// decoder's limits before it allocates, and counted as undecodable.
     #[test]
     fn a_compressed_camera_frame_is_decoded_on_arrival() {
         let now = unix_time_ns() as f64 * 1e-9;

@@ -56,6 +56,16 @@ pub struct DoctorReport {
     pub hint: Option<String>,
 }
 
+impl DoctorReport {
+    /// Every problem that blocks driving (`can_drive` is false exactly when there is one).
+    pub fn blocking(&self) -> impl Iterator<Item = &Problem> {
+        self.inputs
+            .iter()
+            .flat_map(|r| &r.problems)
+            .filter(|p| p.blocks_driving)
+    }
+}
+
 /// One input the robot reads: its message type, how it is laid out, and what is expected of it.
 pub struct Input {
     pub ty: MessageType,
