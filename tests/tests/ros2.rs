@@ -1045,3 +1045,182 @@ fn the_cameras_intrinsics_come_from_camera_info_and_a_distorted_camera_is_refuse
         }
     }
 }
+
+/// tf2_msgs/TFMessage by hand (CDR): a count, then each transform's header (stamp, parent),
+/// child frame, translation and quaternion (x, y, z, w), doubles aligned to 8 from after the
+/// encapsulation header.
+fn tf_message_cdr(transforms: &[(&str, &str, [f64; 3], [f64; 4])]) -> Vec<u8> {
+    let mut b = vec![0u8, 1, 0, 0];
+    let align = |b: &mut Vec<u8>, n: usize| {
+        while !(b.len() - 4).is_multiple_of(n) {
+            b.push(0);
+        }
+    };
+    b.extend_from_slice(&(transforms.len() as u32).to_le_bytes());
+    for (parent, child, t, q) in transforms {
+        align(&mut b, 4);
+        b.extend_from_slice(&(unix_now() as i32).to_le_bytes());
+        b.extend_from_slice(&0u32.to_le_bytes());
+        for s in [parent, child] {
+            align(&mut b, 4);
+            b.extend_from_slice(&(s.len() as u32 + 1).to_le_bytes());
+            b.extend_from_slice(s.as_bytes());
+            b.push(0);
+        }
+        align(&mut b, 8);
+        for v in t.iter().chain(q) {
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+    b
+}
+
+/// A quaternion (x, y, z, w) from roll, pitch, yaw in degrees (REP-103, applied roll, pitch, yaw
+/// about fixed axes), as a URDF's `rpy` gives it.
+fn quaternion_rpy(roll: f64, pitch: f64, yaw: f64) -> [f64; 4] {
+    let (r, p, y) = (
+        roll.to_radians() / 2.0,
+        pitch.to_radians() / 2.0,
+        yaw.to_radians() / 2.0,
+    );
+    let (sr, cr, sp, cp, sy, cy) = (r.sin(), r.cos(), p.sin(), p.cos(), y.sin(), y.cos());
+    [
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+        cr * cp * cy + sr * sp * sy,
+    ]
+}
+
+/// Publish `payload` once on /tf_static as robot_state_publisher does (TRANSIENT_LOCAL: an
+/// advanced publisher keeping it for late subscribers), and keep the publisher.
+fn latch_tf_static(graph: &zenoh::Session, payload: Vec<u8>) -> zenoh_ext::AdvancedPublisher<'static> {
+    use zenoh_ext::{AdvancedPublisherBuilderExt, CacheConfig};
+    let key = format!(
+        "0/tf_static/tf2_msgs::msg::dds_::TFMessage_/{}",
+        type_hash("tf2_msgs/msg/TFMessage")
+    );
+    let publisher = graph
+        .declare_publisher(key)
+        .cache(CacheConfig::default().max_samples(1))
+        .publisher_detection()
+        .wait()
+        .expect("advanced publisher");
+    publisher
+        .put(payload)
+        .attachment(attachment(1, 0xEF))
+        .wait()
+        .expect("put");
+    publisher
+}
+
+/// A URDF's camera 0.2 m ahead, 0.9 m up, pitched 30° down and turned 5° left (camera.toml says
+/// 0.35, 0.75, 25°, 0°), published before the robot starts: the robot takes that mount, reports it,
+/// and warns how far it is from camera.toml's. A /tf_static without the camera's frame is refused,
+/// naming the frame. `doctor` says the same in its `tf_static` row.
+#[test]
+fn the_cameras_mount_comes_from_tf_static_and_a_missing_camera_frame_is_refused() {
+    let _serial = serial();
+    let tmp = tempfile::tempdir().expect("tmp");
+    let port = free_port();
+    let graph = router(port);
+    let connect = format!("tcp/127.0.0.1:{port}");
+    let args = [
+        "run",
+        "--source",
+        "ros2",
+        "--connect",
+        &connect,
+        "--teleop",
+        "--duration",
+        "3",
+        "--json",
+    ];
+    let optical = quaternion_rpy(-90.0, 0.0, -90.0);
+    let mast = (
+        "base_link",
+        "camera_link",
+        [0.2, 0.0, 0.9],
+        quaternion_rpy(0.0, 30.0, 5.0),
+    );
+    for tag in ["mounted", "no_camera_frame"] {
+        let payload = if tag == "mounted" {
+            tf_message_cdr(&[mast, ("camera_link", "camera", [0.0; 3], optical)])
+        } else {
+            tf_message_cdr(&[mast])
+        };
+        let publisher = latch_tf_static(&graph, payload);
+        std::thread::sleep(Duration::from_millis(300));
+        let doctor_args = [
+            "doctor",
+            "--source",
+            "ros2",
+            "--connect",
+            &connect,
+            "--seconds",
+            "2",
+            "--json",
+        ];
+        let mut doctor = Proc::spawn(
+            "terrapn-onboard",
+            &doctor_args,
+            tmp.path(),
+            &format!("doctor_{tag}"),
+        );
+        doctor.wait(Duration::from_secs(30));
+        let report = doctor.summary();
+        let tf_problems = problems_of(&doctor_row(&report, "tf_static"));
+        let mut robot = Proc::spawn("terrapn-onboard", &args, tmp.path(), tag);
+        let status = robot.wait(Duration::from_secs(30));
+        drop(publisher);
+        if tag == "mounted" {
+            assert!(status.success(), "{}", robot.log_tail());
+            let mount = &robot.summary()["camera"]["mount"];
+            assert_eq!(mount["from"], "/tf_static: base_link → camera", "{mount}");
+            for (key, want) in [
+                ("x", 0.2),
+                ("y", 0.0),
+                ("z", 0.9),
+                ("pitch_deg", 30.0),
+                ("yaw_deg", 5.0),
+                ("roll_deg", 0.0),
+            ] {
+                let got = mount[key].as_f64().expect("number");
+                assert!((got - want).abs() < 1e-6, "{key}: {got} vs {want}: {mount}");
+            }
+            // (0.15, 0, 0.15) apart: 21.2 cm.
+            let cm = mount["from_camera_toml"]["distance_m"]
+                .as_f64()
+                .expect("distance")
+                * 100.0;
+            assert!((cm - 21.21).abs() < 0.01, "{cm}");
+            // The rotation from Ry(25°) to Rz(5°)·Ry(30°): 7.07° (numpy, from the matrices).
+            let angle = mount["from_camera_toml"]["angle_deg"].as_f64().expect("angle");
+            assert!((angle - 7.07).abs() < 0.01, "{angle}");
+            assert!(
+                robot.log().contains("WARN") && robot.log().contains("21.2 cm"),
+                "{}",
+                robot.log_tail()
+            );
+            assert!(tf_problems.is_empty(), "{tf_problems:?}");
+            let said = report["camera_model"].as_str().expect("camera_model");
+            assert!(
+                said.contains("/tf_static: base_link → camera") && said.contains("21.2 cm"),
+                "{said}"
+            );
+        } else {
+            assert!(
+                tf_problems.iter().any(|(what, fix, blocks)| *blocks
+                    && what.contains("no frame `camera`")
+                    && fix.contains("tf_static_wait_s")),
+                "{tf_problems:?}"
+            );
+            assert_eq!(status.code(), Some(1), "{}", robot.log_tail());
+            assert!(
+                robot.log().contains("no frame `camera` on /tf_static"),
+                "{}",
+                robot.log_tail()
+            );
+        }
+    }
+}

@@ -29,6 +29,11 @@ pub struct CameraMount {
     pub pitch_deg: f64,
     /// Rotation about the robot's z axis (degrees, positive looks left).
     pub yaw_deg: f64,
+    /// Rotation about the camera's forward axis (degrees; right-handed about x forward, so positive
+    /// lowers the image's right side). With pitch and yaw it is the roll-pitch-yaw of REP-103's
+    /// camera body frame (x forward, y left, z up), as a URDF writes it. Older files: 0.
+    #[serde(default)]
+    pub roll_deg: f64,
 }
 
 impl Validate for CameraConfig {
@@ -44,6 +49,7 @@ impl Validate for CameraConfig {
         c.range("mount.y", self.mount.y, -5.0, 5.0)?;
         c.range_open_low("mount.z", self.mount.z, 0.0, 5.0)?;
         c.range("mount.yaw_deg", self.mount.yaw_deg, -180.0, 180.0)?;
+        c.range("mount.roll_deg", self.mount.roll_deg, -180.0, 180.0)?;
         // The ground must be visible at the image's bottom row, or no patch can be labelled.
         let bottom_ray_deg = ((self.height as f64 - self.cy) / self.fy).atan().to_degrees();
         c.rule(

@@ -44,6 +44,11 @@ pub struct Ros2Config {
     /// in time, its size and intrinsics replace camera.toml's.
     #[serde(default = "default_camera_info_wait")]
     pub camera_info_wait_s: f64,
+    /// How long `run` waits at start for the camera's mount on `topics.tf_static` (s; 0:
+    /// camera.toml's mount). Heard in time, the chain from `frames.base` to the camera's frame
+    /// replaces camera.toml's mount (older files: the same wait as camera_info's default).
+    #[serde(default = "default_camera_info_wait")]
+    pub tf_static_wait_s: f64,
     /// `topics.camera` is a rectified image (image_proc's `image_rect_color`): its intrinsics are
     /// camera_info's P, and the raw image's distortion D does not apply.
     #[serde(default)]
@@ -73,6 +78,14 @@ pub struct Ros2Topics {
     /// The camera's sensor_msgs/CameraInfo (older files: `/camera/camera_info`).
     #[serde(default = "default_camera_info_topic")]
     pub camera_info: String,
+    /// tf2_msgs/TFMessage with the robot's fixed frames (robot_state_publisher's; older files:
+    /// `/tf_static`), read for the camera's mount.
+    #[serde(default = "default_tf_static_topic")]
+    pub tf_static: String,
+}
+
+fn default_tf_static_topic() -> String {
+    "/tf_static".into()
 }
 
 fn default_clock_topic() -> String {
@@ -92,6 +105,16 @@ fn default_camera_info_wait() -> f64 {
 pub struct Ros2Frames {
     pub odom: String,
     pub camera: String,
+    /// The robot frame the camera's mount is taken in from `/tf_static`: x forward, z up, its origin
+    /// on the ground under the robot's centre, as camera.toml's mount is (REP-105's
+    /// `base_footprint`; on robots without one, `base_link` when it sits on the ground). Older
+    /// files: `base_link`.
+    #[serde(default = "default_base_frame")]
+    pub base: String,
+}
+
+fn default_base_frame() -> String {
+    "base_link".into()
 }
 
 impl Ros2Config {
@@ -104,7 +127,7 @@ impl Ros2Config {
 
 impl Ros2Topics {
     /// (key, topic) pairs, for checks and listings.
-    pub fn all(&self) -> [(&'static str, &str); 11] {
+    pub fn all(&self) -> [(&'static str, &str); 12] {
         [
             ("topics.camera", &self.camera),
             ("topics.imu", &self.imu),
@@ -117,6 +140,7 @@ impl Ros2Topics {
             ("topics.costmap_image", &self.costmap_image),
             ("topics.clock", &self.clock),
             ("topics.camera_info", &self.camera_info),
+            ("topics.tf_static", &self.tf_static),
         ]
     }
 }
@@ -164,6 +188,7 @@ impl Validate for Ros2Config {
         c.int_range("queue_messages", self.queue_messages.into(), 16, 1_000_000)?;
         c.range_open_low("costmap_hz", self.costmap_hz, 0.0, 50.0)?;
         c.range("camera_info_wait_s", self.camera_info_wait_s, 0.0, 60.0)?;
+        c.range("tf_static_wait_s", self.tf_static_wait_s, 0.0, 60.0)?;
         let mut seen = std::collections::HashSet::new();
         for (key, topic) in self.topics.all() {
             c.rule(
@@ -182,6 +207,7 @@ impl Validate for Ros2Config {
         for (key, frame) in [
             ("frames.odom", &self.frames.odom),
             ("frames.camera", &self.frames.camera),
+            ("frames.base", &self.frames.base),
         ] {
             c.rule(
                 key,

@@ -1,5 +1,47 @@
-use crate::config::CameraConfig;
+use crate::config::{CameraConfig, CameraMount};
 use nalgebra::{Matrix3, Rotation3, Vector3};
+
+/// REP-103's optical frame in its camera body frame: columns are the optical axes (x right, y down,
+/// z forward) in the body frame (x forward, y left, z up); the fixed rotation rpy = (−90°, 0, −90°)
+/// every URDF puts between `camera_link` and `camera_optical_frame`.
+fn body_from_optical() -> Matrix3<f64> {
+    Matrix3::from_columns(&[
+        Vector3::new(0.0, -1.0, 0.0),
+        Vector3::new(0.0, 0.0, -1.0),
+        Vector3::new(1.0, 0.0, 0.0),
+    ])
+}
+
+impl CameraMount {
+    /// The optical frame's axes in the robot frame (columns): Rz(yaw)·Ry(pitch)·Rx(roll), the
+    /// camera body's roll-pitch-yaw, then the fixed optical rotation. Pitch about y is positive
+    /// looking down, as REP-103's right-handed rotation about y is.
+    pub fn robot_from_optical(&self) -> Matrix3<f64> {
+        let rotation = Rotation3::from_euler_angles(
+            self.roll_deg.to_radians(),
+            self.pitch_deg.to_radians(),
+            self.yaw_deg.to_radians(),
+        );
+        rotation.matrix() * body_from_optical()
+    }
+
+    /// The mount whose optical frame sits at `position` with axes `robot_from_optical` (columns, in
+    /// the robot frame), as a tf chain gives it: the inverse of [`Self::robot_from_optical`]. Any
+    /// rotation has such a roll-pitch-yaw (at pitch ±90° the split between roll and yaw is one of
+    /// many, the rotation the same).
+    pub fn from_optical_pose(position: Vector3<f64>, robot_from_optical: &Matrix3<f64>) -> Self {
+        let body = Rotation3::from_matrix(&(robot_from_optical * body_from_optical().transpose()));
+        let (roll, pitch, yaw) = body.euler_angles();
+        Self {
+            x: position.x,
+            y: position.y,
+            z: position.z,
+            pitch_deg: pitch.to_degrees(),
+            yaw_deg: yaw.to_degrees(),
+            roll_deg: roll.to_degrees(),
+        }
+    }
+}
 
 /// A pinhole camera mounted on the robot: intrinsics plus H_cam_rob.
 ///
@@ -26,13 +68,7 @@ pub struct CameraModel {
 
 impl CameraModel {
     pub fn from_config(c: &CameraConfig) -> Self {
-        let pitch = c.mount.pitch_deg.to_radians();
-        let (sp, cp) = pitch.sin_cos();
-        let right = Vector3::new(0.0, -1.0, 0.0);
-        let down = Vector3::new(-sp, 0.0, -cp);
-        let forward = Vector3::new(cp, 0.0, -sp);
-        let yaw = Rotation3::from_axis_angle(&Vector3::z_axis(), c.mount.yaw_deg.to_radians());
-        let robot_from_cam = yaw.matrix() * Matrix3::from_columns(&[right, down, forward]);
+        let robot_from_cam = c.mount.robot_from_optical();
         Self {
             width: c.width,
             height: c.height,
@@ -112,10 +148,17 @@ impl CameraModel {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::CameraMount;
+
+    fn camera_mount() -> CameraMount {
+        camera_config().mount
+    }
 
     fn camera() -> CameraModel {
-        CameraModel::from_config(&CameraConfig {
+        CameraModel::from_config(&camera_config())
+    }
+
+    fn camera_config() -> CameraConfig {
+        CameraConfig {
             width: 640,
             height: 480,
             fx: 460.0,
@@ -129,8 +172,80 @@ mod tests {
                 z: 0.75,
                 pitch_deg: 25.0,
                 yaw_deg: 0.0,
+                roll_deg: 0.0,
             },
-        })
+        }
+    }
+
+    /// The axes the mount gives, by hand: pitched p down, the optical axis is (cos p, 0, −sin p),
+    /// the image's right is the robot's −y and its down (−sin p, 0, −cos p); a yaw turns all three
+    /// about z.
+    #[test]
+    fn pitch_and_yaw_turn_the_optical_axes_as_derived_by_hand() {
+        let (p, y) = (25f64.to_radians(), 30f64.to_radians());
+        let mount = CameraMount {
+            pitch_deg: 25.0,
+            yaw_deg: 30.0,
+            ..camera_mount()
+        };
+        let r = mount.robot_from_optical();
+        let turn =
+            |v: Vector3<f64>| Vector3::new(v.x * y.cos() - v.y * y.sin(), v.x * y.sin() + v.y * y.cos(), v.z);
+        let expected = [
+            turn(Vector3::new(0.0, -1.0, 0.0)),
+            turn(Vector3::new(-p.sin(), 0.0, -p.cos())),
+            turn(Vector3::new(p.cos(), 0.0, -p.sin())),
+        ];
+        for (k, e) in expected.iter().enumerate() {
+            assert!(
+                (r.column(k) - e).norm() < 1e-12,
+                "axis {k}: {} vs {e}",
+                r.column(k)
+            );
+        }
+    }
+
+    /// Rolled 90° about the forward axis (level, no yaw), the image's right looks straight down:
+    /// the ray through (cx + 115, cy) descends 115 / 460 = 0.25 m per metre ahead, so from 0.75 m up
+    /// it meets the ground 3 m ahead of the camera, on the centre line.
+    #[test]
+    fn a_rolled_camera_sees_the_ground_to_its_images_right() {
+        let mut cfg = camera_config();
+        cfg.mount.pitch_deg = 0.0;
+        cfg.mount.roll_deg = 90.0;
+        let cam = CameraModel::from_config(&cfg);
+        let (x, y) = cam.pixel_to_ground(320.0 + 115.0, 240.0).expect("ground");
+        assert!((x - (0.35 + 3.0)).abs() < 1e-9 && y.abs() < 1e-9, "{x} {y}");
+        assert!(
+            cam.pixel_to_ground(320.0 - 115.0, 240.0).is_none(),
+            "the left sees sky"
+        );
+    }
+
+    /// Any mount, turned into axes and back, is the same mount (pitch inside ±90°).
+    #[test]
+    fn a_mount_comes_back_from_its_optical_pose() {
+        for (pitch, yaw, roll) in [(25.0, 0.0, 0.0), (10.0, -35.0, 4.0), (-5.0, 170.0, -60.0)] {
+            let mount = CameraMount {
+                pitch_deg: pitch,
+                yaw_deg: yaw,
+                roll_deg: roll,
+                ..camera_mount()
+            };
+            let back = CameraMount::from_optical_pose(
+                Vector3::new(mount.x, mount.y, mount.z),
+                &mount.robot_from_optical(),
+            );
+            for (a, b) in [
+                (back.pitch_deg, pitch),
+                (back.yaw_deg, yaw),
+                (back.roll_deg, roll),
+                (back.x, mount.x),
+                (back.z, mount.z),
+            ] {
+                assert!((a - b).abs() < 1e-9, "{back:?} vs {mount:?}");
+            }
+        }
     }
 
     #[test]

@@ -1,11 +1,13 @@
 //! The camera's intrinsics from the graph: a ROS robot publishes them on `camera_info`, and a
 //! camera.toml that disagrees with them puts every patch on the wrong ground without a word. At
 //! start `run` waits a little for one `camera_info`; heard, its image size and K replace
-//! camera.toml's, and the robot says once how far they were apart. The mount stays camera.toml's.
+//! camera.toml's, and the robot says once how far they were apart. The mount comes from
+//! `/tf_static` ([`super::camera_mount`]).
 //!
 //! Patches are cut from the raw image with a pinhole model, so a camera with lens distortion is
 //! refused with the fix (publish the rectified image), as is one with no focal length.
 
+use super::camera_mount::MountSource;
 use super::graph::Qos;
 use super::node::{Ros2Error, Ros2Node, Topic};
 use crate::ros2msg::messages::{read_camera_info, CameraInfo};
@@ -50,24 +52,31 @@ pub enum CameraInfoError {
 pub struct CameraSource {
     /// `camera_info` (the graph's topic) or `camera.toml`.
     pub from: String,
+    /// The camera's optical frame: camera_info's `frame_id`, else ros2.toml's `frames.camera`.
+    pub frame_id: String,
     pub width: u32,
     pub height: u32,
     pub fx: f64,
     pub fy: f64,
     pub cx: f64,
     pub cy: f64,
+    /// The mount, and where it came from.
+    pub mount: MountSource,
 }
 
 impl CameraSource {
-    pub fn of(from: &str, c: &CameraConfig) -> Self {
+    /// `c`'s intrinsics from `from`, its mount camera.toml's (see [`super::camera_mount`]).
+    pub fn of(from: &str, frame_id: &str, c: &CameraConfig) -> Self {
         Self {
             from: from.into(),
+            frame_id: frame_id.into(),
             width: c.width,
             height: c.height,
             fx: c.fx,
             fy: c.fy,
             cx: c.cx,
             cy: c.cy,
+            mount: MountSource::of("camera.toml", &c.mount, &c.mount),
         }
     }
 }

@@ -4,6 +4,7 @@
 //! Samples go to the trainer when a link is given.
 
 use super::camera_info::{self, CameraSource};
+use super::camera_mount::{self, Chain, MountSource, TfListener};
 use super::outputs::{
     Commands, CommandsOut, CostImageObserver, PublishingCostmap, Ros2OutputStats, Ros2Outputs,
 };
@@ -163,6 +164,7 @@ fn stack<'a>(
 
 /// The config with the graph's `camera_info` over camera.toml's camera, when the robot needs the
 /// camera and one comes within `camera_info_wait_s`; a distorted or uncalibrated one is an error.
+/// Then the mount, from `/tf_static` ([`graph_mount`]).
 fn graph_camera(
     config: &ConfigSet,
     node: &Ros2Node,
@@ -171,29 +173,101 @@ fn graph_camera(
 ) -> anyhow::Result<(ConfigSet, CameraSource)> {
     let mut config = config.clone();
     let topic = &ros2.topics.camera_info;
-    if !needed || ros2.camera_info_wait_s <= 0.0 {
-        let source = CameraSource::of("camera.toml", &config.camera);
+    let frame = &ros2.frames.camera;
+    if !needed {
+        let source = CameraSource::of("camera.toml", frame, &config.camera);
         return Ok((config, source));
     }
-    let wait = Duration::from_secs_f64(ros2.camera_info_wait_s);
-    let Some(info) = camera_info::wait_for(node, topic, wait)? else {
-        tracing::info!(
-            "no camera_info on {topic} within {} s: the camera model is camera.toml's",
-            ros2.camera_info_wait_s
-        );
-        let source = CameraSource::of("camera.toml", &config.camera);
-        return Ok((config, source));
-    };
-    let (camera, changed) = camera_info::apply(&info, topic, &config.camera, ros2)?;
-    if changed.is_empty() {
-        tracing::info!("camera model from {topic}: the same as camera.toml's");
+    let tf = (ros2.tf_static_wait_s > 0.0)
+        .then(|| TfListener::subscribe(node, &ros2.topics.tf_static))
+        .transpose()?;
+    let info = if ros2.camera_info_wait_s > 0.0 {
+        let wait = Duration::from_secs_f64(ros2.camera_info_wait_s);
+        camera_info::wait_for(node, topic, wait)?
     } else {
-        tracing::warn!(
-            "camera model from {topic}, not camera.toml: {}",
-            changed.join("; ")
-        );
+        None
+    };
+    let mut source = match info {
+        None => {
+            if ros2.camera_info_wait_s > 0.0 {
+                tracing::info!(
+                    "no camera_info on {topic} within {} s: the camera model is camera.toml's",
+                    ros2.camera_info_wait_s
+                );
+            }
+            CameraSource::of("camera.toml", frame, &config.camera)
+        }
+        Some(info) => {
+            let (camera, changed) = camera_info::apply(&info, topic, &config.camera, ros2)?;
+            if changed.is_empty() {
+                tracing::info!("camera model from {topic}: the same as camera.toml's");
+            } else {
+                tracing::warn!(
+                    "camera model from {topic}, not camera.toml: {}",
+                    changed.join("; ")
+                );
+            }
+            config.camera = camera;
+            let frame = if info.frame_id.is_empty() {
+                frame
+            } else {
+                &info.frame_id
+            };
+            CameraSource::of(topic, frame, &config.camera)
+        }
+    };
+    if let Some(tf) = tf {
+        if let Some(mount) = graph_mount(&mut config.camera, &tf, ros2, &source.frame_id)? {
+            source.mount = mount;
+        }
     }
-    config.camera = camera;
-    let source = CameraSource::of(topic, &config.camera);
     Ok((config, source))
+}
+
+/// camera.toml's mount replaced by the chain from `frames.base` to the camera's `frame` on
+/// `/tf_static`, when one comes within `tf_static_wait_s` of subscribing (`None`: camera.toml's
+/// stands); the robot says once how far apart they were.
+fn graph_mount(
+    camera: &mut terrapn_core::config::CameraConfig,
+    tf: &TfListener,
+    ros2: &Ros2Config,
+    frame: &str,
+) -> anyhow::Result<Option<MountSource>> {
+    let chain = Chain {
+        topic: &ros2.topics.tf_static,
+        base: &ros2.frames.base,
+        camera: frame,
+    };
+    let wait = Duration::from_secs_f64(ros2.tf_static_wait_s);
+    let Some(pose) = tf.chain(&chain, wait)? else {
+        tracing::info!(
+            "no {} within {} s: the camera's mount is camera.toml's",
+            chain.topic,
+            ros2.tf_static_wait_s
+        );
+        return Ok(None);
+    };
+    let (with_mount, difference) = camera_mount::apply(&pose, &chain, camera)?;
+    let from = format!("{}: {} → {}", chain.topic, chain.base, chain.camera);
+    let m = with_mount.mount;
+    let said = format!(
+        "camera mount from {from}: x {:.3} y {:.3} z {:.3} m, pitch {:.2}° yaw {:.2}° roll {:.2}°, \
+         {:.1} cm and {:.1}° from camera.toml's",
+        m.x,
+        m.y,
+        m.z,
+        m.pitch_deg,
+        m.yaw_deg,
+        m.roll_deg,
+        difference.distance_m * 100.0,
+        difference.angle_deg
+    );
+    if difference.worth_a_warning() {
+        tracing::warn!("{said}");
+    } else {
+        tracing::info!("{said}");
+    }
+    let source = MountSource::of(&from, &m, &camera.mount);
+    *camera = with_mount;
+    Ok(Some(source))
 }

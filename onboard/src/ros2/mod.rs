@@ -9,6 +9,7 @@
 //! - [`node`]: the session, publishers and subscriptions.
 //! - [`source`]: the graph's sensor topics as the runtime's sensor source.
 //! - [`camera_info`]: the camera's size and intrinsics from the graph, over camera.toml's.
+//! - [`camera_mount`], [`tf_tree`]: the camera's mount from `/tf_static`, over camera.toml's.
 //! - [`outputs`]: `cmd_vel`, the terrain OccupancyGrid and the camera cost image.
 //! - [`drive`]: the runtime going to a goal on the graph, or watching a person drive it.
 //! - [`doctor`]: a bring-up check of every input, each problem with its fix.
@@ -18,6 +19,7 @@
 
 pub mod attachment;
 pub mod camera_info;
+pub mod camera_mount;
 pub mod doctor;
 pub mod drive;
 pub mod graph;
@@ -25,6 +27,7 @@ pub mod names;
 pub mod node;
 pub mod outputs;
 pub mod source;
+pub mod tf_tree;
 
 pub use drive::{drive, needs_camera, DriveMode, DriveOptions, DriveOutcome};
 pub use node::{Ros2Error, Ros2Node};

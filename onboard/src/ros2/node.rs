@@ -15,7 +15,10 @@ use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::Subscriber;
 use zenoh::qos::{CongestionControl, Reliability};
 use zenoh::Wait;
-use zenoh_ext::{AdvancedPublisher, AdvancedPublisherBuilderExt, CacheConfig, MissDetectionConfig};
+use zenoh_ext::{
+    AdvancedPublisher, AdvancedPublisherBuilderExt, AdvancedSubscriber, AdvancedSubscriberBuilderExt,
+    CacheConfig, HistoryConfig, MissDetectionConfig,
+};
 
 #[derive(Debug, thiserror::Error)]
 pub enum Ros2Error {
@@ -42,6 +45,7 @@ pub struct Ros2Node {
     /// Kept alive for as long as the node: dropping one takes the entity off the graph.
     tokens: Mutex<Vec<LivelinessToken>>,
     subscribers: Mutex<Vec<Subscriber<()>>>,
+    latched: Mutex<Vec<AdvancedSubscriber<()>>>,
 }
 
 /// A topic as the caller names it.
@@ -73,6 +77,7 @@ impl Ros2Node {
             next_entity: AtomicU32::new(1),
             tokens: Mutex::new(Vec::new()),
             subscribers: Mutex::new(Vec::new()),
+            latched: Mutex::new(Vec::new()),
         };
         node.declare_token(node_token(&node.info))?;
         Ok(node)
@@ -163,6 +168,39 @@ impl Ros2Node {
     ) -> Result<(), Ros2Error> {
         let key = subscription_key(self.info.domain, topic.name, topic.ty);
         self.declare_subscription(topic, key, move |sample| on_sample(&sample.payload().to_bytes()))
+    }
+
+    /// Subscribe as rmw_zenoh does to a TRANSIENT_LOCAL topic (`/tf_static`, a map): besides what
+    /// is published from now on, ask every publisher's cache for what it published before, and
+    /// the cache of any publisher that appears later. `on_sample` gets each payload (CDR) from
+    /// Zenoh's thread.
+    pub fn subscribe_latched(
+        &self,
+        topic: &Topic,
+        on_sample: impl Fn(&[u8]) + Send + Sync + 'static,
+    ) -> Result<(), Ros2Error> {
+        let key = subscription_key(self.info.domain, topic.name, topic.ty);
+        let id = self.next_entity.fetch_add(1, Ordering::Relaxed);
+        let subscriber = self
+            .session
+            .declare_subscriber(key.clone())
+            .callback(move |sample| on_sample(&sample.payload().to_bytes()))
+            .history(HistoryConfig::default().detect_late_publishers())
+            .wait()
+            .map_err(|e| Ros2Error::Declare {
+                what: "a transient-local subscriber",
+                key,
+                reason: e.to_string(),
+            })?;
+        if let Ok(mut s) = self.latched.lock() {
+            s.push(subscriber);
+        }
+        self.declare_token(endpoint_token(
+            &self.info,
+            id,
+            EntityKind::Subscription,
+            &self.endpoint(topic),
+        ))
     }
 
     /// Subscribe to `topic` whatever type is published on it (the token still says the type the

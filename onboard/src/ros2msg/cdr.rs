@@ -158,8 +158,9 @@ impl<'a> CdrReader<'a> {
         Ok(out)
     }
 
-    /// A sequence's count, refused when `count × element_size` exceeds what is left.
-    fn count(&mut self, element_size: usize) -> Result<usize, CdrError> {
+    /// A sequence's count, refused when `count × element_size` exceeds what is left (for a sequence
+    /// of structures, `element_size` is the least bytes one can take).
+    pub fn count(&mut self, element_size: usize) -> Result<usize, CdrError> {
         let count = self.u32()? as usize;
         let left = self.data.len().saturating_sub(self.pos);
         if count.saturating_mul(element_size) > left {

@@ -7,6 +7,7 @@ pub mod cdr;
 pub mod compressed;
 pub mod events;
 pub mod messages;
+pub mod tf;
 
 /// A ROS 2 message type: its name as MCAP and ROS tools expect it, its `ros2msg` schema text (the
 /// .msg definition followed by each nested type's) and its RIHS01 type hash (REP-2011, which Jazzy's
@@ -70,6 +71,11 @@ pub mod schema {
         name: "rosgraph_msgs/msg/Clock",
         schema: include_str!("schemas/rosgraph_msgs__Clock.msg"),
         rihs01: "RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564",
+    };
+    pub const TF_MESSAGE: MessageType = MessageType {
+        name: "tf2_msgs/msg/TFMessage",
+        schema: include_str!("schemas/tf2_msgs__TFMessage.msg"),
+        rihs01: "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087",
     };
 }
 

@@ -299,6 +299,57 @@ fn compressed_images_refuse_what_they_cannot_trust() {
     assert!(read_compressed_frame(&text, (16, 8)).is_err(), "no codec");
 }
 
+/// rosbags' /tf_static of a camera on a mast: both transforms back with their frames, stamp,
+/// translation and quaternion; our writer gives rosbags' bytes; a cut message or a count that cannot
+/// fit is an error.
+#[test]
+fn tf_message_matches_rosbags() {
+    use super::tf::{read_tf_message, tf_message};
+    let (i, bytes) = case("tf_static");
+    let got = read_tf_message(&bytes).expect("TFMessage");
+    let expected = i["transforms"].as_array().expect("transforms");
+    assert_eq!(got.len(), expected.len());
+    let floats = |v: &Value| -> Vec<f64> { v.as_array().expect("array").iter().map(f).collect() };
+    for (g, e) in got.iter().zip(expected) {
+        assert_eq!(g.t, t(&i));
+        assert_eq!(g.parent, e["parent"].as_str().expect("parent"));
+        assert_eq!(g.child, e["child"].as_str().expect("child"));
+        assert_eq!(g.translation.to_vec(), floats(&e["t"]));
+        assert_eq!(g.rotation.to_vec(), floats(&e["q"]));
+    }
+    assert_eq!(tf_message(&got), bytes);
+    // Python's quaternions of a camera_link pitched 20° down and REP-103's optical rotation give
+    // that mount back: pitch 20°, no yaw or roll, 0.3 m ahead and 0.6 m up.
+    let mut tree = crate::ros2::tf_tree::TfTree::default();
+    for x in &got {
+        tree.insert(x).expect("insert");
+    }
+    let pose = tree.lookup("base_link", "camera_optical").expect("chain");
+    let mount = terrapn_core::config::CameraMount::from_optical_pose(
+        pose.translation.vector,
+        pose.rotation.to_rotation_matrix().matrix(),
+    );
+    for (got, want) in [
+        (mount.x, 0.3),
+        (mount.z, 0.6),
+        (mount.pitch_deg, 20.0),
+        (mount.yaw_deg, 0.0),
+        (mount.roll_deg, 0.0),
+    ] {
+        assert!((got - want).abs() < 1e-9, "{mount:?}");
+    }
+    assert!(read_tf_message(&bytes[..bytes.len() - 1]).is_err(), "cut");
+    let mut huge = bytes.clone();
+    huge[4..8].copy_from_slice(&u32::MAX.to_le_bytes());
+    assert!(
+        matches!(
+            read_tf_message(&huge),
+            Err(super::cdr::CdrError::SequenceTooLong { .. })
+        ),
+        "a count that cannot fit"
+    );
+}
+
 /// The type hashes in the keys are rosbags' RIHS01 (REP-2011) for Jazzy.
 #[test]
 fn type_hashes_are_rosbags_rihs01() {
@@ -316,6 +367,7 @@ fn type_hashes_are_rosbags_rihs01() {
         CLOCK,
         CAMERA_INFO,
         COMPRESSED_IMAGE,
+        TF_MESSAGE,
     ] {
         assert_eq!(hashes[ty.name].as_str(), Some(ty.rihs01), "{}", ty.name);
     }

@@ -6,7 +6,9 @@
 
 pub mod diagnose;
 pub mod heard;
+pub mod mount;
 
+use super::camera_mount::TfListener;
 use super::graph::Qos;
 use super::names::dds_type_name;
 use super::node::{unix_time_ns, Ros2Error, Ros2Node, Topic};
@@ -161,6 +163,9 @@ pub fn examine(config: &ConfigSet, opts: DoctorOptions) -> Result<DoctorReport, 
     let node = Ros2Node::open(opts.session, &as_node)?;
     let mut inputs = expectations(config, opts.ros2, opts.camera_needed);
     let clock = RobotClock(opts.ros2.use_sim_time.then(Arc::default));
+    let tf = (opts.camera_needed && opts.ros2.tf_static_wait_s > 0.0)
+        .then(|| TfListener::subscribe(&node, &opts.ros2.topics.tf_static))
+        .transpose()?;
     let mut heard = Vec::new();
     for input in &inputs {
         let slot = Arc::new(Mutex::new(Heard::default()));
@@ -200,6 +205,18 @@ pub fn examine(config: &ConfigSet, opts: DoctorOptions) -> Result<DoctorReport, 
     if let (Some(problem), Some(row)) = (info_problem, rows.iter_mut().find(|r| r.input == "camera_info")) {
         row.problems.push(problem);
     }
+    let mut mount_said = "the mount from camera.toml".to_string();
+    if let Some(tf) = &tf {
+        let frame = heard
+            .iter()
+            .find_map(|h| h.camera_info.as_ref())
+            .map(|info| info.frame_id.clone())
+            .filter(|f| !f.is_empty())
+            .unwrap_or_else(|| opts.ros2.frames.camera.clone());
+        let (row, said) = mount::mount_row(&config.camera, opts.ros2, tf, &frame);
+        rows.push(row);
+        mount_said = said;
+    }
     let hint = rows.iter().all(|r| r.heard == 0).then(|| {
         format!(
             "nothing heard on any topic: is the ROS 2 graph's router reachable (--connect, \
@@ -212,10 +229,10 @@ pub fn examine(config: &ConfigSet, opts: DoctorOptions) -> Result<DoctorReport, 
         hint,
         can_drive: rows.iter().all(|r| r.problems.iter().all(|p| !p.blocks_driving)),
         inputs: rows,
-        camera_model:
+        camera_model: format!(
             "intrinsics from camera_info when it comes within camera_info_wait_s, else camera.toml; \
-                       the mount from camera.toml (/tf_static is not read yet)"
-                .into(),
+             {mount_said}"
+        ),
         robot_clock: if opts.ros2.use_sim_time {
             format!("{} (use_sim_time)", opts.ros2.topics.clock)
         } else {

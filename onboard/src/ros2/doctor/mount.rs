@@ -1,0 +1,75 @@
+//! The doctor's row for the camera's mount: what `run` would take from `/tf_static`, or why it
+//! would refuse to start, judged with the same lookup and checks as `run`'s.
+
+use super::diagnose::Problem;
+use super::InputRow;
+use crate::ros2::camera_mount::{self, Chain, TfListener};
+use std::time::Duration;
+use terrapn_core::config::{CameraConfig, Ros2Config};
+
+/// The `tf_static` row and the sentence on where the mount comes from, for the camera whose
+/// optical frame is `frame`.
+pub fn mount_row(
+    camera: &CameraConfig,
+    ros2: &Ros2Config,
+    tf: &TfListener,
+    frame: &str,
+) -> (InputRow, String) {
+    let chain = Chain {
+        topic: &ros2.topics.tf_static,
+        base: &ros2.frames.base,
+        camera: frame,
+    };
+    let mut row = InputRow {
+        input: "tf_static",
+        topic: chain.topic.to_string(),
+        required: false,
+        heard: tf.messages(),
+        dds_type: None,
+        type_hash: None,
+        rate_hz: None,
+        frame_id: None,
+        stamp_offset_s: None,
+        image: None,
+        problems: Vec::new(),
+    };
+    let refused = |e: String| Problem {
+        what: format!("tf_static: `run` would refuse it: {e}"),
+        fix: "see above; or set tf_static_wait_s = 0 in ros2.toml to use camera.toml's mount".into(),
+        blocks_driving: true,
+    };
+    // The listening is over: what was heard is all there is.
+    let said = match tf.chain(&chain, Duration::ZERO) {
+        Ok(None) => format!("the mount from camera.toml (nothing heard on {})", chain.topic),
+        Ok(Some(pose)) => match camera_mount::apply(&pose, &chain, camera) {
+            Ok((with, d)) => {
+                row.frame_id = Some(frame.to_string());
+                let m = with.mount;
+                format!(
+                    "the mount from {}: {} → {}: x {:.3} y {:.3} z {:.3} m, pitch {:.2}° yaw {:.2}° \
+                     roll {:.2}°, {:.1} cm and {:.1}° from camera.toml's",
+                    chain.topic,
+                    chain.base,
+                    chain.camera,
+                    m.x,
+                    m.y,
+                    m.z,
+                    m.pitch_deg,
+                    m.yaw_deg,
+                    m.roll_deg,
+                    d.distance_m * 100.0,
+                    d.angle_deg
+                )
+            }
+            Err(e) => {
+                row.problems.push(refused(e.to_string()));
+                "no mount: `run` would refuse to start".into()
+            }
+        },
+        Err(e) => {
+            row.problems.push(refused(e.to_string()));
+            "no mount: `run` would refuse to start".into()
+        }
+    };
+    (row, said)
+}
