@@ -142,30 +142,51 @@ impl GoToGoal {
         }
     }
 
-    /// A plan that stands still while the goal is not reached: with debug logging on, say which
-    /// critics preferred standing to the best few alternatives (the cause of a freeze, named).
-    fn explain_standstill(&mut self, s: &CycleState, c: &crate::navigation::dwa::Choice) {
-        if c.v.abs() > 0.01 || c.omega.abs() > 0.05 || !tracing::enabled!(tracing::Level::DEBUG) {
+    /// Why the planner chose what it chose, when someone is listening: with debug logging, for a
+    /// plan that stands still while the goal is not reached (the cause of a freeze, named); with
+    /// trace logging, for every cycle (what turned the robot toward a costly patch or round in a
+    /// circle). Each line is one of the best few candidates with every critic's score.
+    fn explain_choice(&mut self, s: &CycleState, c: &crate::navigation::dwa::Choice) {
+        let standing = c.v.abs() <= 0.01 && c.omega.abs() <= 0.05;
+        let every_cycle = tracing::enabled!(tracing::Level::TRACE);
+        let frozen = standing && tracing::enabled!(tracing::Level::DEBUG);
+        if !(every_cycle || frozen) {
             return;
         }
         let inputs = self.nav_inputs(s);
-        let best = self.navigator.explain(&inputs, 5);
+        let route = self.navigator.route_bearing(&inputs);
+        let best = self.navigator.explain(&inputs, if every_cycle { 3 } else { 5 });
         for (rank, b) in best.iter().enumerate() {
             let critics: Vec<String> = b
                 .critics
                 .iter()
                 .map(|(name, score, weight)| format!("{name}={score:.3}×{weight}"))
                 .collect();
-            tracing::debug!(
-                t = s.t,
-                rank,
-                v = b.v,
-                omega = b.omega,
-                total = b.total,
-                free = b.free_distance,
-                critics = critics.join(" "),
-                "standing still"
-            );
+            let critics = critics.join(" ");
+            if standing {
+                tracing::debug!(
+                    t = s.t,
+                    rank,
+                    v = b.v,
+                    omega = b.omega,
+                    total = b.total,
+                    free = b.free_distance,
+                    critics,
+                    "standing still"
+                );
+            } else {
+                tracing::trace!(
+                    t = s.t,
+                    rank,
+                    v = b.v,
+                    omega = b.omega,
+                    total = b.total,
+                    free = b.free_distance,
+                    route_bearing = ?route,
+                    critics,
+                    "candidate"
+                );
+            }
         }
     }
 }
@@ -200,7 +221,7 @@ impl Behaviour for GoToGoal {
         let inputs = self.nav_inputs(s);
         let choice = self.navigator.plan(&inputs);
         if let Some(c) = &choice {
-            self.explain_standstill(s, c);
+            self.explain_choice(s, c);
         }
         match choice {
             Some(c) => {
