@@ -2,9 +2,10 @@
 //! only, so a robot whose every forward arc is blocked (a bar's end just ahead of a front corner,
 //! the closed end of a U) stands still: safe, but it never arrives. After a while without progress
 //! it recovers, and each time it is still at the same spot it runs the next round ([`ROUNDS`]):
-//! back up (nav2's `BackUp`) and spin toward the global layer's route (`Spin`); wait (`Wait`), back
-//! up further and spin; mark the spot costly so that the route goes elsewhere (nav2 clears and
-//! re-plans), back up further still and spin. The same back-up at the same spot forever brought
+//! back up (nav2's `BackUp`, straight, or on the gentlest reverse arc that is clear when a wall's
+//! end beside a rear corner blocks straight back) and spin toward the global layer's route
+//! (`Spin`); wait (`Wait`), back up further and spin; mark the spot costly so that the route goes
+//! elsewhere (nav2 clears and re-plans), back up further still and spin. The same back-up at the same spot forever brought
 //! the robot back to where it froze. Every motion is checked against the scan each cycle with the
 //! planner's own admissibility test.
 
@@ -76,6 +77,8 @@ struct Active {
     target_heading: f64,
     /// How far the back-up reverses (m).
     distance: f64,
+    /// The back-up's turn rate (rad/s; 0: straight back).
+    omega: f64,
 }
 
 /// Watches progress and drives the recoveries.
@@ -193,12 +196,14 @@ impl Recovery {
             from: i.pose,
             target_heading: i.pose.theta,
             distance: self.backup_distance(),
+            omega: 0.0,
         };
         match action {
             RecoveryAction::BackUp => {
-                if self.cfg.backup_m <= 0.0 || !motion_is_clear(i.points, p, self.reverse(p), 0.0) {
+                if self.cfg.backup_m <= 0.0 {
                     return None;
                 }
+                active.omega = self.backup_turn(i.points, p)?;
                 self.backups += 1;
             }
             RecoveryAction::Spin => {
@@ -232,6 +237,18 @@ impl Recovery {
         -self.cfg.backup_speed.min(p.v_max)
     }
 
+    /// The turn rate to back up with: straight back when that is clear, else the gentlest arc that
+    /// is (half the spin speed, then the spin speed; left before right). A robot that drove into a
+    /// pocket on an arc, a wall's end beside one rear corner, scrapes it backing straight and gets
+    /// out only along an arc; straight back alone left it there for good.
+    fn backup_turn(&self, points: &[(f64, f64)], p: &DwaParams) -> Option<f64> {
+        let spin = self.cfg.spin_speed.min(p.omega_max);
+        let v = self.reverse(p);
+        [0.0, spin / 2.0, -spin / 2.0, spin, -spin]
+            .into_iter()
+            .find(|&omega| motion_is_clear(points, p, v, omega))
+    }
+
     /// The spin's turn rate toward a heading error `remaining` (rad).
     fn spin_rate(&self, remaining: f64, p: &DwaParams) -> f64 {
         remaining.signum() * self.cfg.spin_speed.min(p.omega_max)
@@ -245,7 +262,7 @@ impl Recovery {
                 let time_cap = BACKUP_TIME_FACTOR * a.distance / self.cfg.backup_speed;
                 let going = i.pose.distance_to(a.from.x, a.from.y) < a.distance && elapsed < time_cap;
                 let v = self.reverse(p);
-                (going && motion_is_clear(i.points, p, v, 0.0)).then_some((v, 0.0))
+                (going && motion_is_clear(i.points, p, v, a.omega)).then_some((v, a.omega))
             }
             RecoveryAction::Spin => {
                 let remaining = normalize_angle(a.target_heading - i.pose.theta);
@@ -365,6 +382,33 @@ mod tests {
         let (cmds, pose) = blocked_robot(wall(0.20), 12.0);
         assert!(cmds.iter().any(Option::is_some));
         assert!(pose.x > -0.2 && pose.x < -0.17, "{pose:?}");
+    }
+
+    /// A wall's end 1.5 cm behind the rear edge's margin and 1.5 cm inside its left side (the
+    /// margin footprint is ±0.545 × ±0.385 m): straight back, the rear edge reaches it within
+    /// 1.5 cm, less than the period's 1 cm plus the braking the check adds, so a straight back-up
+    /// cannot start (and until now none did: the robot stayed there for good). Turning left while
+    /// reversing swings the rear-left corner to the right, away from it; turning right swings the
+    /// corner into it. So the robot backs out on a left arc, at most the spin speed, and ends with
+    /// the point outside its margin.
+    #[test]
+    fn a_wall_end_beside_a_rear_corner_is_backed_away_from_on_an_arc() {
+        let post = (-0.56, 0.37);
+        assert!(
+            !motion_is_clear(&[post], &params(), -0.1, 0.0),
+            "the premise: straight back is blocked"
+        );
+        let at = |pose: &Pose2| vec![pose.inverse_transform_point(post.0, post.1)];
+        let (cmds, pose) = blocked_robot(at, 9.0);
+        let backing: Vec<(f64, f64)> = cmds.iter().flatten().copied().collect();
+        assert!(!backing.is_empty(), "it did not back up");
+        assert!(
+            backing.iter().all(|&(v, w)| v == -0.1 && w > 0.0 && w <= 0.5),
+            "{backing:?}"
+        );
+        assert!(pose.x < -0.2, "{pose:?}");
+        let (px, py) = pose.inverse_transform_point(post.0, post.1);
+        assert!(px.abs() > 0.545 || py.abs() > 0.385, "({px}, {py})");
     }
 
     #[test]
