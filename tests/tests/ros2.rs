@@ -1114,8 +1114,8 @@ fn latch_tf_static(graph: &zenoh::Session, payload: Vec<u8>) -> zenoh_ext::Advan
     publisher
 }
 
-/// A URDF's camera 0.2 m ahead, 0.9 m up, pitched 30° down and turned 5° left (camera.toml says
-/// 0.35, 0.75, 25°, 0°), published before the robot starts: the robot takes that mount, reports it,
+/// A URDF's camera 0.2 m ahead, 0.9 m up, pitched 30° down, turned 5° left and rolled 3°
+/// (camera.toml says 0.35, 0.75, 25°, 0°, 0°; the quaternion from the test's own rpy formula), published before the robot starts: the robot takes that mount, reports it,
 /// and warns how far it is from camera.toml's. A /tf_static without the camera's frame is refused,
 /// naming the frame. `doctor` says the same in its `tf_static` row.
 #[test]
@@ -1141,7 +1141,7 @@ fn the_cameras_mount_comes_from_tf_static_and_a_missing_camera_frame_is_refused(
         "base_link",
         "camera_link",
         [0.2, 0.0, 0.9],
-        quaternion_rpy(0.0, 30.0, 5.0),
+        quaternion_rpy(3.0, 30.0, 5.0),
     );
     for tag in ["mounted", "no_camera_frame"] {
         let payload = if tag == "mounted" {
@@ -1183,7 +1183,7 @@ fn the_cameras_mount_comes_from_tf_static_and_a_missing_camera_frame_is_refused(
                 ("z", 0.9),
                 ("pitch_deg", 30.0),
                 ("yaw_deg", 5.0),
-                ("roll_deg", 0.0),
+                ("roll_deg", 3.0),
             ] {
                 let got = mount[key].as_f64().expect("number");
                 assert!((got - want).abs() < 1e-6, "{key}: {got} vs {want}: {mount}");
@@ -1194,9 +1194,9 @@ fn the_cameras_mount_comes_from_tf_static_and_a_missing_camera_frame_is_refused(
                 .expect("distance")
                 * 100.0;
             assert!((cm - 21.21).abs() < 0.01, "{cm}");
-            // The rotation from Ry(25°) to Rz(5°)·Ry(30°): 7.07° (numpy, from the matrices).
+            // The rotation from Ry(25°) to Rz(5°)·Ry(30°)·Rx(3°): 6.717° (numpy, from the matrices).
             let angle = mount["from_camera_toml"]["angle_deg"].as_f64().expect("angle");
-            assert!((angle - 7.07).abs() < 0.01, "{angle}");
+            assert!((angle - 6.717).abs() < 0.01, "{angle}");
             assert!(
                 robot.log().contains("WARN") && robot.log().contains("21.2 cm"),
                 "{}",

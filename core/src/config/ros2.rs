@@ -46,8 +46,8 @@ pub struct Ros2Config {
     pub camera_info_wait_s: f64,
     /// How long `run` waits at start for the camera's mount on `topics.tf_static` (s; 0:
     /// camera.toml's mount). Heard in time, the chain from `frames.base` to the camera's frame
-    /// replaces camera.toml's mount (older files: the same wait as camera_info's default).
-    #[serde(default = "default_camera_info_wait")]
+    /// replaces camera.toml's mount (older files: 2 s).
+    #[serde(default = "default_tf_static_wait")]
     pub tf_static_wait_s: f64,
     /// `topics.camera` is a rectified image (image_proc's `image_rect_color`): its intrinsics are
     /// camera_info's P, and the raw image's distortion D does not apply.
@@ -97,6 +97,10 @@ fn default_camera_info_topic() -> String {
 }
 
 fn default_camera_info_wait() -> f64 {
+    2.0
+}
+
+fn default_tf_static_wait() -> f64 {
     2.0
 }
 

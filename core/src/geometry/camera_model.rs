@@ -30,7 +30,9 @@ impl CameraMount {
     /// rotation has such a roll-pitch-yaw (at pitch ±90° the split between roll and yaw is one of
     /// many, the rotation the same).
     pub fn from_optical_pose(position: Vector3<f64>, robot_from_optical: &Matrix3<f64>) -> Self {
-        let body = Rotation3::from_matrix(&(robot_from_optical * body_from_optical().transpose()));
+        // Unchecked: the matrix is a rotation already (from a unit quaternion or from
+        // `robot_from_optical`), and the checked form runs an iterative solver on network input.
+        let body = Rotation3::from_matrix_unchecked(robot_from_optical * body_from_optical().transpose());
         let (roll, pitch, yaw) = body.euler_angles();
         Self {
             x: position.x,

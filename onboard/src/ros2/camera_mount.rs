@@ -23,11 +23,13 @@ pub const WARN_ANGLE_DEG: f64 = 1.0;
 
 #[derive(Debug, thiserror::Error)]
 pub enum MountError {
-    #[error("the camera's mount from {topic}: {source}")]
+    #[error("the camera's mount from {topic}: {source}{also}")]
     Tf {
         topic: String,
         #[source]
         source: Box<TfError>,
+        /// A malformed transform or message heard as well (it may be the missing link), or empty.
+        also: String,
     },
     #[error(
         "the camera's mount from {topic} ({base} → {camera}) puts the camera {z:.3} m above the \
@@ -104,6 +106,16 @@ pub struct Chain<'a> {
     pub camera: &'a str,
 }
 
+/// Whether the image's bottom row sees the ground at its left end, centre and right end: where
+/// the labelled patch is cut (a camera rolled upside down sees ground in its top rows only).
+fn bottom_row_sees_ground(camera: &CameraConfig) -> bool {
+    let model = CameraModel::from_config(camera);
+    let v = f64::from(camera.height) - 0.5;
+    [0.5, camera.cx, f64::from(camera.width) - 0.5]
+        .into_iter()
+        .all(|u| model.pixel_to_ground(u, v).is_some())
+}
+
 /// camera.toml's camera with the mount `base_from_optical` gives (the optical frame's pose in the
 /// robot frame), refused when the camera would see no ground.
 pub fn apply(
@@ -115,7 +127,7 @@ pub fn apply(
     let mount = CameraMount::from_optical_pose(base_from_optical.translation.vector, rotation.matrix());
     let mut camera = toml.clone();
     camera.mount = mount;
-    if mount.z <= 0.0 || CameraModel::from_config(&camera).first_ground_row() >= camera.height {
+    if mount.z <= 0.0 || !bottom_row_sees_ground(&camera) {
         return Err(MountError::SeesNoGround {
             topic: chain.topic.into(),
             base: chain.base.into(),
@@ -155,10 +167,17 @@ impl TfListener {
                 qos: Qos::LATCHED,
             },
             move |bytes| {
-                let (Ok(transforms), Ok(mut t)) = (read_tf_message(bytes), into.lock()) else {
-                    return;
-                };
+                let Ok(mut t) = into.lock() else { return };
                 t.messages += 1;
+                let transforms = match read_tf_message(bytes) {
+                    Ok(transforms) => transforms,
+                    Err(e) => {
+                        t.bad.get_or_insert(TfError::Undecodable {
+                            reason: e.to_string(),
+                        });
+                        return;
+                    }
+                };
                 for x in &transforms {
                     if let Err(e) = t.tree.insert(x) {
                         t.bad.get_or_insert(e);
@@ -177,19 +196,27 @@ impl TfListener {
     /// chain, or a malformed one.
     pub fn chain(&self, chain: &Chain, wait: Duration) -> Result<Option<Isometry3<f64>>, MountError> {
         let deadline = self.since + wait;
-        let tf_error = |source| MountError::Tf {
-            topic: chain.topic.into(),
-            source: Box::new(source),
-        };
         loop {
             let now = Instant::now();
             if let Ok(t) = self.heard.lock() {
-                let (tree, bad) = (&t.tree, &t.bad);
-                match tree.lookup(chain.base, chain.camera) {
+                match t.tree.lookup(chain.base, chain.camera) {
                     Ok(pose) => return Ok(Some(pose)),
                     Err(_) if now < deadline => {}
-                    Err(_) if tree.is_empty() => return bad.clone().map_or(Ok(None), |e| Err(tf_error(e))),
-                    Err(e) => return Err(tf_error(bad.clone().unwrap_or(e))),
+                    Err(_) if t.tree.is_empty() && t.bad.is_none() => return Ok(None),
+                    Err(e) => {
+                        // The lookup names the missing link; a malformed transform heard as well
+                        // may be why it is missing, so it is named too.
+                        let (source, also) = match (&t.bad, t.tree.is_empty()) {
+                            (Some(bad), true) => (bad.clone(), String::new()),
+                            (Some(bad), false) => (e, format!("; also heard: {bad}")),
+                            (None, _) => (e, String::new()),
+                        };
+                        return Err(MountError::Tf {
+                            topic: chain.topic.into(),
+                            source: Box::new(source),
+                            also,
+                        });
+                    }
                 }
             }
             if now >= deadline {
@@ -197,6 +224,11 @@ impl TfListener {
             }
             std::thread::sleep(Duration::from_millis(20));
         }
+    }
+
+    /// Whether `frame` was heard on `/tf_static` so far.
+    pub fn knows(&self, frame: &str) -> bool {
+        self.heard.lock().is_ok_and(|t| t.tree.knows(frame))
     }
 
     /// TFMessages heard so far.
@@ -278,13 +310,10 @@ mod tests {
             assert!((got - want).abs() < 1e-9, "{m:?}");
         }
         // camera.toml: (0.35, 0, 0.75), pitch 25°, yaw 0: 0.158 m apart, and the rotation between
-        // them is about 11.2° (25° − 20° about y, 10° about z).
+        // them is 11.1775° (numpy: the angle of Ry(25°)ᵀ·Rz(10°)·Ry(20°)).
         let d = ((0.05f64).powi(2) + 0.05f64.powi(2) + 0.15f64.powi(2)).sqrt();
         assert!((difference.distance_m - d).abs() < 1e-9, "{difference:?}");
-        assert!(
-            difference.angle_deg > 10.0 && difference.angle_deg < 12.0,
-            "{difference:?}"
-        );
+        assert!((difference.angle_deg - 11.1775).abs() < 1e-3, "{difference:?}");
         assert!(difference.worth_a_warning());
         let model = CameraModel::from_config(&camera);
         let (h, cy, fy) = (f64::from(camera.height), camera.cy, camera.fy);
@@ -319,6 +348,12 @@ mod tests {
         // Pitched 30° up: no image row sees the ground.
         let up = urdf_camera([m.x, m.y, m.z], [0.0, -30.0, 0.0]);
         let e = apply(&up, &CHAIN, &file).expect_err("looking up");
+        assert!(matches!(e, MountError::SeesNoGround { .. }), "{e}");
+        // Upside down (rolled 180°) at camera.toml's 25° pitch: its top rows see the ground, its
+        // bottom row looks 25° − atan(240 / 460) = −2.6° above the horizon, so the labelled
+        // patch would be sky.
+        let flipped = urdf_camera([m.x, m.y, m.z], [180.0, m.pitch_deg, 0.0]);
+        let e = apply(&flipped, &CHAIN, &file).expect_err("upside down");
         assert!(matches!(e, MountError::SeesNoGround { .. }), "{e}");
         // A camera under the ground (a base frame that is not on the ground, far off).
         let below = Isometry3::from_parts(Translation3::new(m.x, m.y, -0.1), UnitQuaternion::identity());

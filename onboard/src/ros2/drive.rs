@@ -247,6 +247,14 @@ fn graph_mount(
         );
         return Ok(None);
     };
+    if chain.base != "base_footprint" && tf.knows("base_footprint") {
+        tracing::warn!(
+            "the camera's mount is taken in `{}` (ros2.toml [frames] base), and /tf_static also has \
+             `base_footprint`: if `{}` is not on the ground, set base = \"base_footprint\"",
+            chain.base,
+            chain.base
+        );
+    }
     let (with_mount, difference) = camera_mount::apply(&pose, &chain, camera)?;
     let from = format!("{}: {} → {}", chain.topic, chain.base, chain.camera);
     let m = with_mount.mount;

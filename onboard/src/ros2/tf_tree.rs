@@ -14,6 +14,10 @@ use std::collections::HashMap;
 /// More frames than any robot's URDF has (a Husky with its arm has about 60).
 pub const MAX_FRAMES: usize = 1024;
 
+/// The longest frame id kept (bytes): ROS names are at most 255, and a hostile publisher's
+/// megabyte names must not fill the tree.
+pub const MAX_FRAME_ID_BYTES: usize = 255;
+
 /// How far from unit length a quaternion may be and still be taken (normalised): tf2 accepts
 /// rounding in what a URDF's rpy produces, not a quaternion of zeros.
 const QUATERNION_NORM_TOLERANCE: f64 = 1e-3;
@@ -38,6 +42,10 @@ pub enum TfError {
     },
     #[error("/tf_static has a loop through `{frame}`: a frame is its own ancestor")]
     Loop { frame: String },
+    #[error("/tf_static: a frame id of {bytes} bytes (at most {MAX_FRAME_ID_BYTES})")]
+    LongFrameId { bytes: usize },
+    #[error("/tf_static: a message that is not a tf2_msgs/TFMessage ({reason})")]
+    Undecodable { reason: String },
     #[error(
         "/tf_static {parent} → {child}: rotation {rotation:?} (x, y, z, w) is not a unit quaternion \
          and translation {translation:?} must be finite"
@@ -82,6 +90,10 @@ impl TfTree {
     /// Take one transform (a later one of the same child replaces it); a malformed one is an error
     /// and changes nothing.
     pub fn insert(&mut self, x: &FrameTransform) -> Result<(), TfError> {
+        let bytes = x.parent.len().max(x.child.len());
+        if bytes > MAX_FRAME_ID_BYTES {
+            return Err(TfError::LongFrameId { bytes });
+        }
         let pose = isometry(x)?;
         if !self.parent_of.contains_key(&x.child) && self.parent_of.len() >= MAX_FRAMES {
             self.dropped += 1;
@@ -95,7 +107,8 @@ impl TfTree {
         self.parent_of.is_empty()
     }
 
-    fn knows(&self, frame: &str) -> bool {
+    /// Whether `frame` is in the tree, as a child or as a parent.
+    pub fn knows(&self, frame: &str) -> bool {
         self.parent_of.contains_key(frame) || self.parent_of.values().any(|(p, _)| p == frame)
     }
 
@@ -122,8 +135,13 @@ impl TfTree {
     pub fn lookup(&self, parent: &str, child: &str) -> Result<Isometry3<f64>, TfError> {
         for frame in [parent, child] {
             if !self.knows(frame) {
-                let mut known: Vec<&str> = self.parent_of.keys().map(String::as_str).collect();
+                let mut known: Vec<&str> = self
+                    .parent_of
+                    .iter()
+                    .flat_map(|(child, (parent, _))| [child.as_str(), parent.as_str()])
+                    .collect();
                 known.sort_unstable();
+                known.dedup();
                 known.truncate(12);
                 return Err(TfError::UnknownFrame {
                     frame: frame.to_string(),
@@ -221,6 +239,15 @@ mod tests {
         let mut nan = tf("base_link", "x", [0.0; 3], [0.0; 3]);
         nan.translation[1] = f64::NAN;
         assert!(tree.insert(&nan).is_err());
+        let long = tf(&"b".repeat(MAX_FRAME_ID_BYTES + 1), "x", [0.0; 3], [0.0; 3]);
+        assert!(matches!(tree.insert(&long), Err(TfError::LongFrameId { .. })));
+        // A root is named among the frames it knows (the fix may be to name it in [frames] base).
+        let e = TfTree::default().lookup("base_link", "x").expect_err("empty");
+        assert!(e.to_string().contains("no frames"), "{e}");
+        let e = tree
+            .lookup("base_footprint", "camera_link")
+            .expect_err("missing root");
+        assert!(e.to_string().contains("odom_wrong"), "{e}");
     }
 
     #[test]

@@ -387,10 +387,9 @@ mod tests {
     /// A wall's end 1.5 cm behind the rear edge's margin and 1.5 cm inside its left side (the
     /// margin footprint is ±0.545 × ±0.385 m): straight back, the rear edge reaches it within
     /// 1.5 cm, less than the period's 1 cm plus the braking the check adds, so a straight back-up
-    /// cannot start (and until now none did: the robot stayed there for good). Turning left while
-    /// reversing swings the rear-left corner to the right, away from it; turning right swings the
-    /// corner into it. So the robot backs out on a left arc, at most the spin speed, and ends with
-    /// the point outside its margin.
+    /// cannot start (and until now none did: the robot stayed there for good). Reversing on an arc
+    /// turns the rear edge away from it, so the robot backs out on the gentlest arc tried first
+    /// (left, half the 0.5 rad/s spin speed) and ends with the point outside its margin.
     #[test]
     fn a_wall_end_beside_a_rear_corner_is_backed_away_from_on_an_arc() {
         let post = (-0.56, 0.37);
@@ -403,7 +402,7 @@ mod tests {
         let backing: Vec<(f64, f64)> = cmds.iter().flatten().copied().collect();
         assert!(!backing.is_empty(), "it did not back up");
         assert!(
-            backing.iter().all(|&(v, w)| v == -0.1 && w > 0.0 && w <= 0.5),
+            backing.iter().all(|&(v, w)| v == -0.1 && w == 0.25),
             "{backing:?}"
         );
         assert!(pose.x < -0.2, "{pose:?}");

@@ -145,7 +145,8 @@ impl GoToGoal {
     /// Why the planner chose what it chose, when someone is listening: with debug logging, for a
     /// plan that stands still while the goal is not reached (the cause of a freeze, named); with
     /// trace logging, for every cycle (what turned the robot toward a costly patch or round in a
-    /// circle). Each line is one of the best few candidates with every critic's score.
+    /// circle). Each line is one of the best few candidates (five when standing, else three) with
+    /// every critic's score and the route's bearing.
     fn explain_choice(&mut self, s: &CycleState, c: &crate::navigation::dwa::Choice) {
         let standing = c.v.abs() <= 0.01 && c.omega.abs() <= 0.05;
         let every_cycle = tracing::enabled!(tracing::Level::TRACE);
@@ -155,7 +156,7 @@ impl GoToGoal {
         }
         let inputs = self.nav_inputs(s);
         let route = self.navigator.route_bearing(&inputs);
-        let best = self.navigator.explain(&inputs, if every_cycle { 3 } else { 5 });
+        let best = self.navigator.explain(&inputs, if standing { 5 } else { 3 });
         for (rank, b) in best.iter().enumerate() {
             let critics: Vec<String> = b
                 .critics
@@ -171,6 +172,7 @@ impl GoToGoal {
                     omega = b.omega,
                     total = b.total,
                     free = b.free_distance,
+                    route_bearing = ?route,
                     critics,
                     "standing still"
                 );

@@ -205,18 +205,8 @@ pub fn examine(config: &ConfigSet, opts: DoctorOptions) -> Result<DoctorReport, 
     if let (Some(problem), Some(row)) = (info_problem, rows.iter_mut().find(|r| r.input == "camera_info")) {
         row.problems.push(problem);
     }
-    let mut mount_said = "the mount from camera.toml".to_string();
-    if let Some(tf) = &tf {
-        let frame = heard
-            .iter()
-            .find_map(|h| h.camera_info.as_ref())
-            .map(|info| info.frame_id.clone())
-            .filter(|f| !f.is_empty())
-            .unwrap_or_else(|| opts.ros2.frames.camera.clone());
-        let (row, said) = mount::mount_row(&config.camera, opts.ros2, tf, &frame);
-        rows.push(row);
-        mount_said = said;
-    }
+    let (mount_row, mount_said) = mount::judge(&config.camera, opts.ros2, tf.as_ref(), &heard);
+    rows.extend(mount_row);
     let hint = rows.iter().all(|r| r.heard == 0).then(|| {
         format!(
             "nothing heard on any topic: is the ROS 2 graph's router reachable (--connect, \

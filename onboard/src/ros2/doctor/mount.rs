@@ -2,19 +2,36 @@
 //! would refuse to start, judged with the same lookup and checks as `run`'s.
 
 use super::diagnose::Problem;
+use super::heard::Heard;
 use super::InputRow;
 use crate::ros2::camera_mount::{self, Chain, TfListener};
 use std::time::Duration;
 use terrapn_core::config::{CameraConfig, Ros2Config};
 
-/// The `tf_static` row and the sentence on where the mount comes from, for the camera whose
-/// optical frame is `frame`.
-pub fn mount_row(
+/// The `tf_static` row (none when the mount is not read: `tf` is `None`) and the sentence on where
+/// the mount comes from, for the camera named by the camera_info heard (else `frames.camera`).
+pub fn judge(
     camera: &CameraConfig,
     ros2: &Ros2Config,
-    tf: &TfListener,
-    frame: &str,
-) -> (InputRow, String) {
+    tf: Option<&TfListener>,
+    heard: &[Heard],
+) -> (Option<InputRow>, String) {
+    let Some(tf) = tf else {
+        return (None, "the mount from camera.toml".into());
+    };
+    let frame = heard
+        .iter()
+        .find_map(|h| h.camera_info.as_ref())
+        .map(|info| info.frame_id.clone())
+        .filter(|f| !f.is_empty())
+        .unwrap_or_else(|| ros2.frames.camera.clone());
+    let (row, said) = mount_row(camera, ros2, tf, &frame);
+    (Some(row), said)
+}
+
+/// The `tf_static` row and the sentence on where the mount comes from, for the camera whose
+/// optical frame is `frame`.
+fn mount_row(camera: &CameraConfig, ros2: &Ros2Config, tf: &TfListener, frame: &str) -> (InputRow, String) {
     let chain = Chain {
         topic: &ros2.topics.tf_static,
         base: &ros2.frames.base,
