@@ -14,7 +14,7 @@ use crate::ros2msg::tf::read_tf_message;
 use nalgebra::{Isometry3, Matrix3};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
-use terrapn_core::config::{CameraConfig, CameraMount};
+use terrapn_core::config::{CameraConfig, CameraMount, Check, ConfigError, Validate};
 use terrapn_core::geometry::CameraModel;
 
 /// Apart by more than this, the graph's mount and camera.toml's are reported as a warning.
@@ -30,6 +30,14 @@ pub enum MountError {
         source: Box<TfError>,
         /// A malformed transform or message heard as well (it may be the missing link), or empty.
         also: String,
+    },
+    /// The mount breaks one of camera.toml's own rules (the error names the topic as its file).
+    #[error("the camera's mount from {base} to {camera}: {source}")]
+    OutOfRange {
+        base: String,
+        camera: String,
+        #[source]
+        source: Box<ConfigError>,
     },
     #[error(
         "the camera's mount from {topic} ({base} → {camera}) puts the camera {z:.3} m above the \
@@ -135,6 +143,14 @@ pub fn apply(
             z: mount.z,
         });
     }
+    // camera.toml's ranges hold for a mount from the graph too; the error names the topic.
+    camera
+        .validate(&Check::new(std::path::Path::new(chain.topic)))
+        .map_err(|e| MountError::OutOfRange {
+            base: chain.base.into(),
+            camera: chain.camera.into(),
+            source: Box::new(e),
+        })?;
     let difference = MountDifference::between(&mount, &toml.mount);
     Ok((camera, difference))
 }
@@ -355,6 +371,15 @@ mod tests {
         let flipped = urdf_camera([m.x, m.y, m.z], [180.0, m.pitch_deg, 0.0]);
         let e = apply(&flipped, &CHAIN, &file).expect_err("upside down");
         assert!(matches!(e, MountError::SeesNoGround { .. }), "{e}");
+        // 7 m ahead of the robot's centre: outside camera.toml's ±5 m for mount.x, named as such.
+        let far = urdf_camera([7.0, m.y, m.z], [0.0, m.pitch_deg, 0.0]);
+        let e = apply(&far, &CHAIN, &file).expect_err("7 m ahead");
+        assert!(
+            matches!(e, MountError::OutOfRange { .. })
+                && e.to_string().contains("mount.x")
+                && e.to_string().contains("/tf_static"),
+            "{e}"
+        );
         // A camera under the ground (a base frame that is not on the ground, far off).
         let below = Isometry3::from_parts(Translation3::new(m.x, m.y, -0.1), UnitQuaternion::identity());
         assert!(apply(&below, &CHAIN, &file).is_err(), "under the ground");
