@@ -969,6 +969,22 @@ fn camera_info_cdr(k: [f64; 9], d: &[f64]) -> Vec<u8> {
     b
 }
 
+/// `run` watching a person drive for 3 s on the graph at `connect`, its summary as JSON: what the
+/// camera-model tests start the robot with.
+fn teleop_for_3_s(connect: &str) -> [&str; 9] {
+    [
+        "run",
+        "--source",
+        "ros2",
+        "--connect",
+        connect,
+        "--teleop",
+        "--duration",
+        "3",
+        "--json",
+    ]
+}
+
 /// Publish `payload` on /camera/camera_info every 100 ms until `stop`.
 fn publish_camera_info(graph: &zenoh::Session, payload: Vec<u8>, stop: Arc<std::sync::atomic::AtomicBool>) {
     let key = format!(
@@ -995,17 +1011,7 @@ fn the_cameras_intrinsics_come_from_camera_info_and_a_distorted_camera_is_refuse
     let port = free_port();
     let graph = Arc::new(router(port));
     let connect = format!("tcp/127.0.0.1:{port}");
-    let args = [
-        "run",
-        "--source",
-        "ros2",
-        "--connect",
-        &connect,
-        "--teleop",
-        "--duration",
-        "3",
-        "--json",
-    ];
+    let args = teleop_for_3_s(&connect);
     let k = [400.0, 0.0, 321.5, 0.0, 410.0, 239.5, 0.0, 0.0, 1.0];
     for (d, tag) in [
         (vec![0.0; 5], "rectified"),
@@ -1125,17 +1131,7 @@ fn the_cameras_mount_comes_from_tf_static_and_a_missing_camera_frame_is_refused(
     let port = free_port();
     let graph = router(port);
     let connect = format!("tcp/127.0.0.1:{port}");
-    let args = [
-        "run",
-        "--source",
-        "ros2",
-        "--connect",
-        &connect,
-        "--teleop",
-        "--duration",
-        "3",
-        "--json",
-    ];
+    let args = teleop_for_3_s(&connect);
     let optical = quaternion_rpy(-90.0, 0.0, -90.0);
     let mast = (
         "base_link",

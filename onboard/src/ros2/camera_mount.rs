@@ -124,6 +124,29 @@ fn bottom_row_sees_ground(camera: &CameraConfig) -> bool {
         .all(|u| model.pixel_to_ground(u, v).is_some())
 }
 
+impl Chain<'_> {
+    /// `/tf_static: base_link → camera`, as logs and reports name it.
+    pub fn name(&self) -> String {
+        format!("{}: {} → {}", self.topic, self.base, self.camera)
+    }
+}
+
+/// The mount and how far it is from camera.toml's, in one line for logs and the bring-up check.
+pub fn describe(m: &CameraMount, d: &MountDifference) -> String {
+    format!(
+        "x {:.3} y {:.3} z {:.3} m, pitch {:.2}° yaw {:.2}° roll {:.2}°, {:.1} cm and {:.1}° from \
+         camera.toml's",
+        m.x,
+        m.y,
+        m.z,
+        m.pitch_deg,
+        m.yaw_deg,
+        m.roll_deg,
+        d.distance_m * 100.0,
+        d.angle_deg
+    )
+}
+
 /// camera.toml's camera with the mount `base_from_optical` gives (the optical frame's pose in the
 /// robot frame), refused when the camera would see no ground.
 pub fn apply(

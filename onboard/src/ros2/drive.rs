@@ -256,19 +256,11 @@ fn graph_mount(
         );
     }
     let (with_mount, difference) = camera_mount::apply(&pose, &chain, camera)?;
-    let from = format!("{}: {} → {}", chain.topic, chain.base, chain.camera);
+    let from = chain.name();
     let m = with_mount.mount;
     let said = format!(
-        "camera mount from {from}: x {:.3} y {:.3} z {:.3} m, pitch {:.2}° yaw {:.2}° roll {:.2}°, \
-         {:.1} cm and {:.1}° from camera.toml's",
-        m.x,
-        m.y,
-        m.z,
-        m.pitch_deg,
-        m.yaw_deg,
-        m.roll_deg,
-        difference.distance_m * 100.0,
-        difference.angle_deg
+        "camera mount from {from}: {}",
+        camera_mount::describe(&m, &difference)
     );
     if difference.worth_a_warning() {
         tracing::warn!("{said}");

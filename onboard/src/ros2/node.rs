@@ -195,12 +195,7 @@ impl Ros2Node {
         if let Ok(mut s) = self.latched.lock() {
             s.push(subscriber);
         }
-        self.declare_token(endpoint_token(
-            &self.info,
-            id,
-            EntityKind::Subscription,
-            &self.endpoint(topic),
-        ))
+        self.announce_subscription(id, topic)
     }
 
     /// Subscribe to `topic` whatever type is published on it (the token still says the type the
@@ -239,6 +234,11 @@ impl Ros2Node {
         if let Ok(mut s) = self.subscribers.lock() {
             s.push(subscriber);
         }
+        self.announce_subscription(id, topic)
+    }
+
+    /// The graph's token for subscription `id` on `topic`, kept for the node's life.
+    fn announce_subscription(&self, id: u32, topic: &Topic) -> Result<(), Ros2Error> {
         self.declare_token(endpoint_token(
             &self.info,
             id,

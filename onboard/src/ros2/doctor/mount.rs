@@ -61,21 +61,10 @@ fn mount_row(camera: &CameraConfig, ros2: &Ros2Config, tf: &TfListener, frame: &
         Ok(Some(pose)) => match camera_mount::apply(&pose, &chain, camera) {
             Ok((with, d)) => {
                 row.frame_id = Some(frame.to_string());
-                let m = with.mount;
                 format!(
-                    "the mount from {}: {} → {}: x {:.3} y {:.3} z {:.3} m, pitch {:.2}° yaw {:.2}° \
-                     roll {:.2}°, {:.1} cm and {:.1}° from camera.toml's",
-                    chain.topic,
-                    chain.base,
-                    chain.camera,
-                    m.x,
-                    m.y,
-                    m.z,
-                    m.pitch_deg,
-                    m.yaw_deg,
-                    m.roll_deg,
-                    d.distance_m * 100.0,
-                    d.angle_deg
+                    "the mount from {}: {}",
+                    chain.name(),
+                    camera_mount::describe(&with.mount, &d)
                 )
             }
             Err(e) => {
