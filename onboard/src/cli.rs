@@ -8,8 +8,9 @@ use std::path::PathBuf;
     name = "terrapn-onboard",
     version,
     about = "TerraPN robot process: the control loop (cost maps, DWA, labels, samples to the trainer, \
-             live weights from it) on a recorded log; built with `--features sim`, also collecting \
-             data in the simulator. The evaluation and the main job are `terrapn-eval`."
+             live weights from it) on a ROS 2 graph or a recorded log, and data collection on a robot; \
+             built with `--features sim`, also collecting data in the simulator. The evaluation and \
+             the main job are `terrapn-eval`."
 )]
 pub struct Cli {
     /// Folder with robot.toml, camera.toml, surfaces.toml, ...
@@ -21,8 +22,9 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
-    /// Drive the simulated robot in a world and stream labelled samples to the trainer.
-    #[cfg(feature = "sim")]
+    /// Drive the collection's maneuvers and stream labelled samples to the trainer: on a robot
+    /// (--source ros2) inside the operator's --area, else (built with --features sim) in a
+    /// simulated world.
     Collect(CollectArgs),
     /// Load and validate every file of the config folder, worlds and scenarios included.
     CheckConfig,
@@ -76,7 +78,12 @@ pub struct RunArgs {
     #[arg(long)]
     pub zenoh_config: Option<PathBuf>,
     /// Goal X,Y in the odometry frame (m); /goal_pose re-targets it.
-    #[arg(long, required_unless_present = "teleop", conflicts_with = "teleop")]
+    #[arg(
+        long,
+        required_unless_present = "teleop",
+        conflicts_with = "teleop",
+        allow_hyphen_values = true
+    )]
     pub goal: Option<String>,
     /// A person drives (teaching by driving): the robot publishes no /cmd_vel at all, and labels,
     /// maps and streams what it is driven over, taking live weights as they come.
@@ -113,22 +120,47 @@ pub struct RunArgs {
     pub json: bool,
 }
 
-#[cfg(feature = "sim")]
 #[derive(Debug, Args)]
 pub struct CollectArgs {
-    /// The world to drive in (default <config-dir>/worlds/training.toml).
+    /// Collect on a robot on a ROS 2 graph (needs --area); without it, in the simulator.
+    #[arg(long, value_enum, requires = "area")]
+    pub source: Option<SourceKind>,
+    /// The polygon to collect in, in the odometry frame: "x1,y1;x2,y2;x3,y3;..." (m, corners in
+    /// order round the edge, closed from the last to the first). The footprint never leaves it.
+    #[arg(long, requires = "source", allow_hyphen_values = true)]
+    pub area: Option<String>,
+    /// With --source ros2: the operator's name for the surface in the area, kept with each sample
+    /// for the trainer's reports (never a training input).
+    #[arg(long, requires = "source")]
+    pub label_surface: Option<String>,
+    /// The trainer's endpoint, e.g. tcp/127.0.0.1:7447 (overrides the trainer session file).
     #[arg(long)]
+    pub trainer: Option<String>,
+    /// Zenoh session file for the trainer link (default <config-dir>/zenoh/robot.json5;
+    /// robot-secure.json5 turns on TLS).
+    #[arg(long)]
+    pub trainer_zenoh_config: Option<PathBuf>,
+    /// With --source ros2, before driving, run the bring-up check (`doctor`) for this many seconds
+    /// and refuse to start on a problem that blocks driving (0: no check).
+    #[arg(long, default_value_t = 0.0, requires = "source")]
+    pub check: f64,
+    /// The world to drive in (default <config-dir>/worlds/training.toml).
+    #[arg(long, conflicts_with = "source")]
     pub world: Option<PathBuf>,
-    /// Simulated minutes to collect.
+    /// Minutes to collect (on the robot's clock: the simulator's in the simulator, /clock's with
+    /// use_sim_time).
     #[arg(long, default_value_t = 6.0)]
     pub minutes: f64,
-    /// The trainer's endpoint (overrides zenoh/robot.json5), e.g. tcp/127.0.0.1:7447.
+    /// With --source ros2: the Zenoh router of the ROS 2 graph, as in `run`. In the simulator: the
+    /// trainer's endpoint (the same as --trainer).
     #[arg(long)]
     pub connect: Option<String>,
     /// Overrides link.toml's robot_id.
     #[arg(long)]
     pub robot_id: Option<String>,
-    /// Zenoh session file (default <config-dir>/zenoh/robot.json5; robot-secure.json5 turns on TLS).
+    /// With --source ros2: the Zenoh session file for the ROS 2 graph (default
+    /// <config-dir>/zenoh/ros2.json5), as in `run`. In the simulator: the trainer's (the same as
+    /// --trainer-zenoh-config).
     #[arg(long)]
     pub zenoh_config: Option<PathBuf>,
     /// Spool folder (default <link.toml state_dir>/spool-<robot-id>). Reusing it resumes the seq numbering.
@@ -138,7 +170,7 @@ pub struct CollectArgs {
     #[arg(long)]
     pub weights_file: Option<PathBuf>,
     /// Pace the simulation to the wall clock (default: as fast as it runs).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "source")]
     pub realtime: bool,
     /// At the end, wait at most this long (s) for the trainer to ack every sample.
     #[arg(long, default_value_t = 30.0)]
@@ -149,15 +181,17 @@ pub struct CollectArgs {
     #[arg(long, default_value_t = 30.0)]
     pub maneuver_s: f64,
     /// Transit speeds as fractions of v_max, each held for 1.5 m in turn (0.75,0.25,0.5: every
-    /// surface crossed gets every speed); each in [0.05, 1].
-    #[arg(long, value_delimiter = ',', default_value = "0.75", value_parser = transit_speed)]
+    /// surface crossed gets every speed); each in [0.05, 1]. In the simulator only (its tour of
+    /// the world's surfaces; on a robot the operator moves it to the next surface).
+    #[arg(long, value_delimiter = ',', default_value = "0.75", value_parser = transit_speed, conflicts_with = "source")]
     pub transit_speeds: Vec<f64>,
     /// Record the collection's sensors and commands here (MCAP, about 9 MB per second of camera).
-    #[arg(long)]
+    /// In the simulator only: on a robot, record the graph with `ros2 bag record -s mcap`.
+    #[arg(long, conflicts_with = "source")]
     pub record: Option<PathBuf>,
     /// Also append every labelled sample to this local file (length-prefixed wire messages), for
-    /// offline training: `terrapn-trainer import --file FILE --store STORE`.
-    #[arg(long)]
+    /// offline training: `terrapn-trainer import --file FILE --store STORE`. In the simulator only.
+    #[arg(long, conflicts_with = "source")]
     pub samples_file: Option<PathBuf>,
     /// Write the (v, ω) coverage heat map here (PNG).
     #[arg(long)]
@@ -206,7 +240,6 @@ pub struct ReplayArgs {
 }
 
 /// One `--transit-speeds` entry: a fraction of v_max in the driver's range.
-#[cfg(feature = "sim")]
 fn transit_speed(s: &str) -> Result<f64, String> {
     let (lo, hi) = terrapn_robot::TRANSIT_SPEED_RANGE;
     let f: f64 = s

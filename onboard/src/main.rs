@@ -11,7 +11,6 @@ fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     terrapn_core::process::init_logging();
     let result = match cli.command {
-        #[cfg(feature = "sim")]
         Command::Collect(args) => commands::collect::run(&cli.config_dir, args),
         Command::CheckConfig => commands::check_config::run(&cli.config_dir),
         Command::Replay(args) => commands::replay::run(&cli.config_dir, args),

@@ -73,10 +73,10 @@ pub fn run(
         .labeller_mut()
         .ok_or_else(|| anyhow::anyhow!("the collection's labeller is gone"))?;
     recorder.finish(link);
-    let sim_seconds = shared.borrow().truth().t;
+    let seconds = shared.borrow().truth().t;
     Ok(CollectSummary {
         robot_id: config.link.robot_id.clone(),
-        sim_seconds,
+        seconds,
         samples_written: recorder.written,
         cycles: stats.cycles,
         late_cycles: stats.late_cycles,
@@ -84,6 +84,7 @@ pub fn run(
         samples_lost_busy_spool: recorder.lost_busy_spool,
         model_versions_seen: stats.model_versions,
         avoiding_cycles: behaviour.avoiding_cycles,
+        maneuvers_cut_short: 0,
         transits_abandoned: behaviour.driver.transits_abandoned,
         maneuver_s,
         coverage_fraction: behaviour.coverage.fraction_covered(5),

@@ -6,19 +6,10 @@
 
 use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 use terrapn_tests::harness::{free_port, repo_root, serial, start_trainer, store_stats, Proc};
+use terrapn_tests::ros2_graph::{attachment, dds, grey_image, liveliness_keys, router, type_hash, unix_now};
 use zenoh::Wait;
-
-/// rosbags' RIHS01 hashes (fixtures/ros2/golden.json).
-fn type_hash(ros_type: &str) -> String {
-    let text = std::fs::read_to_string(repo_root().join("fixtures/ros2/golden.json")).expect("golden.json");
-    let golden: serde_json::Value = serde_json::from_str(&text).expect("json");
-    golden["type_hashes_jazzy"][ros_type]
-        .as_str()
-        .unwrap_or_else(|| panic!("no hash for {ros_type}"))
-        .to_string()
-}
 
 /// One recorded message to play.
 struct Recorded {
@@ -69,29 +60,6 @@ fn recording() -> (Vec<Recorded>, (f64, f64)) {
     (out, goal.expect("the recording names its goal"))
 }
 
-/// `pkg/msg/Name` → `pkg::msg::dds_::Name_`.
-fn dds(ros_type: &str) -> String {
-    let (ns, name) = ros_type.rsplit_once('/').expect("pkg/msg/Name");
-    format!("{}::dds_::{name}_", ns.replace('/', "::"))
-}
-
-fn unix_now() -> f64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .expect("clock")
-        .as_secs_f64()
-}
-
-/// rmw_zenoh's attachment: i64 seq, i64 ns timestamp, 0x10, 16-byte GID.
-fn attachment(seq: i64, gid: u8) -> Vec<u8> {
-    let mut a = Vec::with_capacity(33);
-    a.extend_from_slice(&seq.to_le_bytes());
-    a.extend_from_slice(&((unix_now() * 1e9) as i64).to_le_bytes());
-    a.push(0x10);
-    a.extend_from_slice(&[gid; 16]);
-    a
-}
-
 /// A sample as it came back: when, its key, payload and attachment.
 type Heard = (Instant, String, Vec<u8>, Vec<u8>);
 
@@ -103,34 +71,6 @@ struct Command {
     omega: f64,
     seq: i64,
     source_ns: i64,
-}
-
-fn router(port: u16) -> zenoh::Session {
-    let mut c = zenoh::Config::default();
-    c.insert_json5("mode", r#""router""#).expect("mode");
-    c.insert_json5("listen/endpoints", &format!(r#"["tcp/127.0.0.1:{port}"]"#))
-        .expect("listen");
-    c.insert_json5("scouting/multicast/enabled", "false")
-        .expect("scouting");
-    c.insert_json5("timestamping/enabled", "true")
-        .expect("timestamping");
-    zenoh::open(c).wait().expect("router session")
-}
-
-fn liveliness_keys(session: &zenoh::Session) -> Vec<String> {
-    let replies = session
-        .liveliness()
-        .get("@ros2_lv/0/**")
-        .timeout(Duration::from_secs(2))
-        .wait()
-        .expect("liveliness get");
-    let mut keys = Vec::new();
-    while let Ok(r) = replies.recv() {
-        if let Ok(s) = r.result() {
-            keys.push(s.key_expr().to_string());
-        }
-    }
-    keys
 }
 
 fn wait_for_graph(session: &zenoh::Session, robot: &Proc) -> Vec<String> {
@@ -425,36 +365,6 @@ fn check_costmap(p: &[u8]) {
     assert!(p[104..]
         .iter()
         .all(|&c| c as i8 == -1 || (0..=100).contains(&(c as i8))));
-}
-
-/// sensor_msgs/Image by hand (CDR, little endian): header (stamp, frame_id), height, width,
-/// encoding, is_bigendian, step, data; every field aligned to its size from after the 4-byte
-/// encapsulation header. A mid-grey 640 × 480 rgb8 frame: what a camera on flat ground might show.
-fn grey_image(frame_id: &str) -> Vec<u8> {
-    let (width, height) = (640u32, 480u32);
-    let mut b = vec![0u8, 1, 0, 0];
-    let align = |b: &mut Vec<u8>, n: usize| {
-        while !(b.len() - 4).is_multiple_of(n) {
-            b.push(0);
-        }
-    };
-    let string = |b: &mut Vec<u8>, s: &str| {
-        b.extend_from_slice(&(s.len() as u32 + 1).to_le_bytes());
-        b.extend_from_slice(s.as_bytes());
-        b.push(0);
-    };
-    b.extend_from_slice(&[0; 8]); // stamp, set by `play`
-    string(&mut b, frame_id);
-    align(&mut b, 4);
-    b.extend_from_slice(&height.to_le_bytes());
-    b.extend_from_slice(&width.to_le_bytes());
-    string(&mut b, "rgb8");
-    b.push(0); // is_bigendian
-    align(&mut b, 4);
-    b.extend_from_slice(&(3 * width).to_le_bytes());
-    b.extend_from_slice(&(3 * width * height).to_le_bytes());
-    b.resize(b.len() + (3 * width * height) as usize, 128);
-    b
 }
 
 /// sensor_msgs/CompressedImage by hand: header (stamp, frame_id), format, data; the data a JPEG of

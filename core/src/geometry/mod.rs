@@ -6,4 +6,4 @@ mod shapes;
 
 pub use camera_model::CameraModel;
 pub use pose::{normalize_angle, Pose2};
-pub use shapes::{point_in_polygon, Circle, OrientedBox};
+pub use shapes::{point_in_polygon, segment_distance, Circle, OrientedBox};

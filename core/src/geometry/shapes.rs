@@ -16,6 +16,18 @@ pub fn point_in_polygon(polygon: &[[f64; 2]], x: f64, y: f64) -> bool {
     inside
 }
 
+/// Distance from point `p` to the segment from `a` to `b` (a point when they coincide).
+pub fn segment_distance(p: (f64, f64), a: [f64; 2], b: [f64; 2]) -> f64 {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let len2 = dx * dx + dy * dy;
+    let t = if len2 > 0.0 {
+        (((p.0 - a[0]) * dx + (p.1 - a[1]) * dy) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (p.0 - a[0] - t * dx).hypot(p.1 - a[1] - t * dy)
+}
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Circle {
     pub x: f64,

@@ -1,25 +1,96 @@
-use crate::cli::CollectArgs;
+//! `collect`: the collection's maneuvers, on a robot on a ROS 2 graph inside the operator's area
+//! (`--source ros2 --area ...`), or in a simulated world (built with `--features sim`); the labelled
+//! samples go through the spool to the trainer, drained at the end.
+
+use crate::cli::{CollectArgs, SourceKind};
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
-use terrapn_core::config::{ConfigSet, WorldConfig};
+use terrapn_core::config::{ConfigSet, Ros2Config};
 use terrapn_onboard::link::{start_link, Link, LinkPaths, LinkStats};
-use terrapn_onboard::sim_collect;
-use terrapn_robot::{CollectOptions, CollectSummary};
+use terrapn_onboard::ros2::collect::{collect, CollectOnGraph};
+use terrapn_robot::{Area, CollectSummary};
 
 pub fn run(config_dir: &Path, args: CollectArgs) -> anyhow::Result<()> {
     let config = load_config(config_dir, &args)?;
+    match args.source {
+        Some(SourceKind::Ros2) => on_robot(&config, config_dir, &args),
+        None => in_simulator(&config, config_dir, &args),
+    }
+}
+
+/// On a robot: the maneuvers inside `--area` on the ROS 2 graph.
+fn on_robot(config: &ConfigSet, config_dir: &Path, args: &CollectArgs) -> anyhow::Result<()> {
+    let area = Area::parse(args.area.as_deref().unwrap_or_default())?;
+    let ros2 = Ros2Config::load(config_dir)?;
+    let session = super::graph_session(config_dir, args.zenoh_config.as_deref(), args.connect.as_deref())?;
+    if args.check > 0.0 {
+        super::run::check_before_driving(config, &ros2, session.clone(), args.check, true)?;
+    }
+    let link = open_link(
+        config,
+        args,
+        config_dir,
+        (args.trainer.clone(), args.trainer_zenoh_config.clone()),
+    )?;
+    let stop = Arc::new(AtomicBool::new(false));
+    link.stop_on_signal(stop.clone());
+    let outcome = collect(
+        config,
+        CollectOnGraph {
+            ros2: &ros2,
+            session,
+            area,
+            minutes: args.minutes,
+            maneuver_s: args.maneuver_s,
+            seed: args.seed,
+            label_surface: args.label_surface.clone(),
+            models: link.weights.as_ref(),
+            link: &link,
+            stop: &stop,
+        },
+    );
+    let outcome = match outcome {
+        Ok(o) => o,
+        Err(e) => {
+            // Whatever was labelled before the error stays in the spool for the next run.
+            link.shutdown();
+            return Err(e);
+        }
+    };
+    report_coverage(&outcome.summary, args.coverage_png.as_deref())?;
+    let end = close_link(link, args.drain_timeout);
+    println!("{}", summary_json(&outcome, &stop, &end)?);
+    Ok(())
+}
+
+/// In the simulator: a tour of the world's surfaces, the maneuvers at each stop.
+#[cfg(feature = "sim")]
+fn in_simulator(config: &ConfigSet, config_dir: &Path, args: &CollectArgs) -> anyhow::Result<()> {
+    use terrapn_core::config::WorldConfig;
+    use terrapn_robot::CollectOptions;
     let world_path = args
         .world
         .clone()
         .unwrap_or_else(|| ConfigSet::training_world(&config.dir));
     let world = WorldConfig::load(&world_path, &config.surfaces)?;
-    let link = open_link(&config, config_dir, &args)?;
+    // In the simulator --connect and --zenoh-config name the trainer, as they always have.
+    let link = open_link(
+        config,
+        args,
+        config_dir,
+        (
+            args.trainer.clone().or_else(|| args.connect.clone()),
+            args.trainer_zenoh_config
+                .clone()
+                .or_else(|| args.zenoh_config.clone()),
+        ),
+    )?;
     let stop = Arc::new(AtomicBool::new(false));
     link.stop_on_signal(stop.clone());
-    let summary = sim_collect::run(
-        &config,
+    let summary = terrapn_onboard::sim_collect::run(
+        config,
         &world,
         &link,
         &CollectOptions {
@@ -35,9 +106,17 @@ pub fn run(config_dir: &Path, args: CollectArgs) -> anyhow::Result<()> {
     )?;
     report_coverage(&summary, args.coverage_png.as_deref())?;
     let end = close_link(link, args.drain_timeout);
-    let out = summary_json(&summary, &stop, &end)?;
-    println!("{out}");
+    println!("{}", summary_json(&summary, &stop, &end)?);
     Ok(())
+}
+
+#[cfg(not(feature = "sim"))]
+fn in_simulator(_config: &ConfigSet, _config_dir: &Path, _args: &CollectArgs) -> anyhow::Result<()> {
+    anyhow::bail!(
+        "collect without --source collects in the simulator, which this build of terrapn-onboard \
+         leaves out (built without --features sim). On a robot: collect --source ros2 --area \
+         \"x1,y1;x2,y2;x3,y3\" --trainer ENDPOINT"
+    )
 }
 
 /// The configuration with `--robot-id` applied, the id checked before anything is opened in its
@@ -51,8 +130,14 @@ fn load_config(config_dir: &Path, args: &CollectArgs) -> anyhow::Result<ConfigSe
     Ok(config)
 }
 
-/// The trainer link on the spool of `--spool` (else the robot's default one).
-fn open_link(config: &ConfigSet, config_dir: &Path, args: &CollectArgs) -> anyhow::Result<Link> {
+/// The trainer link at `trainer` (endpoint, session file) on the spool of `--spool` (else the
+/// robot's default one).
+fn open_link(
+    config: &ConfigSet,
+    args: &CollectArgs,
+    config_dir: &Path,
+    trainer: (Option<String>, Option<std::path::PathBuf>),
+) -> anyhow::Result<Link> {
     let spool_dir = args
         .spool
         .clone()
@@ -61,10 +146,10 @@ fn open_link(config: &ConfigSet, config_dir: &Path, args: &CollectArgs) -> anyho
         config,
         config_dir,
         &LinkPaths {
-            spool: spool_dir.clone(),
+            spool: spool_dir,
             weights_file: args.weights_file.clone(),
-            connect: args.connect.clone(),
-            zenoh_config: args.zenoh_config.clone(),
+            connect: trainer.0,
+            zenoh_config: trainer.1,
             allow_dev_key: args.allow_dev_key,
         },
         args.protocol_version,
@@ -128,7 +213,7 @@ fn close_link(link: Link, drain_timeout_s: f64) -> LinkEnd {
 /// The run's summary with whether a signal stopped it, the link's end state and its weights
 /// statistics added, printed as one JSON object.
 fn summary_json(
-    summary: &CollectSummary,
+    summary: &impl serde::Serialize,
     stop: &AtomicBool,
     end: &LinkEnd,
 ) -> anyhow::Result<serde_json::Value> {

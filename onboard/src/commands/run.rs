@@ -74,7 +74,7 @@ pub fn run(config_dir: &Path, args: RunArgs) -> anyhow::Result<()> {
 
 /// `run --check S`: the bring-up check for `seconds`, its table on stderr (stdout may be JSON);
 /// an error naming the problems when one blocks driving, so nothing is commanded on a bad graph.
-fn check_before_driving(
+pub(super) fn check_before_driving(
     config: &ConfigSet,
     ros2: &Ros2Config,
     session: zenoh::Config,

@@ -69,38 +69,85 @@ pub fn needs_camera(teleop: bool, method: Method, with_trainer: bool) -> bool {
     teleop || method == Method::Terrapn || with_trainer
 }
 
-pub fn drive(config: &ConfigSet, opts: DriveOptions) -> anyhow::Result<DriveOutcome> {
-    let node = Ros2Node::open(opts.session, opts.ros2)?;
-    let camera_needed = needs_camera(opts.mode == DriveMode::Teleop, opts.method, opts.link.is_some());
-    let (config, camera) = graph_camera(config, &node, opts.ros2, camera_needed)?;
-    let config = &config;
-    let mut source = Ros2Source::subscribe(
+/// The robot on the graph: its node, the config with the graph's camera model and mount, the
+/// sensor source and the publishers.
+pub(crate) struct OnGraph {
+    pub node: Ros2Node,
+    pub config: ConfigSet,
+    pub camera: CameraSource,
+    pub source: Ros2Source,
+    pub outputs: Ros2Outputs,
+}
+
+/// What joining the graph needs.
+pub(crate) struct Joining<'a> {
+    pub ros2: &'a Ros2Config,
+    pub session: zenoh::Config,
+    pub commands: Commands,
+    pub camera_needed: bool,
+    pub stop: &'a Arc<AtomicBool>,
+}
+
+/// Open the node, take the camera model and mount from the graph (when the camera is needed),
+/// subscribe to the sensors and declare the publishers.
+pub(crate) fn join(config: &ConfigSet, j: Joining) -> anyhow::Result<OnGraph> {
+    let node = Ros2Node::open(j.session, j.ros2)?;
+    let (config, camera) = graph_camera(config, &node, j.ros2, j.camera_needed)?;
+    let source = Ros2Source::subscribe(
         &node,
-        opts.ros2,
+        j.ros2,
         DecodeContext {
             track_width: config.robot.track_width,
-            odom_frame: opts.ros2.frames.odom.clone(),
+            odom_frame: j.ros2.frames.odom.clone(),
             camera: CameraInput::new(
-                opts.ros2.camera_transport,
+                j.ros2.camera_transport,
                 (config.camera.width, config.camera.height),
             ),
         },
         (config.camera.width, config.camera.height),
     )?
-    .with_stop(opts.stop.clone());
-    let commands = match opts.mode {
-        DriveMode::ToGoal(_) => Commands::Publish,
-        DriveMode::Teleop => Commands::Withheld,
-    };
-    let outputs = Ros2Outputs::declare(&node, opts.ros2, commands, source.epoch())?;
+    .with_stop(j.stop.clone());
+    let outputs = Ros2Outputs::declare(&node, j.ros2, j.commands, source.epoch())?;
     tracing::info!(
         zid = %node.info().zid,
-        node = %opts.ros2.node_name,
-        domain = opts.ros2.domain_id,
-        teleop = opts.mode == DriveMode::Teleop,
-        use_sim_time = opts.ros2.use_sim_time,
+        node = %j.ros2.node_name,
+        domain = j.ros2.domain_id,
+        commands = ?j.commands,
+        use_sim_time = j.ros2.use_sim_time,
         "on the ROS 2 graph"
     );
+    Ok(OnGraph {
+        node,
+        config,
+        camera,
+        source,
+        outputs,
+    })
+}
+
+pub fn drive(config: &ConfigSet, opts: DriveOptions) -> anyhow::Result<DriveOutcome> {
+    let teleop = opts.mode == DriveMode::Teleop;
+    let OnGraph {
+        node,
+        config,
+        camera,
+        mut source,
+        outputs,
+    } = join(
+        config,
+        Joining {
+            ros2: opts.ros2,
+            session: opts.session,
+            commands: if teleop {
+                Commands::Withheld
+            } else {
+                Commands::Publish
+            },
+            camera_needed: needs_camera(teleop, opts.method, opts.link.is_some()),
+            stop: opts.stop,
+        },
+    )?;
+    let config = &config;
     let parts = LoopParts::new(opts.models, GroundSource::for_method(opts.method)).with_uplink(opts.link);
     let (mut lp, mut driver) = stack(config, opts.mode, parts)?;
     let mut behaviour = PublishingCostmap {
@@ -124,7 +171,7 @@ pub fn drive(config: &ConfigSet, opts: DriveOptions) -> anyhow::Result<DriveOutc
     }
     let outcome = DriveOutcome {
         method: format!("{:?}", opts.method).to_lowercase(),
-        teleop: opts.mode == DriveMode::Teleop,
+        teleop,
         finished: end == RunEnd::Finished,
         stats: lp.stats.clone(),
         inputs: source.stats(),

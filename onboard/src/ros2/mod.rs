@@ -12,6 +12,7 @@
 //! - [`camera_mount`], [`tf_tree`]: the camera's mount from `/tf_static`, over camera.toml's.
 //! - [`outputs`]: `cmd_vel`, the terrain OccupancyGrid and the camera cost image.
 //! - [`drive`]: the runtime going to a goal on the graph, or watching a person drive it.
+//! - [`collect`]: the collection's maneuvers inside the operator's area.
 //! - [`doctor`]: a bring-up check of every input, each problem with its fix.
 //!
 //! Messages are CDR ([`crate::ros2msg`]), checked against the Python `rosbags` package; the
@@ -20,6 +21,7 @@
 pub mod attachment;
 pub mod camera_info;
 pub mod camera_mount;
+pub mod collect;
 pub mod doctor;
 pub mod drive;
 pub mod graph;

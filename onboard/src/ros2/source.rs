@@ -248,6 +248,8 @@ pub struct Ros2Source {
     cycle: u64,
     /// Set from outside to end a run that waits on a paused simulator.
     stop: Option<Arc<AtomicBool>>,
+    /// The source ends after this much robot time (s): a collection's `--minutes`.
+    time_limit: Option<f64>,
 }
 
 impl Ros2Source {
@@ -314,7 +316,15 @@ impl Ros2Source {
             start: None,
             cycle: 0,
             stop: None,
+            time_limit: None,
         })
+    }
+
+    /// End the run (`next_cycle` gives `None`) once the robot's clock passes `seconds`: on the
+    /// system clock, or on the simulator's with `use_sim_time` (a paused simulator pauses it too).
+    pub fn with_time_limit(mut self, seconds: f64) -> Self {
+        self.time_limit = Some(seconds);
+        self
     }
 
     /// End the run (`next_cycle` gives `None`) when `stop` is set while waiting on a paused
@@ -438,7 +448,8 @@ impl SensorSource for Ros2Source {
         let t = match self.inbox.sim.clone() {
             None => Some(self.next_wall_cycle(period)),
             Some(sim) => self.next_sim_cycle(&sim, period),
-        };
+        }
+        .filter(|&t| self.time_limit.is_none_or(|limit| t <= limit));
         if t.is_some() {
             self.drain(out);
         }

@@ -4,6 +4,7 @@
 //! world's edge it turns back toward the middle. With waypoints (one per surface of the world) it
 //! drives to the next one every `maneuvers_per_stop` maneuvers, so every surface gets data.
 
+use super::area::AreaKeeper;
 use crate::navigation::dwa::{self, DwaParams};
 use crate::navigation::obstacles::{Footprint, ObstacleField};
 use rand::{Rng, SeedableRng};
@@ -34,6 +35,16 @@ pub enum Mode {
     Transit,
 }
 
+/// Where the maneuvers may take the robot.
+#[derive(Debug, Clone)]
+pub enum Boundary {
+    /// The simulated world's rectangle: the robot turns back toward its middle once its centre is
+    /// within `margin` of the edge (the world's edge is a wall the simulator would stop it at).
+    World { bounds: Bounds, margin: f64 },
+    /// The operator's area on a robot: the footprint never leaves it ([`AreaKeeper`]).
+    Area(AreaKeeper),
+}
+
 /// The six maneuvers in turn, `duration` seconds each (slow ones [`SLOW_DURATION_FACTOR`] times
 /// that), then again with new random parameters.
 pub struct Driver {
@@ -48,8 +59,7 @@ pub struct Driver {
     rectangle_turning: bool,
     serpentine: (f64, f64, f64),
     dwa: DwaParams,
-    bounds: Bounds,
-    margin: f64,
+    boundary: Boundary,
     waypoints: Vec<(f64, f64)>,
     next_waypoint: usize,
     maneuvers_per_stop: usize,
@@ -122,7 +132,17 @@ const PROGRAM: [(Kind, Range); 6] = [
 ];
 
 impl Driver {
+    /// In a simulated world whose edge is the rectangle `bounds`.
     pub fn new(dwa: DwaParams, bounds: Bounds, duration: f64, seed: u64) -> Self {
+        Self::inside(dwa, Boundary::World { bounds, margin: 2.5 }, duration, seed)
+    }
+
+    /// On a robot, inside the operator's area.
+    pub fn in_area(dwa: DwaParams, keeper: AreaKeeper, duration: f64, seed: u64) -> Self {
+        Self::inside(dwa, Boundary::Area(keeper), duration, seed)
+    }
+
+    fn inside(dwa: DwaParams, boundary: Boundary, duration: f64, seed: u64) -> Self {
         Self {
             rng: rand::rngs::StdRng::seed_from_u64(seed),
             v_max: dwa.v_max,
@@ -134,8 +154,7 @@ impl Driver {
             rectangle_turning: false,
             serpentine: (0.0, 0.0, 0.0),
             dwa,
-            bounds,
-            margin: 2.5,
+            boundary,
             waypoints: Vec::new(),
             next_waypoint: 0,
             maneuvers_per_stop: 2,
@@ -162,6 +181,10 @@ impl Driver {
             self.transit_speeds = fractions.iter().map(|f| f.clamp(lo, hi)).collect();
         }
         self
+    }
+
+    pub fn boundary(&self) -> &Boundary {
+        &self.boundary
     }
 
     /// Tour `waypoints` in order (and again), `maneuvers_per_stop` maneuvers at each.
@@ -302,16 +325,8 @@ impl Driver {
             }
             None => self.maneuver(t),
         };
-        let b = self.bounds;
-        let m = self.margin;
-        let outside =
-            pose.x < b.min_x + m || pose.x > b.max_x - m || pose.y < b.min_y + m || pose.y > b.max_y - m;
-        if outside {
-            let to_centre = ((b.min_y + b.max_y) / 2.0 - pose.y).atan2((b.min_x + b.max_x) / 2.0 - pose.x);
-            let err = normalize_angle(to_centre - pose.theta);
-            v = if err.abs() < 0.5 { 0.3 } else { 0.05 };
-            w = (1.5 * err).clamp(-self.omega_max, self.omega_max);
-            mode = Mode::ReturningInside;
+        if let Some((rv, rw)) = self.keep_inside(pose, (v, w)) {
+            (v, w, mode) = (rv, rw, Mode::ReturningInside);
         }
         // Hand over to DWA when the wanted path would come close to an obstacle.
         let wanted = dwa::rollout(v, w, self.dwa.s_num, self.dwa.dt);
@@ -323,14 +338,46 @@ impl Driver {
         if !points.is_empty() && wanted.iter().any(|q| near.touches(q, 0.0)) {
             let goal_direction = wanted.last().map_or(0.0, |p| p.y.atan2(p.x.max(1e-3)));
             return match dwa::plan_dwa(current.0, current.1, goal_direction, points, &self.dwa) {
-                Some(c) => (c.v, c.omega, Mode::Avoiding),
-                // Nothing admissible: brake if moving (spinning at speed sweeps the corners into
-                // what is beside), turn away on the spot if standing.
-                None if current.0.abs() > 0.05 => (0.0, 0.0, Mode::Avoiding),
-                None => (0.0, self.omega_max * 0.5, Mode::Avoiding),
+                Some(c) if self.allowed_by_boundary(pose, c.v, c.omega) => (c.v, c.omega, Mode::Avoiding),
+                // Nothing admissible (or only ways out of the area): brake if moving (spinning at
+                // speed sweeps the corners into what is beside), turn away on the spot if standing
+                // (turning in place never moves the footprint's disc toward the area's edge).
+                _ if current.0.abs() > 0.05 => (0.0, 0.0, Mode::Avoiding),
+                _ => (0.0, self.omega_max * 0.5, Mode::Avoiding),
             };
         }
         (v, w, mode)
+    }
+
+    /// The command that turns the robot back inside its boundary when `wanted` would leave it
+    /// (`None`: drive `wanted`).
+    fn keep_inside(&mut self, pose: &Pose2, wanted: (f64, f64)) -> Option<(f64, f64)> {
+        match &mut self.boundary {
+            Boundary::World { bounds: b, margin: m } => {
+                let (b, m) = (*b, *m);
+                let outside = pose.x < b.min_x + m
+                    || pose.x > b.max_x - m
+                    || pose.y < b.min_y + m
+                    || pose.y > b.max_y - m;
+                outside.then(|| {
+                    let to_centre =
+                        ((b.min_y + b.max_y) / 2.0 - pose.y).atan2((b.min_x + b.max_x) / 2.0 - pose.x);
+                    let err = normalize_angle(to_centre - pose.theta);
+                    let v = if err.abs() < 0.5 { 0.3 } else { 0.05 };
+                    (v, (1.5 * err).clamp(-self.omega_max, self.omega_max))
+                })
+            }
+            Boundary::Area(keeper) => keeper.command(pose, wanted),
+        }
+    }
+
+    /// Whether the planner's way round an obstacle stays inside the area (the world's rectangle
+    /// allows anything: its edge is checked on the next cycle).
+    fn allowed_by_boundary(&self, pose: &Pose2, v: f64, omega: f64) -> bool {
+        match &self.boundary {
+            Boundary::World { .. } => true,
+            Boundary::Area(keeper) => keeper.keeps_inside(pose, v, omega),
+        }
     }
 }
 

@@ -3,6 +3,7 @@
 //! every camera frame and hands it to the spool. The link sends it on; the loop never waits for the
 //! network. The simulated collection run is `terrapn_onboard::sim_collect::run`.
 
+pub mod area;
 pub mod behaviour;
 pub mod maneuvers;
 pub mod tour;
@@ -40,7 +41,8 @@ pub struct CollectOptions {
 #[derive(Debug, Default, serde::Serialize)]
 pub struct CollectSummary {
     pub robot_id: String,
-    pub sim_seconds: f64,
+    /// Seconds on the robot's clock: simulated time in the simulator.
+    pub seconds: f64,
     pub samples_written: u64,
     pub cycles: u64,
     /// Cycles that started more than one control period late (only meaningful with --realtime).
@@ -52,6 +54,8 @@ pub struct CollectSummary {
     pub model_versions_seen: Vec<u64>,
     /// Cycles in which DWA steered around an obstacle instead of the maneuver.
     pub avoiding_cycles: u64,
+    /// Maneuvers cut short at the operator's area's edge (a robot's collection; 0 in the simulator).
+    pub maneuvers_cut_short: u64,
     /// Surface stops skipped because the robot did not reach them in time.
     pub transits_abandoned: u64,
     /// Seconds per fast maneuver (slow ones last twice that), shortened from `--maneuver-s` when the
@@ -95,10 +99,26 @@ pub fn collection_behaviour(
     )
     .with_waypoints(tour, MANEUVERS_PER_STOP)
     .with_transit_speeds(&opts.transit_speeds);
-    let behaviour = Collect {
+    let behaviour = Collect::new(
         driver,
-        coverage: Coverage::new(6, 7, config.robot.v_max, config.robot.omega_max),
-        avoiding_cycles: 0,
-    };
+        Coverage::new(6, 7, config.robot.v_max, config.robot.omega_max),
+    );
     (behaviour, maneuver_s)
+}
+
+/// The maneuvers inside the operator's area on a robot (no tour: the operator moves the robot to
+/// the next surface); `maneuver_s` per fast maneuver, slow ones [`SLOW_DURATION_FACTOR`] times that.
+pub fn area_collection_behaviour(
+    config: &ConfigSet,
+    area: area::Area,
+    maneuver_s: f64,
+    seed: u64,
+) -> Result<Collect, area::AreaError> {
+    let dwa = DwaParams::new(&config.robot, &config.navigation);
+    let keeper = area::AreaKeeper::new(area, &dwa)?;
+    let driver = Driver::in_area(dwa, keeper, maneuver_s, seed ^ 0xC011);
+    Ok(Collect::new(
+        driver,
+        Coverage::new(6, 7, config.robot.v_max, config.robot.omega_max),
+    ))
 }

@@ -7,20 +7,9 @@
 //! nearest-first, starting with the surface after the start's own.
 
 use terrapn_core::config::{ObstacleConfig, WorldConfig};
-use terrapn_core::geometry::point_in_polygon;
+use terrapn_core::geometry::{point_in_polygon, segment_distance};
 
 const GRID_M: f64 = 0.5;
-
-fn segment_distance(p: (f64, f64), a: [f64; 2], b: [f64; 2]) -> f64 {
-    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-    let len2 = dx * dx + dy * dy;
-    let t = if len2 > 0.0 {
-        (((p.0 - a[0]) * dx + (p.1 - a[1]) * dy) / len2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (p.0 - a[0] - t * dx).hypot(p.1 - a[1] - t * dy)
-}
 
 /// Distance from a point to the nearest obstacle's outline (bounding circle for boxes).
 fn obstacle_clearance(world: &WorldConfig, p: (f64, f64)) -> f64 {

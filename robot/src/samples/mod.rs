@@ -22,6 +22,9 @@ pub const SPEED_BINS: usize = 3;
 /// Samples waiting for a busy spool; beyond this the oldest is lost (and counted).
 pub const HAND_OVER_MAX: usize = 256;
 
+/// The coverage table's row for samples that carry no surface name.
+pub const UNNAMED_SURFACE: &str = "(unnamed)";
+
 pub struct SampleRecorder {
     aligner: Aligner,
     n: u32,
@@ -133,9 +136,9 @@ impl SampleRecorder {
                 label: labelled.label,
                 surface: c.surface,
             };
-            if let Some(surface) = &sample.surface {
-                self.coverage.add(surface, sample.speed());
-            }
+            // A robot without a surface name (no `--label-surface`) still wants its speed bins.
+            let surface = sample.surface.as_deref().unwrap_or(UNNAMED_SURFACE);
+            self.coverage.add(surface, sample.speed());
             self.hand_over.push_back(sample);
             if self.hand_over.len() > HAND_OVER_MAX {
                 self.hand_over.pop_front();
