@@ -9,7 +9,7 @@ use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use terrapn_core::config::{ConfigSet, WorldConfig};
 use terrapn_robot::SampleRecorder;
-use terrapn_robot::{collection_behaviour, CollectOptions, CollectSummary};
+use terrapn_robot::{collection_behaviour, CollectOptions, CollectRun, CollectSummary};
 use terrapn_robot::{ControlLoop, CycleObserver, GroundSource, LoopParts, NoObserver};
 use terrapn_sim::{SimOptions, SimRobot, Simulator};
 
@@ -68,30 +68,20 @@ pub fn run(
             "recording closed"
         );
     }
+    let seconds = shared.borrow().truth().t;
     let stats = lp.stats.clone();
     let recorder = lp
         .labeller_mut()
         .ok_or_else(|| anyhow::anyhow!("the collection's labeller is gone"))?;
     recorder.finish(link);
-    let seconds = shared.borrow().truth().t;
-    Ok(CollectSummary {
-        robot_id: config.link.robot_id.clone(),
+    Ok(CollectSummary::of_run(CollectRun {
+        robot_id: &config.link.robot_id,
         seconds,
-        samples_written: recorder.written,
-        cycles: stats.cycles,
-        late_cycles: stats.late_cycles,
-        max_cycle_ms: stats.max_cycle_ms,
-        samples_lost_busy_spool: recorder.lost_busy_spool,
-        model_versions_seen: stats.model_versions,
-        avoiding_cycles: behaviour.avoiding_cycles,
-        maneuvers_cut_short: 0,
-        transits_abandoned: behaviour.driver.transits_abandoned,
+        stats: &stats,
+        labeller: recorder,
+        behaviour: &behaviour,
         maneuver_s,
-        coverage_fraction: behaviour.coverage.fraction_covered(5),
-        coverage: Some(behaviour.coverage),
-        labels: recorder.stats(),
-        label_coverage: Some(recorder.coverage.clone()),
-    })
+    }))
 }
 
 /// The collection's recording (`--record`), when asked for.

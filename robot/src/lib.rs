@@ -40,9 +40,11 @@ pub use ports::{FixedModel, ModelSource, SampleSink, TelemetrySink};
 // check them against recorded data (BorealTC, CARMEN).
 pub use collect::area::{Area, AreaError, AreaKeeper};
 pub use collect::behaviour::Collect;
-pub use collect::maneuvers::Coverage;
 pub use collect::maneuvers::TRANSIT_SPEED_RANGE;
-pub use collect::{area_collection_behaviour, collection_behaviour, CollectOptions, CollectSummary};
+pub use collect::maneuvers::{Boundary, Coverage};
+pub use collect::{
+    area_collection_behaviour, collection_behaviour, CollectOptions, CollectRun, CollectSummary,
+};
 pub use labels::aligner::AlignerStats;
 pub use labels::odometry_error::odometry_error;
 pub use labels::pca::{principal_variances, ImuVector};

@@ -141,6 +141,11 @@ fn collect_on_a_robot_keeps_its_footprint_in_the_area_and_every_sample_is_stored
         out["maneuvers_cut_short"].as_u64() >= Some(1),
         "the area's edge was never met, so nothing was kept in: {out}"
     );
+    // The post straight ahead of the start was met and driven round (the footprint never touched it).
+    assert!(
+        out["avoiding_cycles"].as_u64() >= Some(1),
+        "the post was never near: {out}"
+    );
     let seconds = out["seconds"].as_f64().expect("seconds");
     assert!(
         (44.0..=45.1).contains(&seconds),

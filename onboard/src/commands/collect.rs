@@ -10,7 +10,7 @@ use std::time::Duration;
 use terrapn_core::config::{ConfigSet, Ros2Config};
 use terrapn_onboard::link::{start_link, Link, LinkPaths, LinkStats};
 use terrapn_onboard::ros2::collect::{collect, CollectOnGraph};
-use terrapn_robot::{Area, CollectSummary};
+use terrapn_robot::{area_collection_behaviour, Area, CollectSummary};
 
 pub fn run(config_dir: &Path, args: CollectArgs) -> anyhow::Result<()> {
     let config = load_config(config_dir, &args)?;
@@ -20,9 +20,26 @@ pub fn run(config_dir: &Path, args: CollectArgs) -> anyhow::Result<()> {
     }
 }
 
-/// On a robot: the maneuvers inside `--area` on the ROS 2 graph.
+/// On a robot: the maneuvers inside `--area` on the ROS 2 graph. Everything the command line can
+/// get wrong is refused before the bring-up check, the spool and the link open.
 fn on_robot(config: &ConfigSet, config_dir: &Path, args: &CollectArgs) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        args.minutes.is_finite() && args.minutes > 0.0 && args.minutes <= 24.0 * 60.0,
+        "--minutes {}: more than 0, at most a day (1440)",
+        args.minutes
+    );
+    anyhow::ensure!(
+        args.maneuver_s.is_finite() && (2.0..=600.0).contains(&args.maneuver_s),
+        "--maneuver-s {}: between 2 and 600 seconds per fast maneuver",
+        args.maneuver_s
+    );
+    anyhow::ensure!(
+        args.check == 0.0 || (args.check.is_finite() && args.check > 0.0),
+        "--check {}: seconds of the bring-up check (0: none)",
+        args.check
+    );
     let area = Area::parse(args.area.as_deref().unwrap_or_default())?;
+    let behaviour = area_collection_behaviour(config, area, args.maneuver_s, args.seed)?;
     let ros2 = Ros2Config::load(config_dir)?;
     let session = super::graph_session(config_dir, args.zenoh_config.as_deref(), args.connect.as_deref())?;
     if args.check > 0.0 {
@@ -41,10 +58,9 @@ fn on_robot(config: &ConfigSet, config_dir: &Path, args: &CollectArgs) -> anyhow
         CollectOnGraph {
             ros2: &ros2,
             session,
-            area,
+            behaviour,
             minutes: args.minutes,
             maneuver_s: args.maneuver_s,
-            seed: args.seed,
             label_surface: args.label_surface.clone(),
             models: link.weights.as_ref(),
             link: &link,
@@ -76,6 +92,15 @@ fn in_simulator(config: &ConfigSet, config_dir: &Path, args: &CollectArgs) -> an
         .unwrap_or_else(|| ConfigSet::training_world(&config.dir));
     let world = WorldConfig::load(&world_path, &config.surfaces)?;
     // In the simulator --connect and --zenoh-config name the trainer, as they always have.
+    anyhow::ensure!(
+        args.trainer.is_none() || args.connect.is_none(),
+        "--trainer and --connect both given: in the simulator both name the trainer; give one"
+    );
+    anyhow::ensure!(
+        args.trainer_zenoh_config.is_none() || args.zenoh_config.is_none(),
+        "--trainer-zenoh-config and --zenoh-config both given: in the simulator both name the \
+         trainer's session file; give one"
+    );
     let link = open_link(
         config,
         args,

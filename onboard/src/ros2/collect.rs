@@ -7,14 +7,14 @@
 //! the planner's obstacle check (the driver hands over to DWA near an obstacle); the area's keeper
 //! cuts short a maneuver that would take the footprint over the edge ([`terrapn_robot::AreaKeeper`]).
 
-use super::drive::{join, Joining, OnGraph};
+use super::drive::{join, leave, Joining};
 use super::outputs::{Commands, CommandsOut, CostImageObserver};
 use crate::link::Link;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use terrapn_core::config::{ConfigSet, Ros2Config};
 use terrapn_robot::{
-    area_collection_behaviour, Area, Both, CollectSummary, ControlLoop, CycleObserver, CycleOutput,
+    Both, Boundary, Collect, CollectRun, CollectSummary, ControlLoop, CycleObserver, CycleOutput,
     GroundSource, LoopParts, ModelSource, RunIo, SurfaceTruth,
 };
 
@@ -24,11 +24,12 @@ const PROGRESS_EVERY_S: f64 = 10.0;
 pub struct CollectOnGraph<'a> {
     pub ros2: &'a Ros2Config,
     pub session: zenoh::Config,
-    pub area: Area,
+    /// The maneuvers inside the operator's area ([`terrapn_robot::area_collection_behaviour`]),
+    /// built before anything is opened, so a bad area is refused first.
+    pub behaviour: Collect,
     pub minutes: f64,
-    /// Seconds per fast maneuver (slow ones twice that).
+    /// Seconds per fast maneuver (slow ones twice that), for the summary.
     pub maneuver_s: f64,
-    pub seed: u64,
     /// The operator's name for the surface the area covers: kept with each sample for reports,
     /// never a training input.
     pub label_surface: Option<String>,
@@ -62,19 +63,12 @@ impl SurfaceTruth for OperatorLabel {
 /// Collect inside the area for `minutes`, or until stopped; an error when the robot stands
 /// outside the area (nothing is driven then).
 pub fn collect(config: &ConfigSet, opts: CollectOnGraph) -> anyhow::Result<Ros2CollectOutcome> {
-    anyhow::ensure!(
-        opts.minutes.is_finite() && opts.minutes > 0.0,
-        "--minutes {}: a positive number of minutes",
-        opts.minutes
-    );
-    let mut behaviour = area_collection_behaviour(config, opts.area.clone(), opts.maneuver_s, opts.seed)?;
-    let OnGraph {
-        node,
-        config,
-        camera,
-        source,
-        outputs,
-    } = join(
+    let CollectOnGraph {
+        mut behaviour,
+        minutes,
+        ..
+    } = opts;
+    let graph = join(
         config,
         Joining {
             ros2: opts.ros2,
@@ -84,22 +78,22 @@ pub fn collect(config: &ConfigSet, opts: CollectOnGraph) -> anyhow::Result<Ros2C
             stop: opts.stop,
         },
     )?;
-    let limit_s = opts.minutes * 60.0;
-    let mut source = source.with_time_limit(limit_s);
     let label = opts.label_surface.clone().map(OperatorLabel);
     let parts = LoopParts {
         surface_truth: label.as_ref().map(|l| l as &dyn SurfaceTruth),
         ..LoopParts::new(opts.models, GroundSource::Blind).with_uplink(Some(opts.link))
     };
-    let mut lp = ControlLoop::new(&config, parts)?;
+    let mut lp = ControlLoop::new(&graph.config, parts)?;
+    let limit_s = minutes * 60.0;
+    let mut source = graph.source.with_time_limit(limit_s);
     let mut progress = Progress::new(limit_s);
     terrapn_robot::run_loop(
         &mut lp,
         &mut behaviour,
         RunIo {
             source: &mut source,
-            sink: &mut CommandsOut(&outputs),
-            observer: &mut Both(&mut CostImageObserver(&outputs), &mut progress),
+            sink: &mut CommandsOut(&graph.outputs),
+            observer: &mut Both(&mut CostImageObserver(&graph.outputs), &mut progress),
             stop: Some(opts.stop.as_ref()),
         },
     )?;
@@ -111,35 +105,28 @@ pub fn collect(config: &ConfigSet, opts: CollectOnGraph) -> anyhow::Result<Ros2C
         .labeller_mut()
         .ok_or_else(|| anyhow::anyhow!("the collection's labeller is gone"))?;
     recorder.finish(opts.link);
-    let summary = CollectSummary {
-        robot_id: config.link.robot_id.clone(),
+    let summary = CollectSummary::of_run(CollectRun {
+        robot_id: &graph.config.link.robot_id,
         seconds: progress.last_t,
-        samples_written: recorder.written,
-        cycles: stats.cycles,
-        late_cycles: stats.late_cycles,
-        max_cycle_ms: stats.max_cycle_ms,
-        samples_lost_busy_spool: recorder.lost_busy_spool,
-        model_versions_seen: stats.model_versions,
-        avoiding_cycles: behaviour.avoiding_cycles,
-        maneuvers_cut_short: behaviour.maneuvers_cut_short(),
-        transits_abandoned: 0,
+        stats: &stats,
+        labeller: recorder,
+        behaviour: &behaviour,
         maneuver_s: opts.maneuver_s,
-        coverage_fraction: behaviour.coverage.fraction_covered(5),
-        coverage: Some(behaviour.coverage.clone()),
-        labels: recorder.stats(),
-        label_coverage: Some(recorder.coverage.clone()),
+    });
+    let area = match behaviour.driver.boundary() {
+        Boundary::Area(keeper) => keeper.area().vertices().to_vec(),
+        Boundary::World { .. } => Vec::new(),
     };
     let outcome = Ros2CollectOutcome {
         summary,
-        area: opts.area.vertices().to_vec(),
+        area,
         label_surface: opts.label_surface,
         inputs: source.stats(),
-        outputs: outputs.counts.snapshot(),
-        zid: node.info().zid.clone(),
-        camera,
+        outputs: graph.outputs.counts.snapshot(),
+        zid: graph.node.info().zid.clone(),
+        camera: graph.camera,
     };
-    drop(outputs);
-    node.close();
+    leave(graph.outputs, graph.node);
     Ok(outcome)
 }
 

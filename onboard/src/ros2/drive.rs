@@ -125,6 +125,12 @@ pub(crate) fn join(config: &ConfigSet, j: Joining) -> anyhow::Result<OnGraph> {
     })
 }
 
+/// Leave the graph: the publishers first (their liveliness tokens go), then the node.
+pub(crate) fn leave(outputs: Ros2Outputs, node: Ros2Node) {
+    drop(outputs);
+    node.close();
+}
+
 pub fn drive(config: &ConfigSet, opts: DriveOptions) -> anyhow::Result<DriveOutcome> {
     let teleop = opts.mode == DriveMode::Teleop;
     let OnGraph {
@@ -180,8 +186,7 @@ pub fn drive(config: &ConfigSet, opts: DriveOptions) -> anyhow::Result<DriveOutc
         samples_written,
         camera,
     };
-    drop(outputs);
-    node.close();
+    leave(outputs, node);
     Ok(outcome)
 }
 

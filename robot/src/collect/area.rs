@@ -33,7 +33,7 @@ pub const MAX_VERTICES: usize = 256;
 pub enum AreaError {
     #[error("--area: vertex {index} `{vertex}` is not X,Y in metres (the area is \"x1,y1;x2,y2;x3,y3;...\" in the odometry frame)")]
     BadVertex { index: usize, vertex: String },
-    #[error("--area: {count} distinct vertices; a polygon needs 3 to {max} (\"x1,y1;x2,y2;x3,y3\", closed from the last back to the first)", max = MAX_VERTICES)]
+    #[error("--area: {count} vertices; a polygon needs 3 to {max} (\"x1,y1;x2,y2;x3,y3\", closed from the last back to the first)", max = MAX_VERTICES)]
     VertexCount { count: usize },
     #[error("--area: vertices {a} and {b} are the same point ({x}, {y}); give each corner once (the last may repeat the first)")]
     RepeatedVertex { a: usize, b: usize, x: f64, y: f64 },
@@ -248,12 +248,20 @@ fn check_simple(v: &[[f64; 2]]) -> Result<(), AreaError> {
             let meet = if neighbours {
                 // Shared corner: overlap only when the turn there is a full reversal.
                 let (corner, before, after) = if b == a + 1 { (q, p, s) } else { (p, q, r) };
-                orientation(before, corner, after).abs() < 1e-12
-                    && (after[0] - corner[0]) * (before[0] - corner[0])
-                        + (after[1] - corner[1]) * (before[1] - corner[1])
-                        > 0.0
+                let (u, w) = (
+                    [before[0] - corner[0], before[1] - corner[1]],
+                    [after[0] - corner[0], after[1] - corner[1]],
+                );
+                // The sine of the turn (scale-free, so far from the odometry origin too).
+                let sine = (u[0] * w[1] - u[1] * w[0]) / (u[0].hypot(u[1]) * w[0].hypot(w[1]));
+                sine.abs() < 1e-9 && u[0] * w[0] + u[1] * w[1] > 0.0
             } else {
-                segments_meet(p, q, r, s)
+                // Within a millimetre counts as touching: rounding far from the origin must not
+                // decide whether a corner lies on another edge.
+                let near = |pt: [f64; 2], a0: [f64; 2], a1: [f64; 2]| {
+                    segment_distance((pt[0], pt[1]), a0, a1) < 1e-3
+                };
+                segments_meet(p, q, r, s) || near(p, r, s) || near(q, r, s) || near(r, p, q) || near(s, p, q)
             };
             if meet {
                 return Err(AreaError::NotSimple { a, b });
@@ -271,11 +279,15 @@ pub struct AreaKeeper {
     area: Area,
     /// The footprint's circumscribed radius plus the planner's margin.
     radius: f64,
-    /// Returning inward since a maneuver was cut short; ends once the robot is this far in.
+    /// Turning back in since a maneuver was cut short (or the robot stood too near the edge).
     returning: bool,
+    /// Returning ends this far in (m), or earlier once the maneuver's own arc stays inside: in an
+    /// arm of a concave area narrower than twice this, the robot could never get this far in.
     resume_at: f64,
+    /// The look-ahead's steps and their spacing (s): the planner's Δt, over [`LOOK_AHEAD_S`].
     steps: u32,
     dt: f64,
+    /// Speed of the drive back in (m/s) and the turn limit (rad/s).
     v_in: f64,
     omega_max: f64,
     /// Maneuvers cut short at the edge.
@@ -325,10 +337,18 @@ impl AreaKeeper {
     }
 
     /// `None`: the `wanted` (v, ω) keeps the robot inside, drive it. `Some`: the command that
-    /// turns the robot back in instead (on the spot until it faces inward, then slowly in).
+    /// turns the robot back in instead (on the spot until it faces inward, then slowly in). The
+    /// pose is the robot's estimate in the odometry frame, the same one goals are taken in; a pose
+    /// that is not finite stops the robot.
     pub fn command(&mut self, pose: &Pose2, wanted: (f64, f64)) -> Option<(f64, f64)> {
+        if !(pose.x.is_finite() && pose.y.is_finite() && pose.theta.is_finite()) {
+            return Some((0.0, 0.0));
+        }
         let here = self.area.clearance(pose.x, pose.y);
-        if self.returning && here >= self.resume_at {
+        if here < self.radius {
+            // A corner may be over the edge (the start, or odometry's correction): back in first.
+            self.returning = true;
+        } else if self.returning && (here >= self.resume_at || self.keeps_inside(pose, wanted.0, wanted.1)) {
             self.returning = false;
         }
         if !self.returning {
@@ -430,32 +450,54 @@ mod tests {
         assert!(normalize_angle(out - std::f64::consts::PI).abs() < 0.6, "{out}");
     }
 
-    /// Ten minutes of the collection's maneuvers in the L, on a kinematic robot that follows each
-    /// command within its acceleration limits one cycle late: every corner of the footprint stays
-    /// inside at every step and no corner of the area pokes into the footprint (judged with the
-    /// core's point-in-polygon test, not the keeper's clearance), the edge is met, and the robot
-    /// keeps driving rather than standing at the edge.
+    /// A U: a 8 × 4 m base and two arms 2.3 m wide (half width 1.15 m: the robot's disc, 0.648 m,
+    /// plus 0.5 m) and 6 m long. From up an arm the base's widest circle, centred at (4, 2), is out of
+    /// sight behind the inner corner.
+    fn u_shape() -> Area {
+        Area::parse("0,0; 8,0; 8,10; 5.7,10; 5.7,4; 2.3,4; 2.3,10; 0,10").expect("U")
+    }
+
+    /// In the U's left arm at (0.9, 8), asked for 1 m of clearance all the way (more than the
+    /// 0.9 m it has), no straight way to the widest circle qualifies, so the robot heads away from
+    /// the nearest edge: the left wall x = 0 (0.9 m off; the arm's right wall 1.4 m): along +x.
+    /// With 0.6 m asked for, the way down the arm to the base's widest circle qualifies.
     #[test]
-    fn ten_minutes_of_maneuvers_keep_the_footprint_inside_an_l() {
-        use crate::collect::maneuvers::Driver;
+    fn without_a_clear_way_to_the_widest_circle_the_robot_heads_away_from_the_nearest_edge() {
+        let u = u_shape();
+        let h = u.inward_heading(0.9, 8.0, 1.0);
+        assert!(h.abs() < 1e-9, "{h}");
+        let ((px, py), _) = u.pole();
+        let to_pole = u.inward_heading(0.9, 8.0, 0.6);
+        assert!((to_pole - (py - 8.0).atan2(px - 0.9)).abs() < 1e-9, "{to_pole}");
+    }
+
+    /// What ten minutes of maneuvers did in an area.
+    struct Drive {
+        driven: f64,
+        returning_share: f64,
+        cut_short: u64,
+    }
+
+    /// Ten minutes of the collection's maneuvers in `area` from (x, y, θ), on a kinematic robot
+    /// that follows each command within its acceleration limits one cycle late: every corner of the
+    /// footprint inside at every step and no corner of the area inside the footprint (judged with
+    /// the core's point-in-polygon test, not the keeper's clearance).
+    fn ten_minutes_in(area: &Area, start: Pose2) -> Drive {
+        use crate::collect::maneuvers::{Boundary, Driver, Mode};
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config");
         let config = terrapn_core::config::ConfigSet::load(&dir).expect("config");
         let dwa = DwaParams::new(&config.robot, &config.navigation);
-        let area = l_shape();
         let keeper = AreaKeeper::new(area.clone(), &dwa).expect("room");
         let mut driver = Driver::in_area(dwa.clone(), keeper, 12.0, 7);
         let (hl, hw) = (dwa.half_length, dwa.half_width);
         let r = &config.robot;
-        let mut pose = Pose2 {
-            x: 2.0,
-            y: 2.0,
-            theta: 0.3,
-        };
+        let mut pose = start;
         let (mut v, mut w, mut queued) = (0.0, 0.0, (0.0, 0.0));
-        let mut driven = 0.0;
+        let (mut driven, mut returning) = (0.0, 0u32);
         for k in 0..6000 {
             let t = f64::from(k) * 0.1;
-            let (cv, cw, _) = driver.command(t, &pose, (v, w), &[]);
+            let (cv, cw, mode) = driver.command(t, &pose, (v, w), &[]);
+            returning += u32::from(mode == Mode::ReturningInside);
             // One cycle of delay, then the acceleration limits.
             let (tv, tw) = std::mem::replace(&mut queued, (cv, cw));
             v += (tv - v).clamp(-r.accel_max * 0.1, r.accel_max * 0.1);
@@ -479,15 +521,50 @@ mod tests {
                 }
             }
         }
-        let crate::collect::maneuvers::Boundary::Area(keeper) = driver.boundary() else {
+        let Boundary::Area(keeper) = driver.boundary() else {
             panic!("the driver lost its area");
         };
-        assert!(
-            keeper.cut_short >= 5,
-            "the edge was met {} times",
-            keeper.cut_short
-        );
-        assert!(driven >= 50.0, "only {driven:.1} m driven in 600 s");
+        Drive {
+            driven,
+            returning_share: f64::from(returning) / 6000.0,
+            cut_short: keeper.cut_short,
+        }
+    }
+
+    /// In the L, and in the U starting up its left arm (where the widest circle is out of sight and
+    /// an arm is narrower than the distance in that ends a return): the footprint stays inside, the
+    /// edge is met, and the robot spends most of its time maneuvering, not turning back in.
+    #[test]
+    fn ten_minutes_of_maneuvers_keep_the_footprint_inside_an_l_and_a_u() {
+        for (name, area, start) in [
+            (
+                "L",
+                l_shape(),
+                Pose2 {
+                    x: 2.0,
+                    y: 2.0,
+                    theta: 0.3,
+                },
+            ),
+            (
+                "U",
+                u_shape(),
+                Pose2 {
+                    x: 1.15,
+                    y: 8.0,
+                    theta: 1.2,
+                },
+            ),
+        ] {
+            let d = ten_minutes_in(&area, start);
+            assert!(d.cut_short >= 5, "{name}: the edge was met {} times", d.cut_short);
+            assert!(d.driven >= 50.0, "{name}: only {:.1} m driven in 600 s", d.driven);
+            assert!(
+                d.returning_share < 0.5,
+                "{name}: turning back in for {:.0} % of the time",
+                100.0 * d.returning_share
+            );
+        }
     }
 
     #[test]

@@ -343,6 +343,14 @@ impl Driver {
                 // speed sweeps the corners into what is beside), turn away on the spot if standing
                 // (turning in place never moves the footprint's disc toward the area's edge).
                 _ if current.0.abs() > 0.05 => (0.0, 0.0, Mode::Avoiding),
+                // On a robot the spin is checked against the scan too; blocked, it stands.
+                _ if matches!(self.boundary, Boundary::Area(_))
+                    && dwa::rollout(0.0, self.omega_max * 0.5, self.dwa.s_num, self.dwa.dt)
+                        .iter()
+                        .any(|q| near.touches(q, 0.0)) =>
+                {
+                    (0.0, 0.0, Mode::Avoiding)
+                }
                 _ => (0.0, self.omega_max * 0.5, Mode::Avoiding),
             };
         }

@@ -70,6 +70,42 @@ pub struct CollectSummary {
     pub label_coverage: Option<SurfaceSpeedCoverage>,
 }
 
+/// A finished collection run, as [`CollectSummary::of_run`] reads it.
+pub struct CollectRun<'a> {
+    pub robot_id: &'a str,
+    /// Seconds on the robot's clock.
+    pub seconds: f64,
+    pub stats: &'a crate::runtime::LoopStats,
+    pub labeller: &'a crate::samples::SampleRecorder,
+    pub behaviour: &'a Collect,
+    /// Seconds per fast maneuver.
+    pub maneuver_s: f64,
+}
+
+impl CollectSummary {
+    /// The summary of a run, the same in the simulator and on a robot.
+    pub fn of_run(r: CollectRun) -> Self {
+        Self {
+            robot_id: r.robot_id.to_string(),
+            seconds: r.seconds,
+            samples_written: r.labeller.written,
+            cycles: r.stats.cycles,
+            late_cycles: r.stats.late_cycles,
+            max_cycle_ms: r.stats.max_cycle_ms,
+            samples_lost_busy_spool: r.labeller.lost_busy_spool,
+            model_versions_seen: r.stats.model_versions.clone(),
+            avoiding_cycles: r.behaviour.avoiding_cycles,
+            maneuvers_cut_short: r.behaviour.maneuvers_cut_short(),
+            transits_abandoned: r.behaviour.driver.transits_abandoned,
+            maneuver_s: r.maneuver_s,
+            coverage_fraction: r.behaviour.coverage.fraction_covered(5),
+            coverage: Some(r.behaviour.coverage.clone()),
+            labels: r.labeller.stats(),
+            label_coverage: Some(r.labeller.coverage.clone()),
+        }
+    }
+}
+
 /// The maneuvers over a tour of the world's surfaces, each maneuver shortened so the tour fits the
 /// collection's time; returns the behaviour and the fast maneuvers' length (s).
 pub fn collection_behaviour(
