@@ -43,6 +43,10 @@ pub struct NavigationConfig {
     pub braking_fraction: f64,
     /// Weight of the path-to-goal critic (the global layer's cost-to-go).
     pub path_weight: f64,
+    /// Weight of the goal-distance critic on the final approach (within `goal_slowdown_m`): how close
+    /// each trajectory's end comes to the goal. Without it standing still beside the goal scored as
+    /// well as driving onto it.
+    pub goal_distance_weight: f64,
     /// The heading critic aims at the point this far along the global layer's route (m), not at the
     /// goal itself (nav2's lookahead on the path): aimed at the goal, it pulls the robot straight at
     /// costly ground the path critic routes around, and the two can hold it circling in front of it.
@@ -80,6 +84,7 @@ impl Validate for NavigationConfig {
         c.range("clearance_buffer_m", self.clearance_buffer_m, 0.0, 5.0)?;
         c.range_open_low("braking_fraction", self.braking_fraction, 0.0, 1.0)?;
         c.range("path_weight", self.path_weight, 0.0, 1e3)?;
+        c.range("goal_distance_weight", self.goal_distance_weight, 0.0, 1e3)?;
         c.range("heading_lookahead_m", self.heading_lookahead_m, 0.0, 100.0)?;
         self.rolling_map.validate(c)?;
         self.localisation.validate(c)?;

@@ -78,6 +78,7 @@ fn frames(config: &ConfigSet, per_scenario: usize, fidelity: &FidelityOptions) -
                         (goal.1 - truth.pose.y).atan2(goal.0 - truth.pose.x) - truth.pose.theta,
                     ),
                     distance: truth.pose.distance_to(goal.0, goal.1),
+                    point: None,
                 },
                 v: truth.v,
                 omega: truth.omega,

@@ -9,6 +9,9 @@ pub struct Goal {
     pub direction: f64,
     /// Distance (m); `f64::INFINITY` for a direction only.
     pub distance: f64,
+    /// The goal itself in the robot frame (`None` for a direction only), for the final approach
+    /// ([`crate::navigation::critics::goal_distance`]).
+    pub point: Option<(f64, f64)>,
 }
 
 impl Goal {
@@ -16,6 +19,7 @@ impl Goal {
         Self {
             direction,
             distance: f64::INFINITY,
+            point: None,
         }
     }
 
@@ -24,6 +28,7 @@ impl Goal {
         Self {
             direction: y.atan2(x),
             distance: x.hypot(y),
+            point: Some((x, y)),
         }
     }
 }

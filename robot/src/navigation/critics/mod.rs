@@ -11,6 +11,7 @@
 //! costly ground it has seen but can no longer reach with one arc.
 
 pub mod clearance;
+pub mod goal_distance;
 pub mod heading;
 pub mod path;
 pub mod speed;
@@ -90,6 +91,7 @@ pub struct CriticParams {
     pub speed: speed::SpeedParams,
     pub path: path::PathParams,
     pub surface: surface::SurfaceParams,
+    pub goal_distance: goal_distance::GoalDistanceParams,
 }
 
 impl CriticParams {
@@ -119,6 +121,10 @@ impl CriticParams {
                 weight: nav.delta,
                 unknown_cost: nav.out_of_image_cost,
             },
+            goal_distance: goal_distance::GoalDistanceParams {
+                weight: nav.goal_distance_weight,
+                range: nav.goal_slowdown_m,
+            },
         }
     }
 }
@@ -143,6 +149,10 @@ pub fn critics_for<'a>(method: Method, p: &CriticParams) -> Vec<Weighted<'a>> {
         Weighted {
             critic: Box::new(path::PathProgress::new(p.path)),
             weight: p.path.weight,
+        },
+        Weighted {
+            critic: Box::new(goal_distance::GoalDistance::new(p.goal_distance)),
+            weight: p.goal_distance.weight,
         },
     ];
     if method == Method::Terrapn {

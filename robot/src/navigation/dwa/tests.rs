@@ -62,6 +62,10 @@ pub(crate) fn params() -> DwaParams {
                 weight: 50.0,
                 unknown_cost: 1.0,
             },
+            goal_distance: crate::navigation::critics::goal_distance::GoalDistanceParams {
+                weight: 0.0,
+                range: 2.0,
+            },
         },
     }
 }
