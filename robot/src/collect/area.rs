@@ -476,13 +476,32 @@ mod tests {
         driven: f64,
         returning_share: f64,
         cut_short: u64,
+        avoiding_cycles: u32,
+    }
+
+    /// Scan points (robot frame) of a round post (x, y, r) from `pose`: one every 0.5° of the side
+    /// the lidar sees, out to 10 m.
+    fn post_points(pose: &Pose2, post: [f64; 3]) -> Vec<(f64, f64)> {
+        let [px, py, r] = post;
+        if pose.distance_to(px, py) > 10.0 {
+            return Vec::new();
+        }
+        (0..720)
+            .filter_map(|i| {
+                let a = f64::from(i) * std::f64::consts::TAU / 720.0;
+                let (x, y) = (px + r * a.cos(), py + r * a.sin());
+                // The side facing the robot only.
+                let facing = (x - px) * (pose.x - px) + (y - py) * (pose.y - py) > 0.0;
+                facing.then(|| pose.inverse_transform_point(x, y))
+            })
+            .collect()
     }
 
     /// Ten minutes of the collection's maneuvers in `area` from (x, y, θ), on a kinematic robot
     /// that follows each command within its acceleration limits one cycle late: every corner of the
     /// footprint inside at every step and no corner of the area inside the footprint (judged with
     /// the core's point-in-polygon test, not the keeper's clearance).
-    fn ten_minutes_in(area: &Area, start: Pose2) -> Drive {
+    fn ten_minutes_in(area: &Area, start: Pose2, post: Option<[f64; 3]>) -> Drive {
         use crate::collect::maneuvers::{Boundary, Driver, Mode};
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config");
         let config = terrapn_core::config::ConfigSet::load(&dir).expect("config");
@@ -493,11 +512,13 @@ mod tests {
         let r = &config.robot;
         let mut pose = start;
         let (mut v, mut w, mut queued) = (0.0, 0.0, (0.0, 0.0));
-        let (mut driven, mut returning) = (0.0, 0u32);
+        let (mut driven, mut returning, mut avoiding) = (0.0, 0u32, 0u32);
         for k in 0..6000 {
             let t = f64::from(k) * 0.1;
-            let (cv, cw, mode) = driver.command(t, &pose, (v, w), &[]);
+            let points = post.map(|p| post_points(&pose, p)).unwrap_or_default();
+            let (cv, cw, mode) = driver.command(t, &pose, (v, w), &points);
             returning += u32::from(mode == Mode::ReturningInside);
+            avoiding += u32::from(mode == Mode::Avoiding);
             // One cycle of delay, then the acceleration limits.
             let (tv, tw) = std::mem::replace(&mut queued, (cv, cw));
             v += (tv - v).clamp(-r.accel_max * 0.1, r.accel_max * 0.1);
@@ -519,6 +540,14 @@ mod tests {
                         "t = {t:.1} s: the area's corner {vertex:?} is inside the footprint at {pose:?}"
                     );
                 }
+                if let Some([px, py, pr]) = post {
+                    let (lx, ly) = pose.inverse_transform_point(px, py);
+                    let gap = (lx.abs() - hl).max(0.0).hypot((ly.abs() - hw).max(0.0));
+                    assert!(
+                        gap > pr,
+                        "t = {t:.1} s: the footprint touches the post at {pose:?}"
+                    );
+                }
             }
         }
         let Boundary::Area(keeper) = driver.boundary() else {
@@ -528,35 +557,34 @@ mod tests {
             driven,
             returning_share: f64::from(returning) / 6000.0,
             cut_short: keeper.cut_short,
+            avoiding_cycles: avoiding,
         }
     }
 
-    /// In the L, and in the U starting up its left arm (where the widest circle is out of sight and
-    /// an arm is narrower than the distance in that ends a return): the footprint stays inside, the
-    /// edge is met, and the robot spends most of its time maneuvering, not turning back in.
+    /// In the L with a 0.2 m post in its foot, and in the U starting up its left arm (where the
+    /// widest circle is out of sight and an arm is narrower than the distance in that ends a
+    /// return): the footprint stays inside and off the post, the edge is met, the planner takes
+    /// over at the post, and the robot spends most of its time maneuvering, not turning back in.
     #[test]
     fn ten_minutes_of_maneuvers_keep_the_footprint_inside_an_l_and_a_u() {
-        for (name, area, start) in [
-            (
-                "L",
-                l_shape(),
-                Pose2 {
-                    x: 2.0,
-                    y: 2.0,
-                    theta: 0.3,
-                },
-            ),
-            (
-                "U",
-                u_shape(),
-                Pose2 {
-                    x: 1.15,
-                    y: 8.0,
-                    theta: 1.2,
-                },
-            ),
+        let l_start = Pose2 {
+            x: 2.0,
+            y: 2.0,
+            theta: 0.3,
+        };
+        let u_start = Pose2 {
+            x: 1.15,
+            y: 8.0,
+            theta: 1.2,
+        };
+        for (name, area, start, post) in [
+            ("L", l_shape(), l_start, Some([6.0, 2.0, 0.2])),
+            ("U", u_shape(), u_start, None),
         ] {
-            let d = ten_minutes_in(&area, start);
+            let d = ten_minutes_in(&area, start, post);
+            if post.is_some() {
+                assert!(d.avoiding_cycles >= 1, "{name}: the post was never near");
+            }
             assert!(d.cut_short >= 5, "{name}: the edge was met {} times", d.cut_short);
             assert!(d.driven >= 50.0, "{name}: only {:.1} m driven in 600 s", d.driven);
             assert!(
