@@ -73,29 +73,15 @@ pub fn liveliness_keys(session: &zenoh::Session) -> Vec<String> {
 /// encapsulation header. A mid-grey 640 × 480 rgb8 frame: what a camera on flat ground might show.
 pub fn grey_image(frame_id: &str) -> Vec<u8> {
     let (width, height) = (640u32, 480u32);
-    let mut b = vec![0u8, 1, 0, 0];
-    let align = |b: &mut Vec<u8>, n: usize| {
-        while !(b.len() - 4).is_multiple_of(n) {
-            b.push(0);
-        }
-    };
-    let string = |b: &mut Vec<u8>, s: &str| {
-        b.extend_from_slice(&(s.len() as u32 + 1).to_le_bytes());
-        b.extend_from_slice(s.as_bytes());
-        b.push(0);
-    };
-    b.extend_from_slice(&[0; 8]); // stamp, set by `play`
-    string(&mut b, frame_id);
-    align(&mut b, 4);
-    b.extend_from_slice(&height.to_le_bytes());
-    b.extend_from_slice(&width.to_le_bytes());
-    string(&mut b, "rgb8");
-    b.push(0); // is_bigendian
-    align(&mut b, 4);
-    b.extend_from_slice(&(3 * width).to_le_bytes());
-    b.extend_from_slice(&(3 * width * height).to_le_bytes());
-    b.resize(b.len() + (3 * width * height) as usize, 128);
-    b
+    Cdr::default()
+        .header(0.0, frame_id) // the stamp is set by whoever plays it
+        .u32(height)
+        .u32(width)
+        .string("rgb8")
+        .octet(0) // is_bigendian
+        .u32(3 * width)
+        .octets(&vec![128; (3 * width * height) as usize])
+        .bytes()
 }
 
 /// The key a Jazzy publisher of `ros_type` on `topic` puts under in domain 0.
@@ -153,6 +139,18 @@ impl Cdr {
         for &v in vs {
             self.f64(v);
         }
+        self
+    }
+
+    pub fn octet(&mut self, v: u8) -> &mut Self {
+        self.0.push(v);
+        self
+    }
+
+    /// A `uint8[]`: its length, then the bytes.
+    pub fn octets(&mut self, data: &[u8]) -> &mut Self {
+        self.u32(data.len() as u32);
+        self.0.extend_from_slice(data);
         self
     }
 

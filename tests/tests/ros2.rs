@@ -8,7 +8,9 @@ use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use terrapn_tests::harness::{free_port, repo_root, serial, start_trainer, store_stats, Proc};
-use terrapn_tests::ros2_graph::{attachment, dds, grey_image, liveliness_keys, router, type_hash, unix_now};
+use terrapn_tests::ros2_graph::{
+    attachment, clock_cdr, dds, grey_image, liveliness_keys, router, type_hash, unix_now, Cdr,
+};
 use zenoh::Wait;
 
 /// One recorded message to play.
@@ -375,24 +377,11 @@ fn grey_jpeg(frame_id: &str) -> Vec<u8> {
     image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, 90)
         .encode_image(&grey)
         .expect("jpeg");
-    let mut b = vec![0u8, 1, 0, 0];
-    let string = |b: &mut Vec<u8>, s: &str| {
-        b.extend_from_slice(&(s.len() as u32 + 1).to_le_bytes());
-        b.extend_from_slice(s.as_bytes());
-        b.push(0);
-    };
-    b.extend_from_slice(&[0; 8]); // stamp, set by `play`
-    string(&mut b, frame_id);
-    while !(b.len() - 4).is_multiple_of(4) {
-        b.push(0);
-    }
-    string(&mut b, "rgb8; jpeg compressed rgb8");
-    while !(b.len() - 4).is_multiple_of(4) {
-        b.push(0);
-    }
-    b.extend_from_slice(&(jpeg.len() as u32).to_le_bytes());
-    b.extend_from_slice(&jpeg);
-    b
+    Cdr::default()
+        .header(0.0, frame_id) // the stamp is set by `play`
+        .string("rgb8; jpeg compressed rgb8")
+        .octets(&jpeg)
+        .bytes()
 }
 
 /// The recording with a camera frame every 0.1 s from its first stamp to its last.
@@ -688,11 +677,6 @@ fn run_with_a_check_refuses_to_drive_on_a_graph_without_a_scan() {
     assert!(driving > 10, "{driving} driving commands after the check:\n{log}");
 }
 
-/// rosgraph_msgs/Clock by hand: encapsulation, then builtin_interfaces/Time (set by `play_paced`).
-fn clock_message() -> Vec<u8> {
-    vec![0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0]
-}
-
 /// A config folder with `use_sim_time = true`.
 fn sim_time_config() -> tempfile::TempDir {
     terrapn_tests::harness::config_copy(&[("ros2.toml", "use_sim_time = false", "use_sim_time = true")])
@@ -702,7 +686,7 @@ fn sim_time_config() -> tempfile::TempDir {
 fn recording_with_clock() -> (Vec<Recorded>, (f64, f64)) {
     let (mut msgs, goal) = recording();
     let (first, last) = (msgs[0].stamp, msgs[msgs.len() - 1].stamp);
-    let clock = Arc::new(clock_message());
+    let clock = Arc::new(clock_cdr(0.0));
     let ticks = ((last - first) / 0.01).floor() as usize;
     msgs.extend((0..=ticks).map(|k| Recorded {
         topic: "/clock".into(),

@@ -437,17 +437,18 @@ mod tests {
         assert!((x - c).abs() < 0.02 && (y - c).abs() < 0.02, "centre ({x}, {y})");
     }
 
-    /// In the L, the way from the top of its upright arm to the bend's circle is clear: head
-    /// down; from the far end of its foot, head left (both toward the pole, which is in view).
+    /// In the L, whose widest circle is centred at (c, c), c = 4√2 / (1 + √2) ≈ 2.343 (above): from
+    /// the top of its upright arm, (2, 7.5), the way there is clear, so the heading is
+    /// atan2(2.343 − 7.5, 2.343 − 2) ≈ −1.504 rad; from 1 m past the right edge of its foot, (9, 2),
+    /// with that metre allowed, atan2(2.343 − 2, 2.343 − 9) ≈ 3.090 rad. By hand, to the circle
+    /// search's centimetre.
     #[test]
     fn the_inward_heading_points_back_into_the_area() {
         let a = l_shape();
-        let ((px, py), _) = a.pole();
         let h = a.inward_heading(2.0, 7.5, 0.3);
-        assert!((h - (py - 7.5).atan2(px - 2.0)).abs() < 1e-9, "{h}");
-        // Outside, past the right edge of the foot: back left, toward the nearest edge point.
+        assert!((h - (-1.504)).abs() < 0.01, "{h}");
         let out = a.inward_heading(9.0, 2.0, -1.0);
-        assert!(normalize_angle(out - std::f64::consts::PI).abs() < 0.6, "{out}");
+        assert!((out - 3.090).abs() < 0.01, "{out}");
     }
 
     /// A U: a 8 × 4 m base and two arms 2.3 m wide (half width 1.15 m: the robot's disc, 0.648 m,
