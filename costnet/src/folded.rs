@@ -31,6 +31,21 @@ fn affine_of(bn: &BatchNorm) -> (Tensor<1>, Tensor<1>) {
 }
 
 impl FoldedConv {
+    fn data(&self) -> FoldedConvData {
+        let values = |t: Tensor<1>| t.into_data().try_to_vec::<f32>().unwrap_or_default();
+        FoldedConvData {
+            weight: self
+                .weight
+                .clone()
+                .into_data()
+                .try_to_vec::<f32>()
+                .unwrap_or_default(),
+            bias: values(self.bias.clone()),
+            dims: self.weight.dims(),
+            stride: self.stride,
+        }
+    }
+
     fn new(conv: &Conv2d, bn: &BatchNorm) -> Self {
         let (scale, shift) = affine_of(bn);
         let weight = conv.weight.val();
@@ -78,6 +93,25 @@ fn folded_down(down: &Down) -> FoldedConv {
     FoldedConv::new(c, b)
 }
 
+/// One folded conv's parameters as plain numbers: burn's [c_out, c_in, 3, 3] weight, row-major.
+#[derive(Debug, Clone)]
+pub struct FoldedConvData {
+    pub weight: Vec<f32>,
+    pub bias: Vec<f32>,
+    pub dims: [usize; 4],
+    pub stride: usize,
+}
+
+/// The folded stream's parameters, for [`crate::direct`]: the convs in the order they run (stem,
+/// down1, block1's two, block2's, block3's, down2, block4's), then the linear layer as a row-major
+/// [c, features] weight and a [features] bias.
+#[derive(Debug, Clone)]
+pub struct FoldedLayers {
+    pub convs: Vec<FoldedConvData>,
+    pub fc_weight: Vec<f32>,
+    pub fc_bias: Vec<f32>,
+}
+
 /// The image stream of a [`CostNet`], batch norms folded; same input and output as
 /// [`CostNet::image_features`].
 #[derive(Debug, Clone)]
@@ -119,6 +153,23 @@ impl FoldedImageStream {
             block4: FoldedBlock::new(parts.block4),
             fc_weight,
             fc_bias,
+        }
+    }
+
+    /// The parameters as plain numbers (empty vectors where a tensor would not read as f32, which
+    /// the consumer's shape checks then refuse).
+    pub fn layers(&self) -> FoldedLayers {
+        let blocks = [&self.block1, &self.block2, &self.block3];
+        let mut convs = vec![self.stem.data(), self.down1.data()];
+        for b in blocks {
+            convs.extend([b.c1.data(), b.c2.data()]);
+        }
+        convs.extend([self.down2.data(), self.block4.c1.data(), self.block4.c2.data()]);
+        let values = |t: &Tensor<2>| t.clone().into_data().try_to_vec::<f32>().unwrap_or_default();
+        FoldedLayers {
+            convs,
+            fc_weight: values(&self.fc_weight),
+            fc_bias: values(&self.fc_bias),
         }
     }
 

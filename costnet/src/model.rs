@@ -5,6 +5,7 @@
 //! features can be scored at any velocity ([`CostModel::costs`]).
 
 use super::appearance::{appearance_features, AppearanceModel};
+use super::direct::DirectImageStream;
 use super::folded::FoldedImageStream;
 use super::net::{CostNet, IMAGE_FEATURES, PATCH, VELOCITIES};
 use super::tensors::{self, TensorError};
@@ -224,8 +225,9 @@ impl ImageFeatures {
 /// A ready-to-run cost model.
 pub struct CostModel {
     net: CostNet,
-    /// The image stream with its batch norms folded in: what [`CostModel::features`] runs.
-    image_stream: FoldedImageStream,
+    /// The image stream with its batch norms folded in, as direct convolutions: what
+    /// [`CostModel::features`] runs.
+    image_stream: DirectImageStream,
     device: Device,
     pub version: u64,
     pub cost: CostFunction,
@@ -328,7 +330,8 @@ impl CostModel {
         };
         let appearance = AppearanceModel::from_tensors(&body.tensors).map_err(CostModelError::Invalid)?;
         Ok(Self {
-            image_stream: FoldedImageStream::new(&net),
+            image_stream: DirectImageStream::new(&FoldedImageStream::new(&net))
+                .map_err(CostModelError::Invalid)?,
             net,
             device,
             version: body.version,
@@ -356,22 +359,15 @@ impl CostModel {
                 novelty_floor: Vec::new(),
             };
         }
-        let input = Tensor::<4>::from_data(
-            TensorData::new(patch_input(patches), [count, 3, PATCH, PATCH]),
-            &self.device,
-        );
-        let tensor = self.image_stream.forward(input);
+        let values = self.image_stream.forward(patches);
         let (novelty_distance, mut novelty_floor) = match &self.novelty {
-            Some(novelty) => {
-                let values = tensor.clone().into_data().try_to_vec::<f32>().unwrap_or_default();
-                values
-                    .chunks_exact(IMAGE_FEATURES)
-                    .map(|f| {
-                        let r = novelty.ratio(f);
-                        (r, novelty.cost_floor(r))
-                    })
-                    .unzip()
-            }
+            Some(novelty) => values
+                .chunks_exact(IMAGE_FEATURES)
+                .map(|f| {
+                    let r = novelty.ratio(f);
+                    (r, novelty.cost_floor(r))
+                })
+                .unzip(),
             None => (vec![0.0; count], vec![0.0; count]),
         };
         let appearance_nll = self.appearance_nll(patches);
@@ -380,6 +376,7 @@ impl CostModel {
                 *floor = floor.max(model.cost_floor(*nll));
             }
         }
+        let tensor = Tensor::<2>::from_data(TensorData::new(values, [count, IMAGE_FEATURES]), &self.device);
         ImageFeatures {
             tensor,
             count,

@@ -823,44 +823,21 @@ fn doctor_judges_stamps_against_the_simulators_clock_with_use_sim_time() {
 /// sensor_msgs/CameraInfo by hand (CDR): header, height, width, distortion model, D, K, R, P,
 /// binning, ROI; each field aligned to its size from after the encapsulation header.
 fn camera_info_cdr(k: [f64; 9], d: &[f64]) -> Vec<u8> {
-    let mut b = vec![0u8, 1, 0, 0];
-    let align = |b: &mut Vec<u8>, n: usize| {
-        while !(b.len() - 4).is_multiple_of(n) {
-            b.push(0);
-        }
-    };
-    let string = |b: &mut Vec<u8>, s: &str| {
-        b.extend_from_slice(&(s.len() as u32 + 1).to_le_bytes());
-        b.extend_from_slice(s.as_bytes());
-        b.push(0);
-    };
-    let f64s = |b: &mut Vec<u8>, vs: &[f64]| {
-        for v in vs {
-            b.extend_from_slice(&v.to_le_bytes());
-        }
-    };
-    b.extend_from_slice(&(unix_now() as i32).to_le_bytes());
-    b.extend_from_slice(&0u32.to_le_bytes());
-    string(&mut b, "camera");
-    align(&mut b, 4);
-    b.extend_from_slice(&480u32.to_le_bytes());
-    b.extend_from_slice(&640u32.to_le_bytes());
-    string(&mut b, "plumb_bob");
-    align(&mut b, 4);
-    b.extend_from_slice(&(d.len() as u32).to_le_bytes());
-    align(&mut b, 8);
-    f64s(&mut b, d);
-    f64s(&mut b, &k);
-    f64s(&mut b, &[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]);
-    f64s(
-        &mut b,
-        &[k[0], 0.0, k[2], 0.0, 0.0, k[4], k[5], 0.0, 0.0, 0.0, 1.0, 0.0],
-    );
-    for v in [0u32, 0, 0, 0, 0, 0] {
-        b.extend_from_slice(&v.to_le_bytes());
+    let mut cdr = Cdr::default();
+    cdr.header(unix_now().floor(), "camera")
+        .u32(480)
+        .u32(640)
+        .string("plumb_bob")
+        .u32(d.len() as u32)
+        .f64s(d)
+        .f64s(&k)
+        .f64s(&[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0])
+        .f64s(&[k[0], 0.0, k[2], 0.0, 0.0, k[4], k[5], 0.0, 0.0, 0.0, 1.0, 0.0]);
+    // binning_x, binning_y, and the roi's x_offset, y_offset, height, width.
+    for _ in 0..6 {
+        cdr.u32(0);
     }
-    b.push(0); // do_rectify
-    b
+    cdr.octet(0).bytes() // do_rectify
 }
 
 /// `run` watching a person drive for 3 s on the graph at `connect`, its summary as JSON: what the
@@ -950,29 +927,15 @@ fn the_cameras_intrinsics_come_from_camera_info_and_a_distorted_camera_is_refuse
 /// child frame, translation and quaternion (x, y, z, w), doubles aligned to 8 from after the
 /// encapsulation header.
 fn tf_message_cdr(transforms: &[(&str, &str, [f64; 3], [f64; 4])]) -> Vec<u8> {
-    let mut b = vec![0u8, 1, 0, 0];
-    let align = |b: &mut Vec<u8>, n: usize| {
-        while !(b.len() - 4).is_multiple_of(n) {
-            b.push(0);
-        }
-    };
-    b.extend_from_slice(&(transforms.len() as u32).to_le_bytes());
+    let mut cdr = Cdr::default();
+    cdr.u32(transforms.len() as u32);
     for (parent, child, t, q) in transforms {
-        align(&mut b, 4);
-        b.extend_from_slice(&(unix_now() as i32).to_le_bytes());
-        b.extend_from_slice(&0u32.to_le_bytes());
-        for s in [parent, child] {
-            align(&mut b, 4);
-            b.extend_from_slice(&(s.len() as u32 + 1).to_le_bytes());
-            b.extend_from_slice(s.as_bytes());
-            b.push(0);
-        }
-        align(&mut b, 8);
-        for v in t.iter().chain(q) {
-            b.extend_from_slice(&v.to_le_bytes());
-        }
+        cdr.header(unix_now().floor(), parent)
+            .string(child)
+            .f64s(t)
+            .f64s(q);
     }
-    b
+    cdr.bytes()
 }
 
 /// A quaternion (x, y, z, w) from roll, pitch, yaw in degrees (REP-103, applied roll, pitch, yaw

@@ -2,6 +2,7 @@
 
 use super::median;
 use std::time::Instant;
+use terrapn_costnet::direct::DirectImageStream;
 use terrapn_costnet::folded::FoldedImageStream;
 use terrapn_costnet::{CostNet, PATCH, VELOCITIES};
 
@@ -54,6 +55,48 @@ pub fn run(json: bool, runs: usize) -> anyhow::Result<()> {
         (median(&mut plain), median(&mut fold))
     };
     let ((plain_130, folded_130), (plain_46, folded_46)) = (stream(130), stream(46));
+    let direct = DirectImageStream::new(&folded).map_err(anyhow::Error::msg)?;
+    // The direct stream (on one thread, and over rayon's) against the folded one, on the same
+    // patches as bytes, run by run in turn.
+    let direct_against_folded = |b: usize| -> [f64; 3] {
+        let bytes: Vec<Vec<u8>> = (0..b)
+            .map(|p| {
+                (0..3 * PATCH * PATCH)
+                    .map(|i| ((i * 37 + p) % 255) as u8)
+                    .collect()
+            })
+            .collect();
+        let refs: Vec<&[u8]> = bytes.iter().map(Vec::as_slice).collect();
+        let timed = |which: usize| {
+            let t = Instant::now();
+            match which {
+                0 => {
+                    let input = Tensor::<4>::from_data(
+                        TensorData::new(terrapn_costnet::model::patch_input(&refs), [b, 3, PATCH, PATCH]),
+                        &dev,
+                    );
+                    let _ = std::hint::black_box(folded.forward(input).into_data());
+                }
+                1 => {
+                    let one: Vec<_> = refs.iter().map(|p| direct.features_of(p)).collect();
+                    let _ = std::hint::black_box(one);
+                }
+                _ => {
+                    let _ = std::hint::black_box(direct.forward(&refs));
+                }
+            }
+            t.elapsed().as_secs_f64() * 1e3
+        };
+        let mut times: [Vec<f64>; 3] = Default::default();
+        for _ in 0..runs {
+            for (which, t) in times.iter_mut().enumerate() {
+                t.push(timed(which));
+            }
+        }
+        times.map(|mut t| median(&mut t))
+    };
+    let ([burn_130, one_130, par_130], [burn_46, one_46, par_46]) =
+        (direct_against_folded(130), direct_against_folded(46));
     let uniform = time(130, false);
     let half = time(60, false);
     let head = time(130, true);
@@ -65,6 +108,12 @@ pub fn run(json: bool, runs: usize) -> anyhow::Result<()> {
         "image_stream_folded_130_ms": (folded_130 * 100.0).round() / 100.0,
         "image_stream_46_ms": (plain_46 * 100.0).round() / 100.0,
         "image_stream_folded_46_ms": (folded_46 * 100.0).round() / 100.0,
+        "folded_from_bytes_130_ms": (burn_130 * 100.0).round() / 100.0,
+        "direct_one_thread_130_ms": (one_130 * 100.0).round() / 100.0,
+        "direct_130_ms": (par_130 * 100.0).round() / 100.0,
+        "folded_from_bytes_46_ms": (burn_46 * 100.0).round() / 100.0,
+        "direct_one_thread_46_ms": (one_46 * 100.0).round() / 100.0,
+        "direct_46_ms": (par_46 * 100.0).round() / 100.0,
         "runs": runs,
     });
     if json {
@@ -72,6 +121,7 @@ pub fn run(json: bool, runs: usize) -> anyhow::Result<()> {
     } else {
         println!("median over {runs} runs: 130 patches {uniform:.2} ms, 60 patches {half:.2} ms, head only (130) {head:.2} ms");
         println!("image stream, batch norms as layers / folded: 130 patches {plain_130:.2} / {folded_130:.2} ms, 46 patches {plain_46:.2} / {folded_46:.2} ms");
+        println!("image stream from bytes, folded (burn) / direct on one thread / direct on rayon's: 130 patches {burn_130:.2} / {one_130:.2} / {par_130:.2} ms, 46 patches {burn_46:.2} / {one_46:.2} / {par_46:.2} ms");
     }
     Ok(())
 }
