@@ -6,9 +6,10 @@
 //! gemm microkernels were about 15 % of the stream's time, the rest laying out, copying and
 //! element-wise passes). A direct loop keeps a patch's activations (at most 52 × 52 × 3 floats,
 //! 32 kB) in the core's cache and a pixel's output channels in vector registers;
-//! `terrapn-eval bench-costnet` times both on the same patches. Training and the trainer's
-//! validation keep burn ([`crate::folded`], [`crate::net`]); this module's tests hold it to burn's
-//! features.
+//! `terrapn-eval bench-costnet` times both on the same patches. Everything that runs a loaded
+//! weights file goes through it ([`crate::CostModel::features`]: the robot, `terrapn-trainer eval`,
+//! `terrapn-eval`'s tools); training and its validation keep burn ([`crate::net`]). This module's
+//! tests hold it to burn's features.
 //!
 //! Two builds of the kernels, picked at run time: on x86-64 CPUs with AVX2 and FMA
 //! (`is_x86_feature_detected!`), one written with the vector intrinsics, four output pixels at a

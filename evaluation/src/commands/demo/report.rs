@@ -121,7 +121,9 @@ pub fn write(r: &ReportInputs) -> anyhow::Result<()> {
         r.out.join("results.json"),
         serde_json::to_string_pretty(r.results)?,
     )?;
-    println!("{}", report::text_table(r.results, &names));
+    // On stderr with the job's progress: stdout stays machine-readable for `reliability --json`,
+    // which runs the job in-process (report.md keeps the table).
+    eprintln!("{}", report::text_table(r.results, &names));
     let md = format!(
         "# TerraPN-rs main job\n\n{} trials per scenario and method; {} simulated minutes of collection (seed {}); \
          {} weights versions reached the robot (shipped v{}, the lowest held-out loss; last v{}); {:.0} s in all.\n\n{}\n\n\
