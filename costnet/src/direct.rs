@@ -425,23 +425,7 @@ impl DirectImageStream {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::net::CostNet;
     use burn::prelude::*;
-
-    /// A network with non-trivial batch-norm statistics (a few training-mode passes).
-    fn trained_net(dev: &Device) -> CostNet {
-        let train_dev = dev.clone().autodiff();
-        train_dev.seed(5);
-        let net = CostNet::new(&train_dev);
-        for k in 0..3 {
-            let values: Vec<f32> = (0..4 * 3 * PATCH * PATCH)
-                .map(|i| (((i * 29 + k * 13) % 241) as f32 / 241.0) * (1.0 + k as f32))
-                .collect();
-            let x = Tensor::<4>::from_data(TensorData::new(values, [4, 3, PATCH, PATCH]), &train_dev);
-            let _ = net.image_features(x);
-        }
-        net.valid()
-    }
 
     fn patches(count: usize) -> Vec<Vec<u8>> {
         (0..count)
@@ -458,7 +442,7 @@ mod tests {
     #[test]
     fn the_direct_stream_gives_the_networks_features() {
         let dev = Device::flex();
-        let net = trained_net(&dev);
+        let net = crate::net::with_batch_statistics(&dev);
         let patches = patches(5);
         let refs: Vec<&[u8]> = patches.iter().map(Vec::as_slice).collect();
         let input = Tensor::<4>::from_data(

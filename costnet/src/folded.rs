@@ -32,15 +32,9 @@ fn affine_of(bn: &BatchNorm) -> (Tensor<1>, Tensor<1>) {
 
 impl FoldedConv {
     fn data(&self) -> FoldedConvData {
-        let values = |t: Tensor<1>| t.into_data().try_to_vec::<f32>().unwrap_or_default();
         FoldedConvData {
-            weight: self
-                .weight
-                .clone()
-                .into_data()
-                .try_to_vec::<f32>()
-                .unwrap_or_default(),
-            bias: values(self.bias.clone()),
+            weight: plain(self.weight.clone()),
+            bias: plain(self.bias.clone()),
             dims: self.weight.dims(),
             stride: self.stride,
         }
@@ -91,6 +85,12 @@ impl FoldedBlock {
 fn folded_down(down: &Down) -> FoldedConv {
     let (c, b) = down.layers();
     FoldedConv::new(c, b)
+}
+
+/// A tensor's values, row-major (empty where they would not read as f32: the consumer's shape checks
+/// then refuse it).
+fn plain<const D: usize>(t: Tensor<D>) -> Vec<f32> {
+    t.into_data().try_to_vec::<f32>().unwrap_or_default()
 }
 
 /// One folded conv's parameters as plain numbers: burn's [c_out, c_in, 3, 3] weight, row-major.
@@ -165,11 +165,10 @@ impl FoldedImageStream {
             convs.extend([b.c1.data(), b.c2.data()]);
         }
         convs.extend([self.down2.data(), self.block4.c1.data(), self.block4.c2.data()]);
-        let values = |t: &Tensor<2>| t.clone().into_data().try_to_vec::<f32>().unwrap_or_default();
         FoldedLayers {
             convs,
-            fc_weight: values(&self.fc_weight),
-            fc_bias: values(&self.fc_bias),
+            fc_weight: plain(self.fc_weight.clone()),
+            fc_bias: plain(self.fc_bias.clone()),
         }
     }
 
@@ -190,26 +189,10 @@ mod tests {
     use super::*;
     use crate::net::PATCH;
 
-    /// A network whose batch norms hold non-trivial statistics: a few training-mode forward passes
-    /// on an autodiff device move the running mean and variance away from 0 and 1.
-    fn trained_net(dev: &Device) -> CostNet {
-        let train_dev = dev.clone().autodiff();
-        train_dev.seed(3);
-        let net = CostNet::new(&train_dev);
-        for k in 0..4 {
-            let values: Vec<f32> = (0..6 * 3 * PATCH * PATCH)
-                .map(|i| (((i * 31 + k * 17) % 251) as f32 / 251.0) * (1.0 + k as f32))
-                .collect();
-            let x = Tensor::<4>::from_data(TensorData::new(values, [6, 3, PATCH, PATCH]), &train_dev);
-            let _ = net.image_features(x);
-        }
-        net.valid()
-    }
-
     #[test]
     fn the_folded_stream_gives_the_networks_features() {
         let dev = Device::flex();
-        let net = trained_net(&dev);
+        let net = crate::net::with_batch_statistics(&dev);
         let values: Vec<f32> = (0..5 * 3 * PATCH * PATCH)
             .map(|i| ((i * 53) % 255) as f32 / 255.0)
             .collect();

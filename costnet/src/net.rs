@@ -184,6 +184,24 @@ impl CostNet {
     }
 }
 
+/// A network whose batch norms hold non-trivial statistics, for the inference streams' tests: a few
+/// training-mode forward passes on an autodiff device move the running mean and variance away from
+/// 0 and 1, so folding them is actually exercised.
+#[cfg(test)]
+pub(crate) fn with_batch_statistics(dev: &Device) -> CostNet {
+    let train_dev = dev.clone().autodiff();
+    train_dev.seed(3);
+    let net = CostNet::new(&train_dev);
+    for k in 0..4 {
+        let values: Vec<f32> = (0..6 * 3 * PATCH * PATCH)
+            .map(|i| (((i * 31 + k * 17) % 251) as f32 / 251.0) * (1.0 + k as f32))
+            .collect();
+        let x = Tensor::<4>::from_data(TensorData::new(values, [6, 3, PATCH, PATCH]), &train_dev);
+        let _ = net.image_features(x);
+    }
+    net.valid()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

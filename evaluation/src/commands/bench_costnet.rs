@@ -6,6 +6,11 @@ use terrapn_costnet::direct::DirectImageStream;
 use terrapn_costnet::folded::FoldedImageStream;
 use terrapn_costnet::{CostNet, PATCH, VELOCITIES};
 
+/// A time in ms to two decimals, for the JSON report.
+fn hundredths(ms: f64) -> f64 {
+    (ms * 100.0).round() / 100.0
+}
+
 pub fn run(json: bool, runs: usize) -> anyhow::Result<()> {
     use burn::prelude::*;
     let dev = Device::flex();
@@ -101,19 +106,19 @@ pub fn run(json: bool, runs: usize) -> anyhow::Result<()> {
     let half = time(60, false);
     let head = time(130, true);
     let report = serde_json::json!({
-        "patches_130_ms": (uniform * 100.0).round() / 100.0,
-        "patches_60_ms": (half * 100.0).round() / 100.0,
-        "head_only_130_ms": (head * 100.0).round() / 100.0,
-        "image_stream_130_ms": (plain_130 * 100.0).round() / 100.0,
-        "image_stream_folded_130_ms": (folded_130 * 100.0).round() / 100.0,
-        "image_stream_46_ms": (plain_46 * 100.0).round() / 100.0,
-        "image_stream_folded_46_ms": (folded_46 * 100.0).round() / 100.0,
-        "folded_from_bytes_130_ms": (burn_130 * 100.0).round() / 100.0,
-        "direct_one_thread_130_ms": (one_130 * 100.0).round() / 100.0,
-        "direct_130_ms": (par_130 * 100.0).round() / 100.0,
-        "folded_from_bytes_46_ms": (burn_46 * 100.0).round() / 100.0,
-        "direct_one_thread_46_ms": (one_46 * 100.0).round() / 100.0,
-        "direct_46_ms": (par_46 * 100.0).round() / 100.0,
+        "patches_130_ms": hundredths(uniform),
+        "patches_60_ms": hundredths(half),
+        "head_only_130_ms": hundredths(head),
+        "image_stream_130_ms": hundredths(plain_130),
+        "image_stream_folded_130_ms": hundredths(folded_130),
+        "image_stream_46_ms": hundredths(plain_46),
+        "image_stream_folded_46_ms": hundredths(folded_46),
+        "folded_from_bytes_130_ms": hundredths(burn_130),
+        "direct_one_thread_130_ms": hundredths(one_130),
+        "direct_130_ms": hundredths(par_130),
+        "folded_from_bytes_46_ms": hundredths(burn_46),
+        "direct_one_thread_46_ms": hundredths(one_46),
+        "direct_46_ms": hundredths(par_46),
         "runs": runs,
     });
     if json {
