@@ -119,6 +119,15 @@ impl RollingCostMap {
         )
     }
 
+    /// Every cell's centre, in index order: [`Self::centre`] without a division per cell.
+    pub fn centres(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
+        let n = self.side as i64;
+        (0..n).flat_map(move |j| {
+            let y = ((self.origin.1 + j) as f64 + 0.5) * self.resolution;
+            (0..n).map(move |i| (((self.origin.0 + i) as f64 + 0.5) * self.resolution, y))
+        })
+    }
+
     pub fn cell(&self, index: usize) -> Option<&Cell> {
         self.cells.get(index)
     }
