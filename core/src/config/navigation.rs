@@ -32,6 +32,17 @@ pub struct NavigationConfig {
     /// Within this distance of the goal the top speed falls with the distance, to a quarter of v_max
     /// (m; 0 turns the slowdown off), so the robot can turn tightly enough to stop on the goal.
     pub goal_slowdown_m: f64,
+    /// Cap each candidate's speed by the ground its wheels reach before it could stop: v_max · cos C,
+    /// C the costliest reading under either wheel track within the stopping distance from v_max
+    /// (beyond the paper, like nav2's speed filter). τ limits how fast the robot speeds up on costly
+    /// ground, not how fast it goes there: a robot that met mud at speed kept it and sank. Config
+    /// folders without the key get it on.
+    #[serde(default = "default_ground_speed_limit")]
+    pub ground_speed_limit: bool,
+    /// The ground limit's floor, as a fraction of v_max: the speed on the costliest ground (crawling
+    /// at τ_min · v_max crossed a patch of rocks too slowly to arrive at all).
+    #[serde(default = "default_ground_speed_floor")]
+    pub ground_speed_floor: f64,
     /// Free distance along a candidate's arc at which the clearance critic saturates (m).
     pub clearance_horizon_m: f64,
     /// Half of the clearance critic is the free distance of the footprint grown by this much more (m):
@@ -80,6 +91,7 @@ impl Validate for NavigationConfig {
         c.range("safety_margin", self.safety_margin, 0.0, 2.0)?;
         c.range("tau_min", self.tau_min, 0.0, 1.0)?;
         c.range("goal_slowdown_m", self.goal_slowdown_m, 0.0, 100.0)?;
+        c.range("ground_speed_floor", self.ground_speed_floor, 0.0, 1.0)?;
         c.range_open_low("clearance_horizon_m", self.clearance_horizon_m, 0.0, 50.0)?;
         c.range("clearance_buffer_m", self.clearance_buffer_m, 0.0, 5.0)?;
         c.range_open_low("braking_fraction", self.braking_fraction, 0.0, 1.0)?;
@@ -91,6 +103,14 @@ impl Validate for NavigationConfig {
         self.recovery.validate(c)?;
         c.range("stale_after_periods", self.stale_after_periods, 1.0, 100.0)
     }
+}
+
+fn default_ground_speed_limit() -> bool {
+    true
+}
+
+fn default_ground_speed_floor() -> f64 {
+    1.0 / 3.0
 }
 
 /// `[recovery]`: recoveries that escalate, as nav2's behaviour tree does. The planner samples

@@ -11,6 +11,7 @@
 use super::candidates::Candidates;
 use super::critics::{self, surface, Candidate, Scene};
 use super::ground::{FlatGround, GroundCost};
+use super::ground_speed;
 use std::f64::consts::FRAC_PI_2;
 use terrapn_core::geometry::Pose2;
 
@@ -158,6 +159,12 @@ fn score_window(
 ) -> Vec<(&'static str, f64)> {
     let ((v_lo, v_hi), (w_lo, w_hi)) = dynamic_window_scaled(req.v, req.omega, tau, p);
     let v_hi = v_hi.min(approach_speed(&req.goal, p).max(v_lo));
+    // Slowing down is never limited: the window keeps its slowest speed whatever the ground.
+    let v_hi = if p.ground_speed_limit {
+        v_hi.min(ground_speed::window_limit(req, p).max(v_lo))
+    } else {
+        v_hi
+    };
     let scene = Scene {
         goal: req.goal,
         points: req.points,

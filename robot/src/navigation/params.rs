@@ -38,6 +38,10 @@ pub struct DwaParams {
     pub tau_min: f64,
     /// Within this distance of the goal the top speed falls with the distance (m).
     pub goal_slowdown_m: f64,
+    /// Cap each candidate's speed by the ground ahead of its wheels ([`super::dwa::ground_speed_limit`]).
+    pub ground_speed_limit: bool,
+    /// The limit's floor, a fraction of v_max.
+    pub ground_speed_floor: f64,
     /// Each critic's weight and settings.
     pub critics: CriticParams,
 }
@@ -65,6 +69,8 @@ impl DwaParams {
             velocity_conditioned: nav.velocity_conditioned_cost,
             tau_min: nav.tau_min,
             goal_slowdown_m: nav.goal_slowdown_m,
+            ground_speed_limit: nav.ground_speed_limit,
+            ground_speed_floor: nav.ground_speed_floor,
             critics: CriticParams::new(robot, nav),
         }
     }

@@ -39,6 +39,8 @@ pub(crate) fn params() -> DwaParams {
         velocity_conditioned: false,
         tau_min: 0.1,
         goal_slowdown_m: 2.0,
+        ground_speed_limit: false,
+        ground_speed_floor: 0.1,
         heading_lookahead: 0.0,
         critics: CriticParams {
             heading: HeadingParams { weight: 2.4 },
@@ -689,4 +691,69 @@ fn the_bar_truth_agrees_with_hand_worked_cases() {
     let ahead = 0.495 * FRAC_PI_4.cos() + 0.335 * FRAC_PI_4.sin();
     assert!(!bar.overlaps(&Pose2::new(1.9 - ahead - 0.005, 0.0, FRAC_PI_4), &p));
     assert!(bar.overlaps(&Pose2::new(1.9 - ahead + 0.005, 0.0, FRAC_PI_4), &p));
+}
+
+/// Mud (π/2) where x > `from_x` and y > `from_y`, cheap ground (0.05) elsewhere.
+struct Mud {
+    from_x: f64,
+    from_y: f64,
+}
+impl GroundCost for Mud {
+    fn cost(&self, x: f64, y: f64, _v: f64) -> Option<f64> {
+        Some(if x > self.from_x && y > self.from_y {
+            FRAC_PI_2
+        } else {
+            0.05
+        })
+    }
+}
+
+/// Mud across the way from x = 0.2 m on: within the 0.42 m the robot needs to stop.
+const MUD_AHEAD: Mud = Mud {
+    from_x: 0.2,
+    from_y: f64::NEG_INFINITY,
+};
+
+#[test]
+fn at_full_speed_before_mud_the_limited_planner_brakes_and_the_paper_s_does_not() {
+    // τ scales only speeding up: at v_max the paper's window keeps [0.5, 0.6], and the planner
+    // stays near the top of it. With the ground limit only the window's slowest speed
+    // (v − v̇·T = 0.5) is left.
+    let mut p = params();
+    let req = request(Method::Terrapn, 0.6, 0.0, Goal::toward(0.0), &[], &MUD_AHEAD);
+    let paper = plan(&req, &p).expect("free space");
+    assert!(paper.v > 0.55, "{paper:?}");
+    p.ground_speed_limit = true;
+    let limited = plan(&req, &p).expect("free space");
+    assert!((limited.v - 0.5).abs() < 1e-9, "{limited:?}");
+    // On the mud, already slow: it stays at the limit, the floor (0.1 · v_max).
+    let on_mud = request(Method::Terrapn, 0.06, 0.0, Goal::toward(0.0), &[], &MUD_AHEAD);
+    let crawl = plan(&on_mud, &p).expect("free space");
+    assert!(crawl.v <= 0.06 + 1e-9, "{crawl:?}");
+}
+
+/// Mud to the left beyond y = 0.5 m, off the robot's straight course.
+const MUD_TO_THE_LEFT: Mud = Mud {
+    from_x: f64::NEG_INFINITY,
+    from_y: 0.5,
+};
+
+#[test]
+fn ground_off_the_course_sets_no_limit_so_no_direction_pays_for_speed() {
+    // One limit for the window, from the course the robot is on: the mud beside it changes nothing,
+    // where a limit per candidate made every arc toward the mud slower and so worse for the speed
+    // critic alone.
+    let mut p = params();
+    let req = request(
+        Method::Terrapn,
+        0.4,
+        0.0,
+        Goal::toward(0.3),
+        &[],
+        &MUD_TO_THE_LEFT,
+    );
+    let paper = plan(&req, &p).expect("free space");
+    p.ground_speed_limit = true;
+    let limited = plan(&req, &p).expect("free space");
+    assert_eq!(paper, limited);
 }
