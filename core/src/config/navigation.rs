@@ -32,11 +32,11 @@ pub struct NavigationConfig {
     /// Within this distance of the goal the top speed falls with the distance, to a quarter of v_max
     /// (m; 0 turns the slowdown off), so the robot can turn tightly enough to stop on the goal.
     pub goal_slowdown_m: f64,
-    /// Cap each candidate's speed by the ground its wheels reach before it could stop: v_max · cos C,
-    /// C the costliest reading under either wheel track within the stopping distance from v_max
-    /// (beyond the paper, like nav2's speed filter). τ limits how fast the robot speeds up on costly
-    /// ground, not how fast it goes there: a robot that met mud at speed kept it and sank. Config
-    /// folders without the key get it on.
+    /// Cap the window's top speed by the ground the wheels reach before the robot could stop, along
+    /// its current course: v_max · cos C, C the costliest reading under either wheel track within the
+    /// stopping distance from v_max (beyond the paper, like nav2's speed filter). τ limits how fast
+    /// the robot speeds up on costly ground, not how fast it goes there: a robot that met mud at
+    /// speed kept it and sank. Config folders without the key get it on.
     #[serde(default = "default_ground_speed_limit")]
     pub ground_speed_limit: bool,
     /// The ground limit's floor, as a fraction of v_max: the speed on the costliest ground (crawling

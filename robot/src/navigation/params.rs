@@ -38,7 +38,7 @@ pub struct DwaParams {
     pub tau_min: f64,
     /// Within this distance of the goal the top speed falls with the distance (m).
     pub goal_slowdown_m: f64,
-    /// Cap each candidate's speed by the ground ahead of its wheels ([`super::dwa::ground_speed_limit`]).
+    /// Cap the window's top speed by the ground ahead of the wheels ([`super::ground_speed`]).
     pub ground_speed_limit: bool,
     /// The limit's floor, a fraction of v_max.
     pub ground_speed_floor: f64,
