@@ -15,7 +15,7 @@
 //! are bounded by the offers, at most 8 per cell of the window, and the bucket headers by
 //! [`MAX_BUCKETS`].
 
-/// At most this many buckets are held at once (16 MiB of empty bucket headers at most).
+/// At most this many buckets are held at once (24 MiB of empty bucket headers at most).
 const MAX_BUCKETS: usize = 1 << 20;
 
 /// An entry: the cost's bit pattern, which for non-negative costs orders like the value, and the
