@@ -15,7 +15,7 @@ use super::request::PlanRequest;
 use terrapn_core::geometry::Pose2;
 
 /// Ground under the (left, right) wheel track at each point of an arc.
-type Tracks = Vec<[Option<f64>; 2]>;
+pub type Tracks = Vec<[Option<f64>; 2]>;
 
 /// A course met this cycle: its arc, its free distance, and its ground at each speed read so far.
 struct CourseGeometry {
@@ -120,18 +120,21 @@ impl<'a> Candidates<'a> {
         if let Some((_, tracks)) = geometry.ground.iter().find(|(s, _)| *s == speed) {
             return tracks.clone();
         }
-        let half = self.p.track_half;
-        let tracks: Tracks = geometry
-            .arc
-            .iter()
-            .map(|pose| {
-                [half, -half].map(|side| {
-                    let (x, y) = pose.transform_point(0.0, side);
-                    self.ground.cost(x, y, speed)
-                })
-            })
-            .collect();
+        let tracks = read_tracks(&geometry.arc, self.ground, speed, self.p.track_half);
         geometry.ground.push((speed, tracks.clone()));
         tracks
     }
+}
+
+/// The ground under the (left, right) wheel track, `half` either side of each pose of `arc`, read at
+/// `speed`: what the critics judge a candidate on and the ground speed limit reads ahead.
+pub fn read_tracks(arc: &[Pose2], ground: &dyn GroundCost, speed: f64, half: f64) -> Tracks {
+    arc.iter()
+        .map(|pose| {
+            [half, -half].map(|side| {
+                let (x, y) = pose.transform_point(0.0, side);
+                ground.cost(x, y, speed)
+            })
+        })
+        .collect()
 }

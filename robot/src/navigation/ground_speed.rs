@@ -15,6 +15,7 @@
 //! (the start, under the camera's blind zone) is not a reason to crawl.
 
 use super::arcs::{curvature_arc, judged_curvature};
+use super::candidates::read_tracks;
 use super::params::DwaParams;
 use super::request::PlanRequest;
 use std::f64::consts::FRAC_PI_2;
@@ -59,15 +60,7 @@ pub fn limit_over(arc: &[Pose2], tracks: &[[Option<f64>; 2]], p: &DwaParams) -> 
 /// its measured (v, ω), judged like a candidate's), read at the measured speed.
 pub fn window_limit(req: &PlanRequest, p: &DwaParams) -> f64 {
     let arc = curvature_arc(judged_curvature(req.v, req.omega, p), stopping_distance(p), p);
-    let tracks: Vec<[Option<f64>; 2]> = arc
-        .iter()
-        .map(|pose| {
-            [p.track_half, -p.track_half].map(|side| {
-                let (x, y) = pose.transform_point(0.0, side);
-                req.ground.cost(x, y, req.v)
-            })
-        })
-        .collect();
+    let tracks = read_tracks(&arc, req.ground, req.v, p.track_half);
     limit_over(&arc, &tracks, p)
 }
 
