@@ -221,7 +221,7 @@ fn default_route_clearance_m() -> f64 {
 }
 
 fn default_route_clearance_weight() -> f64 {
-    2.0
+    6.0
 }
 
 impl RollingMapConfig {
