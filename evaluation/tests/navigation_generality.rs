@@ -174,6 +174,29 @@ fn on_twenty_generated_layouts_the_oracle_arrives_and_nothing_collides() {
     assert_eq!(dwa.collisions, 0, "DWA collisions");
 }
 
+/// Generated layout 29 of seed 7, driven as `layouts` drives it (trial seed 7, no jitter, 30 s + 4 s
+/// per metre): the robot reaches a patch of tiles inside mud and must leave it. With the defaults
+/// before 2026-12-24 (surface weight δ = 20, route clearance weight 2) it circled on the tiles until
+/// its time ran out, 13.4 m short: `sur`, the mean cost under a fixed arc, scored a circle on cheap
+/// ground best. Either change alone lets it out here (measured), so this guards against both reverted.
+#[test]
+fn the_oracle_leaves_a_cheap_patch_instead_of_circling_on_it() {
+    let config = config();
+    let settings = GeneratorSettings::for_robot(&config);
+    let layouts = vec![generate(7, 29, &settings).expect("layout").world];
+    let plan = RunPlan {
+        methods: &[EvalMethod::Oracle],
+        model: None,
+        threads: 1,
+        time_limit_s: None,
+        seed: 7,
+    };
+    let runs = run_layouts(&config, &layouts, &plan, &|_| {}).expect("runs");
+    let run = &runs[0];
+    assert!(run.success, "{:.1} m short", run.closest_to_goal_m);
+    assert_eq!(run.collisions, 0);
+}
+
 #[test]
 fn generated_layouts_load_back_and_keep_start_and_goal_clear() {
     let config = config();
