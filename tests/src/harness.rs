@@ -1,9 +1,10 @@
 //! Running the real binaries: ports, processes, logs and their JSON summaries.
 
+use std::collections::BTreeSet;
 use std::net::{SocketAddr, TcpListener};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
-use std::sync::{Mutex, MutexGuard};
+use std::sync::{Mutex, RwLock, RwLockReadGuard, RwLockWriteGuard};
 use std::time::{Duration, Instant};
 
 /// The link tests run on the repository's `config/`, which trusts the development key: the robot's
@@ -32,11 +33,24 @@ fn dev_signing_key_for(args: &[&str]) -> Option<(&'static str, PathBuf)> {
     (!names_own).then(|| (SIGNING_KEY, dev_signing_key()))
 }
 
-/// End-to-end tests share the machine's two cores: run them one at a time so timing-sensitive
-/// assertions (the control loop's rate) are not disturbed by another test's robot.
-pub fn serial() -> MutexGuard<'static, ()> {
-    static LOCK: Mutex<()> = Mutex::new(());
-    LOCK.lock().unwrap_or_else(|p| p.into_inner())
+/// End-to-end tests share the machine's two cores. One test binary's tests run in libtest's threads;
+/// this lock decides which of them may overlap.
+static MACHINE: RwLock<()> = RwLock::new(());
+
+/// Run alone: for a test whose processes keep a core busy (a simulated collection, training) or
+/// that asserts on timing another test's robot could disturb (the control loop's rate). It waits
+/// for every other test of its binary to finish, and none starts beside it.
+pub fn serial() -> RwLockWriteGuard<'static, ()> {
+    MACHINE.write().unwrap_or_else(|p| p.into_inner())
+}
+
+/// Run beside other light tests: for a test that mostly waits (a graph replayed at its recorded
+/// pace, a link through its sleeps and timeouts), whose processes use a small share of a core and
+/// whose timing checks are medians or generous bounds. Measured with `/proc/stat` over each binary
+/// run alone (2-core AMD EPYC): the ROS 2 tests kept 0.03 cores busy on average over 91 s. Never
+/// overlaps a `serial` test.
+pub fn light() -> RwLockReadGuard<'static, ()> {
+    MACHINE.read().unwrap_or_else(|p| p.into_inner())
 }
 
 /// The repository root (the tests run with the config folder from there).
@@ -71,12 +85,20 @@ pub fn cli_arg(name: &str, default: u64) -> u64 {
         .unwrap_or(default)
 }
 
-/// A port that was free a moment ago.
+/// A port that was free a moment ago, and never handed out before in this test process: `light`
+/// tests pick ports at the same time, and two of them must not be given one port.
 pub fn free_port() -> u16 {
-    TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map(|a| a.port())
-        .expect("free port")
+    static HANDED_OUT: Mutex<BTreeSet<u16>> = Mutex::new(BTreeSet::new());
+    let mut handed_out = HANDED_OUT.lock().unwrap_or_else(|p| p.into_inner());
+    loop {
+        let port = TcpListener::bind("127.0.0.1:0")
+            .and_then(|l| l.local_addr())
+            .map(|a| a.port())
+            .expect("free port");
+        if handed_out.insert(port) {
+            return port;
+        }
+    }
 }
 
 pub fn addr(port: u16) -> SocketAddr {
@@ -521,4 +543,19 @@ pub fn collect_samples(
         "a damaged samples file"
     );
     parsed.batches.into_iter().flat_map(|b| b.samples).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::free_port;
+    use std::collections::BTreeSet;
+
+    /// The kernel picks a bound port at random from about 28 000: a thousand draws repeat one
+    /// almost surely (the birthday bound), so this fails for a `free_port` that only asks it.
+    #[test]
+    fn free_port_never_hands_out_one_port_twice() {
+        let ports: Vec<u16> = (0..1000).map(|_| free_port()).collect();
+        let distinct: BTreeSet<u16> = ports.iter().copied().collect();
+        assert_eq!(distinct.len(), ports.len());
+    }
 }

@@ -2,6 +2,9 @@
 //! router (mutual TLS, the fleet's access control) must keep out a peer without credentials, and
 //! must stop a robot's credentials from writing anything but that robot's own samples, and must
 //! follow the fleet's changes: a revoked robot shut out, a robot added later let in.
+//!
+//! The tests run beside one another (`light`): each keeps 0.02–0.03 cores busy on average (run
+//! alone, `/proc/stat`, 2-core AMD EPYC), and each provisions its own fleet on its own ports.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -10,7 +13,7 @@ use std::time::{Duration, Instant};
 use terrapn_protocol::examples::sample_batch;
 use terrapn_protocol::{encode, keys, SampleAck};
 use terrapn_tests::harness::{
-    free_port, json_command, provision_fleet, publish_as_fleet_trainer, serial, store_stats, weights, Proc,
+    free_port, json_command, light, provision_fleet, publish_as_fleet_trainer, store_stats, weights, Proc,
 };
 use zenoh::Wait;
 
@@ -85,7 +88,7 @@ fn eventually(what: &str, timeout: Duration, mut ok: impl FnMut() -> bool) {
 
 #[test]
 fn a_peer_without_the_fleets_credentials_cannot_connect() {
-    let _serial = serial();
+    let _light = light();
     let tmp = tempfile::tempdir().expect("tmp");
     let fleet = Fleet::provision(tmp.path(), "r1");
     let _trainer = start_trainer(&fleet, &tmp.path().join("store.sqlite"), tmp.path());
@@ -122,7 +125,7 @@ fn a_peer_without_the_fleets_credentials_cannot_connect() {
 
 #[test]
 fn a_robots_credentials_write_only_its_own_samples() {
-    let _serial = serial();
+    let _light = light();
     let tmp = tempfile::tempdir().expect("tmp");
     let fleet = Fleet::provision(tmp.path(), "r1,r2");
     let store = tmp.path().join("store.sqlite");
@@ -198,7 +201,7 @@ fn a_robots_credentials_write_only_its_own_samples() {
 
 #[test]
 fn a_revoked_robot_is_shut_out_and_a_robot_added_later_gets_in() {
-    let _serial = serial();
+    let _light = light();
     let tmp = tempfile::tempdir().expect("tmp");
     let fleet = Fleet::provision(tmp.path(), "r1,r2");
     let out = fleet.dir.display().to_string();

@@ -1,8 +1,13 @@
 //! The link under an emulated network: both real binaries on localhost, through the fault proxy.
+//!
+//! Most of these tests wait (sleeps, timeouts, a robot at its real-time pace) and run beside one
+//! another (`light`: 0.09–0.68 cores busy on average, each run alone, `/proc/stat`, 2-core AMD EPYC).
+//! Two run alone (`serial`): the control loop's rate, which another robot could disturb, and the two
+//! spools, whose two robots keep 1.3 cores busy.
 
 use std::time::Duration;
 use terrapn_tests::harness::{
-    self, addr, free_port, publish, serial, start_trainer, store_stats, weights, Proc,
+    self, addr, free_port, light, publish, serial, start_trainer, store_stats, weights, Proc,
 };
 use terrapn_tests::proxy::Proxy;
 
@@ -33,7 +38,7 @@ fn assert_exactly_once(store: &std::path::Path, last_seq: u64) {
 
 #[test]
 fn every_sample_arrives_exactly_once_through_an_outage_and_restarts_of_both_sides() {
-    let _g = serial();
+    let _g = light();
     let tmp = tempfile::tempdir().expect("tmp");
     let logs = tmp.path();
     let store = tmp.path().join("store.sqlite");
@@ -156,7 +161,7 @@ fn the_control_loop_keeps_its_rate_while_the_link_is_down() {
 
 #[test]
 fn bad_weights_are_rejected_and_the_robot_keeps_driving_on_its_model() {
-    let _g = serial();
+    let _g = light();
     let tmp = tempfile::tempdir().expect("tmp");
     let dir = tmp.path();
     let port = free_port();
@@ -283,7 +288,7 @@ fn bad_weights_are_rejected_and_the_robot_keeps_driving_on_its_model() {
 
 #[test]
 fn peers_on_different_protocol_versions_refuse_each_other_clearly() {
-    let _g = serial();
+    let _g = light();
     let tmp = tempfile::tempdir().expect("tmp");
     let store = tmp.path().join("store.sqlite");
     let port = free_port();
@@ -332,7 +337,7 @@ fn peers_on_different_protocol_versions_refuse_each_other_clearly() {
 
 #[test]
 fn tls_with_user_password_authentication_carries_samples_and_refuses_a_wrong_password() {
-    let _g = serial();
+    let _g = light();
     let tmp = tempfile::tempdir().expect("tmp");
     let store = tmp.path().join("store.sqlite");
     let port = free_port();
@@ -412,7 +417,7 @@ fn tls_with_user_password_authentication_carries_samples_and_refuses_a_wrong_pas
 
 #[test]
 fn sigterm_stops_the_run_drains_the_spool_and_reports() {
-    let _g = serial();
+    let _g = light();
     let tmp = tempfile::tempdir().expect("tmp");
     let store = tmp.path().join("store.sqlite");
     let port = free_port();

@@ -3,11 +3,15 @@
 //! recorded sensor stream as ROS 2 messages (the recording's CDR bytes, restamped, under keys and
 //! attachments built here from rmw_zenoh's format and rosbags' type hashes), and it listens to
 //! `cmd_vel`, the terrain cost map and the graph's liveliness tokens.
+//!
+//! The tests run beside one another (`light`): they replay streams at their recorded pace and keep
+//! 0.03 cores busy on average (the binary run alone, `/proc/stat`, 2-core AMD EPYC); their timing
+//! checks are medians of the robot's own stamps.
 
 use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
-use terrapn_tests::harness::{free_port, repo_root, serial, start_trainer, store_stats, Proc};
+use terrapn_tests::harness::{free_port, light, repo_root, start_trainer, store_stats, Proc};
 use terrapn_tests::ros2_graph::{
     attachment, clock_cdr, dds, grey_image, liveliness_keys, router, type_hash, unix_now, Cdr,
 };
@@ -284,7 +288,7 @@ fn check_inputs(msgs: &[Recorded], out: &serde_json::Value) {
 
 #[test]
 fn a_ros2_graph_drives_the_robot_at_10_hz_and_it_stops_when_the_sensors_stop() {
-    let _serial = serial();
+    let _light = light();
     let tmp = tempfile::tempdir().expect("tmp");
     let (msgs, goal) = recording();
     assert!(msgs.len() > 1000, "{} messages", msgs.len());
@@ -437,7 +441,7 @@ fn a_compressed_camera_teaches_like_a_raw_one() {
 /// The robot driven by hand over `msgs` (`config`: its config folder, else the repository's):
 /// no cmd_vel on the graph, and every sample it labelled reaches the trainer's store once.
 fn driven_by_hand(config: Option<&std::path::Path>, msgs: &[Recorded]) {
-    let _serial = serial();
+    let _light = light();
     let tmp = tempfile::tempdir().expect("tmp");
     let (port, trainer_port) = (free_port(), free_port());
     let graph = router(port);
@@ -549,7 +553,7 @@ fn problems_of(row: &serde_json::Value) -> Vec<(String, String, bool)> {
 
 #[test]
 fn doctor_names_a_missing_topic_a_wrong_frame_and_a_stamp_off_the_clock_and_exits_1() {
-    let _serial = serial();
+    let _light = light();
     let tmp = tempfile::tempdir().expect("tmp");
     // No /scan at all; the camera in `cam_optical` where ros2.toml says `camera`; wheel odometry
     // stamped 5 s ahead of the clock.
@@ -621,7 +625,7 @@ fn doctor_names_a_missing_topic_a_wrong_frame_and_a_stamp_off_the_clock_and_exit
 /// start, names the topic and commands nothing; with the whole recording it drives.
 #[test]
 fn run_with_a_check_refuses_to_drive_on_a_graph_without_a_scan() {
-    let _serial = serial();
+    let _light = light();
     let tmp = tempfile::tempdir().expect("tmp");
     let (mut msgs, goal) = recording_with_camera("camera");
     msgs.retain(|m| m.topic != "/scan");
@@ -701,7 +705,7 @@ fn recording_with_clock() -> (Vec<Recorded>, (f64, f64)) {
 
 #[test]
 fn on_a_simulators_clock_at_twice_real_time_the_robot_cycles_every_tenth_of_a_simulated_second() {
-    let _serial = serial();
+    let _light = light();
     let tmp = tempfile::tempdir().expect("tmp");
     let config = sim_time_config();
     let (msgs, goal) = recording_with_clock();
@@ -779,7 +783,7 @@ fn on_a_simulators_clock_at_twice_real_time_the_robot_cycles_every_tenth_of_a_si
 
 #[test]
 fn doctor_judges_stamps_against_the_simulators_clock_with_use_sim_time() {
-    let _serial = serial();
+    let _light = light();
     let tmp = tempfile::tempdir().expect("tmp");
     let config = sim_time_config();
     let (msgs, _goal) = recording_with_clock();
@@ -877,7 +881,7 @@ fn publish_camera_info(graph: &zenoh::Session, payload: Vec<u8>, stop: Arc<std::
 
 #[test]
 fn the_cameras_intrinsics_come_from_camera_info_and_a_distorted_camera_is_refused() {
-    let _serial = serial();
+    let _light = light();
     let tmp = tempfile::tempdir().expect("tmp");
     let port = free_port();
     let graph = Arc::new(router(port));
@@ -983,7 +987,7 @@ fn latch_tf_static(graph: &zenoh::Session, payload: Vec<u8>) -> zenoh_ext::Advan
 /// naming the frame. `doctor` says the same in its `tf_static` row.
 #[test]
 fn the_cameras_mount_comes_from_tf_static_and_a_missing_camera_frame_is_refused() {
-    let _serial = serial();
+    let _light = light();
     let tmp = tempfile::tempdir().expect("tmp");
     let port = free_port();
     let graph = router(port);
