@@ -53,7 +53,11 @@ pub fn trainer_binary() -> anyhow::Result<PathBuf> {
     let path = exe.with_file_name("terrapn-trainer");
     if let Ok(cargo) = std::env::var("CARGO") {
         eprintln!("[demo] building terrapn-trainer (cargo build --release -p terrapn-offboard) ...");
-        let status = Command::new(cargo)
+        let mut build = Command::new(cargo);
+        for name in running_package_vars(std::env::vars_os().map(|(k, _)| k)) {
+            build.env_remove(name);
+        }
+        let status = build
             .args([
                 "build",
                 "--release",
@@ -75,6 +79,30 @@ pub fn trainer_binary() -> anyhow::Result<PathBuf> {
         );
     }
     Ok(path)
+}
+
+/// The variables `cargo run` sets for the package it runs (this one): a nested `cargo build` must not
+/// see them. Build scripts such as ring's ask to rerun when `CARGO_MANIFEST_DIR`, `CARGO_PKG_NAME` or
+/// `OUT_DIR` change, and cargo compares them in its own environment: with this package's values in
+/// it, the trainer's build rebuilt ring, rustls and zenoh (1 min 43 s on 2 cores), and the next
+/// plain `cargo` command rebuilt them back. Cargo's own settings (`CARGO_HOME`, `CARGO_TARGET_DIR`,
+/// `CARGO_PROFILE_*`, ...) stay.
+fn running_package_vars(names: impl Iterator<Item = std::ffi::OsString>) -> Vec<std::ffi::OsString> {
+    const EXACT: [&str; 6] = [
+        "CARGO_CRATE_NAME",
+        "CARGO_BIN_NAME",
+        "CARGO_PRIMARY_PACKAGE",
+        "CARGO_RUSTC_CURRENT_DIR",
+        "CARGO_MANIFEST_LINKS",
+        "OUT_DIR",
+    ];
+    names
+        .filter(|name| {
+            name.to_str().is_some_and(|n| {
+                n.starts_with("CARGO_PKG_") || n.starts_with("CARGO_MANIFEST_") || EXACT.contains(&n)
+            })
+        })
+        .collect()
 }
 
 /// `terrapn-trainer --config-dir <config_dir> <args>`, run to its end: its stdout, or an error with
@@ -166,4 +194,42 @@ pub fn start(
     std::thread::sleep(Duration::from_millis(1500));
     trainer.ensure_running(&out.join("trainer.log"))?;
     Ok(trainer)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::running_package_vars;
+
+    #[test]
+    fn a_nested_build_drops_the_running_packages_variables_and_keeps_cargos_settings() {
+        let env = [
+            "CARGO",
+            "CARGO_HOME",
+            "CARGO_TARGET_DIR",
+            "CARGO_PROFILE_RELEASE_DEBUG",
+            "CARGO_MANIFEST_DIR",
+            "CARGO_MANIFEST_PATH",
+            "CARGO_PKG_NAME",
+            "CARGO_PKG_VERSION_MAJOR",
+            "CARGO_CRATE_NAME",
+            "CARGO_BIN_NAME",
+            "OUT_DIR",
+            "PATH",
+            "LD_LIBRARY_PATH",
+        ];
+        let dropped = running_package_vars(env.iter().map(std::ffi::OsString::from));
+        let dropped: Vec<&str> = dropped.iter().filter_map(|n| n.to_str()).collect();
+        assert_eq!(
+            dropped,
+            [
+                "CARGO_MANIFEST_DIR",
+                "CARGO_MANIFEST_PATH",
+                "CARGO_PKG_NAME",
+                "CARGO_PKG_VERSION_MAJOR",
+                "CARGO_CRATE_NAME",
+                "CARGO_BIN_NAME",
+                "OUT_DIR",
+            ]
+        );
+    }
 }
