@@ -202,11 +202,15 @@ mod tests {
 
     #[test]
     fn a_nested_build_drops_the_running_packages_variables_and_keeps_cargos_settings() {
-        let env = [
+        let kept = [
             "CARGO",
             "CARGO_HOME",
             "CARGO_TARGET_DIR",
             "CARGO_PROFILE_RELEASE_DEBUG",
+            "PATH",
+            "LD_LIBRARY_PATH",
+        ];
+        let running_package = [
             "CARGO_MANIFEST_DIR",
             "CARGO_MANIFEST_PATH",
             "CARGO_PKG_NAME",
@@ -214,22 +218,10 @@ mod tests {
             "CARGO_CRATE_NAME",
             "CARGO_BIN_NAME",
             "OUT_DIR",
-            "PATH",
-            "LD_LIBRARY_PATH",
         ];
-        let dropped = running_package_vars(env.iter().map(std::ffi::OsString::from));
+        let env = kept.iter().chain(&running_package);
+        let dropped = running_package_vars(env.map(std::ffi::OsString::from));
         let dropped: Vec<&str> = dropped.iter().filter_map(|n| n.to_str()).collect();
-        assert_eq!(
-            dropped,
-            [
-                "CARGO_MANIFEST_DIR",
-                "CARGO_MANIFEST_PATH",
-                "CARGO_PKG_NAME",
-                "CARGO_PKG_VERSION_MAJOR",
-                "CARGO_CRATE_NAME",
-                "CARGO_BIN_NAME",
-                "OUT_DIR",
-            ]
-        );
+        assert_eq!(dropped, running_package);
     }
 }
