@@ -3,11 +3,13 @@
 //! seed other ones. And far patches (`labels.toml: far_patch_distances`) are labelled like the
 //! centre-bottom patch, without displacing it.
 
-use terrapn_tests::harness::{collect_samples as collect, config_copy, repo_root, serial};
+use terrapn_tests::harness::{collect_samples as collect, config_copy, light, repo_root};
 
 #[test]
 fn the_same_seed_labels_the_same_samples_and_another_seed_others() {
-    let _serial = serial();
+    // A collection keeps about half a core busy (measured alone: 12.6 s of CPU over 22.7 s), and
+    // nothing here is timed, so this binary's two tests overlap.
+    let _light = light();
     let tmp = tempfile::tempdir().expect("tmp");
     let config = repo_root().join("config");
     let a = collect(&config, 0.5, 3, tmp.path(), "a");
@@ -27,7 +29,7 @@ fn the_same_seed_labels_the_same_samples_and_another_seed_others() {
 
 #[test]
 fn far_patches_are_labelled_beside_the_centre_bottom_one() {
-    let _serial = serial();
+    let _light = light();
     let tmp = tempfile::tempdir().expect("tmp");
     // The shipped config cuts far patches; the same drive without them is the reference.
     let near_config = config_copy(&[(

@@ -29,7 +29,7 @@ const RESULT_FIELDS: [&str; 10] = [
 /// The final weights' held-out loss is at most this share of the first version's. The first
 /// version is published at the first validation (25 optimiser steps), the last after several
 /// hundred; weights that did not learn give a ratio near 1. The ratios measured over repeated runs
-/// are in docs/main-job.md.
+/// (0.37 with the quick job's 45 s of training after the collection) are in docs/main-job.md.
 const MAX_LOSS_RATIO: f64 = 0.8;
 
 fn read_json(path: &Path) -> serde_json::Value {
@@ -67,10 +67,9 @@ fn run_demo(out: &Path) -> String {
     proxy.set_latency(30);
     let (stdout, stderr) = (out.join("demo.out"), out.join("demo.log"));
     let child = std::process::Command::new(bin("terrapn-eval"))
-        // Quick trials and collection; 90 s of training after it (quick: 45 s) so the final weights
-        // are several hundred steps past the first version.
+        // The quick job's collection and its 45 s of training after it, so the final weights are
+        // several hundred steps past the first version; one trial of scenario 1 per method.
         .args(["demo", "--quick", "--scenarios", "1", "--trials", "1"])
-        .args(["--train-after-s", "90"])
         .args([
             "--trainer-port",
             &port.to_string(),
@@ -103,7 +102,8 @@ fn run_demo(out: &Path) -> String {
     proxy.cut();
     std::thread::sleep(Duration::from_secs(2));
     proxy.restore();
-    // The whole test took 138–170 s in five runs; the bound only keeps a hung demo from hanging the suite.
+    // The whole test took 102–107 s in two runs (2-core AMD EPYC); the bound only keeps a hung demo
+    // from hanging the suite.
     let status = demo.wait(Duration::from_secs(1200));
     let log = demo.log();
     assert!(status.success(), "demo failed:\n{log}");

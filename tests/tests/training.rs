@@ -2,7 +2,7 @@
 
 use std::time::{Duration, Instant};
 use terrapn_tests::harness::{
-    self, collected_store, config_copy, free_port, json_command, serial, start_training_trainer,
+    self, collected_store, config_copy, free_port, json_command, light, start_training_trainer,
 };
 
 fn state(ckpt: &std::path::Path) -> Option<serde_json::Value> {
@@ -29,7 +29,9 @@ fn wait_for_state(
 /// Kill the trainer (SIGKILL) mid-training; started again, it resumes from its checkpoint and store.
 #[test]
 fn a_killed_trainer_resumes_from_its_checkpoint() {
-    let _guard = serial();
+    // Each of this binary's two tests keeps one core busy (a collection, then training), so on two
+    // cores they run side by side; this one only waits for step counts, never for a rate.
+    let _guard = light();
     let config = config_copy(&[
         ("trainer.toml", "batch_size = 64", "batch_size = 16"),
         ("trainer.toml", "min_samples = 600", "min_samples = 150"),
@@ -102,7 +104,7 @@ fn a_killed_trainer_resumes_from_its_checkpoint() {
 /// novelty radii, docs/training.md), so it is a figure of the novelty floor, not a contract.
 #[test]
 fn trained_weights_rank_surfaces_and_price_unfamiliar_ground() {
-    let _guard = serial();
+    let _guard = light();
     let dir = tempfile::tempdir().expect("tmp");
     let config = harness::repo_root().join("config");
     let store = collected_store(&config, 6.0, dir.path());
