@@ -336,9 +336,15 @@ pub struct LayoutsArgs {
     pub time_limit: Option<f64>,
     #[arg(long)]
     pub threads: Option<usize>,
-    /// Layout files (layouts/), layouts.json, and a picture of every failure (failures/).
+    /// Layout files (layouts/), layouts.json, runs.jsonl (each run as it ends), and a picture of
+    /// every failure (failures/).
     #[arg(long, default_value = "layouts-out")]
     pub out: PathBuf,
+    /// Keep the runs in OUT/runs.jsonl (same seed, time limit, weights and config; the same binary
+    /// is up to you) and drive only the missing ones: after a kill, or to add layouts or methods.
+    /// Without it, OUT/runs.jsonl starts over.
+    #[arg(long)]
+    pub resume: bool,
     #[arg(long)]
     pub json: bool,
 }

@@ -13,7 +13,7 @@
 use serde::Serialize;
 
 /// One recorded instant of a trial.
-#[derive(Debug, Clone, Copy, Serialize)]
+#[derive(Debug, Clone, Copy, Serialize, serde::Deserialize)]
 pub struct PathPoint {
     pub t: f64,
     pub x: f64,

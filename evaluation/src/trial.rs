@@ -26,7 +26,7 @@ use terrapn_robot::{
 use terrapn_sim::{SharedSim, SimOptions, SimRobot, Simulator};
 
 /// The methods `eval` and `run` compare.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum EvalMethod {
     Terrapn,

@@ -1,5 +1,6 @@
 //! `layouts`: N generated layouts, each driven once by each method; the layout files, a JSON of
-//! every run, a picture of every failure, and the summary table. A failure is replayed with
+//! every run, a journal of the runs as they end (`--resume` picks a killed run up), a picture of
+//! every failure, and the summary table. A failure is replayed with
 //! `terrapn-eval run --scenario OUT/layouts/layout-NNNN.toml --method M --time-limit T`.
 
 use crate::cli::LayoutsArgs;
@@ -7,7 +8,8 @@ use crate::commands::drive::{default_threads, load_model};
 use anyhow::Context;
 use std::path::Path;
 use terrapn_core::config::{ConfigSet, WorldConfig};
-use terrapn_evaluation::layouts::runs::{run_layouts, summarise, LayoutRun, MethodSummary, RunPlan};
+use terrapn_evaluation::layouts::journal::{read_journal, Journal, JournalKey};
+use terrapn_evaluation::layouts::runs::{run_layouts_resuming, summarise, LayoutRun, MethodSummary, RunPlan};
 use terrapn_evaluation::layouts::{generate, GeneratorSettings};
 use terrapn_evaluation::trial::EvalMethod;
 
@@ -20,11 +22,20 @@ pub fn run(config_dir: &Path, args: LayoutsArgs) -> anyhow::Result<()> {
     let model = load_model(&config, args.weights.as_deref())?;
     let layouts_dir = args.out.join("layouts");
     std::fs::create_dir_all(&layouts_dir).with_context(|| format!("creating {}", layouts_dir.display()))?;
+    // The journal first: a resume refused for other settings leaves the old layout files alone.
+    let (journal, resumed) = open_journal(&config, &args)?;
     let layouts = write_layouts(&config, &args, &layouts_dir)?;
     let started = std::time::Instant::now();
-    let done = std::sync::atomic::AtomicUsize::new(0);
+    let done = std::sync::atomic::AtomicUsize::new(resumed.len());
     let total = layouts.len() * methods.len();
+    let journal_failed = std::sync::atomic::AtomicBool::new(false);
     let progress = |r: &LayoutRun| {
+        if let Err(e) = journal.record(r) {
+            // The run itself is kept in memory for layouts.json; only a resume would miss it.
+            if !journal_failed.swap(true, std::sync::atomic::Ordering::Relaxed) {
+                tracing::warn!("{e}: runs from here on are not journaled");
+            }
+        }
         let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
         let verdict = match (r.success, r.collisions, r.stuck) {
             (true, 0, _) => "arrived".to_string(),
@@ -49,7 +60,7 @@ pub fn run(config_dir: &Path, args: LayoutsArgs) -> anyhow::Result<()> {
         time_limit_s: args.time_limit,
         seed: args.seed,
     };
-    let runs = run_layouts(&config, &layouts, &plan, &progress)?;
+    let runs = run_layouts_resuming(&config, &layouts, &plan, resumed, &progress)?;
     write_failures(&config, &layouts, &runs, &args.out)?;
     let summaries: Vec<MethodSummary> = methods.iter().map(|&m| summarise(m, &runs)).collect();
     let report = serde_json::json!({
@@ -73,6 +84,29 @@ pub fn run(config_dir: &Path, args: LayoutsArgs) -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+/// `OUT/runs.jsonl`, started over, or with `--resume` holding the runs it already had.
+fn open_journal(config: &ConfigSet, args: &LayoutsArgs) -> anyhow::Result<(Journal, Vec<LayoutRun>)> {
+    let path = args.out.join("runs.jsonl");
+    let key = JournalKey::new(config, args.seed, args.time_limit, args.weights.as_deref())?;
+    let resumed = if args.resume {
+        let journaled = read_journal(&path, &key)?;
+        eprintln!(
+            "resuming: {} runs kept from {}{}",
+            journaled.runs.len(),
+            path.display(),
+            if journaled.damaged_lines > 0 {
+                format!(" ({} damaged lines dropped)", journaled.damaged_lines)
+            } else {
+                String::new()
+            }
+        );
+        journaled.runs
+    } else {
+        Vec::new()
+    };
+    Ok((Journal::start(&path, &key, &resumed)?, resumed))
 }
 
 fn parse_methods(list: &str) -> anyhow::Result<Vec<EvalMethod>> {

@@ -3,6 +3,7 @@
 //! each.
 
 pub mod generate;
+pub mod journal;
 pub mod runs;
 pub mod way;
 

@@ -3,7 +3,7 @@
 
 use crate::metrics::{PathPoint, TrialMetrics};
 use crate::trial::{run_trial, EvalMethod, FixedModel, ModelSource, TrialOptions};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 use terrapn_core::config::{ConfigSet, WorldConfig};
 use terrapn_costnet::CostModel;
@@ -20,7 +20,7 @@ pub struct RunPlan<'a> {
 }
 
 /// One method's drive of one layout.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct LayoutRun {
     pub layout: usize,
     pub method: EvalMethod,
@@ -54,10 +54,30 @@ pub fn run_layouts(
     plan: &RunPlan,
     progress: &(dyn Fn(&LayoutRun) + Sync),
 ) -> anyhow::Result<Vec<LayoutRun>> {
+    run_layouts_resuming(config, layouts, plan, Vec::new(), progress)
+}
+
+/// [`run_layouts`], driving only the (layout, method) pairs `done` lacks: the runs of a journal a
+/// killed benchmark left ([`super::journal`]). Runs in `done` of other layouts or methods are left
+/// out; the result is ordered as [`run_layouts`]'s.
+pub fn run_layouts_resuming(
+    config: &ConfigSet,
+    layouts: &[WorldConfig],
+    plan: &RunPlan,
+    done: Vec<LayoutRun>,
+    progress: &(dyn Fn(&LayoutRun) + Sync),
+) -> anyhow::Result<Vec<LayoutRun>> {
+    let mut kept: Vec<LayoutRun> = done
+        .into_iter()
+        .filter(|r| r.layout < layouts.len() && plan.methods.contains(&r.method))
+        .collect();
+    let driven: std::collections::HashSet<(usize, EvalMethod)> =
+        kept.iter().map(|r| (r.layout, r.method)).collect();
     let jobs: Vec<(usize, EvalMethod)> = (0..layouts.len())
         .flat_map(|l| plan.methods.iter().map(move |&m| (l, m)))
+        .filter(|job| !driven.contains(job))
         .collect();
-    crate::pool::run_indexed(
+    let new = crate::pool::run_indexed(
         jobs.len(),
         plan.threads,
         || FixedModel(plan.model.clone()),
@@ -67,7 +87,11 @@ pub fn run_layouts(
             progress(&run);
             Ok(run)
         },
-    )
+    )?;
+    kept.extend(new);
+    let order = |m: EvalMethod| plan.methods.iter().position(|&x| x == m).unwrap_or(usize::MAX);
+    kept.sort_by_key(|r| (r.layout, order(r.method)));
+    Ok(kept)
 }
 
 fn drive(
@@ -135,5 +159,61 @@ pub fn summarise(method: EvalMethod, runs: &[LayoutRun]) -> MethodSummary {
         collisions: mine.iter().map(|r| r.collisions).sum(),
         stuck: mine.iter().filter(|r| r.stuck).count(),
         median_time_to_goal_s: (!times.is_empty()).then(|| terrapn_core::stats::median(&mut times)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::layouts::{generate, GeneratorSettings};
+    use std::sync::atomic::{AtomicUsize, Ordering};
+
+    /// A benchmark killed after its first layout and resumed drives only the second, and ends with
+    /// the runs an uninterrupted benchmark gives (every run is deterministic).
+    #[test]
+    fn a_resumed_benchmark_drives_only_what_it_lacks_and_ends_as_an_uninterrupted_one() {
+        let config = ConfigSet::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config"))
+            .expect("config");
+        let settings = GeneratorSettings::for_robot(&config);
+        let layouts: Vec<WorldConfig> = (1..=2)
+            .map(|i| generate(1, i, &settings).expect("layout").world)
+            .collect();
+        let methods = [EvalMethod::Oracle];
+        let plan = RunPlan {
+            methods: &methods,
+            model: None,
+            threads: 1,
+            time_limit_s: None,
+            seed: 1,
+        };
+        let whole = run_layouts(&config, &layouts, &plan, &|_| {}).expect("uninterrupted");
+        let driven = AtomicUsize::new(0);
+        let counted = |r: &LayoutRun| {
+            assert_eq!(r.layout, 1, "layout {} was driven again", r.layout);
+            driven.fetch_add(1, Ordering::Relaxed);
+        };
+        // The journal of the killed run: layout 0, and a run of a method this benchmark does not run.
+        let dwa = LayoutRun {
+            method: EvalMethod::Dwa,
+            ..whole[0].clone()
+        };
+        let resumed = run_layouts_resuming(&config, &layouts, &plan, vec![dwa, whole[0].clone()], &counted)
+            .expect("resumed");
+        assert_eq!(driven.load(Ordering::Relaxed), 1);
+        let figures = |runs: &[LayoutRun]| -> Vec<(usize, EvalMethod, bool, u32, f64, f64)> {
+            runs.iter()
+                .map(|r| {
+                    (
+                        r.layout,
+                        r.method,
+                        r.success,
+                        r.collisions,
+                        r.time_s,
+                        r.closest_to_goal_m,
+                    )
+                })
+                .collect()
+        };
+        assert_eq!(figures(&resumed), figures(&whole));
     }
 }
