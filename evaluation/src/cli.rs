@@ -340,9 +340,9 @@ pub struct LayoutsArgs {
     /// every failure (failures/).
     #[arg(long, default_value = "layouts-out")]
     pub out: PathBuf,
-    /// Keep the runs in OUT/runs.jsonl (same seed, time limit, weights and config; the same binary
-    /// is up to you) and drive only the missing ones: after a kill, or to add layouts or methods.
-    /// Without it, OUT/runs.jsonl starts over.
+    /// Keep the runs in OUT/runs.jsonl (same seed, time limit, weights, config, textures and crate
+    /// version; the same build is up to you) and drive only the missing ones: after a kill, or to
+    /// add layouts or methods. Without it, OUT/runs.jsonl starts over (the old one kept as .old).
     #[arg(long)]
     pub resume: bool,
     #[arg(long)]

@@ -26,13 +26,19 @@ pub fn run(config_dir: &Path, args: LayoutsArgs) -> anyhow::Result<()> {
     let (journal, resumed) = open_journal(&config, &args)?;
     let layouts = write_layouts(&config, &args, &layouts_dir)?;
     let started = std::time::Instant::now();
-    let done = std::sync::atomic::AtomicUsize::new(resumed.len());
+    let kept = resumed
+        .iter()
+        .filter(|r| r.layout < layouts.len() && methods.contains(&r.method))
+        .count();
+    let done = std::sync::atomic::AtomicUsize::new(kept);
     let total = layouts.len() * methods.len();
     let journal_failed = std::sync::atomic::AtomicBool::new(false);
     let progress = |r: &LayoutRun| {
-        if let Err(e) = journal.record(r) {
-            // The run itself is kept in memory for layouts.json; only a resume would miss it.
-            if !journal_failed.swap(true, std::sync::atomic::Ordering::Relaxed) {
+        // After one failed write the journal stops: a half-written line must not swallow the next.
+        // The runs stay in memory for layouts.json; only a resume would miss them.
+        if !journal_failed.load(std::sync::atomic::Ordering::Relaxed) {
+            if let Err(e) = journal.record(r) {
+                journal_failed.store(true, std::sync::atomic::Ordering::Relaxed);
                 tracing::warn!("{e}: runs from here on are not journaled");
             }
         }
@@ -86,10 +92,17 @@ pub fn run(config_dir: &Path, args: LayoutsArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// `OUT/runs.jsonl`, started over, or with `--resume` holding the runs it already had.
+/// `OUT/runs.jsonl`, started over (the previous one kept as `runs.jsonl.old`, in case `--resume`
+/// was forgotten), or with `--resume` holding the runs it already had.
 fn open_journal(config: &ConfigSet, args: &LayoutsArgs) -> anyhow::Result<(Journal, Vec<LayoutRun>)> {
     let path = args.out.join("runs.jsonl");
     let key = JournalKey::new(config, args.seed, args.time_limit, args.weights.as_deref())?;
+    if !args.resume && path.exists() {
+        let old = args.out.join("runs.jsonl.old");
+        std::fs::rename(&path, &old)
+            .with_context(|| format!("keeping {} as {}", path.display(), old.display()))?;
+        eprintln!("starting over: the previous journal is now {}", old.display());
+    }
     let resumed = if args.resume {
         let journaled = read_journal(&path, &key)?;
         eprintln!(
@@ -121,7 +134,14 @@ fn parse_methods(list: &str) -> anyhow::Result<Vec<EvalMethod>> {
     if methods.is_empty() {
         anyhow::bail!("--methods: name at least one of oracle, dwa, terrapn");
     }
-    Ok(methods)
+    // A method named twice would be driven twice per layout, and a resume would keep one of them.
+    let mut unique = Vec::new();
+    for m in methods {
+        if !unique.contains(&m) {
+            unique.push(m);
+        }
+    }
+    Ok(unique)
 }
 
 /// Generate the layouts and write each as `layout-NNNN.toml` (loadable by `run` and `eval`).

@@ -3,8 +3,8 @@
 //! what is missing.
 //!
 //! The first line is a [`JournalKey`]: the settings the runs belong to. A resume with another seed,
-//! time limit, weights file or config refuses, naming the setting, rather than mix runs of two
-//! experiments in one table. Each further line is one run; a failed run keeps its path, for the
+//! time limit, weights file, config, surface textures or crate version refuses, naming the setting,
+//! rather than mix runs of two experiments in one table. Each further line is one run; a failed run keeps its path, for the
 //! failure's picture, and a successful one does not (a thousand paths would be tens of megabytes).
 //! A line cut short by a kill is dropped on reading and counted, never a panic.
 
@@ -20,19 +20,26 @@ use terrapn_core::config::ConfigSet;
 
 /// What a journal's runs depend on besides the layout and the method. Not covered: a rebuilt binary
 /// whose planner changed, since the build carries no commit; resume with the binary that began.
+/// The weights are part of the key even for oracle and DWA runs, which ignore them: adding terrapn
+/// to a journal begun without `--weights` starts over.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct JournalKey {
     /// Layouts are drawn from this seed, and each trial runs with it.
     pub seed: u64,
+    /// `--time-limit`; `None`: each layout's own limit from its straight line.
     pub time_limit_s: Option<f64>,
     /// SHA-256 of TerraPN's weights file, when one is given.
     pub weights_sha256: Option<String>,
     /// SHA-256 of the loaded config (every file `ConfigSet` reads, as parsed; the folder's path left out).
     pub config_sha256: String,
+    /// SHA-256 of every surface's texture files (names and bytes): what TerraPN's camera sees.
+    pub textures_sha256: String,
+    /// The evaluation crate's version, the nearest thing to the build the binary carries.
     pub evaluation_version: String,
 }
 
 impl JournalKey {
+    /// The key of a benchmark of `config` at `seed`, reading the weights file and the textures.
     pub fn new(
         config: &ConfigSet,
         seed: u64,
@@ -58,6 +65,7 @@ impl JournalKey {
             time_limit_s,
             weights_sha256,
             config_sha256: hex(&Sha256::digest(parsed.as_bytes())),
+            textures_sha256: textures_sha256(config)?,
             evaluation_version: env!("CARGO_PKG_VERSION").to_string(),
         })
     }
@@ -82,6 +90,11 @@ impl JournalKey {
                 other.config_sha256.clone(),
             ),
             (
+                "surface textures (SHA-256)",
+                self.textures_sha256.clone(),
+                other.textures_sha256.clone(),
+            ),
+            (
                 "terrapn-evaluation version",
                 self.evaluation_version.clone(),
                 other.evaluation_version.clone(),
@@ -94,16 +107,42 @@ impl JournalKey {
     }
 }
 
+/// Each surface's texture folder, its files in name order, each name and its bytes.
+fn textures_sha256(config: &ConfigSet) -> Result<String, JournalError> {
+    let mut hasher = Sha256::new();
+    for surface in &config.surfaces.surfaces {
+        let dir = config.dir.join(&surface.texture_dir);
+        let io = |e| JournalError::Io(dir.clone(), e);
+        let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+            .map_err(io)?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.is_file())
+            .collect();
+        files.sort();
+        hasher.update(surface.name.as_bytes());
+        for file in files {
+            let bytes = std::fs::read(&file).map_err(|e| JournalError::Io(file.clone(), e))?;
+            hasher.update(file.file_name().map_or(&[][..], |n| n.as_encoded_bytes()));
+            hasher.update((bytes.len() as u64).to_le_bytes());
+            hasher.update(&bytes);
+        }
+    }
+    Ok(hex(&hasher.finalize()))
+}
+
 fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
 #[derive(Debug, thiserror::Error)]
 pub enum JournalError {
+    /// Reading or writing the journal, the weights or a texture failed.
     #[error("{0}: {1}")]
     Io(PathBuf, std::io::Error),
+    /// The file is not a journal (or its key line was damaged): nothing in it can be trusted.
     #[error("{0}: the first line is not a layouts journal's key ({1})")]
     NoKey(PathBuf, String),
+    /// The journal's runs were driven with other settings.
     #[error("{file}: written for other settings ({difference}); use another --out, or drop --resume to start over")]
     OtherSettings { file: PathBuf, difference: String },
 }
@@ -126,17 +165,19 @@ pub struct Journaled {
     pub damaged_lines: usize,
 }
 
-/// The runs of the journal at `path` written with `key`; none when the file does not exist.
+/// The runs of the journal at `path` written with `key`; none when the file does not exist. A line
+/// that is not valid UTF-8, does not parse, or holds a figure no trial gives (not finite, or a path
+/// point beyond [`MAX_COORDINATE_M`]) is dropped and counted.
 pub fn read_journal(path: &Path, key: &JournalKey) -> Result<Journaled, JournalError> {
-    let text = match std::fs::read_to_string(path) {
-        Ok(text) => text,
+    let bytes = match std::fs::read(path) {
+        Ok(bytes) => bytes,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Journaled::default()),
         Err(e) => return Err(JournalError::Io(path.to_path_buf(), e)),
     };
-    let mut lines = text.lines();
+    let mut lines = bytes.split(|&b| b == b'\n');
     let first = lines.next().unwrap_or_default();
     let written: JournalKey =
-        serde_json::from_str(first).map_err(|e| JournalError::NoKey(path.to_path_buf(), e.to_string()))?;
+        serde_json::from_slice(first).map_err(|e| JournalError::NoKey(path.to_path_buf(), e.to_string()))?;
     if let Some(difference) = written.difference(key) {
         return Err(JournalError::OtherSettings {
             file: path.to_path_buf(),
@@ -145,21 +186,35 @@ pub fn read_journal(path: &Path, key: &JournalKey) -> Result<Journaled, JournalE
     }
     let mut journaled = Journaled::default();
     let mut seen = HashSet::new();
-    for line in lines.filter(|l| !l.trim().is_empty()) {
-        match serde_json::from_str::<JournalLine>(line) {
+    for line in lines.filter(|l| !l.trim_ascii().is_empty()) {
+        match serde_json::from_slice::<JournalLine>(line) {
             Ok(JournalLine {
                 mut run,
                 failure_path,
-            }) => {
+            }) if plausible(&run, &failure_path) => {
                 if seen.insert((run.layout, run.method)) {
                     run.path = failure_path;
                     journaled.runs.push(run);
                 }
             }
-            Err(_) => journaled.damaged_lines += 1,
+            _ => journaled.damaged_lines += 1,
         }
     }
     Ok(journaled)
+}
+
+/// No generated layout reaches this far from its origin (m): a coordinate beyond it is damage, and
+/// would overflow the failure picture's pixel arithmetic.
+pub const MAX_COORDINATE_M: f64 = 1.0e4;
+
+fn plausible(run: &LayoutRun, path: &[PathPoint]) -> bool {
+    let figures = [run.time_s, run.closest_to_goal_m, run.time_limit_s];
+    figures.iter().all(|f| f.is_finite())
+        && path.iter().all(|p| {
+            [p.t, p.v, p.true_cost].iter().all(|f| f.is_finite())
+                && p.x.abs() <= MAX_COORDINATE_M
+                && p.y.abs() <= MAX_COORDINATE_M
+        })
 }
 
 /// Appends each run as it ends. Writes are unbuffered, one line each, so a kill loses at most the
@@ -180,7 +235,10 @@ impl Journal {
             text.push_str(&line(run).map_err(io)?);
         }
         let partial = path.with_extension("jsonl.partial");
-        std::fs::write(&partial, text).map_err(io)?;
+        let mut file = std::fs::File::create(&partial).map_err(io)?;
+        file.write_all(text.as_bytes()).map_err(io)?;
+        // On disk before the rename, so a power cut leaves the old journal or the whole new one.
+        file.sync_all().map_err(io)?;
         std::fs::rename(&partial, path).map_err(io)?;
         let file = std::fs::OpenOptions::new().append(true).open(path).map_err(io)?;
         Ok(Self {
@@ -189,6 +247,7 @@ impl Journal {
         })
     }
 
+    /// Append one run; an error leaves the journal as it was up to this run's line at most.
     pub fn record(&self, run: &LayoutRun) -> Result<(), JournalError> {
         let text = line(run).map_err(|e| JournalError::Io(self.path.clone(), e))?;
         let mut file = self.file.lock().unwrap_or_else(|p| p.into_inner());
@@ -251,13 +310,18 @@ mod tests {
         journal.record(&run(1, false)).expect("record");
         journal.record(&run(0, false)).expect("record a repeat");
         drop(journal);
-        // A kill in the middle of the next line.
-        let mut text = std::fs::read_to_string(&path).expect("read");
-        text.push_str(r#"{"layout":2,"method":"oracle","succ"#);
+        // A damaged line (a point no trial reaches), bytes that are not UTF-8, and a kill in the
+        // middle of the last line.
+        let mut far = run(3, false);
+        far.path[0].x = 1e300;
+        let mut text = std::fs::read(&path).expect("read");
+        text.extend_from_slice(line(&far).expect("line").as_bytes());
+        text.extend_from_slice(b"\xff\xfe\n");
+        text.extend_from_slice(br#"{"layout":2,"method":"oracle","succ"#);
         std::fs::write(&path, text).expect("write");
 
         let back = read_journal(&path, &key).expect("read back");
-        assert_eq!(back.damaged_lines, 1);
+        assert_eq!(back.damaged_lines, 3);
         let got: Vec<(usize, bool, usize)> = back
             .runs
             .iter()

@@ -168,8 +168,9 @@ mod tests {
     use crate::layouts::{generate, GeneratorSettings};
     use std::sync::atomic::{AtomicUsize, Ordering};
 
-    /// A benchmark killed after its first layout and resumed drives only the second, and ends with
-    /// the runs an uninterrupted benchmark gives (every run is deterministic).
+    /// A benchmark killed with only its second layout driven, resumed, drives only the first, and
+    /// ends with the runs an uninterrupted benchmark gives (every run is deterministic), in order;
+    /// journaled runs of another method or of a layout beyond `--count` are left out.
     #[test]
     fn a_resumed_benchmark_drives_only_what_it_lacks_and_ends_as_an_uninterrupted_one() {
         let config = ConfigSet::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config"))
@@ -187,18 +188,22 @@ mod tests {
             seed: 1,
         };
         let whole = run_layouts(&config, &layouts, &plan, &|_| {}).expect("uninterrupted");
+        assert_eq!(whole.iter().map(|r| r.layout).collect::<Vec<_>>(), vec![0, 1]);
         let driven = AtomicUsize::new(0);
         let counted = |r: &LayoutRun| {
-            assert_eq!(r.layout, 1, "layout {} was driven again", r.layout);
+            assert_eq!(r.layout, 0, "layout {} was driven again", r.layout);
             driven.fetch_add(1, Ordering::Relaxed);
         };
-        // The journal of the killed run: layout 0, and a run of a method this benchmark does not run.
-        let dwa = LayoutRun {
+        let other_method = LayoutRun {
             method: EvalMethod::Dwa,
-            ..whole[0].clone()
+            ..whole[1].clone()
         };
-        let resumed = run_layouts_resuming(&config, &layouts, &plan, vec![dwa, whole[0].clone()], &counted)
-            .expect("resumed");
+        let beyond_count = LayoutRun {
+            layout: 5,
+            ..whole[1].clone()
+        };
+        let journaled = vec![whole[1].clone(), other_method, beyond_count];
+        let resumed = run_layouts_resuming(&config, &layouts, &plan, journaled, &counted).expect("resumed");
         assert_eq!(driven.load(Ordering::Relaxed), 1);
         let figures = |runs: &[LayoutRun]| -> Vec<(usize, EvalMethod, bool, u32, f64, f64)> {
             runs.iter()
