@@ -184,7 +184,8 @@ mod tests {
             methods: &methods,
             model: None,
             threads: 1,
-            time_limit_s: None,
+            // Short trials: the test is of what is driven and kept, not of arriving.
+            time_limit_s: Some(15.0),
             seed: 1,
         };
         let whole = run_layouts(&config, &layouts, &plan, &|_| {}).expect("uninterrupted");
