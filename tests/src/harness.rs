@@ -37,8 +37,8 @@ fn dev_signing_key_for(args: &[&str]) -> Option<(&'static str, PathBuf)> {
 /// this lock decides which of them may overlap.
 static MACHINE: RwLock<()> = RwLock::new(());
 
-/// Run alone: for a test whose processes keep a core busy (a simulated collection, training) or
-/// that asserts on timing another test's robot could disturb (the control loop's rate). It waits
+/// Run alone: the default, and the only choice for a test whose processes keep more than a core
+/// busy, or that asserts on timing another test's robot could disturb (the control loop's rate). It waits
 /// for every other test of its binary to finish, and none starts beside it.
 pub fn serial() -> RwLockWriteGuard<'static, ()> {
     MACHINE.write().unwrap_or_else(|p| p.into_inner())
@@ -47,8 +47,9 @@ pub fn serial() -> RwLockWriteGuard<'static, ()> {
 /// Run beside other light tests: for a test that mostly waits (a graph replayed at its recorded
 /// pace, a link through its sleeps and timeouts), whose processes use a small share of a core and
 /// whose timing checks are medians or generous bounds. Measured with `/proc/stat` over each binary
-/// run alone (2-core AMD EPYC): the ROS 2 tests kept 0.03 cores busy on average over 91 s. Never
-/// overlaps a `serial` test.
+/// run alone (2-core AMD EPYC): the ROS 2 tests kept 0.03 cores busy on average over 91 s. Also for
+/// a binary of two untimed tests that keep at most a core busy each (`training`, `collection_seeds`):
+/// libtest's two threads give each a core. Never overlaps a `serial` test.
 pub fn light() -> RwLockReadGuard<'static, ()> {
     MACHINE.read().unwrap_or_else(|p| p.into_inner())
 }

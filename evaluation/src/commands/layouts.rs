@@ -28,7 +28,7 @@ pub fn run(config_dir: &Path, args: LayoutsArgs) -> anyhow::Result<()> {
     let started = std::time::Instant::now();
     let kept = resumed
         .iter()
-        .filter(|r| r.layout < layouts.len() && methods.contains(&r.method))
+        .filter(|r| r.belongs_to(layouts.len(), &methods))
         .count();
     let done = std::sync::atomic::AtomicUsize::new(kept);
     let total = layouts.len() * methods.len();

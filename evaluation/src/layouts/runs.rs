@@ -34,6 +34,14 @@ pub struct LayoutRun {
     pub path: Vec<PathPoint>,
 }
 
+impl LayoutRun {
+    /// Whether this run is one of a benchmark of `layouts` layouts and these methods: a journal may
+    /// hold runs of a longer `--count` or of other methods.
+    pub fn belongs_to(&self, layouts: usize, methods: &[EvalMethod]) -> bool {
+        self.layout < layouts && methods.contains(&self.method)
+    }
+}
+
 /// 30 s plus 4 s per metre of straight line: at a quarter of a 0.6 m/s top speed the robot still
 /// arrives, so only a robot that stalls or wanders runs out of time.
 pub fn time_limit(straight_m: f64) -> f64 {
@@ -69,7 +77,7 @@ pub fn run_layouts_resuming(
 ) -> anyhow::Result<Vec<LayoutRun>> {
     let mut kept: Vec<LayoutRun> = done
         .into_iter()
-        .filter(|r| r.layout < layouts.len() && plan.methods.contains(&r.method))
+        .filter(|r| r.belongs_to(layouts.len(), plan.methods))
         .collect();
     let driven: std::collections::HashSet<(usize, EvalMethod)> =
         kept.iter().map(|r| (r.layout, r.method)).collect();
