@@ -6,6 +6,7 @@
 //! does not compile a neural-network framework.
 
 pub mod appearance;
+pub mod appearance_neighbours;
 pub mod direct;
 pub mod folded;
 pub mod model;

@@ -5,6 +5,7 @@
 //! features can be scored at any velocity ([`CostModel::costs`]).
 
 use super::appearance::{appearance_features, AppearanceModel};
+use super::appearance_neighbours::NeighbourModel;
 use super::direct::DirectImageStream;
 use super::folded::FoldedImageStream;
 use super::net::{CostNet, IMAGE_FEATURES, PATCH, VELOCITIES};
@@ -200,8 +201,11 @@ pub struct ImageFeatures {
     pub novelty_distance: Vec<f32>,
     /// Each patch's negative log-likelihood under the appearance mixture (0 without one).
     pub appearance_nll: Vec<f32>,
-    /// Least cost of each patch from novelty alone: the larger of the prototypes' floor and the
-    /// appearance mixture's.
+    /// Each patch's mean distance to its nearest training patches in appearance (0 without a
+    /// neighbour model).
+    pub appearance_distance: Vec<f32>,
+    /// Least cost of each patch from novelty alone: the largest of the prototypes' floor, the
+    /// appearance mixture's and the appearance neighbours'.
     pub novelty_floor: Vec<f32>,
 }
 
@@ -235,6 +239,8 @@ pub struct CostModel {
     pub novelty: Option<Novelty>,
     /// Novelty from appearance alone ([`crate::appearance`]), when the weights carry one.
     pub appearance: Option<AppearanceModel>,
+    /// Novelty from appearance by nearest neighbours ([`crate::appearance_neighbours`]).
+    pub appearance_neighbours: Option<NeighbourModel>,
 }
 
 impl std::fmt::Debug for CostModel {
@@ -329,6 +335,8 @@ impl CostModel {
             _ => None,
         };
         let appearance = AppearanceModel::from_tensors(&body.tensors).map_err(CostModelError::Invalid)?;
+        let appearance_neighbours =
+            NeighbourModel::from_tensors(&body.tensors).map_err(CostModelError::Invalid)?;
         Ok(Self {
             image_stream: DirectImageStream::new(&FoldedImageStream::new(&net))
                 .map_err(CostModelError::Invalid)?,
@@ -344,6 +352,7 @@ impl CostModel {
             velocity_scale: body.velocity_scale,
             novelty,
             appearance,
+            appearance_neighbours,
         })
     }
 
@@ -356,6 +365,7 @@ impl CostModel {
                 count,
                 novelty_distance: Vec::new(),
                 appearance_nll: Vec::new(),
+                appearance_distance: Vec::new(),
                 novelty_floor: Vec::new(),
             };
         }
@@ -370,10 +380,15 @@ impl CostModel {
                 .unzip(),
             None => (vec![0.0; count], vec![0.0; count]),
         };
-        let appearance_nll = self.appearance_nll(patches);
+        let (appearance_nll, appearance_distance) = self.appearance_scores(patches);
         if let Some(model) = &self.appearance {
             for (floor, nll) in novelty_floor.iter_mut().zip(&appearance_nll) {
                 *floor = floor.max(model.cost_floor(*nll));
+            }
+        }
+        if let Some(model) = &self.appearance_neighbours {
+            for (floor, distance) in novelty_floor.iter_mut().zip(&appearance_distance) {
+                *floor = floor.max(model.cost_floor(*distance));
             }
         }
         let tensor = Tensor::<2>::from_data(TensorData::new(values, [count, IMAGE_FEATURES]), &self.device);
@@ -382,19 +397,28 @@ impl CostModel {
             count,
             novelty_distance,
             appearance_nll,
+            appearance_distance,
             novelty_floor,
         }
     }
 
-    /// Each patch's NLL under the appearance mixture (zeros without one).
-    pub fn appearance_nll(&self, patches: &[&[u8]]) -> Vec<f32> {
-        match &self.appearance {
-            Some(model) => {
-                let features: Vec<_> = patches.iter().map(|p| appearance_features(p, PATCH)).collect();
-                model.nlls(&features)
-            }
-            None => vec![0.0; patches.len()],
+    /// Each patch's NLL under the appearance mixture and its distance to the neighbour model's
+    /// reference patches (zeros for a test the weights do not carry); the statistics are worked out
+    /// once for both.
+    pub fn appearance_scores(&self, patches: &[&[u8]]) -> (Vec<f32>, Vec<f32>) {
+        if self.appearance.is_none() && self.appearance_neighbours.is_none() {
+            return (vec![0.0; patches.len()], vec![0.0; patches.len()]);
         }
+        let features: Vec<_> = patches.iter().map(|p| appearance_features(p, PATCH)).collect();
+        let nll = match &self.appearance {
+            Some(model) => model.nlls(&features),
+            None => vec![0.0; patches.len()],
+        };
+        let distance = match &self.appearance_neighbours {
+            Some(model) => model.distances(&features),
+            None => vec![0.0; patches.len()],
+        };
+        (nll, distance)
     }
 
     /// λ̃ (network output, divided by the label scale) for every patch, all at one velocity history.
@@ -439,6 +463,44 @@ impl CostModel {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Weights that carry a neighbour model whose one reference patch is flat grey: a grey patch
+    /// is familiar (no floor), a green one far off costs at least the unfamiliar price, and the
+    /// cost the robot sees takes that floor. By hand: k = 1, identity standardisation, so the
+    /// distance is the Euclidean one between the two patches' statistics.
+    #[test]
+    fn the_neighbour_floor_prices_a_patch_unlike_the_reference() {
+        use crate::appearance_neighbours::NeighbourModel;
+        let flat = |rgb: [u8; 3]| -> Vec<u8> { rgb.repeat(PATCH * PATCH) };
+        let (grey, green) = (flat([120, 120, 120]), flat([40, 160, 40]));
+        let grey_features = appearance_features(&grey, PATCH);
+        let green_features = appearance_features(&green, PATCH);
+        let apart: f32 = (0..crate::APPEARANCE_FEATURES)
+            .map(|d| (grey_features[d] - green_features[d]).powi(2))
+            .sum::<f32>()
+            .sqrt();
+        assert!(apart > 0.1, "the two patches' statistics must differ ({apart})");
+        let neighbours = NeighbourModel {
+            reference: vec![grey_features],
+            mean: [0.0; crate::APPEARANCE_FEATURES],
+            std: [1.0; crate::APPEARANCE_FEATURES],
+            k: 1,
+            familiar_distance: apart / 4.0,
+            full_distance: apart / 2.0,
+            unfamiliar_cost: 1.2,
+        };
+        let mut body = crate::examples::costnet_body(1, 1);
+        body.tensors.extend(neighbours.to_tensors());
+        let model = CostModel::from_body(&body).expect("weights with a neighbour model load");
+        assert!(model.appearance_neighbours.is_some());
+        let features = model.features(&[&grey, &green]);
+        assert!(features.appearance_distance[0].abs() < 1e-5);
+        assert!((features.appearance_distance[1] - apart).abs() < 1e-4);
+        assert_eq!(features.novelty_floor[0], 0.0);
+        assert_eq!(features.novelty_floor[1], std::f32::consts::FRAC_PI_2);
+        let costs = model.costs(&features, &[[0.4, 0.0]; VELOCITIES]);
+        assert_eq!(costs[1], std::f32::consts::FRAC_PI_2);
+    }
 
     #[test]
     fn the_soft_calibration_is_the_line_inside_and_keeps_the_order_beyond() {

@@ -95,7 +95,8 @@ impl ConfigSet {
         Check::new(&self.dir.join("trainer.toml")).rule(
             "appearance_unfamiliar_cost",
             unfamiliar,
-            self.trainer.appearance_components == 0 || unfamiliar >= unknown,
+            (self.trainer.appearance_components == 0 && self.trainer.appearance_neighbours == 0)
+                || unfamiliar >= unknown,
             format!("at least rolling_map.unknown_cost ({unknown} rad, navigation.toml)"),
         )
     }

@@ -64,8 +64,16 @@ pub struct TrainerConfig {
     /// older folders: the shipped default.
     #[serde(default = "default_appearance_components")]
     pub appearance_components: u32,
-    /// A patch is unfamiliar beyond the held-out patches' mean negative log-likelihood plus this
-    /// many standard deviations ...
+    /// Novelty from appearance by nearest neighbours: this many training patches (at most the 3 000
+    /// the mixture is fitted on) kept as a reference set in the weights, a patch judged by its mean
+    /// distance to the `appearance_neighbours_k` nearest (0: off; `docs/training.md`). Absent from
+    /// older folders: the shipped default.
+    #[serde(default = "default_appearance_neighbours")]
+    pub appearance_neighbours: u32,
+    #[serde(default = "default_appearance_neighbours_k")]
+    pub appearance_neighbours_k: u32,
+    /// A patch is unfamiliar beyond the held-out patches' mean negative log-likelihood (for the
+    /// neighbours: mean distance) plus this many standard deviations ...
     #[serde(default = "default_appearance_familiar_sigmas")]
     pub appearance_familiar_sigmas: f64,
     /// ... costs at least `appearance_unfamiliar_cost` (rad) there ...
@@ -115,6 +123,14 @@ fn default_novelty_radius_floor() -> f64 {
 
 fn default_appearance_components() -> u32 {
     64
+}
+
+fn default_appearance_neighbours() -> u32 {
+    2000
+}
+
+fn default_appearance_neighbours_k() -> u32 {
+    5
 }
 
 fn default_appearance_familiar_sigmas() -> f64 {
@@ -228,6 +244,18 @@ impl TrainerConfig {
         c.range("novelty_radius_floor", self.novelty_radius_floor, 0.0, 10.0)?;
         c.range_open_low("novelty_full_ratio", self.novelty_full_ratio, 1.0, 100.0)?;
         c.int_range("appearance_components", self.appearance_components.into(), 0, 256)?;
+        c.int_range(
+            "appearance_neighbours",
+            self.appearance_neighbours.into(),
+            0,
+            3000,
+        )?;
+        c.int_range(
+            "appearance_neighbours_k",
+            self.appearance_neighbours_k.into(),
+            1,
+            32,
+        )?;
         c.range_open_low(
             "appearance_familiar_sigmas",
             self.appearance_familiar_sigmas,

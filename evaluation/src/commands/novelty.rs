@@ -46,8 +46,11 @@ struct Scored {
     /// Index of (view, distance) shared by every surface: the same pose and distance.
     slot: usize,
     appearance_nll: f32,
+    /// Mean distance to the nearest reference patches in appearance (0 without a neighbour model).
+    appearance_distance: f32,
     prototype_ratio: f32,
     appearance_floor: f32,
+    neighbours_floor: f32,
     prototype_floor: f32,
     /// The reconstruction model's error and floor (0 without one).
     reconstruction_error: f64,
@@ -64,6 +67,7 @@ pub struct SurfaceBand {
     /// Median cost of the network alone, per speed.
     pub median_network_cost: Vec<f32>,
     pub familiar_share_appearance: Option<f64>,
+    pub familiar_share_neighbours: Option<f64>,
     pub familiar_share_prototypes: Option<f64>,
 }
 
@@ -71,6 +75,8 @@ pub struct SurfaceBand {
 pub struct BandReport {
     pub band_m: [f64; 2],
     pub auroc_appearance: Option<f64>,
+    /// The appearance neighbours' (when the weights carry them).
+    pub auroc_neighbours: Option<f64>,
     pub auroc_prototypes: Option<f64>,
     /// The reconstruction model's (with `--fit-samples` only).
     pub auroc_reconstruction: Option<f64>,
@@ -166,6 +172,7 @@ fn score(
         .enumerate()
         .map(|(i, (band, slot, _))| {
             let nll = features.appearance_nll[i];
+            let distance = features.appearance_distance[i];
             let ratio = features.novelty_distance[i];
             let error = match (reconstruction, downsampled(&patches[i].2, PATCH)) {
                 (Some(r), Some(x)) => r.model.error(&x),
@@ -177,8 +184,13 @@ fn score(
                 band: *band,
                 slot: *slot,
                 appearance_nll: nll,
+                appearance_distance: distance,
                 prototype_ratio: ratio,
                 appearance_floor: model.appearance.as_ref().map_or(0.0, |a| a.cost_floor(nll)),
+                neighbours_floor: model
+                    .appearance_neighbours
+                    .as_ref()
+                    .map_or(0.0, |a| a.cost_floor(distance)),
                 prototype_floor: model.novelty.as_ref().map_or(0.0, |p| p.cost_floor(ratio)),
                 network: per_speed.iter().map(|c| c[i]).collect(),
             }
@@ -192,13 +204,17 @@ fn priced(p: &Scored, s: usize, pricing: &str) -> f32 {
     match pricing {
         "prototypes" => net.max(p.prototype_floor),
         "appearance" => net.max(p.appearance_floor),
+        "neighbours" => net.max(p.neighbours_floor),
         "reconstruction" => net.max(p.reconstruction_floor),
-        "shipped" => net.max(p.prototype_floor).max(p.appearance_floor),
+        "shipped" => net
+            .max(p.prototype_floor)
+            .max(p.appearance_floor)
+            .max(p.neighbours_floor),
         _ => net,
     }
 }
 
-const PRICINGS: [&str; 4] = ["network", "prototypes", "appearance", "shipped"];
+const PRICINGS: [&str; 5] = ["network", "prototypes", "appearance", "neighbours", "shipped"];
 
 fn median_f32(mut v: Vec<f32>) -> f32 {
     if v.is_empty() {
@@ -265,6 +281,11 @@ fn band_report(
     };
     let nll = |p: &Scored| f64::from(p.appearance_nll);
     let ratio = |p: &Scored| f64::from(p.prototype_ratio);
+    let distance = |p: &Scored| f64::from(p.appearance_distance);
+    let auroc_neighbours = model
+        .appearance_neighbours
+        .as_ref()
+        .and_then(|_| auroc(&in_band(false, &distance), &in_band(true, &distance)));
     let auroc_appearance = model
         .appearance
         .as_ref()
@@ -307,6 +328,10 @@ fn band_report(
                     .appearance
                     .as_ref()
                     .and_then(|a| share(&|p| p.appearance_nll <= a.threshold.familiar_nll)),
+                familiar_share_neighbours: model
+                    .appearance_neighbours
+                    .as_ref()
+                    .and_then(|a| share(&|p| p.appearance_distance <= a.familiar_distance)),
                 familiar_share_prototypes: model
                     .novelty
                     .as_ref()
@@ -318,6 +343,7 @@ fn band_report(
     BandReport {
         band_m: BANDS[band],
         auroc_appearance,
+        auroc_neighbours,
         auroc_prototypes,
         auroc_reconstruction,
         ordered_share: ordered,
@@ -542,9 +568,13 @@ pub fn novelty(
         }
         .into(),
         appearance_components: model.appearance.as_ref().map_or(0, |a| a.means.len()),
-        auroc_goal_met: bands
-            .iter()
-            .all(|b| b.auroc_appearance.is_some_and(|a| a >= 0.95)),
+        // Met by either appearance test the weights carry, in every band.
+        auroc_goal_met: [
+            |b: &BandReport| b.auroc_appearance,
+            |b: &BandReport| b.auroc_neighbours,
+        ]
+        .iter()
+        .any(|test| bands.iter().all(|b| test(b).is_some_and(|a| a >= 0.95))),
         ordered_goal_met: bands
             .iter()
             .all(|b| b.ordered_share.get("shipped").is_some_and(|s| *s >= 0.9)),
@@ -595,10 +625,11 @@ fn print_table(r: &NoveltyReport) {
     let fmt = |x: Option<f64>| x.map_or("–".to_string(), |v| format!("{v:.3}"));
     for b in &r.bands {
         println!(
-            "{:.0}–{:.0} m: AUROC appearance {} · prototypes {} · reconstruction {} · ordered share: {}",
+            "{:.0}–{:.0} m: AUROC appearance {} · neighbours {} · prototypes {} · reconstruction {} · ordered share: {}",
             b.band_m[0],
             b.band_m[1],
             fmt(b.auroc_appearance),
+            fmt(b.auroc_neighbours),
             fmt(b.auroc_prototypes),
             fmt(b.auroc_reconstruction),
             b.ordered_share
@@ -609,7 +640,7 @@ fn print_table(r: &NoveltyReport) {
         );
         for (name, f) in &b.surfaces {
             println!(
-                "    {name:10} {} cost {:?} (network {:?}) familiar: appearance {} prototypes {}",
+                "    {name:10} {} cost {:?} (network {:?}) familiar: appearance {} neighbours {} prototypes {}",
                 if f.trained { "trained  " } else { "untrained" },
                 f.median_cost
                     .iter()
@@ -620,6 +651,7 @@ fn print_table(r: &NoveltyReport) {
                     .map(|c| (c * 100.0).round() / 100.0)
                     .collect::<Vec<_>>(),
                 fmt(f.familiar_share_appearance),
+                fmt(f.familiar_share_neighbours),
                 fmt(f.familiar_share_prototypes),
             );
         }
@@ -640,8 +672,10 @@ mod tests {
             band,
             slot,
             appearance_nll: 0.0,
+            appearance_distance: 0.0,
             prototype_ratio: 0.0,
             appearance_floor,
+            neighbours_floor: 0.0,
             prototype_floor: 0.0,
             reconstruction_error: 0.0,
             reconstruction_floor: 0.0,

@@ -10,6 +10,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use terrapn_core::config::TrainerConfig;
 use terrapn_costnet::appearance::{self, appearance_features, AppearanceFit, AppearanceModel};
+use terrapn_costnet::appearance_neighbours::{self, NeighbourFit, NeighbourModel};
 use terrapn_costnet::model::{NOVELTY_PROTOTYPES, NOVELTY_RADII};
 use terrapn_costnet::{tensors, CostNet, APPEARANCE_FEATURES, IMAGE_FEATURES, PATCH};
 use terrapn_protocol::{NamedTensor, NoveltyParams, TrainingMetrics, WeightsBody, COST_NET_ARCHITECTURE};
@@ -17,9 +18,10 @@ use terrapn_protocol::{NamedTensor, NoveltyParams, TrainingMetrics, WeightsBody,
 /// Items sampled for k-means and for the novelty radius.
 const NOVELTY_FIT_ITEMS: usize = 1500;
 const NOVELTY_RADIUS_ITEMS: usize = 600;
-/// Items the appearance mixture is fitted on, and held-out items its threshold comes from: bounded,
-/// so a publish costs the same however large the replay grows.
-const APPEARANCE_FIT_ITEMS: usize = 3000;
+/// Items the appearance mixture is fitted on (and the neighbour model draws its reference from), and
+/// held-out items their thresholds come from: bounded, so a publish costs the same however large the
+/// replay grows.
+pub const APPEARANCE_FIT_ITEMS: usize = 3000;
 const APPEARANCE_THRESHOLD_ITEMS: usize = 1000;
 /// EM iterations of the appearance mixture after its k-means++ start.
 const APPEARANCE_EM_ITERATIONS: usize = 40;
@@ -57,7 +59,11 @@ pub fn weights_body(
         tensors.push(fit.prototypes);
         tensors.push(fit.radii);
     }
-    if let Some(model) = appearance_model(data, config, version) {
+    let (mixture, neighbours) = appearance_models(data, config, version);
+    if let Some(model) = mixture {
+        tensors.extend(model.to_tensors());
+    }
+    if let Some(model) = neighbours {
         tensors.extend(model.to_tensors());
     }
     Ok(WeightsBody {
@@ -145,13 +151,17 @@ fn fit_novelty(
     })
 }
 
-/// The appearance mixture on a bounded draw of the training patches, its threshold from the
-/// held-out ones (`None` when it is off or there are too few patches). Its draws come from a stream
-/// of its own (seeded by the trainer's seed and the version), so fitting it leaves the network's
-/// training exactly as it would be without it.
-fn appearance_model(data: &Dataset, config: &TrainerConfig, version: u64) -> Option<AppearanceModel> {
-    if config.appearance_components == 0 {
-        return None;
+/// The appearance mixture and the neighbour model on one bounded draw of the training patches, their
+/// thresholds from the held-out ones (`None` for one that is off or without enough patches). Their
+/// draws come from streams of their own (seeded by the trainer's seed and the version), so fitting
+/// them leaves the network's training exactly as it would be without them.
+fn appearance_models(
+    data: &Dataset,
+    config: &TrainerConfig,
+    version: u64,
+) -> (Option<AppearanceModel>, Option<NeighbourModel>) {
+    if config.appearance_components == 0 && config.appearance_neighbours == 0 {
+        return (None, None);
     }
     let features_of = |items: &[&Item]| -> Vec<[f32; APPEARANCE_FEATURES]> {
         items
@@ -166,15 +176,38 @@ fn appearance_model(data: &Dataset, config: &TrainerConfig, version: u64) -> Opt
     let mut held: Vec<&Item> = data.val.iter().collect();
     held.shuffle(&mut rng);
     held.truncate(APPEARANCE_THRESHOLD_ITEMS);
-    let fit = AppearanceFit {
-        components: config.appearance_components as usize,
-        iterations: APPEARANCE_EM_ITERATIONS,
-        familiar_sigmas: config.appearance_familiar_sigmas as f32,
-        full_sigmas: config.appearance_full_sigmas as f32,
-        unfamiliar_cost: config.appearance_unfamiliar_cost as f32,
-    };
-    appearance::fit(&features_of(&train), &features_of(&held), &fit, &mut rng)
+    let (train, held) = (features_of(&train), features_of(&held));
+    let mixture = (config.appearance_components > 0)
+        .then(|| {
+            let fit = AppearanceFit {
+                components: config.appearance_components as usize,
+                iterations: APPEARANCE_EM_ITERATIONS,
+                familiar_sigmas: config.appearance_familiar_sigmas as f32,
+                full_sigmas: config.appearance_full_sigmas as f32,
+                unfamiliar_cost: config.appearance_unfamiliar_cost as f32,
+            };
+            appearance::fit(&train, &held, &fit, &mut rng)
+        })
+        .flatten();
+    let neighbours = (config.appearance_neighbours > 0)
+        .then(|| {
+            let fit = NeighbourFit {
+                reference: config.appearance_neighbours as usize,
+                k: config.appearance_neighbours_k as usize,
+                familiar_sigmas: config.appearance_familiar_sigmas as f32,
+                full_sigmas: config.appearance_full_sigmas as f32,
+                unfamiliar_cost: config.appearance_unfamiliar_cost as f32,
+            };
+            let mut own =
+                ChaCha8Rng::seed_from_u64(config.seed ^ version.rotate_left(32) ^ NEIGHBOURS_STREAM);
+            appearance_neighbours::fit(&train, &held, &fit, &mut own)
+        })
+        .flatten();
+    (mixture, neighbours)
 }
+
+/// Mixed into the neighbour model's seed, so its draw is not the mixture's.
+const NEIGHBOURS_STREAM: u64 = 0x6e65_6967_6862_6f75;
 
 /// Each prototype's radius: the `percentile` of the distances of the held-out points whose nearest
 /// prototype it is (`nearest_of`: (prototype, distance) per point), at least `floor`; `None` where
