@@ -415,6 +415,11 @@ pub struct NoveltyArgs {
     /// Also draw the scored patches: a row per surface and distance band, unfamiliar ones framed red.
     #[arg(long)]
     pub patches_png: Option<PathBuf>,
+    /// Also write the scored patches to this folder (`patches.npy`, uint8 [N, n, n, 3], and
+    /// `patches.json`, each patch's surface, band, distance, view and appearance statistics), for
+    /// `evaluation/scripts/novelty_limits.py`.
+    #[arg(long)]
+    pub patches_out: Option<PathBuf>,
     #[arg(long)]
     pub json: bool,
 }

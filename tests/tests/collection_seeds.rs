@@ -34,7 +34,7 @@ fn far_patches_are_labelled_beside_the_centre_bottom_one() {
     // The shipped config cuts far patches; the same drive without them is the reference.
     let near_config = config_copy(&[(
         "labels.toml",
-        "far_patch_distances = [3.5, 7.0]",
+        "far_patch_distances = [3.5, 7.0, 9.5]",
         "far_patch_distances = []",
     )]);
     // The first half minute is mostly turning onto the tour: a minute crosses far ground.

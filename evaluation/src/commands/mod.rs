@@ -11,6 +11,7 @@ pub mod label_bound;
 pub mod labels;
 pub mod layouts;
 pub mod novelty;
+pub mod novelty_patches;
 pub mod reliability;
 pub mod replay_scans;
 pub mod sim_bench;

@@ -19,6 +19,7 @@
 //! ([`terrapn_evaluation::linear_autoencoder`]) on the same patches, with the same k-sigma
 //! threshold and floor (`reconstruction` in the report).
 
+use super::novelty_patches;
 use super::surface_costs::{frame_unfamiliar, surface_frames};
 use crate::cli::NoveltyArgs;
 use rand::SeedableRng;
@@ -38,7 +39,7 @@ pub const BANDS: [[f64; 2]; 3] = [[1.0, 3.0], [3.0, 6.0], [6.0, 10.0]];
 const DISTANCES: [f64; 6] = [1.2, 2.4, 3.6, 5.0, 6.8, 9.0];
 
 /// One cut patch: its band, its slot (see [`Scored::slot`]) and its RGB pixels.
-type BandedPatch = (usize, usize, Vec<u8>);
+pub type BandedPatch = (usize, usize, Vec<u8>);
 
 /// One patch, scored.
 struct Scored {
@@ -528,15 +529,23 @@ fn patches_picture(
     img
 }
 
+/// Where the scored patches go besides the report: drawn in a picture, written for other tools.
+#[derive(Default)]
+pub struct PatchOutputs<'a> {
+    pub picture: Option<&'a Path>,
+    /// A folder for `patches.npy` and `patches.json` ([`super::novelty_patches`]).
+    pub files: Option<&'a Path>,
+}
+
 /// The report of `model` (and, when given, the reconstruction model beside it) on `views` views
-/// of every surface, scored at each of `speeds`; with `picture`, the scored patches drawn there.
+/// of every surface, scored at each of `speeds`; the scored patches also go to `outputs`.
 pub fn novelty(
     config: &ConfigSet,
     model: &CostModel,
     reconstruction: Option<&Reconstruction>,
     views: usize,
     speeds: &[f64],
-    picture: Option<&Path>,
+    outputs: &PatchOutputs,
 ) -> anyhow::Result<NoveltyReport> {
     let mut scored = BTreeMap::new();
     let mut all_patches = BTreeMap::new();
@@ -548,10 +557,15 @@ pub fn novelty(
         );
         all_patches.insert(s.name.clone(), patches);
     }
-    if let Some(path) = picture {
+    if let Some(path) = outputs.picture {
         patches_picture(config, &all_patches, &scored)
             .save(path)
             .map_err(|e| anyhow::anyhow!("writing {}: {e}", path.display()))?;
+    }
+    if let Some(dir) = outputs.files {
+        let trained = |name: &str| scored.get(name).is_some_and(|(t, _)| *t);
+        let records = novelty_patches::records(&all_patches, trained, &DISTANCES);
+        novelty_patches::write_patches(dir, config.perception.patch_size as usize, &records)?;
     }
     let bands: Vec<BandReport> = (0..BANDS.len())
         .map(|b| band_report(&scored, b, speeds.len(), model, reconstruction.is_some()))
@@ -604,7 +618,10 @@ pub fn run(config_dir: &Path, args: NoveltyArgs) -> anyhow::Result<()> {
         reconstruction.as_ref(),
         args.views,
         &args.speeds,
-        args.patches_png.as_deref(),
+        &PatchOutputs {
+            picture: args.patches_png.as_deref(),
+            files: args.patches_out.as_deref(),
+        },
     )?;
     if let Some(s) = source {
         report.appearance_source = s;
