@@ -25,7 +25,7 @@ use terrapn_protocol::NamedTensor;
 pub const APPEARANCE_FEATURES: usize = 9;
 
 /// Tensor names of the shipped mixture: means [K, D], variances [K, D], log weights [K], and the
-/// threshold [familiar_nll, full_nll, unfamiliar_cost].
+/// threshold [familiar, full, unfamiliar_cost].
 pub const APPEARANCE_MEANS: &str = "appearance.means";
 pub const APPEARANCE_VARIANCES: &str = "appearance.variances";
 pub const APPEARANCE_LOG_WEIGHTS: &str = "appearance.log_weights";
@@ -120,15 +120,63 @@ pub struct AppearanceModel {
     pub threshold: AppearanceThreshold,
 }
 
-/// Where the negative log-likelihood turns a patch unfamiliar, and what it then costs.
+/// Where a novelty score (the mixture's negative log-likelihood, the neighbours' distance,
+/// [`crate::appearance_neighbours`]) turns a patch unfamiliar, and what it then costs: one scheme for
+/// both appearance tests.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AppearanceThreshold {
-    /// At or below this NLL a patch is familiar: the held-out mean + k·std.
-    pub familiar_nll: f32,
-    /// At this NLL (and beyond) an unfamiliar patch costs π/2.
-    pub full_nll: f32,
+    /// At or below this score a patch is familiar: the held-out mean + k·std.
+    pub familiar: f32,
+    /// At this score (and beyond) an unfamiliar patch costs π/2.
+    pub full: f32,
     /// The least cost of an unfamiliar patch (rad): the robot's `unknown_cost` or more.
     pub unfamiliar_cost: f32,
+}
+
+impl AppearanceThreshold {
+    /// Familiar up to the mean of the held-out patches' `scores` + `familiar_sigmas` standard
+    /// deviations, π/2 from + `full_sigmas` (never below the familiar bound).
+    pub fn from_scores(scores: &[f64], familiar_sigmas: f32, full_sigmas: f32, unfamiliar_cost: f32) -> Self {
+        let n = scores.len().max(1) as f64;
+        let mean = scores.iter().sum::<f64>() / n;
+        let std = (scores.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt();
+        Self {
+            familiar: (mean + f64::from(familiar_sigmas) * std) as f32,
+            full: (mean + f64::from(full_sigmas.max(familiar_sigmas)) * std) as f32,
+            unfamiliar_cost,
+        }
+    }
+
+    /// The least cost a patch of this score gets: 0 while familiar, then from `unfamiliar_cost` up
+    /// to π/2 at `full` (π/2 for NaN: a patch that cannot be judged is not familiar).
+    pub fn cost_floor(&self, score: f32) -> f32 {
+        if score.is_nan() {
+            return FRAC_PI_2;
+        }
+        if score <= self.familiar {
+            return 0.0;
+        }
+        let t = ((score - self.familiar) / (self.full - self.familiar).max(1e-3)).clamp(0.0, 1.0);
+        self.unfamiliar_cost + (FRAC_PI_2 - self.unfamiliar_cost) * t
+    }
+}
+
+/// A named tensor's shape and values, every value finite; an error names it and the tensor it
+/// travels beside (a weights body carries both or neither).
+pub(crate) fn finite_tensor(
+    tensors: &[NamedTensor],
+    name: &str,
+    beside: &str,
+) -> Result<(Vec<u32>, Vec<f32>), String> {
+    let t = tensors
+        .iter()
+        .find(|t| t.name == name)
+        .ok_or_else(|| format!("{name} missing beside {beside}"))?;
+    let v = t.values()?;
+    if v.iter().any(|x| !x.is_finite()) {
+        return Err(format!("{name} has non-finite values"));
+    }
+    Ok((t.shape.clone(), v))
 }
 
 impl AppearanceModel {
@@ -150,22 +198,9 @@ impl AppearanceModel {
             .collect()
     }
 
-    /// The least cost a patch of this NLL gets: 0 while familiar, then from `unfamiliar_cost` up to
-    /// π/2 at `full_nll`.
+    /// The least cost a patch of this NLL gets ([`AppearanceThreshold::cost_floor`]).
     pub fn cost_floor(&self, nll: f32) -> f32 {
-        let AppearanceThreshold {
-            familiar_nll,
-            full_nll,
-            unfamiliar_cost,
-        } = self.threshold;
-        if nll.is_nan() {
-            return FRAC_PI_2;
-        }
-        if nll <= familiar_nll {
-            return 0.0;
-        }
-        let t = ((nll - familiar_nll) / (full_nll - familiar_nll).max(1e-3)).clamp(0.0, 1.0);
-        unfamiliar_cost + (FRAC_PI_2 - unfamiliar_cost) * t
+        self.threshold.cost_floor(nll)
     }
 
     /// The mixture and threshold as named tensors for a weights body.
@@ -181,7 +216,7 @@ impl AppearanceModel {
             NamedTensor::from_values(
                 APPEARANCE_THRESHOLD,
                 &[3],
-                &[t.familiar_nll, t.full_nll, t.unfamiliar_cost],
+                &[t.familiar, t.full, t.unfamiliar_cost],
             ),
         ]
     }
@@ -193,14 +228,7 @@ impl AppearanceModel {
         let Some(means_t) = find(APPEARANCE_MEANS) else {
             return Ok(None);
         };
-        let get = |name: &str| -> Result<(Vec<u32>, Vec<f32>), String> {
-            let t = find(name).ok_or_else(|| format!("{name} missing beside {APPEARANCE_MEANS}"))?;
-            let v = t.values()?;
-            if v.iter().any(|x| !x.is_finite()) {
-                return Err(format!("{name} has non-finite values"));
-            }
-            Ok((t.shape.clone(), v))
-        };
+        let get = |name: &str| finite_tensor(tensors, name, APPEARANCE_MEANS);
         let d = APPEARANCE_FEATURES as u32;
         let k = match means_t.shape.as_slice() {
             [k, dd] if *dd == d && (1..=MAX_COMPONENTS as u32).contains(k) => *k as usize,
@@ -224,7 +252,7 @@ impl AppearanceModel {
         }
         if ts != [3] || !(0.0..=FRAC_PI_2).contains(&threshold[2]) || threshold[1] < threshold[0] {
             return Err(format!(
-                "{APPEARANCE_THRESHOLD}: [familiar_nll, full_nll ≥ familiar_nll, unfamiliar_cost in [0, π/2]] needed, got {threshold:?}"
+                "{APPEARANCE_THRESHOLD}: [familiar, full ≥ familiar, unfamiliar_cost in [0, π/2]] needed, got {threshold:?}"
             ));
         }
         let rows = |v: &[f32]| -> Vec<Feature> {
@@ -237,8 +265,8 @@ impl AppearanceModel {
             variances: rows(&variances),
             log_weights,
             threshold: AppearanceThreshold {
-                familiar_nll: threshold[0],
-                full_nll: threshold[1],
+                familiar: threshold[0],
+                full: threshold[1],
                 unfamiliar_cost: threshold[2],
             },
         }))
@@ -328,8 +356,8 @@ pub fn fit(
         variances: vec![global_variance(train); k],
         log_weights: vec![-(k as f32).ln(); k],
         threshold: AppearanceThreshold {
-            familiar_nll: f32::INFINITY,
-            full_nll: f32::INFINITY,
+            familiar: f32::INFINITY,
+            full: f32::INFINITY,
             unfamiliar_cost: fit.unfamiliar_cost,
         },
     };
@@ -338,10 +366,8 @@ pub fn fit(
     }
     let reference = if held_out.len() >= 20 { held_out } else { train };
     let nlls: Vec<f64> = model.nlls(reference).into_iter().map(f64::from).collect();
-    let mean = nlls.iter().sum::<f64>() / nlls.len() as f64;
-    let std = (nlls.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / nlls.len() as f64).sqrt();
-    model.threshold.familiar_nll = (mean + f64::from(fit.familiar_sigmas) * std) as f32;
-    model.threshold.full_nll = (mean + f64::from(fit.full_sigmas.max(fit.familiar_sigmas)) * std) as f32;
+    model.threshold =
+        AppearanceThreshold::from_scores(&nlls, fit.familiar_sigmas, fit.full_sigmas, fit.unfamiliar_cost);
     Some(model)
 }
 
@@ -493,8 +519,8 @@ mod tests {
             variances: vec![[4.0; APPEARANCE_FEATURES]],
             log_weights: vec![0.0],
             threshold: AppearanceThreshold {
-                familiar_nll: 0.0,
-                full_nll: 1.0,
+                familiar: 0.0,
+                full: 1.0,
                 unfamiliar_cost: 0.6,
             },
         };
@@ -542,7 +568,7 @@ mod tests {
         let (model, held) = fitted();
         let familiar = held
             .iter()
-            .filter(|x| model.nll(x) <= model.threshold.familiar_nll)
+            .filter(|x| model.nll(x) <= model.threshold.familiar)
             .count();
         assert!(
             familiar as f32 >= 0.95 * held.len() as f32,
@@ -554,7 +580,7 @@ mod tests {
             let x = appearance_features(&patch(50, rgb, amp, s), 50);
             let nll = model.nll(&x);
             assert!(
-                nll > model.threshold.familiar_nll,
+                nll > model.threshold.familiar,
                 "{rgb:?}: {nll} {:?}",
                 model.threshold
             );

@@ -11,7 +11,7 @@
 //! 6–10 m (`docs/training.md`, issue 34). The price is a reference set of stored patches instead of a
 //! few hundred numbers, bounded by [`MAX_REFERENCE`].
 
-use crate::appearance::APPEARANCE_FEATURES;
+use crate::appearance::{finite_tensor, AppearanceThreshold, APPEARANCE_FEATURES};
 use rand::seq::SliceRandom;
 use rand::Rng;
 use std::f32::consts::FRAC_PI_2;
@@ -39,12 +39,8 @@ pub struct NeighbourModel {
     pub mean: Feature,
     pub std: Feature,
     pub k: usize,
-    /// At or below this mean k-nearest distance a patch is familiar ...
-    pub familiar_distance: f32,
-    /// ... at and beyond this it costs π/2 ...
-    pub full_distance: f32,
-    /// ... and in between it costs from this (rad) upwards.
-    pub unfamiliar_cost: f32,
+    /// Where the mean k-nearest distance turns a patch unfamiliar (the mixture's scheme).
+    pub threshold: AppearanceThreshold,
 }
 
 /// How a neighbour model is built from training patches.
@@ -87,18 +83,9 @@ impl NeighbourModel {
         xs.iter().map(|x| self.distance(x)).collect()
     }
 
-    /// The least cost of a patch at this distance: 0 while familiar, then from `unfamiliar_cost`
-    /// up to π/2 at `full_distance` (π/2 for NaN: a patch that cannot be judged is not familiar).
+    /// The least cost of a patch at this distance ([`AppearanceThreshold::cost_floor`]).
     pub fn cost_floor(&self, distance: f32) -> f32 {
-        if distance.is_nan() {
-            return FRAC_PI_2;
-        }
-        if distance <= self.familiar_distance {
-            return 0.0;
-        }
-        let span = (self.full_distance - self.familiar_distance).max(1e-6);
-        let t = ((distance - self.familiar_distance) / span).clamp(0.0, 1.0);
-        self.unfamiliar_cost + (FRAC_PI_2 - self.unfamiliar_cost) * t
+        self.threshold.cost_floor(distance)
     }
 
     pub fn to_tensors(&self) -> Vec<NamedTensor> {
@@ -114,9 +101,9 @@ impl NeighbourModel {
                 &[4],
                 &[
                     self.k as f32,
-                    self.familiar_distance,
-                    self.full_distance,
-                    self.unfamiliar_cost,
+                    self.threshold.familiar,
+                    self.threshold.full,
+                    self.threshold.unfamiliar_cost,
                 ],
             ),
         ]
@@ -129,14 +116,7 @@ impl NeighbourModel {
         let Some(reference_t) = find(NEIGHBOURS_REFERENCE) else {
             return Ok(None);
         };
-        let get = |name: &str| -> Result<(Vec<u32>, Vec<f32>), String> {
-            let t = find(name).ok_or_else(|| format!("{name} missing beside {NEIGHBOURS_REFERENCE}"))?;
-            let v = t.values()?;
-            if v.iter().any(|x| !x.is_finite()) {
-                return Err(format!("{name} has non-finite values"));
-            }
-            Ok((t.shape.clone(), v))
-        };
+        let get = |name: &str| finite_tensor(tensors, name, NEIGHBOURS_REFERENCE);
         let d = APPEARANCE_FEATURES as u32;
         match reference_t.shape.as_slice() {
             [n, dd] if *dd == d && (1..=MAX_REFERENCE as u32).contains(n) => {}
@@ -171,9 +151,11 @@ impl NeighbourModel {
             mean: row(&standardisation[..APPEARANCE_FEATURES]),
             std: row(&standardisation[APPEARANCE_FEATURES..]),
             k: k as usize,
-            familiar_distance: threshold[1],
-            full_distance: threshold[2],
-            unfamiliar_cost: threshold[3],
+            threshold: AppearanceThreshold {
+                familiar: threshold[1],
+                full: threshold[2],
+                unfamiliar_cost: threshold[3],
+            },
         }))
     }
 }
@@ -207,9 +189,11 @@ pub fn fit(
         mean,
         std,
         k,
-        familiar_distance: f32::INFINITY,
-        full_distance: f32::INFINITY,
-        unfamiliar_cost: fit.unfamiliar_cost,
+        threshold: AppearanceThreshold {
+            familiar: f32::INFINITY,
+            full: f32::INFINITY,
+            unfamiliar_cost: fit.unfamiliar_cost,
+        },
     };
     model.reference = reference.iter().map(|x| model.standardise(x)).collect();
     let distances: Vec<f64> = if held_out.len() >= 20 {
@@ -226,11 +210,12 @@ pub fn fit(
             .map(|x| f64::from(wider.distance(x)) * kk / (kk - 1.0).max(1.0))
             .collect()
     };
-    let count = distances.len() as f64;
-    let mean_d = distances.iter().sum::<f64>() / count;
-    let std_d = (distances.iter().map(|v| (v - mean_d).powi(2)).sum::<f64>() / count).sqrt();
-    model.familiar_distance = (mean_d + f64::from(fit.familiar_sigmas) * std_d) as f32;
-    model.full_distance = (mean_d + f64::from(fit.full_sigmas.max(fit.familiar_sigmas)) * std_d) as f32;
+    model.threshold = AppearanceThreshold::from_scores(
+        &distances,
+        fit.familiar_sigmas,
+        fit.full_sigmas,
+        fit.unfamiliar_cost,
+    );
     Some(model)
 }
 
@@ -255,9 +240,11 @@ mod tests {
             mean: [0.0; APPEARANCE_FEATURES],
             std: [1.0; APPEARANCE_FEATURES],
             k: 2,
-            familiar_distance: 1.0,
-            full_distance: 3.0,
-            unfamiliar_cost: 1.2,
+            threshold: AppearanceThreshold {
+                familiar: 1.0,
+                full: 3.0,
+                unfamiliar_cost: 1.2,
+            },
         };
         // From x = 2 on axis 0: distances 2, 1, 3 → the two nearest 1 and 2, mean 1.5.
         assert!((model.distance(&unit(0, 2.0)) - 1.5).abs() < 1e-6);

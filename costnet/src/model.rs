@@ -485,9 +485,11 @@ mod tests {
             mean: [0.0; crate::APPEARANCE_FEATURES],
             std: [1.0; crate::APPEARANCE_FEATURES],
             k: 1,
-            familiar_distance: apart / 4.0,
-            full_distance: apart / 2.0,
-            unfamiliar_cost: 1.2,
+            threshold: crate::appearance::AppearanceThreshold {
+                familiar: apart / 4.0,
+                full: apart / 2.0,
+                unfamiliar_cost: 1.2,
+            },
         };
         let mut body = crate::examples::costnet_body(1, 1);
         body.tensors.extend(neighbours.to_tensors());

@@ -15,7 +15,8 @@
 //!
 //! `--fit-samples F` fits a fresh appearance mixture on a samples file (`trainer.toml`'s settings,
 //! `--components` to try another size) in place of what the weights carry, so mixtures can be
-//! compared on one network without training it again; and, for comparison, a reconstruction model
+//! compared on one network without training it again (a neighbour model the weights carry stays, and
+//! its floor stays in the `shipped` pricing); and, for comparison, a reconstruction model
 //! ([`terrapn_evaluation::linear_autoencoder`]) on the same patches, with the same k-sigma
 //! threshold and floor (`reconstruction` in the report).
 
@@ -328,11 +329,11 @@ fn band_report(
                 familiar_share_appearance: model
                     .appearance
                     .as_ref()
-                    .and_then(|a| share(&|p| p.appearance_nll <= a.threshold.familiar_nll)),
+                    .and_then(|a| share(&|p| p.appearance_nll <= a.threshold.familiar)),
                 familiar_share_neighbours: model
                     .appearance_neighbours
                     .as_ref()
-                    .and_then(|a| share(&|p| p.appearance_distance <= a.familiar_distance)),
+                    .and_then(|a| share(&|p| p.appearance_distance <= a.threshold.familiar)),
                 familiar_share_prototypes: model
                     .novelty
                     .as_ref()
