@@ -53,6 +53,13 @@ pub struct LabelsConfig {
     pub stuck_min_wheel_m: f64,
     #[serde(default = "default_stuck_radius")]
     pub stuck_radius: f64,
+    /// The ground the robot drove over on its way into a stuck episode, within this distance (m)
+    /// of where it stood, is labelled again with the stuck window. A robot sinks over seconds:
+    /// its crossings of the trap's first metre were labelled before the slip built up, and they
+    /// outnumber the stuck labels, so the trap's look would stay cheap. 0 (or absent: config
+    /// folders from before the key load as they did): off.
+    #[serde(default)]
+    pub stuck_lead_in_m: f64,
 }
 
 fn default_stuck_progress_ratio() -> f64 {
@@ -85,6 +92,7 @@ impl Validate for LabelsConfig {
         c.range("stuck_window_s", self.stuck_window_s, 0.0, 30.0)?;
         c.range_open_low("stuck_progress_ratio", self.stuck_progress_ratio, 0.0, 1.0)?;
         c.range_open_low("stuck_min_wheel_m", self.stuck_min_wheel_m, 0.0, 10.0)?;
-        c.range_open_low("stuck_radius", self.stuck_radius, 0.0, 5.0)
+        c.range_open_low("stuck_radius", self.stuck_radius, 0.0, 5.0)?;
+        c.range("stuck_lead_in_m", self.stuck_lead_in_m, 0.0, 5.0)
     }
 }

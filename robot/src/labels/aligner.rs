@@ -12,7 +12,9 @@
 //! seconds and a different maneuver after the frame.
 //!
 //! A robot that gets stuck never crosses the ground it is stuck on: [`super::stuck`] tells when,
-//! and the aligner then labels the waiting patches of that ground with the stuck window instead.
+//! and the aligner then labels the waiting patches of that ground with the stuck window instead,
+//! and labels again, with the same window, the ground it crossed on its way in within
+//! `stuck_lead_in_m` of where it stood (it sank over that ground before the slip showed).
 
 use super::odometry_error::odometry_error;
 use super::readings::nearest;
@@ -65,6 +67,9 @@ pub struct AlignerStats {
     /// wheel odometry's frame from before the slip, which no longer matches the robot's).
     pub stuck_skipped: u64,
     pub stuck_dropped: u64,
+    /// Patches crossed on the way into a stuck episode, within `stuck_lead_in_m` of where the
+    /// robot stood, labelled again with its window (each is emitted twice: crossing, then stuck).
+    pub stuck_relabelled: u64,
 }
 
 /// What one crossing's windows give.
@@ -102,6 +107,11 @@ pub struct Aligner {
     odom: VecDeque<WheelOdometry>,
     lidar: VecDeque<LidarOdometry>,
     pending: VecDeque<Pending>,
+    /// The crossing labels emitted within [`Self::retention`], newest last, at most `max_pending`
+    /// of them (the oldest go first): the lead-in a stuck episode labels again. Kept only with
+    /// both `stuck_window_s` and `stuck_lead_in_m` on; one patch each, so the bound is the
+    /// pending queue's (`max_pending` × a patch).
+    recent: VecDeque<LabelledPatch>,
     /// The stuck episode under way: from its window's onset until the lidar sees the robot move
     /// `stuck_radius` away from where it stood.
     stuck: Option<StuckEpisode>,
@@ -128,6 +138,7 @@ impl Aligner {
             odom: VecDeque::new(),
             lidar: VecDeque::new(),
             pending: VecDeque::new(),
+            recent: VecDeque::new(),
             stuck: None,
             stats: AlignerStats::default(),
         }
@@ -218,6 +229,7 @@ impl Aligner {
             match p.crossed {
                 Some(tc) if now >= tc + wait => {
                     if let Some(labelled) = self.crossing_label(p.candidate, tc) {
+                        self.remember_crossing(&labelled, now);
                         out.push(labelled);
                     }
                 }
@@ -227,6 +239,21 @@ impl Aligner {
         }
         self.pending = keep;
         out
+    }
+
+    /// Keep a crossing label for a later stuck episode's lead-in (when that is on), dropping the
+    /// ones older than the readings kept and the oldest beyond `max_pending`.
+    fn remember_crossing(&mut self, labelled: &LabelledPatch, now: f64) {
+        if self.cfg.stuck_window_s <= 0.0 || self.cfg.stuck_lead_in_m <= 0.0 {
+            return;
+        }
+        let oldest = now - self.retention();
+        while self.recent.front().is_some_and(|r| r.crossed_at < oldest)
+            || self.recent.len() >= self.cfg.max_pending as usize
+        {
+            self.recent.pop_front();
+        }
+        self.recent.push_back(labelled.clone());
     }
 
     /// Start a stuck episode when the last window shows the robot stuck; end it (dropping the
@@ -296,15 +323,32 @@ impl Aligner {
             labelled: true,
             ..episode
         });
+        let lead_in = self.take_lead_in(&onset);
+        self.stats.stuck_relabelled += lead_in.len() as u64;
         near.into_iter()
-            .map(|p| LabelledPatch {
-                candidate: p.candidate,
+            .map(|p| p.candidate)
+            .chain(lead_in)
+            .map(|candidate| LabelledPatch {
+                candidate,
                 crossed_at: tc,
                 velocities: w.velocities.clone(),
                 label: w.label,
                 stationary: false,
             })
             .collect()
+    }
+
+    /// The crossings, before the onset, of ground within `stuck_lead_in_m` of where the robot
+    /// stood: taken out of [`Self::recent`], so no later episode labels them a third time.
+    fn take_lead_in(&mut self, onset: &StuckWindow) -> Vec<PatchCandidate> {
+        let reach = self.cfg.stuck_lead_in_m;
+        let (lead_in, rest): (VecDeque<LabelledPatch>, VecDeque<LabelledPatch>) =
+            std::mem::take(&mut self.recent).into_iter().partition(|r| {
+                let (gx, gy) = r.candidate.ground;
+                r.crossed_at <= onset.onset && onset.pose.distance_to(gx, gy) <= reach
+            });
+        self.recent = rest;
+        lead_in.into_iter().map(|r| r.candidate).collect()
     }
 
     /// Each waiting patch's closest approach so far, on the odometry that arrived since the last
@@ -488,6 +532,7 @@ mod tests {
             stuck_progress_ratio: 0.2,
             stuck_min_wheel_m: 0.15,
             stuck_radius: 0.5,
+            stuck_lead_in_m: 0.0,
         }
     }
 
@@ -639,6 +684,51 @@ mod tests {
         let (out, stats) = drive_into_a_stop(&off, 6.0);
         assert_eq!(stats.stuck_episodes, 0);
         assert!(out.iter().any(|l| l.candidate.ground.0 > 2.5), "{stats:?}");
+    }
+
+    #[test]
+    fn the_ground_crossed_on_the_way_into_a_stuck_episode_is_labelled_again_with_its_slip() {
+        let cfg = LabelsConfig {
+            max_pending: 256,
+            stuck_lead_in_m: 1.0,
+            ..labels_config(0.0)
+        };
+        let (out, stats) = drive_into_a_stop(&cfg, 6.0);
+        assert_eq!(stats.stuck_episodes, 1, "{stats:?}");
+        // By hand (as in the test above): the onset is just after 5.7 s, at x = 1.71 on the wheel
+        // odometry. Ground crossed before it lies at x ≤ 1.71, so the lead-in is the ground in
+        // [0.71, 1.71]: the frames at t = 0, 0.1, ..., 2.3 s (ground 1 + 0.3 t, 1.00 to 1.69 m),
+        // 24 patches, give or take the one at the onset's 20 ms reading.
+        let relabelled = out.iter().filter(|l| l.label[2] < -0.3).count() as u64;
+        assert!((23..=25).contains(&stats.stuck_relabelled), "{stats:?}");
+        assert!(
+            relabelled >= stats.stuck_relabelled + stats.stuck_labelled,
+            "{stats:?}"
+        );
+        // Ground crossed at t ≤ 5 s (x ≤ 1.5, its 1.2 s odometry window over before the stop at 6 s)
+        // has two labels: its crossing's, without slip, and the stuck window's, d_error = −0.36.
+        for k in 0..=16 {
+            let x = 1.0 + 0.03 * f64::from(k);
+            let labels: Vec<f32> = out
+                .iter()
+                .filter(|l| (l.candidate.ground.0 - x).abs() < 1e-9)
+                .map(|l| l.label[2])
+                .collect();
+            assert_eq!(labels.len(), 2, "ground {x}: {labels:?}");
+            assert!(labels[0].abs() < 1e-3, "ground {x}: {labels:?}");
+            assert!((labels[1] + 0.36).abs() < 0.3 * 0.021, "ground {x}: {labels:?}");
+        }
+        // Ground further back than the lead-in keeps its one crossing label.
+        for l in out.iter().filter(|l| l.candidate.ground.0 < 0.7) {
+            assert!(l.label[2].abs() < 1e-3, "{:?}", l.label);
+        }
+        // Off (0 m), nothing is labelled twice.
+        let off = LabelsConfig {
+            stuck_lead_in_m: 0.0,
+            ..cfg
+        };
+        let (_, stats) = drive_into_a_stop(&off, 6.0);
+        assert_eq!(stats.stuck_relabelled, 0, "{stats:?}");
     }
 
     #[test]

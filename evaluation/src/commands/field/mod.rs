@@ -183,7 +183,7 @@ fn progress_line(t: &FieldTrial) -> String {
         })
         .collect();
     format!(
-        "trial {}: {} in {:.1} s, vibration {:.3}, weights v{} → v{}, {} samples ({} stuck in {} episodes); costs at start: {} (* unfamiliar)",
+        "trial {}: {} in {:.1} s, vibration {:.3}, weights v{} → v{}, {} samples ({} stuck and {} lead-in in {} episodes); costs at start: {} (* unfamiliar)",
         t.index,
         if t.metrics.success { "goal" } else if t.metrics.stuck { "stuck" } else { "failed" },
         t.metrics.time_s,
@@ -192,6 +192,7 @@ fn progress_line(t: &FieldTrial) -> String {
         t.version_at_end,
         t.samples_written,
         t.labels.stuck_labelled,
+        t.labels.stuck_relabelled,
         t.labels.stuck_episodes,
         costs.join(", ")
     )

@@ -21,7 +21,7 @@ pub fn trials_by_index(
 /// unfamiliar (so the move from the unfamiliar price to a felt one shows); `unknown_cost` grey.
 pub fn cost_by_version(trials: &[FieldTrial], unknown_cost: f64) -> RgbImage {
     let f = Frame {
-        w: 900,
+        w: 1000,
         h: 420,
         left: 70,
         bottom: 50,
@@ -55,6 +55,10 @@ pub fn cost_by_version(trials: &[FieldTrial], unknown_cost: f64) -> RgbImage {
     img
 }
 
+/// The legend column's width: a swatch and 21 characters of 8 px ("gravel (untrained)" and
+/// longer names fit; at 160 px they were cut off).
+const LEGEND_PX: i64 = 200;
+
 /// The highest cost drawn (rad): the y axis runs from zero to it, higher costs sit on the top.
 const MAX_COST: f64 = std::f64::consts::FRAC_PI_2;
 
@@ -71,9 +75,9 @@ struct Frame {
 }
 
 impl Frame {
-    /// The x of trial `i`; the right 160 px are kept for the legend.
+    /// The x of trial `i`; the right [`LEGEND_PX`] are kept for the legend.
     fn px(&self, i: usize) -> f64 {
-        self.left as f64 + (i as f64 / (self.n - 1.0)) * (self.w - self.left - 160) as f64
+        self.left as f64 + (i as f64 / (self.n - 1.0)) * (self.w - self.left - LEGEND_PX) as f64
     }
 
     /// The y of cost `c`, clamped into the plot.
@@ -179,8 +183,8 @@ fn draw_legend_entry(img: &mut RgbImage, f: &Frame, series: &Series) {
         format!("{name} (untrained)")
     };
     let y = f.top + 16 * k as i64;
-    draw::filled_rect(img, f.w - 150, y, 14, 8, colour);
-    draw::text(img, f.w - 130, y, &label, Rgb([20, 20, 20]), 1);
+    draw::filled_rect(img, f.w - LEGEND_PX + 10, y, 14, 8, colour);
+    draw::text(img, f.w - LEGEND_PX + 30, y, &label, Rgb([20, 20, 20]), 1);
 }
 
 /// The title that says what is drawn, and the x axis's name.
@@ -237,12 +241,12 @@ mod tests {
     }
 
     /// The ring marks the trial whose mud was flagged and not the one whose mud was familiar. The
-    /// points' places by hand: x = 70 + i / (n − 1) · (900 − 70 − 160), y = 370 − c / (π/2) · 330.
+    /// points' places by hand: x = 70 + i / (n − 1) · (1000 − 70 − 200), y = 370 − c / (π/2) · 330.
     #[test]
     fn a_ring_marks_only_the_trials_where_novelty_flags_the_surface() {
         let img = cost_by_version(&[trial(1, 0.1), trial(2, 0.9)], 1.2);
         let y = 370.0 - 1.0 / std::f64::consts::FRAC_PI_2 * 330.0;
         assert!(reddish(&img, 70.0, y, 7), "no ring at trial 1");
-        assert!(!reddish(&img, 740.0, y, 7), "a ring at trial 2");
+        assert!(!reddish(&img, 800.0, y, 7), "a ring at trial 2");
     }
 }
