@@ -82,6 +82,12 @@ struct WindowLabel {
     velocities: Vec<[f32; 2]>,
 }
 
+/// A patch a crossing labelled, and when: all a stuck episode's lead-in needs of it.
+struct Crossed {
+    candidate: PatchCandidate,
+    crossed_at: f64,
+}
+
 struct Pending {
     candidate: PatchCandidate,
     /// (distance, time) of the closest approach so far.
@@ -107,11 +113,11 @@ pub struct Aligner {
     odom: VecDeque<WheelOdometry>,
     lidar: VecDeque<LidarOdometry>,
     pending: VecDeque<Pending>,
-    /// The crossing labels emitted within [`Self::retention`], newest last, at most `max_pending`
-    /// of them (the oldest go first): the lead-in a stuck episode labels again. Kept only with
-    /// both `stuck_window_s` and `stuck_lead_in_m` on; one patch each, so the bound is the
-    /// pending queue's (`max_pending` × a patch).
-    recent: VecDeque<LabelledPatch>,
+    /// The patches labelled by a crossing within [`Self::retention`], newest last, at most
+    /// `max_pending` of them (the oldest go first): the lead-in a stuck episode labels again.
+    /// Kept only with both `stuck_window_s` and `stuck_lead_in_m` on; one patch each, so the
+    /// bound is the pending queue's (`max_pending` × a patch).
+    recent: VecDeque<Crossed>,
     /// The stuck episode under way: from its window's onset until the lidar sees the robot move
     /// `stuck_radius` away from where it stood.
     stuck: Option<StuckEpisode>,
@@ -253,7 +259,10 @@ impl Aligner {
         {
             self.recent.pop_front();
         }
-        self.recent.push_back(labelled.clone());
+        self.recent.push_back(Crossed {
+            candidate: labelled.candidate.clone(),
+            crossed_at: labelled.crossed_at,
+        });
     }
 
     /// Start a stuck episode when the last window shows the robot stuck; end it (dropping the
@@ -342,7 +351,7 @@ impl Aligner {
     /// stood: taken out of [`Self::recent`], so no later episode labels them a third time.
     fn take_lead_in(&mut self, onset: &StuckWindow) -> Vec<PatchCandidate> {
         let reach = self.cfg.stuck_lead_in_m;
-        let (lead_in, rest): (VecDeque<LabelledPatch>, VecDeque<LabelledPatch>) =
+        let (lead_in, rest): (VecDeque<Crossed>, VecDeque<Crossed>) =
             std::mem::take(&mut self.recent).into_iter().partition(|r| {
                 let (gx, gy) = r.candidate.ground;
                 r.crossed_at <= onset.onset && onset.pose.distance_to(gx, gy) <= reach
