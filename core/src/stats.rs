@@ -14,6 +14,18 @@ pub fn median(values: &mut [f64]) -> f64 {
     }
 }
 
+/// The `q`-quantile (0–1) of `values` by the nearest rank (the smallest value with at least a share
+/// q of the values at or below it); NaN for no values.
+pub fn quantile(values: &[f64], q: f64) -> f64 {
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    let rank = ((q * v.len() as f64).ceil() as usize).clamp(1, v.len());
+    v[rank - 1]
+}
+
 /// Ranks (1-based) with ties given their average rank.
 fn ranks(values: &[f64]) -> Vec<f64> {
     let mut order: Vec<usize> = (0..values.len()).collect();
@@ -119,7 +131,23 @@ pub fn log_log_slope(x: &[f64], y: &[f64]) -> Option<f64> {
 
 #[cfg(test)]
 mod tests {
-    use super::{auroc, log_log_slope, median, ranks, spearman, spearman_interval95};
+    use super::{auroc, log_log_slope, median, quantile, ranks, spearman, spearman_interval95};
+
+    /// Nearest rank by hand: of 1..=8, the quarter is the 2nd value, the median the 4th, 0 and 1
+    /// the ends, and one value is every quantile.
+    #[test]
+    fn the_quantile_is_the_nearest_rank() {
+        let v = [8.0, 3.0, 1.0, 6.0, 2.0, 7.0, 5.0, 4.0];
+        assert_eq!(quantile(&v, 0.25), 2.0);
+        assert_eq!(quantile(&v, 0.5), 4.0);
+        assert_eq!(quantile(&v, 0.0), 1.0);
+        assert_eq!(quantile(&v, 1.0), 8.0);
+        // 1..=200: rank ⌈0.99 × 200⌉ = 198.
+        let long: Vec<f64> = (1..=200).rev().map(f64::from).collect();
+        assert_eq!(quantile(&long, 0.99), 198.0);
+        assert_eq!(quantile(&[5.0], 0.3), 5.0);
+        assert!(quantile(&[], 0.5).is_nan());
+    }
 
     /// y = 3 x^1.5 exactly gives 1.5; ln-symmetric scatter around y = x² (×e and ×1/e at two
     /// x of the same log-distance from the centre) leaves the slope 2 by hand; non-positive pairs

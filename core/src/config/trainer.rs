@@ -39,6 +39,14 @@ pub struct TrainerConfig {
     /// the planner costs patches at every speed of its dynamic window. Absent: the shipped 1.
     #[serde(default = "default_velocity_balance")]
     pub velocity_balance: f64,
+    /// Share of every batch drawn from the newest `recent_replay_samples` training samples (0: none
+    /// set apart; below 1, so the old ground stays in every batch). Absent from older folders: 0,
+    /// as they behaved.
+    #[serde(default)]
+    pub recent_replay_share: f64,
+    /// How many of the newest training samples that share is drawn from.
+    #[serde(default = "default_recent_replay_samples")]
+    pub recent_replay_samples: u32,
     /// Diagonal of W in c = sqrt(λ̃ᵀWλ̃), for [σ_PC1, σ_PC2, d_error, θ_error].
     pub cost_weights: [f64; 4],
     /// The label scale of each λ component is this percentile of |λ| on the training split.
@@ -101,6 +109,12 @@ pub struct TrainerConfig {
     pub refresh_every_steps: u32,
     /// Validation batches per evaluation (each of batch_size samples).
     pub validation_batches: u32,
+    /// A due publication is held back when the candidate validates worse than the published
+    /// network by more than this many standard errors of the difference, measured over the
+    /// held-out blocks (`offboard::training::gate`): 0 holds back any worse candidate. Absent from
+    /// older folders: 0, as they behaved.
+    #[serde(default)]
+    pub publish_gate_sigmas: f64,
     /// Robot ids the trainer keeps track of (heartbeats, weights). Ids seen beyond this are refused
     /// and counted: an unauthenticated peer must not grow the set without bound.
     pub max_robots: u32,
@@ -111,6 +125,10 @@ pub struct TrainerConfig {
 
 fn default_weight_average_decay() -> f64 {
     0.99
+}
+
+fn default_recent_replay_samples() -> u32 {
+    1000
 }
 
 fn default_velocity_balance() -> f64 {
@@ -213,6 +231,13 @@ impl TrainerConfig {
         )?;
         c.range("weight_average_decay", self.weight_average_decay, 0.0, 0.9999)?;
         c.range("velocity_balance", self.velocity_balance, 0.0, 1.0)?;
+        c.range("recent_replay_share", self.recent_replay_share, 0.0, 0.9)?;
+        c.int_range(
+            "recent_replay_samples",
+            self.recent_replay_samples.into(),
+            1,
+            1_000_000,
+        )?;
         Ok(())
     }
 
@@ -297,6 +322,7 @@ impl TrainerConfig {
             1_000_000,
         )?;
         c.int_range("validation_batches", self.validation_batches.into(), 1, 10_000)?;
+        c.range("publish_gate_sigmas", self.publish_gate_sigmas, 0.0, 10.0)?;
         c.int_range("max_robots", self.max_robots.into(), 1, 100_000)?;
         c.int_range(
             "max_samples_per_robot",

@@ -18,6 +18,7 @@ use std::time::Instant;
 use terrapn_core::config::{ConfigSet, WorldConfig};
 use terrapn_core::geometry::normalize_angle;
 use terrapn_core::sensors::LaserScan;
+use terrapn_core::stats::quantile;
 use terrapn_evaluation::costmap_fidelity::{Fidelity, FidelityOptions, TruthImage};
 use terrapn_evaluation::oracle;
 use terrapn_robot::CameraGround;
@@ -112,17 +113,6 @@ impl Measured {
             None => self.stages.push((name, vec![ms])),
         }
     }
-}
-
-/// The `q`-quantile (0–1) of `values`, by the nearest rank.
-fn quantile(values: &[f64], q: f64) -> f64 {
-    let mut v = values.to_vec();
-    v.sort_by(f64::total_cmp);
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    let rank = ((q * v.len() as f64).ceil() as usize).clamp(1, v.len());
-    v[rank - 1]
 }
 
 /// What the timed loop needs beside the frames.
@@ -349,19 +339,4 @@ fn goal_point(goal: &Goal) -> (f64, f64) {
         100.0
     };
     (d * goal.direction.cos(), d * goal.direction.sin())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::quantile;
-
-    #[test]
-    fn the_99th_percentile_is_the_nearest_rank() {
-        // 1..=200: rank ⌈0.99 × 200⌉ = 198.
-        let v: Vec<f64> = (1..=200).rev().map(f64::from).collect();
-        assert_eq!(quantile(&v, 0.99), 198.0);
-        assert_eq!(quantile(&v, 0.5), 100.0);
-        assert_eq!(quantile(&[3.0], 0.99), 3.0);
-        assert!(quantile(&[], 0.5).is_nan());
-    }
 }

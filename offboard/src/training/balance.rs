@@ -56,6 +56,56 @@ pub fn draw<R: Rng>(rng: &mut R, weights: &[f64], len: usize, amount: usize) -> 
         .into_vec()
 }
 
+/// A share of every batch kept for the newest training samples: what the robot felt last is
+/// learned within a trial or two, not diluted in the whole replay.
+///
+/// Why: in the field the store already holds the job's thousands of samples when the robot first
+/// sticks in mud, and the few hundred labels of that episode arrive in the last minute of the run.
+/// Drawn in proportion, they were 2–4 % of a batch, and after the ~400 steps the trainer made
+/// before the next trials mud's predicted slip stood at −0.04 to −0.06 m against its labels' −0.4 m
+/// (docs/training.md, "What the robot felt last"). A replay that mixes fresh and old experience is
+/// what learners that adapt online do (Wild Visual Navigation trains on a recent buffer); the old
+/// share keeps the rest of the ground in every batch. Shipped off: at half of every batch, mud's
+/// slip was learned offline, but in scenario 3's field runs the neighbouring concrete, which the
+/// stuck labels of the way in also reach, rose with it and the robot stuck more (docs/training.md).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Recent {
+    /// Share of each batch (0 to 1) drawn from the newest samples; 0: every draw over all.
+    pub share: f64,
+    /// How many of the newest training samples count as recent.
+    pub samples: usize,
+}
+
+/// [`draw`] with a share of the batch from the last `recent.samples` indices (the newest: the
+/// replay keeps samples in arrival order), by their weights; the rest of the batch from all
+/// indices. A sample can then come up twice in one batch. With fewer samples than the recent
+/// window, or a share of 0, this is [`draw`].
+pub fn draw_with_recent<R: Rng>(
+    rng: &mut R,
+    weights: &[f64],
+    len: usize,
+    amount: usize,
+    recent: Recent,
+) -> Vec<usize> {
+    let window = recent.samples.min(len);
+    let from_recent = ((recent.share.clamp(0.0, 1.0) * amount as f64).round() as usize).min(window);
+    if window == len || from_recent == 0 {
+        return draw(rng, weights, len, amount);
+    }
+    let start = len - window;
+    let recent_weights = if weights.len() == len {
+        &weights[start..]
+    } else {
+        &[]
+    };
+    let mut picks: Vec<usize> = draw(rng, recent_weights, window, from_recent)
+        .into_iter()
+        .map(|i| start + i)
+        .collect();
+    picks.extend(draw(rng, weights, len, amount - from_recent));
+    picks
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -99,6 +149,42 @@ mod tests {
             "{big} {lone}"
         );
         assert!(balance(0.0).weights(&cells).iter().all(|&w| w == 1.0));
+    }
+
+    /// 1 000 samples, the newest 100 recent, half of each batch of 64 from them. By hand: a batch
+    /// holds 32 recent picks plus, of its 32 drawn over all, a tenth recent (binomial: 3.2 ± 1.7),
+    /// so over 200 batches 35.2 ± 0.13 recent per batch on average (±1 is > 7σ). With the share at 0,
+    /// or a window as large as the replay, a tenth (6.4). Every recent pick is in the window.
+    #[test]
+    fn the_recent_share_of_a_batch_comes_from_the_newest_samples() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let mean_recent = |rng: &mut rand_chacha::ChaCha8Rng, recent: Recent| {
+            let total: usize = (0..200)
+                .map(|_| {
+                    let picks = draw_with_recent(rng, &[], 1000, 64, recent);
+                    assert_eq!(picks.len(), 64);
+                    assert!(picks.iter().all(|&i| i < 1000));
+                    picks.iter().filter(|&&i| i >= 900).count()
+                })
+                .sum();
+            total as f64 / 200.0
+        };
+        let half = Recent {
+            share: 0.5,
+            samples: 100,
+        };
+        let m = mean_recent(&mut rng, half);
+        assert!((m - 35.2).abs() < 1.0, "{m}");
+        let off = mean_recent(&mut rng, Recent { share: 0.0, ..half });
+        assert!((off - 6.4).abs() < 1.0, "{off}");
+        let whole = mean_recent(
+            &mut rng,
+            Recent {
+                share: 0.5,
+                samples: 5000,
+            },
+        );
+        assert!((whole - 6.4).abs() < 1.0, "{whole}");
     }
 
     /// One draw at a time from those ten: balanced, the lone sample comes up half the time

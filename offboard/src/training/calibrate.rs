@@ -189,6 +189,7 @@ mod tests {
             speed,
             yaw_rate: 0.0,
             surface: None,
+            t: 0.0,
         }
     }
 

@@ -28,6 +28,9 @@ pub struct Item {
     /// Mean |ω| of the history (rad/s, unscaled): the turn it was felt in.
     pub yaw_rate: f32,
     pub surface: Option<String>,
+    /// When the sample was taken (s, the robot's clock): which held-out block it belongs to, the
+    /// unit the publication gate measures its noise over ([`super::gate`]).
+    pub t: f64,
 }
 
 /// How the data stands against the start thresholds.
@@ -110,6 +113,7 @@ impl Dataset {
                     speed,
                     yaw_rate,
                     surface: s.surface,
+                    t: s.t,
                 };
                 match self.split.role(s.t) {
                     Role::Validation => self.val.push_back(item),

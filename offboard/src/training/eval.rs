@@ -38,9 +38,10 @@ use crate::store::{Store, StoreError};
 use serde::Serialize;
 use std::collections::{BTreeMap, HashMap};
 use terrapn_core::speed_bins::SpeedBins;
-use terrapn_core::stats::spearman_interval95;
+use terrapn_core::stats::{median, quantile, spearman_interval95};
 use terrapn_costnet::model::{mean_speed, velocity_input};
 use terrapn_costnet::{CostModel, PATCH, VELOCITIES};
+use terrapn_protocol::D_ERROR;
 
 #[derive(Debug, Serialize)]
 pub struct SpeedBin {
@@ -60,6 +61,13 @@ pub struct SurfaceFigures {
     pub roughness_gd: f64,
     pub mean_cost: f64,
     pub mean_novelty_distance: f64,
+    /// The labels' d_error at the quantile the trainer fits (`d_error_quantile`), m: what the
+    /// network should predict for this ground.
+    pub d_error_label_at_quantile: f64,
+    /// The median of the network's d_error over the same samples, m. Far above the label's
+    /// quantile, the network does not tell this ground's slip from the others' (scenario 3's mud,
+    /// docs/training.md): the cost then prices it like them.
+    pub d_error_predicted_median: f64,
 }
 
 #[derive(Debug, Serialize)]
@@ -140,6 +148,8 @@ struct Prediction {
     /// Mean |ω| of the velocity history around the crossing (rad/s).
     yaw_rate: f64,
     novelty: f64,
+    /// Predicted and felt d_error (m).
+    d_error: (f64, f64),
 }
 
 /// The model's prediction for every evaluated sample of the store (held-out, or all).
@@ -202,6 +212,7 @@ fn predict(model: &CostModel, store: &Store, opts: &EvalOptions) -> Result<Vec<P
                     v: s.sample.speed(),
                     yaw_rate: s.sample.mean_yaw_rate(),
                     novelty: f64::from(*novelty),
+                    d_error: (f64::from(lambda[D_ERROR]), f64::from(s.sample.label[D_ERROR])),
                 });
             }
         }
@@ -272,27 +283,30 @@ fn by_speed(preds: &[Prediction], value: Value, opts: &EvalOptions) -> Vec<Speed
         .collect()
 }
 
-fn surface_figures(preds: &[Prediction]) -> BTreeMap<String, SurfaceFigures> {
-    let mut surfaces: BTreeMap<String, SurfaceFigures> = BTreeMap::new();
+fn surface_figures(preds: &[Prediction], d_error_quantile: f64) -> BTreeMap<String, SurfaceFigures> {
+    let mut by_surface: BTreeMap<&str, (f64, Vec<&Prediction>)> = BTreeMap::new();
     for p in preds {
-        let (Some(name), Some(r)) = (&p.surface, p.roughness) else {
-            continue;
-        };
-        let e = surfaces.entry(name.clone()).or_insert(SurfaceFigures {
-            samples: 0,
-            roughness_gd: r,
-            mean_cost: 0.0,
-            mean_novelty_distance: 0.0,
-        });
-        e.samples += 1;
-        e.mean_cost += p.cost;
-        e.mean_novelty_distance += p.novelty;
+        if let (Some(name), Some(r)) = (&p.surface, p.roughness) {
+            by_surface.entry(name).or_insert((r, Vec::new())).1.push(p);
+        }
     }
-    for f in surfaces.values_mut() {
-        f.mean_cost /= f.samples as f64;
-        f.mean_novelty_distance /= f.samples as f64;
-    }
-    surfaces
+    by_surface
+        .into_iter()
+        .map(|(name, (roughness_gd, mine))| {
+            let n = mine.len() as f64;
+            let felt: Vec<f64> = mine.iter().map(|p| p.d_error.1).collect();
+            let mut predicted: Vec<f64> = mine.iter().map(|p| p.d_error.0).collect();
+            let figures = SurfaceFigures {
+                samples: mine.len(),
+                roughness_gd,
+                mean_cost: mine.iter().map(|p| p.cost).sum::<f64>() / n,
+                mean_novelty_distance: mine.iter().map(|p| p.novelty).sum::<f64>() / n,
+                d_error_label_at_quantile: quantile(&felt, d_error_quantile),
+                d_error_predicted_median: median(&mut predicted),
+            };
+            (name.to_string(), figures)
+        })
+        .collect()
 }
 
 fn robot_figures(preds: &[Prediction]) -> BTreeMap<String, RobotFigures> {
@@ -319,7 +333,7 @@ pub fn evaluate(model: &CostModel, store: &Store, opts: &EvalOptions) -> Result<
     let all: Vec<&Prediction> = preds.iter().collect();
     let cost: Value = |p| p.cost;
     let label: Value = |p| p.label_pc1;
-    let surfaces = surface_figures(&preds);
+    let surfaces = surface_figures(&preds, opts.d_error_quantile);
     let (means, rough): (Vec<f64>, Vec<f64>) =
         surfaces.values().map(|f| (f.mean_cost, f.roughness_gd)).unzip();
     Ok(EvalReport {
@@ -426,7 +440,35 @@ mod tests {
             v,
             yaw_rate,
             novelty: 0.0,
+            d_error: (0.0, 0.0),
         }
+    }
+
+    /// Mud felt at −0.4, −0.3, −0.2, −0.1 and predicted at −0.05, −0.02, 0.0, 0.01; grass felt and
+    /// predicted at 0. By hand: mud's quarter (nearest rank 1 of 4) is −0.4, its predicted median
+    /// (−0.02 + 0.0) / 2 = −0.01; ground of unknown roughness is left out.
+    #[test]
+    fn each_surface_reports_its_felt_slip_at_the_quantile_beside_the_predicted_median() {
+        let on = |surface: &str, felt: f64, predicted: f64, roughness: Option<f64>| Prediction {
+            surface: Some(surface.into()),
+            d_error: (predicted, felt),
+            ..prediction(0.0, roughness, 0.3, 0.0)
+        };
+        let preds = vec![
+            on("mud", -0.3, 0.01, Some(0.2)),
+            on("mud", -0.1, -0.05, Some(0.2)),
+            on("mud", -0.4, 0.0, Some(0.2)),
+            on("mud", -0.2, -0.02, Some(0.2)),
+            on("grass", 0.0, 0.0, Some(0.4)),
+            on("ice", -1.0, 0.0, None),
+        ];
+        let s = surface_figures(&preds, 0.25);
+        assert_eq!(s.keys().collect::<Vec<_>>(), ["grass", "mud"]);
+        let mud = &s["mud"];
+        assert_eq!(mud.samples, 4);
+        assert!((mud.d_error_label_at_quantile + 0.4).abs() < 1e-12, "{mud:?}");
+        assert!((mud.d_error_predicted_median + 0.01).abs() < 1e-12, "{mud:?}");
+        assert_eq!(s["grass"].d_error_label_at_quantile, 0.0);
     }
 
     /// Surfaces of roughness 1, 2, 3, twice each, under each (speed, yaw rate, label scale): the label

@@ -8,6 +8,7 @@
 //! - [`export`]: trainer state → `WeightsBody`;
 //! - [`issuer`]: the body stamped with fleet, target and expiry, and signed;
 //! - [`run`]: when to validate, publish, checkpoint (shared by `serve` and `train`);
+//! - [`gate`]: whether a due publication goes out (the candidate against the published network);
 //! - [`online`]: the training thread inside `serve`;
 //! - [`metrics`] and [`eval`]: `terrapn-trainer eval`.
 
@@ -17,6 +18,7 @@ pub mod calibrate;
 pub mod dataset;
 pub mod eval;
 pub mod export;
+pub mod gate;
 pub mod issuer;
 pub mod metrics;
 pub mod online;

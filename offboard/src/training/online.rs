@@ -176,7 +176,8 @@ fn train_step(
             step = report.step,
             candidate = h.candidate,
             published = h.published,
-            "weights held back: the candidate validates worse than the published network"
+            standard_error = h.standard_error,
+            "weights held back: the candidate validates worse than the published network, beyond the gate's standard errors"
         );
     }
     if report.publish_due {

@@ -5,9 +5,10 @@ use super::balance::{self, Balance};
 use super::calibrate;
 use super::dataset::{Dataset, Item, Readiness};
 use super::export;
+use super::gate;
 use super::robot_facts::RobotFacts;
 use super::split::Split;
-use super::trainer::{Trainer, TrainerError, TrainerParams};
+use super::trainer::{mean_loss, Trainer, TrainerError, TrainerParams};
 use crate::store::{Store, StoreError};
 use burn::store::ModuleRecord;
 use serde::{Deserialize, Serialize};
@@ -85,6 +86,8 @@ const MAX_CURVE_POINTS: usize = 4000;
 pub struct HeldBack {
     pub candidate: f32,
     pub published: f32,
+    /// The difference's standard error over the held-out blocks ([`gate`]).
+    pub standard_error: f32,
 }
 
 #[derive(Debug, Clone, Copy, Default)]
@@ -248,7 +251,12 @@ impl TrainingRun {
         let Some(trainer) = self.trainer.as_mut() else {
             return Ok(StepReport::default());
         };
-        let picks = balance::draw(trainer.rng(), &self.data.train_weights, train_len, batch);
+        let recent = balance::Recent {
+            share: self.config.recent_replay_share,
+            samples: self.config.recent_replay_samples as usize,
+        };
+        let picks =
+            balance::draw_with_recent(trainer.rng(), &self.data.train_weights, train_len, batch, recent);
         let items: Vec<&Item> = picks.iter().map(|&i| &self.data.train[i]).collect();
         let loss = trainer.step(&items)?;
         self.state.step += 1;
@@ -263,7 +271,8 @@ impl TrainingRun {
             ..Default::default()
         };
         if step.is_multiple_of(self.validation_every()) {
-            let val = self.validation_loss();
+            let losses = self.validation_losses();
+            let val = mean_loss(&losses);
             self.last_val = val;
             report.val_loss = Some(val);
             let improved = self.state.best_val.is_none_or(|b| val < 0.99 * b);
@@ -277,15 +286,16 @@ impl TrainingRun {
             }
             let k = u64::from(self.config.publish_every_steps);
             if improved || step - self.last_published_step >= k {
-                match self.published_val_loss() {
-                    Some(published) if val.is_nan() || val > published => {
+                match self.gate(&losses) {
+                    Some(verdict) if verdict.held_back => {
                         // The periodic clock restarts: the next try is K steps on (or sooner, on
                         // an improvement), not at every validation.
                         self.last_published_step = step;
                         self.state.held_back += 1;
                         report.held_back = Some(HeldBack {
-                            candidate: val,
-                            published,
+                            candidate: verdict.candidate,
+                            published: verdict.published,
+                            standard_error: verdict.standard_error,
                         });
                     }
                     _ => report.publish_due = true,
@@ -319,21 +329,38 @@ impl TrainingRun {
     /// Validation loss over up to `validation_batches` batches of the validation split (NaN before
     /// there is a trainer, or if the network to validate cannot be had).
     pub fn validation_loss(&self) -> f32 {
-        let Some(trainer) = &self.trainer else {
-            return f32::NAN;
-        };
-        trainer
-            .loss(&self.validation_items(), self.config.batch_size as usize)
-            .unwrap_or(f32::NAN)
+        mean_loss(&self.validation_losses())
     }
 
-    /// The published network's loss on the same items as [`Self::validation_loss`] now; `None`
-    /// when nothing was published yet in this process (or its loss cannot be had: then the
-    /// candidate is not held back, as before this check existed).
-    fn published_val_loss(&self) -> Option<f32> {
+    /// Each validation item's loss under the current network (none before there is a trainer, or
+    /// if the network cannot be had).
+    fn validation_losses(&self) -> Vec<f32> {
+        let Some(trainer) = &self.trainer else {
+            return Vec::new();
+        };
+        trainer
+            .losses(&self.validation_items(), self.config.batch_size as usize)
+            .unwrap_or_default()
+    }
+
+    /// The gate's verdict on the current network, whose validation losses are `candidate`, against
+    /// the published one on the same items now ([`gate::judge`]); `None` when nothing was published
+    /// yet in this process (or its losses cannot be had: then the candidate is not held back, as
+    /// before this check existed).
+    fn gate(&self, candidate: &[f32]) -> Option<gate::Verdict> {
         let (trainer, record) = (self.trainer.as_ref()?, self.published_net.clone()?);
-        let loss = trainer.loss_of(record, &self.validation_items(), self.config.batch_size as usize);
-        loss.ok().filter(|l| l.is_finite())
+        let items = self.validation_items();
+        let published = trainer
+            .losses_of(record, &items, self.config.batch_size as usize)
+            .ok()?;
+        let block_s = self.config.validation_block_s;
+        let blocks: Vec<i64> = items.iter().map(|i| (i.t / block_s).floor() as i64).collect();
+        Some(gate::judge(
+            candidate,
+            &published,
+            &blocks,
+            self.config.publish_gate_sigmas,
+        ))
     }
 
     fn validation_items(&self) -> Vec<&Item> {
@@ -510,10 +537,16 @@ mod tests {
     /// A run without checkpoints over the simulated store, ready to train. Keep the guard (burn's
     /// generator) and the folder alive while the run is used.
     fn ready_run() -> (std::sync::MutexGuard<'static, ()>, tempfile::TempDir, TrainingRun) {
+        ready_run_with(config())
+    }
+
+    fn ready_run_with(
+        config: TrainerConfig,
+    ) -> (std::sync::MutexGuard<'static, ()>, tempfile::TempDir, TrainingRun) {
         let guard = crate::training::burn_rng_guard();
         let dir = tempfile::tempdir().expect("tmp");
         let store = simulated_store(&dir.path().join("s.sqlite"));
-        let mut run = TrainingRun::open(config(), RobotFacts::shipped(), None).expect("run");
+        let mut run = TrainingRun::open(config, RobotFacts::shipped(), None).expect("run");
         run.refresh(&store).expect("refresh");
         (guard, dir, run)
     }
@@ -536,7 +569,12 @@ mod tests {
 
     #[test]
     fn a_candidate_better_than_the_published_network_goes_out_and_a_worse_one_is_held_back() {
-        let (_rng, _dir, mut run) = ready_run();
+        // 1 s blocks: the simulated store's 12 s then hold three held-out blocks, not one, and the
+        // gate measures its noise over them.
+        let mut cfg = config();
+        cfg.validation_block_s = 1.0;
+        cfg.validation_guard_s = 0.2;
+        let (_rng, _dir, mut run) = ready_run_with(cfg);
         run.step().expect("step");
         let untrained = snapshot(&run);
         run.publish_body().expect("v1, untrained");
@@ -564,6 +602,13 @@ mod tests {
             "{held:?} vs {published}"
         );
         assert!(held.candidate > held.published, "{held:?}");
+        // The noise is measured over the held-out blocks of the samples' own times: with them all
+        // in one block (a time not read) it would be 0.
+        assert!(held.standard_error > 0.0, "{held:?}");
+        assert!(
+            held.candidate - held.published > 2.0 * held.standard_error,
+            "held back by the shipped gate (2 SE): {held:?}"
+        );
         assert_eq!((run.state.held_back, run.state.version), (1, 2));
     }
 

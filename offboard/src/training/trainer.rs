@@ -99,13 +99,19 @@ fn batch_tensors(
 /// from the approach stayed cheap (docs/training.md, "The no-progress term"). A lower quantile of
 /// d_error prices ground by the worse end of what the robot felt on ground that looks like it.
 pub fn quantile_loss(pred: Tensor<2>, y: Tensor<2>, quantiles: [f32; 4]) -> Tensor<1> {
+    quantile_loss_each(pred, y, quantiles).mean()
+}
+
+/// [`quantile_loss`] of each row (sample) of the batch: [B]. Their mean is the batch's loss.
+pub fn quantile_loss_each(pred: Tensor<2>, y: Tensor<2>, quantiles: [f32; 4]) -> Tensor<1> {
     let [b, k] = pred.dims();
     let q: Vec<f32> = (0..b).flat_map(|_| quantiles).collect();
     let q = Tensor::<2>::from_data(TensorData::new(q, [b, k]), &pred.device());
     let e = y - pred;
     let under = e.clone().clamp_min(0.0);
     let over = e.neg().clamp_min(0.0);
-    (under * q.clone() + over * (q.neg() + 1.0)).mean() * 2.0
+    let each: Tensor<2> = (under * q.clone() + over * (q.neg() + 1.0)).mean_dim(1) * 2.0;
+    each.reshape([b])
 }
 
 /// The quantile each component of λ̃ is fitted at: the median, but d_error at `d_error_quantile`.
@@ -113,6 +119,14 @@ pub fn component_quantiles(d_error_quantile: f32) -> [f32; 4] {
     let mut q = [0.5; 4];
     q[terrapn_protocol::D_ERROR] = d_error_quantile;
     q
+}
+
+/// The mean of per-item losses; NaN for none (no validation split yet).
+pub fn mean_loss(losses: &[f32]) -> f32 {
+    if losses.is_empty() {
+        return f32::NAN;
+    }
+    (losses.iter().map(|&l| f64::from(l)).sum::<f64>() / losses.len() as f64) as f32
 }
 
 fn flip_left_right(patch: &[u8]) -> Vec<u8> {
@@ -171,39 +185,45 @@ impl Trainer {
         Ok(value)
     }
 
-    /// The loss ([`quantile_loss`]; the mean absolute error when every quantile is 0.5) on λ̃ over
-    /// `items` of [`Self::inference`]'s network (the average when there is one), in inference mode,
-    /// in batches of `batch`.
-    pub fn loss(&self, items: &[&Item], batch: usize) -> Result<f32, TrainerError> {
-        Ok(self.loss_with(&self.inference()?, items, batch))
+    /// Each item's loss ([`quantile_loss`]; the absolute error when every quantile is 0.5) on λ̃
+    /// under [`Self::inference`]'s network (the average when there is one), in inference mode, in
+    /// batches of `batch`. Their [`mean_loss`] is the validation loss; the publication gate
+    /// compares them item by item.
+    pub fn losses(&self, items: &[&Item], batch: usize) -> Result<Vec<f32>, TrainerError> {
+        Ok(self.losses_with(&self.inference()?, items, batch))
     }
 
-    /// [`Self::loss`] of a [`Self::snapshot`] (the network as it was then) on today's `items`, with
-    /// this trainer's label scale: to compare an earlier network with the current one on one split.
-    pub fn loss_of(&self, record: ModuleRecord, items: &[&Item], batch: usize) -> Result<f32, TrainerError> {
+    /// [`Self::losses`] of a [`Self::snapshot`] (the network as it was then) on today's `items`,
+    /// with this trainer's label scale: to compare an earlier network with the current one on one
+    /// split.
+    pub fn losses_of(
+        &self,
+        record: ModuleRecord,
+        items: &[&Item],
+        batch: usize,
+    ) -> Result<Vec<f32>, TrainerError> {
         let net = CostNet::new(&Device::flex())
             .try_load_record(record)
             .map_err(|e| TrainerError::Checkpoint {
                 path: "(in-memory snapshot)".into(),
                 reason: e.to_string(),
             })?;
-        Ok(self.loss_with(&net, items, batch))
+        Ok(self.losses_with(&net, items, batch))
     }
 
-    fn loss_with(&self, net: &CostNet, items: &[&Item], batch: usize) -> f32 {
+    fn losses_with(&self, net: &CostNet, items: &[&Item], batch: usize) -> Vec<f32> {
         let device = Device::flex();
-        let (mut sum, mut count) = (0.0f64, 0usize);
+        let mut out = Vec::with_capacity(items.len());
         for chunk in items.chunks(batch.max(1)) {
             let (p, v, y) = batch_tensors(chunk, self.label_scale, None, &device);
-            let err = quantile_loss(net.forward(p, v), y, self.quantiles).into_scalar::<f32>();
-            sum += f64::from(err) * chunk.len() as f64;
-            count += chunk.len();
+            let each = quantile_loss_each(net.forward(p, v), y, self.quantiles);
+            match each.into_data().try_to_vec::<f32>() {
+                Ok(values) => out.extend(values),
+                // A tensor of this build's own making always reads back; if not, the losses are unknown.
+                Err(_) => out.extend(std::iter::repeat_n(f32::NAN, chunk.len())),
+            }
         }
-        if count == 0 {
-            f32::NAN
-        } else {
-            (sum / count as f64) as f32
-        }
+        out
     }
 
     /// The network that goes out, for inference: the weight average, or the raw network without one.
@@ -354,6 +374,7 @@ mod tests {
                 speed: 0.3,
                 yaw_rate: 0.0,
                 surface: None,
+                t: f64::from(k),
             })
             .collect();
         let refs: Vec<&Item> = items.iter().collect();
