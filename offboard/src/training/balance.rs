@@ -66,8 +66,9 @@ pub fn draw<R: Rng>(rng: &mut R, weights: &[f64], len: usize, amount: usize) -> 
 /// (docs/training.md, "What the robot felt last"). A replay that mixes fresh and old experience is
 /// what learners that adapt online do (Wild Visual Navigation trains on a recent buffer); the old
 /// share keeps the rest of the ground in every batch. Shipped off: at half of every batch, mud's
-/// slip was learned offline, but in scenario 3's field runs the neighbouring concrete, which the
-/// stuck labels of the way in also reach, rose with it and the robot stuck more (docs/training.md).
+/// slip was learned offline, but in scenario 3's field runs the concrete beside the mud rose with
+/// it (the network spread the slip to ground that looks alike in its features) and the robot stuck
+/// more (docs/training.md).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Recent {
     /// Share of each batch (0 to 1) drawn from the newest samples; 0: every draw over all.
