@@ -133,13 +133,15 @@ pub fn log_log_slope(x: &[f64], y: &[f64]) -> Option<f64> {
 mod tests {
     use super::{auroc, log_log_slope, median, quantile, ranks, spearman, spearman_interval95};
 
-    /// Nearest rank by hand: of 1..=8, the quarter is the 2nd value, the median the 4th, 0 and 1
-    /// the ends, and one value is every quantile.
+    /// Nearest rank by hand: of 1..=8, the quarter is the 2nd value, the median the 4th, 0.3 the
+    /// 3rd (2.4 rounds up), 0 and 1 the ends, and one value is every quantile.
     #[test]
     fn the_quantile_is_the_nearest_rank() {
         let v = [8.0, 3.0, 1.0, 6.0, 2.0, 7.0, 5.0, 4.0];
         assert_eq!(quantile(&v, 0.25), 2.0);
         assert_eq!(quantile(&v, 0.5), 4.0);
+        // Between ranks the next one up: 0.3 · 8 = 2.4 → the 3rd value.
+        assert_eq!(quantile(&v, 0.3), 3.0);
         assert_eq!(quantile(&v, 0.0), 1.0);
         assert_eq!(quantile(&v, 1.0), 8.0);
         // 1..=200: rank ⌈0.99 × 200⌉ = 198.

@@ -148,8 +148,10 @@ struct Prediction {
     /// Mean |ω| of the velocity history around the crossing (rad/s).
     yaw_rate: f64,
     novelty: f64,
-    /// Predicted and felt d_error (m).
-    d_error: (f64, f64),
+    /// The network's d_error (m).
+    d_error_predicted: f64,
+    /// The label's d_error (m).
+    d_error_felt: f64,
 }
 
 /// The model's prediction for every evaluated sample of the store (held-out, or all).
@@ -212,7 +214,8 @@ fn predict(model: &CostModel, store: &Store, opts: &EvalOptions) -> Result<Vec<P
                     v: s.sample.speed(),
                     yaw_rate: s.sample.mean_yaw_rate(),
                     novelty: f64::from(*novelty),
-                    d_error: (f64::from(lambda[D_ERROR]), f64::from(s.sample.label[D_ERROR])),
+                    d_error_predicted: f64::from(lambda[D_ERROR]),
+                    d_error_felt: f64::from(s.sample.label[D_ERROR]),
                 });
             }
         }
@@ -294,8 +297,8 @@ fn surface_figures(preds: &[Prediction], d_error_quantile: f64) -> BTreeMap<Stri
         .into_iter()
         .map(|(name, (roughness_gd, mine))| {
             let n = mine.len() as f64;
-            let felt: Vec<f64> = mine.iter().map(|p| p.d_error.1).collect();
-            let mut predicted: Vec<f64> = mine.iter().map(|p| p.d_error.0).collect();
+            let felt: Vec<f64> = mine.iter().map(|p| p.d_error_felt).collect();
+            let mut predicted: Vec<f64> = mine.iter().map(|p| p.d_error_predicted).collect();
             let figures = SurfaceFigures {
                 samples: mine.len(),
                 roughness_gd,
@@ -440,7 +443,8 @@ mod tests {
             v,
             yaw_rate,
             novelty: 0.0,
-            d_error: (0.0, 0.0),
+            d_error_predicted: 0.0,
+            d_error_felt: 0.0,
         }
     }
 
@@ -451,7 +455,8 @@ mod tests {
     fn each_surface_reports_its_felt_slip_at_the_quantile_beside_the_predicted_median() {
         let on = |surface: &str, felt: f64, predicted: f64, roughness: Option<f64>| Prediction {
             surface: Some(surface.into()),
-            d_error: (predicted, felt),
+            d_error_predicted: predicted,
+            d_error_felt: felt,
             ..prediction(0.0, roughness, 0.3, 0.0)
         };
         let preds = vec![

@@ -1,15 +1,17 @@
 //! Whether a due publication goes out: the candidate against the published network, on the same
 //! held-out samples, with the noise of that comparison taken into account.
 //!
-//! Why not "never publish a candidate that validates worse": a held-out split of a few hundred
-//! samples holds a few 5 s blocks of time, and what a block holds is chance (a stuck episode in mud
-//! is a handful of seconds). Learning new ground moves a network a little away from the old ground
-//! the split mostly holds, so in the field the strict gate held back 22 candidates in a row and the
-//! robot drove ten trials on a version from the first 13 s (docs/training.md, "The publication gate
-//! can freeze field learning"). Here the candidate is held back only when it is worse by more than
-//! `sigmas` standard errors of the mean difference, and that error is measured over the blocks, not
-//! the samples: neighbouring samples of one block share most of their label's window, so counted
-//! one by one they would make any difference look certain.
+//! Why not "never publish a candidate that validates worse": the validation set, the newest few
+//! hundred held-out samples, is a few 5 s blocks of time, and what a block holds is chance (a stuck
+//! episode in mud is a handful of seconds). Held back by any margin, 19 candidates in a row scored
+//! 1–16 % above the published network in one field run, and the robot drove ten trials on a
+//! version from the first 13 s (docs/training.md, "the publication gate froze it"); with this gate
+//! six runs of the same scenario held back none. Here the candidate is held back only when it is
+//! worse by more than `sigmas` standard errors of the mean difference, and that error is measured
+//! over the blocks, not the samples: neighbouring samples of one block share most of their label's
+//! window, so counted one by one they would make any difference look certain.
+
+use super::trainer::mean_loss;
 
 /// What the gate saw and decided.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -28,8 +30,7 @@ pub struct Verdict {
 /// loss cannot be had (NaN) is held back; a published network whose loss cannot be had never holds
 /// a candidate back.
 pub fn judge(candidate: &[f32], published: &[f32], blocks: &[i64], sigmas: f64) -> Verdict {
-    let mean = |v: &[f32]| super::trainer::mean_loss(v);
-    let (c, p) = (mean(candidate), mean(published));
+    let (c, p) = (mean_loss(candidate), mean_loss(published));
     let standard_error = clustered_standard_error(candidate, published, blocks);
     let held_back = if c.is_nan() {
         true
