@@ -17,7 +17,7 @@ use rand::Rng;
 use std::f32::consts::FRAC_PI_2;
 use terrapn_protocol::NamedTensor;
 
-type Feature = [f32; APPEARANCE_FEATURES];
+pub(crate) type Feature = [f32; APPEARANCE_FEATURES];
 
 /// Tensor names: the standardised reference set [N, D], the standardisation [2, D] (mean, std) and
 /// [k, familiar_distance, full_distance, unfamiliar_cost].
@@ -61,22 +61,12 @@ impl NeighbourModel {
 
     /// Mean Euclidean distance (standardised units) from `x` to its k nearest reference patches.
     pub fn distance(&self, x: &Feature) -> f32 {
-        let z = self.standardise(x);
-        let k = self.k.clamp(1, MAX_K).min(self.reference.len().max(1));
-        // The k smallest squared distances so far, ascending: an insertion keeps them sorted.
-        let mut nearest = [f32::INFINITY; MAX_K];
-        for r in &self.reference {
-            let d2: f32 = (0..APPEARANCE_FEATURES).map(|d| (z[d] - r[d]).powi(2)).sum();
-            if d2 < nearest[k - 1] {
-                let mut i = k - 1;
-                while i > 0 && nearest[i - 1] > d2 {
-                    nearest[i] = nearest[i - 1];
-                    i -= 1;
-                }
-                nearest[i] = d2;
-            }
+        let nearest = k_nearest(&self.reference, &self.standardise(x), self.k);
+        if nearest.is_empty() {
+            // No reference at all: nothing is familiar.
+            return f32::INFINITY;
         }
-        nearest[..k].iter().map(|d2| d2.sqrt()).sum::<f32>() / k as f32
+        nearest.iter().map(|(d2, _)| d2.sqrt()).sum::<f32>() / nearest.len() as f32
     }
 
     pub fn distances(&self, xs: &[Feature]) -> Vec<f32> {
@@ -160,6 +150,35 @@ impl NeighbourModel {
     }
 }
 
+/// The k nearest of `reference` to `z` (both standardised) as (squared distance, index), nearest
+/// first; fewer when the reference holds fewer (k is clamped to 1..=[`MAX_K`]). Shared by the
+/// neighbour novelty test and the felt-slip memory ([`crate::felt_slip`]).
+pub(crate) fn k_nearest(reference: &[Feature], z: &Feature, k: usize) -> Vec<(f32, usize)> {
+    let k = k.clamp(1, MAX_K).min(reference.len());
+    // The k smallest so far, ascending: an insertion keeps them sorted.
+    let mut nearest: Vec<(f32, usize)> = Vec::with_capacity(k + 1);
+    for (i, r) in reference.iter().enumerate() {
+        let d2: f32 = (0..APPEARANCE_FEATURES).map(|d| (z[d] - r[d]).powi(2)).sum();
+        if nearest.len() < k || d2 < nearest[k - 1].0 {
+            let at = nearest.partition_point(|(n, _)| *n <= d2);
+            nearest.insert(at, (d2, i));
+            nearest.truncate(k);
+        }
+    }
+    nearest
+}
+
+/// Mean and std (at least 1e-3) of each statistic over `points`: the standardisation a model ships.
+pub(crate) fn standardisation(points: &[Feature]) -> (Feature, Feature) {
+    let n = points.len().max(1) as f32;
+    let mean: Feature = std::array::from_fn(|d| points.iter().map(|x| x[d]).sum::<f32>() / n);
+    let std: Feature = std::array::from_fn(|d| {
+        let var = points.iter().map(|x| (x[d] - mean[d]).powi(2)).sum::<f32>() / n;
+        var.sqrt().max(1e-3)
+    });
+    (mean, std)
+}
+
 /// Build the model: a random draw of at most `fit.reference` of `train` as the reference set
 /// (standardised by its own mean and std), the threshold from the mean k-nearest distances of
 /// `held_out` (of the reference points themselves, less each one's own zero distance, when it has
@@ -178,12 +197,7 @@ pub fn fit(
     let mut reference: Vec<Feature> = train.to_vec();
     reference.shuffle(rng);
     reference.truncate(fit.reference.clamp(k + 1, MAX_REFERENCE));
-    let n = reference.len() as f32;
-    let mean: Feature = std::array::from_fn(|d| reference.iter().map(|x| x[d]).sum::<f32>() / n);
-    let std: Feature = std::array::from_fn(|d| {
-        let var = reference.iter().map(|x| (x[d] - mean[d]).powi(2)).sum::<f32>() / n;
-        var.sqrt().max(1e-3)
-    });
+    let (mean, std) = standardisation(&reference);
     let mut model = NeighbourModel {
         reference: Vec::new(),
         mean,

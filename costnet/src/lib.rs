@@ -8,6 +8,7 @@
 pub mod appearance;
 pub mod appearance_neighbours;
 pub mod direct;
+pub mod felt_slip;
 pub mod folded;
 pub mod model;
 pub mod net;

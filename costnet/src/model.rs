@@ -7,6 +7,7 @@
 use super::appearance::{appearance_features, AppearanceModel};
 use super::appearance_neighbours::NeighbourModel;
 use super::direct::DirectImageStream;
+use super::felt_slip::FeltSlipMemory;
 use super::folded::FoldedImageStream;
 use super::net::{CostNet, IMAGE_FEATURES, PATCH, VELOCITIES};
 use super::tensors::{self, TensorError};
@@ -69,31 +70,12 @@ impl CostFunction {
     /// The share of the commanded travel lost over the labels' odometry window, from λ̃'s d_error
     /// and the mean |v| of the velocity history it was felt (or is predicted) at; 0 with the term off.
     pub fn slip_ratio(&self, scaled: [f32; 4], speed: f32) -> f32 {
-        let SlipCostParams {
-            window_s,
-            min_travel_m,
-            ..
-        } = self.slip;
-        if window_s <= 0.0 {
-            return 0.0;
-        }
-        let d_error = scaled[D_ERROR].sinh() * self.label_scale[D_ERROR];
-        -d_error / (speed.abs() * window_s).max(min_travel_m.max(1e-6))
+        slip_ratio(&self.slip, self.unscale(scaled)[D_ERROR], speed)
     }
 
     /// The least cost slip alone gives, in [0, π/2].
     pub fn slip_cost(&self, scaled: [f32; 4], speed: f32) -> f32 {
-        let SlipCostParams {
-            window_s, from, full, ..
-        } = self.slip;
-        if window_s <= 0.0 {
-            return 0.0;
-        }
-        let x = (self.slip_ratio(scaled, speed) - from) / (full - from).max(1e-6);
-        if x.is_nan() {
-            return 0.0;
-        }
-        FRAC_PI_2 * x.clamp(0.0, 1.0)
+        slip_cost(&self.slip, self.unscale(scaled)[D_ERROR], speed)
     }
 
     /// The cost in [0, π/2] of λ̃ felt at `speed`: the calibrated cost, raised to the slip term's
@@ -113,6 +95,27 @@ impl CostFunction {
     pub fn scale(&self, label: [f32; 4]) -> [f32; 4] {
         scale_label(label, self.label_scale)
     }
+}
+
+/// The share of the commanded travel lost over the window: −d_error / max(|v̄|·window, least
+/// travel), for a felt d_error (m) as well as a predicted one; 0 with the term off.
+pub fn slip_ratio(slip: &SlipCostParams, d_error: f32, speed: f32) -> f32 {
+    if slip.window_s <= 0.0 {
+        return 0.0;
+    }
+    -d_error / (speed.abs() * slip.window_s).max(slip.min_travel_m.max(1e-6))
+}
+
+/// The least cost that slip alone gives, in [0, π/2]: π/2 · clamp((ρ − from) / (full − from), 0, 1).
+pub fn slip_cost(slip: &SlipCostParams, d_error: f32, speed: f32) -> f32 {
+    if slip.window_s <= 0.0 {
+        return 0.0;
+    }
+    let x = (slip_ratio(slip, d_error, speed) - slip.from) / (slip.full - slip.from).max(1e-6);
+    if x.is_nan() {
+        return 0.0;
+    }
+    FRAC_PI_2 * x.clamp(0.0, 1.0)
 }
 
 /// The share of the cost range at each end where the calibration bends into a tail instead of a
@@ -207,12 +210,22 @@ pub struct ImageFeatures {
     /// Least cost of each patch from novelty alone: the largest of the prototypes' floor, the
     /// appearance mixture's and the appearance neighbours'.
     pub novelty_floor: Vec<f32>,
+    /// Least cost of each patch from the slip felt on ground that looks like it (0 without a
+    /// memory): apart from `novelty_floor`, because it says the ground is known and costly, not
+    /// unfamiliar.
+    pub felt_slip_floor: Vec<f32>,
 }
 
 impl ImageFeatures {
     pub fn len(&self) -> usize {
         self.count
     }
+    /// The least cost of patch `i`: its novelty floor or its felt-slip floor, whichever is higher.
+    pub fn floor(&self, i: usize) -> f32 {
+        let novelty = self.novelty_floor.get(i).copied().unwrap_or(0.0);
+        novelty.max(self.felt_slip_floor.get(i).copied().unwrap_or(0.0))
+    }
+
     pub fn is_empty(&self) -> bool {
         self.count == 0
     }
@@ -224,6 +237,17 @@ impl ImageFeatures {
             .try_to_vec::<f32>()
             .unwrap_or_default()
     }
+}
+
+/// What the appearance statistics of a batch of patches say, one value per patch.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AppearanceScores {
+    /// Negative log-likelihood under the appearance mixture.
+    pub nll: Vec<f32>,
+    /// Mean distance to the neighbour model's nearest reference patches.
+    pub distance: Vec<f32>,
+    /// The felt-slip memory's floor.
+    pub felt_slip_floor: Vec<f32>,
 }
 
 /// A ready-to-run cost model.
@@ -241,6 +265,8 @@ pub struct CostModel {
     pub appearance: Option<AppearanceModel>,
     /// Novelty from appearance by nearest neighbours ([`crate::appearance_neighbours`]).
     pub appearance_neighbours: Option<NeighbourModel>,
+    /// The slip felt on ground that looks alike ([`crate::felt_slip`]), when anything slipped.
+    pub felt_slip: Option<FeltSlipMemory>,
 }
 
 impl std::fmt::Debug for CostModel {
@@ -337,6 +363,7 @@ impl CostModel {
         let appearance = AppearanceModel::from_tensors(&body.tensors).map_err(CostModelError::Invalid)?;
         let appearance_neighbours =
             NeighbourModel::from_tensors(&body.tensors).map_err(CostModelError::Invalid)?;
+        let felt_slip = FeltSlipMemory::from_tensors(&body.tensors).map_err(CostModelError::Invalid)?;
         Ok(Self {
             image_stream: DirectImageStream::new(&FoldedImageStream::new(&net))
                 .map_err(CostModelError::Invalid)?,
@@ -353,6 +380,7 @@ impl CostModel {
             novelty,
             appearance,
             appearance_neighbours,
+            felt_slip,
         })
     }
 
@@ -367,6 +395,7 @@ impl CostModel {
                 appearance_nll: Vec::new(),
                 appearance_distance: Vec::new(),
                 novelty_floor: Vec::new(),
+                felt_slip_floor: Vec::new(),
             };
         }
         let values = self.image_stream.forward(patches);
@@ -380,7 +409,11 @@ impl CostModel {
                 .unzip(),
             None => (vec![0.0; count], vec![0.0; count]),
         };
-        let (appearance_nll, appearance_distance) = self.appearance_scores(patches);
+        let AppearanceScores {
+            nll: appearance_nll,
+            distance: appearance_distance,
+            felt_slip_floor,
+        } = self.appearance_scores(patches);
         if let Some(model) = &self.appearance {
             for (floor, nll) in novelty_floor.iter_mut().zip(&appearance_nll) {
                 *floor = floor.max(model.cost_floor(*nll));
@@ -399,26 +432,34 @@ impl CostModel {
             appearance_nll,
             appearance_distance,
             novelty_floor,
+            felt_slip_floor,
         }
     }
 
-    /// Each patch's NLL under the appearance mixture and its distance to the neighbour model's
-    /// reference patches (zeros for a test the weights do not carry); the statistics are worked out
-    /// once for both.
-    pub fn appearance_scores(&self, patches: &[&[u8]]) -> (Vec<f32>, Vec<f32>) {
-        if self.appearance.is_none() && self.appearance_neighbours.is_none() {
-            return (vec![0.0; patches.len()], vec![0.0; patches.len()]);
+    /// Each patch's NLL under the appearance mixture, its distance to the neighbour model's
+    /// reference patches and its felt-slip floor (zeros for a model the weights do not carry); the
+    /// statistics are worked out once for all three.
+    pub fn appearance_scores(&self, patches: &[&[u8]]) -> AppearanceScores {
+        let zeros = || vec![0.0; patches.len()];
+        if self.appearance.is_none() && self.appearance_neighbours.is_none() && self.felt_slip.is_none() {
+            return AppearanceScores {
+                nll: zeros(),
+                distance: zeros(),
+                felt_slip_floor: zeros(),
+            };
         }
         let features: Vec<_> = patches.iter().map(|p| appearance_features(p, PATCH)).collect();
-        let nll = match &self.appearance {
-            Some(model) => model.nlls(&features),
-            None => vec![0.0; patches.len()],
-        };
-        let distance = match &self.appearance_neighbours {
-            Some(model) => model.distances(&features),
-            None => vec![0.0; patches.len()],
-        };
-        (nll, distance)
+        AppearanceScores {
+            nll: self.appearance.as_ref().map_or_else(zeros, |m| m.nlls(&features)),
+            distance: self
+                .appearance_neighbours
+                .as_ref()
+                .map_or_else(zeros, |m| m.distances(&features)),
+            felt_slip_floor: self
+                .felt_slip
+                .as_ref()
+                .map_or_else(zeros, |m| m.floors(&features)),
+        }
     }
 
     /// λ̃ (network output, divided by the label scale) for every patch, all at one velocity history.
@@ -454,8 +495,8 @@ impl CostModel {
         let speed = mean_speed(history);
         self.scaled_lambda(features, history)
             .into_iter()
-            .zip(&features.novelty_floor)
-            .map(|(l, floor)| self.cost_of(l, speed, *floor))
+            .enumerate()
+            .map(|(i, l)| self.cost_of(l, speed, features.floor(i)))
             .collect()
     }
 }

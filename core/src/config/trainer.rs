@@ -80,6 +80,15 @@ pub struct TrainerConfig {
     pub appearance_neighbours: u32,
     #[serde(default = "default_appearance_neighbours_k")]
     pub appearance_neighbours_k: u32,
+    /// The felt-slip memory (`terrapn_costnet::felt_slip`): this many training patches (at most
+    /// half of them the newest that slipped) kept in the weights with the slip cost felt on each,
+    /// a patch costing at least the (1 − `d_error_quantile`) quantile of its `felt_slip_k` nearest
+    /// in appearance (0: off, as shipped: no gain measured in the field, `docs/training.md`; nothing
+    /// ships while nothing slipped). Absent from older folders: off.
+    #[serde(default = "default_felt_slip_reference")]
+    pub felt_slip_reference: u32,
+    #[serde(default = "default_felt_slip_k")]
+    pub felt_slip_k: u32,
     /// A patch is unfamiliar beyond the held-out patches' mean negative log-likelihood (for the
     /// neighbours: mean distance) plus this many standard deviations ...
     #[serde(default = "default_appearance_familiar_sigmas")]
@@ -148,6 +157,14 @@ fn default_appearance_neighbours() -> u32 {
 }
 
 fn default_appearance_neighbours_k() -> u32 {
+    5
+}
+
+fn default_felt_slip_reference() -> u32 {
+    0
+}
+
+fn default_felt_slip_k() -> u32 {
     5
 }
 
@@ -281,6 +298,8 @@ impl TrainerConfig {
             1,
             32,
         )?;
+        c.int_range("felt_slip_reference", self.felt_slip_reference.into(), 0, 4096)?;
+        c.int_range("felt_slip_k", self.felt_slip_k.into(), 1, 32)?;
         c.range_open_low(
             "appearance_familiar_sigmas",
             self.appearance_familiar_sigmas,

@@ -42,16 +42,20 @@ pub fn costmap(config_dir: &Path, args: CostmapArgs) -> anyhow::Result<()> {
     let out = args.out.join("costmap.png");
     pic.save(&out)
         .with_context(|| format!("writing {}", out.display()))?;
+    let floor_of = |floors: Option<&Vec<f32>>, i: usize| floors.and_then(|f| f.get(i)).copied();
     let patches: Vec<serde_json::Value> = map
         .boxes
         .iter()
         .zip(&map.costs)
-        .map(|(b, c)| {
+        .enumerate()
+        .map(|(i, (b, c))| {
             let (x0, y0, x1, y1) = map.grid.to_original(b);
             serde_json::json!({
                 "box": [x0.round(), y0.round(), x1.round(), y1.round()],
                 "size": b.size,
                 "cost": c,
+                "novelty_floor": floor_of(map.features().map(|f| &f.novelty_floor), i),
+                "felt_slip_floor": floor_of(map.features().map(|f| &f.felt_slip_floor), i),
             })
         })
         .collect();
@@ -91,18 +95,22 @@ pub fn predict(config_dir: &Path, args: PredictArgs) -> anyhow::Result<()> {
     };
     let lambda = model.cost.unscale(l);
     let floor = features.novelty_floor.first().copied().unwrap_or(0.0);
-    let cost = model.cost_of(l, args.v as f32, floor);
+    let felt_slip_floor = features.felt_slip_floor.first().copied().unwrap_or(0.0);
+    let cost = model.cost_of(l, args.v as f32, features.floor(0));
     let report = serde_json::json!({
         "weights_version": model.version,
         "lambda": lambda,
         "cost": cost,
         "novelty_distance": features.novelty_distance.first(),
         "novelty_floor": floor,
+        "felt_slip_floor": felt_slip_floor,
     });
     if args.json {
         println!("{report}");
     } else {
-        println!("λ = {lambda:?}, cost {cost:.3} (novelty floor {floor:.3})");
+        println!(
+            "λ = {lambda:?}, cost {cost:.3} (novelty floor {floor:.3}, felt-slip floor {felt_slip_floor:.3})"
+        );
     }
     Ok(())
 }

@@ -190,21 +190,22 @@ fn predict(model: &CostModel, store: &Store, opts: &EvalOptions) -> Result<Vec<P
                 .flat_map(|h| velocity_input(h, model.velocity_scale))
                 .collect();
             let at_bin_speed = model.scaled_lambda_each(&features, &reference);
-            for ((((s, l), reference), history), (floor, novelty)) in held
+            for ((((s, l), reference), history), (i, novelty)) in held
                 .iter()
                 .zip(scaled)
                 .zip(at_bin_speed)
                 .zip(&histories)
-                .zip(features.novelty_floor.iter().zip(&features.novelty_distance))
+                .zip(features.novelty_distance.iter().enumerate())
             {
+                let floor = features.floor(i);
                 let speed = s.sample.speed() as f32;
                 let lambda = model.cost.unscale(l);
                 let target = model.cost.scale(s.sample.label);
                 let surface = s.sample.surface.clone();
                 preds.push(Prediction {
                     robot: s.robot_id.clone(),
-                    cost: f64::from(model.cost_of(l, speed, *floor)),
-                    cost_at_bin_speed: f64::from(model.cost_of(reference, mean_speed(history), *floor)),
+                    cost: f64::from(model.cost_of(l, speed, floor)),
+                    cost_at_bin_speed: f64::from(model.cost_of(reference, mean_speed(history), floor)),
                     cost_without_novelty: f64::from(model.cost_of(l, speed, 0.0)),
                     abs_err: std::array::from_fn(|k| f64::from((lambda[k] - s.sample.label[k]).abs())),
                     loss: objective(l, target, opts.d_error_quantile),

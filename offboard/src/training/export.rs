@@ -11,9 +11,13 @@ use rand_chacha::ChaCha8Rng;
 use terrapn_core::config::TrainerConfig;
 use terrapn_costnet::appearance::{self, appearance_features, AppearanceFit, AppearanceModel};
 use terrapn_costnet::appearance_neighbours::{self, NeighbourFit, NeighbourModel};
+use terrapn_costnet::felt_slip::{self, FeltSlipFit, FeltSlipMemory};
+use terrapn_costnet::model::slip_cost;
 use terrapn_costnet::model::{NOVELTY_PROTOTYPES, NOVELTY_RADII};
 use terrapn_costnet::{tensors, CostNet, APPEARANCE_FEATURES, IMAGE_FEATURES, PATCH};
-use terrapn_protocol::{NamedTensor, NoveltyParams, TrainingMetrics, WeightsBody, COST_NET_ARCHITECTURE};
+use terrapn_protocol::{
+    NamedTensor, NoveltyParams, SlipCostParams, TrainingMetrics, WeightsBody, COST_NET_ARCHITECTURE, D_ERROR,
+};
 
 /// Items sampled for k-means and for the novelty radius.
 const NOVELTY_FIT_ITEMS: usize = 1500;
@@ -66,6 +70,10 @@ pub fn weights_body(
     if let Some(model) = neighbours {
         tensors.extend(model.to_tensors());
     }
+    let slip = robot.slip(config);
+    if let Some(memory) = felt_slip_memory(data, config, &slip, version) {
+        tensors.extend(memory.to_tensors());
+    }
     Ok(WeightsBody {
         architecture: COST_NET_ARCHITECTURE.into(),
         version,
@@ -80,7 +88,7 @@ pub fn weights_body(
         calibration,
         velocity_scale: robot.velocity_scale,
         novelty,
-        slip: robot.slip(config),
+        slip,
         tensors,
     })
 }
@@ -208,6 +216,38 @@ fn appearance_models(
 
 /// Mixed into the neighbour model's seed, so its draw is not the mixture's.
 const NEIGHBOURS_STREAM: u64 = 0x6e65_6967_6862_6f75;
+/// Mixed into the felt-slip memory's seed.
+const FELT_SLIP_STREAM: u64 = 0x666c_745f_736c_6970;
+
+/// The felt-slip memory over the whole training split (`None` when it is off, the slip term is
+/// off, or nothing slipped): each patch's felt slip cost from its own label and speed, priced by
+/// the same ramp as the network's slip term, looked up at the upper quantile that mirrors the
+/// network's pessimistic d_error quantile. Its draw has a stream of its own, like the
+/// appearance models'.
+fn felt_slip_memory(
+    data: &Dataset,
+    config: &TrainerConfig,
+    slip: &SlipCostParams,
+    version: u64,
+) -> Option<FeltSlipMemory> {
+    if config.felt_slip_reference == 0 || slip.window_s <= 0.0 {
+        return None;
+    }
+    // The replay holds the training samples in the order they arrived.
+    let costs: Vec<f32> = data
+        .train
+        .iter()
+        .map(|i| slip_cost(slip, i.label[D_ERROR], i.speed))
+        .collect();
+    let fit = FeltSlipFit {
+        reference: config.felt_slip_reference as usize,
+        k: config.felt_slip_k as usize,
+        quantile: (1.0 - config.d_error_quantile) as f32,
+    };
+    let mut own = ChaCha8Rng::seed_from_u64(config.seed ^ version.rotate_left(32) ^ FELT_SLIP_STREAM);
+    let features_of = |i: usize| appearance_features(&data.train[i].patch, PATCH);
+    felt_slip::fit(&costs, features_of, &fit, &mut own)
+}
 
 /// Each prototype's radius: the `percentile` of the distances of the held-out points whose nearest
 /// prototype it is (`nearest_of`: (prototype, distance) per point), at least `floor`; `None` where

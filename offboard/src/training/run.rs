@@ -646,6 +646,62 @@ mod tests {
         );
     }
 
+    /// The felt-slip memory, wired from the store to the robot's cost: with no label slipping the
+    /// weights carry none; once every leaves sample is relabelled as ground that lost its travel
+    /// (d_error −0.6 m at its own speed), the next weights price held-out leaves patches, which
+    /// no memory lookup was fitted on, at the slip cost, and concrete at nothing.
+    #[test]
+    fn ground_felt_slipping_is_priced_by_the_next_weights_and_other_ground_is_not() {
+        let (_rng, _dir, mut run) = ready_run_with(TrainerConfig {
+            felt_slip_reference: 3000,
+            ..config()
+        });
+        run.step().expect("step");
+        let body = run.publish_body().expect("body");
+        let model = terrapn_costnet::CostModel::from_body(&body).expect("model");
+        assert!(
+            model.felt_slip.is_none(),
+            "a memory shipped with nothing slipping"
+        );
+        for item in run
+            .data
+            .train
+            .iter_mut()
+            .filter(|i| i.surface.as_deref() == Some("leaves"))
+        {
+            item.label[terrapn_protocol::D_ERROR] = -0.6;
+            item.speed = 0.4;
+        }
+        let body = run.publish_body().expect("body");
+        let model = terrapn_costnet::CostModel::from_body(&body).expect("model");
+        assert!(model.felt_slip.is_some(), "no memory with leaves slipping");
+        let floors = |name: &str| -> Vec<f32> {
+            let patches: Vec<&[u8]> = run
+                .data
+                .val
+                .iter()
+                .filter(|i| i.surface.as_deref() == Some(name))
+                .map(|i| i.patch.as_slice())
+                .collect();
+            assert!(patches.len() >= 10, "{name}: {} held-out patches", patches.len());
+            let features = model.features(&patches);
+            // The cost the robot plans with takes the floor, at any speed (slow here, where the
+            // network's own slip term judges nothing).
+            let costs = model.costs(&features, &[[0.05, 0.0]; terrapn_costnet::VELOCITIES]);
+            for (cost, floor) in costs.iter().zip(&features.felt_slip_floor) {
+                assert!(
+                    cost >= floor,
+                    "{name}: cost {cost} below its felt-slip floor {floor}"
+                );
+            }
+            features.felt_slip_floor
+        };
+        let share_at_full = |f: &[f32]| f.iter().filter(|c| **c >= 1.5).count() as f32 / f.len() as f32;
+        let (leaves, concrete) = (floors("leaves"), floors("concrete"));
+        assert!(share_at_full(&leaves) > 0.8, "leaves {leaves:?}");
+        assert!(share_at_full(&concrete) < 0.1, "concrete {concrete:?}");
+    }
+
     #[test]
     fn restoring_the_best_puts_back_the_lowest_validation_loss_seen() {
         let (_rng, _dir, mut run) = ready_run();

@@ -212,6 +212,11 @@ impl CostMap {
         Some(model.costs(features, history))
     }
 
+    /// Each box's image features and floors (novelty, felt slip), when a model costed them.
+    pub fn features(&self) -> Option<&ImageFeatures> {
+        self.features.as_ref()
+    }
+
     /// Version of the model the map was made with (0: none).
     pub fn model_version(&self) -> u64 {
         self.model.as_ref().map_or(0, |m| m.version)
