@@ -159,6 +159,10 @@ pub(crate) fn k_nearest(reference: &[Feature], z: &Feature, k: usize) -> Vec<(f3
     let mut nearest: Vec<(f32, usize)> = Vec::with_capacity(k + 1);
     for (i, r) in reference.iter().enumerate() {
         let d2: f32 = (0..APPEARANCE_FEATURES).map(|d| (z[d] - r[d]).powi(2)).sum();
+        if d2.is_nan() {
+            // Not comparable: never among the nearest (a NaN patch is then nearest to nothing).
+            continue;
+        }
         if nearest.len() < k || d2 < nearest[k - 1].0 {
             let at = nearest.partition_point(|(n, _)| *n <= d2);
             nearest.insert(at, (d2, i));
@@ -276,6 +280,8 @@ mod tests {
         assert!((model.cost_floor(2.0) - (1.2 + (FRAC_PI_2 - 1.2) * 0.5)).abs() < 1e-6);
         assert_eq!(model.cost_floor(7.0), FRAC_PI_2);
         assert_eq!(model.cost_floor(f32::NAN), FRAC_PI_2);
+        // A patch whose statistics are NaN is nearest to nothing: infinitely far, so unfamiliar.
+        assert_eq!(model.distance(&unit(0, f32::NAN)), f32::INFINITY);
     }
 
     /// Two clusters of training points; a point between them and one far off score above the

@@ -9,15 +9,16 @@
 //! slip to the concrete that looks alike in those features (`docs/training.md`, "Recent replay").
 //! The appearance statistics separate mud from the trained surfaces once it is labelled (a
 //! random forest shown them: AUROC 0.998), and a nearest-neighbour lookup needs no training: the
-//! memory is rebuilt from the store at every publish, so the robot feels the mud's price one
+//! memory is rebuilt from the trainer's replay at every publish, so the robot feels the mud's price one
 //! publish after the labels arrive, and a patch whose nearest neighbours drove freely keeps its
 //! price.
 //!
 //! The reference set is a stratified draw: the last slipping patches to arrive (those whose felt
 //! slip costs anything) up to half of it, the others drawn at random. Each reference patch carries the
 //! number of training patches of its stratum it stands for, so the lookup (a weighted quantile of
-//! the k nearest) estimates what a lookup over every training patch would give. Bounded by
-//! [`MAX_REFERENCE`] patches and k ≤ [`MAX_K`].
+//! the k nearest) corrects for the stratified draw: the slipping patches, all kept, do not outvote
+//! the free ones around them only because more of them were drawn. Bounded by [`MAX_REFERENCE`]
+//! patches and k ≤ [`MAX_K`].
 
 use crate::appearance::{finite_tensor, APPEARANCE_FEATURES};
 use crate::appearance_neighbours::{k_nearest, standardisation, Feature, MAX_K};
@@ -36,18 +37,26 @@ pub const FELT_SLIP_PARAMS: &str = "felt_slip.params";
 /// Largest reference set a weights file may carry: it bounds what an untrusted file can make the
 /// robot score (N·D multiply-adds per patch) and hold.
 pub const MAX_REFERENCE: usize = 4096;
+/// Least std a weights file may carry: what [`fit`] never goes below. A smaller one would blow every
+/// standardised distance up to infinity, and the lookup would then take whichever patches come first.
+pub const MIN_STD: f32 = 1e-3;
+/// Largest weight a reference patch may carry: far above any replay (a weight is a count of
+/// training samples), and small enough that k of them add up without overflowing.
+pub const MAX_WEIGHT: f32 = 1e9;
 
 /// Reference patches with the slip cost felt on each, and how to look a new patch up.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FeltSlipMemory {
     /// Standardised appearance statistics.
     pub reference: Vec<Feature>,
+    /// How a patch's statistics are standardised: (x − mean) / std.
     pub mean: Feature,
     pub std: Feature,
     /// The felt slip cost of each reference patch, in [0, π/2].
     pub cost: Vec<f32>,
     /// How many training patches each reference patch stands for (> 0).
     pub weight: Vec<f32>,
+    /// Reference patches a lookup takes.
     pub k: usize,
     /// The quantile of the k nearest patches' felt cost a patch gets (weighted): above 0.5 a patch
     /// is priced by the worse of what was felt on ground that looks like it.
@@ -65,23 +74,25 @@ pub struct FeltSlipFit {
 
 impl FeltSlipMemory {
     /// The least cost a patch of these statistics gets: the weighted `quantile` of its k nearest
-    /// reference patches' felt cost (π/2 for statistics that cannot be compared, NaN).
+    /// reference patches' felt cost (π/2 for statistics that cannot be compared: NaN or infinite).
     pub fn floor(&self, x: &Feature) -> f32 {
         let z: Feature = std::array::from_fn(|d| (x[d] - self.mean[d]) / self.std[d]);
-        if z.iter().any(|v| v.is_nan()) {
+        if z.iter().any(|v| !v.is_finite()) {
             return FRAC_PI_2;
         }
         let mut nearest: Vec<(f32, f32)> = k_nearest(&self.reference, &z, self.k)
             .into_iter()
-            .map(|(_, i)| (self.cost[i], self.weight[i]))
+            .filter_map(|(_, i)| Some((*self.cost.get(i)?, *self.weight.get(i)?)))
             .collect();
         weighted_quantile(&mut nearest, self.quantile)
     }
 
+    /// [`Self::floor`] of every patch of a frame.
     pub fn floors(&self, xs: &[Feature]) -> Vec<f32> {
         xs.iter().map(|x| self.floor(x)).collect()
     }
 
+    /// The memory as the named tensors a weights body carries ([`Self::from_tensors`] reads them).
     pub fn to_tensors(&self) -> Vec<NamedTensor> {
         let n = self.reference.len() as u32;
         let d = APPEARANCE_FEATURES as u32;
@@ -120,19 +131,23 @@ impl FeltSlipMemory {
         };
         let (_, reference) = get(FELT_SLIP_REFERENCE)?;
         let (ss, standardisation) = get(FELT_SLIP_STANDARDISATION)?;
-        if ss != [2, d] || standardisation[APPEARANCE_FEATURES..].iter().any(|s| *s <= 0.0) {
+        if ss != [2, d]
+            || standardisation[APPEARANCE_FEATURES..]
+                .iter()
+                .any(|s| *s < MIN_STD)
+        {
             return Err(format!(
-                "{FELT_SLIP_STANDARDISATION}: [2, {d}] (means, then positive stds) needed"
+                "{FELT_SLIP_STANDARDISATION}: [2, {d}] (means, then stds ≥ {MIN_STD}) needed"
             ));
         }
         let (vs, values) = get(FELT_SLIP_VALUES)?;
         let valid_values = vs == [n, 2]
             && values
                 .chunks_exact(2)
-                .all(|cw| (0.0..=FRAC_PI_2).contains(&cw[0]) && cw[1] > 0.0);
+                .all(|cw| (0.0..=FRAC_PI_2).contains(&cw[0]) && cw[1] > 0.0 && cw[1] <= MAX_WEIGHT);
         if !valid_values {
             return Err(format!(
-                "{FELT_SLIP_VALUES}: [{n}, 2] (a cost in [0, π/2], a weight > 0 per reference patch) needed"
+                "{FELT_SLIP_VALUES}: [{n}, 2] (a cost in [0, π/2], a weight in (0, {MAX_WEIGHT}] per reference patch) needed"
             ));
         }
         let (ps, params) = get(FELT_SLIP_PARAMS)?;
@@ -161,14 +176,16 @@ impl FeltSlipMemory {
 }
 
 /// The `q` quantile of (value, weight) pairs: the least value whose cumulative weight, in
-/// ascending order of value, reaches q of the total (0 for none).
+/// ascending order of value, reaches q of the total (0 for none). Summed in f64, so large weights
+/// neither overflow nor swallow the small ones.
 fn weighted_quantile(pairs: &mut [(f32, f32)], q: f32) -> f32 {
     pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let total: f32 = pairs.iter().map(|(_, w)| w).sum();
+    let total: f64 = pairs.iter().map(|(_, w)| f64::from(*w)).sum();
+    let target = f64::from(q) * total * (1.0 - 1e-6);
     let mut cumulative = 0.0;
     for (value, weight) in pairs.iter() {
-        cumulative += weight;
-        if cumulative >= q * total - 1e-6 * total {
+        cumulative += f64::from(*weight);
+        if cumulative >= target {
             return *value;
         }
     }
@@ -178,9 +195,9 @@ fn weighted_quantile(pairs: &mut [(f32, f32)], q: f32) -> f32 {
 /// Draw the memory from training patches in the order they arrived (`costs[i]` is the slip cost
 /// of patch i's label, in [0, π/2], [`crate::model::slip_cost`]; `features_of(i)` its statistics,
 /// asked only of the drawn ones). The slipping patches kept are the last to arrive, not the
-/// latest by the robot's clock, which restarts with the robot. `None` when none of them slipped
-/// (nothing to remember: the weights then carry no memory and cost the robot nothing) or there are
-/// fewer than k + 1.
+/// latest by the robot's clock, which restarts with the robot. A cost that is not finite counts as
+/// no slip. `None` when none of them slipped (nothing to remember: the weights then carry no memory
+/// and cost the robot nothing) or there are no more than k patches.
 pub fn fit(
     costs: &[f32],
     features_of: impl Fn(usize) -> Feature,
@@ -189,8 +206,14 @@ pub fn fit(
 ) -> Option<FeltSlipMemory> {
     let k = fit.k.clamp(1, MAX_K);
     let total = fit.reference.clamp(k + 1, MAX_REFERENCE);
-    let (mut slipping, mut others): (Vec<usize>, Vec<usize>) =
-        (0..costs.len()).partition(|i| costs[*i] > 0.0);
+    let felt = |i: usize| {
+        if costs[i].is_finite() {
+            costs[i].clamp(0.0, FRAC_PI_2)
+        } else {
+            0.0
+        }
+    };
+    let (mut slipping, mut others): (Vec<usize>, Vec<usize>) = (0..costs.len()).partition(|i| felt(*i) > 0.0);
     if slipping.is_empty() || costs.len() <= k {
         return None;
     }
@@ -216,10 +239,14 @@ pub fn fit(
             .collect(),
         mean,
         std,
-        cost: chosen.iter().map(|i| costs[*i].clamp(0.0, FRAC_PI_2)).collect(),
+        cost: chosen.iter().map(|i| felt(*i)).collect(),
         weight,
         k,
-        quantile: fit.quantile.clamp(0.0, 1.0),
+        quantile: if fit.quantile.is_finite() {
+            fit.quantile.clamp(0.0, 1.0)
+        } else {
+            0.5
+        },
     })
 }
 
@@ -263,8 +290,16 @@ mod tests {
         let weighted = memory(&[(0.0, 0.0, 10.0), (1.0, 1.0, 1.0), (2.0, 1.5, 1.0)], 3, 0.75);
         // Cumulative 10/12 ≥ 0.75 at the first value, 0.
         assert_eq!(weighted.floor(&on_axis(1.0)), 0.0);
-        // NaN statistics cannot be compared: the most.
+        // NaN or infinite statistics cannot be compared: the most.
         assert_eq!(m.floor(&on_axis(f32::NAN)), FRAC_PI_2);
+        assert_eq!(m.floor(&on_axis(f32::INFINITY)), FRAC_PI_2);
+        // A free patch at the largest weight a file may carry outweighs two slipping ones.
+        let heavy = memory(
+            &[(0.0, 0.0, MAX_WEIGHT), (1.0, 1.0, 1.0), (2.0, 1.5, 1.0)],
+            3,
+            0.75,
+        );
+        assert_eq!(heavy.floor(&on_axis(1.0)), 0.0);
     }
 
     fn m_points() -> Vec<(f32, f32, f32)> {
@@ -390,6 +425,12 @@ mod tests {
                 &[2, d],
                 &[0.0; 2 * APPEARANCE_FEATURES],
             ),
+            replaced(
+                FELT_SLIP_STANDARDISATION,
+                &[2, d],
+                &[1e-30; 2 * APPEARANCE_FEATURES],
+            ),
+            with_value(1, 1e38),
             replaced(FELT_SLIP_REFERENCE, &[1, d + 1], &[0.0; APPEARANCE_FEATURES + 1]),
             replaced(FELT_SLIP_REFERENCE, &[5, d], &[f32::NAN; 5 * APPEARANCE_FEATURES]),
             tensors

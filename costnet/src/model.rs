@@ -79,11 +79,11 @@ impl CostFunction {
     }
 
     /// The cost in [0, π/2] of λ̃ felt at `speed`: the calibrated cost, raised to the slip term's
-    /// and to the novelty floor.
-    pub fn cost(&self, scaled: [f32; 4], speed: f32, novelty_floor: f32) -> f32 {
+    /// and to the patch's floor (novelty, felt slip: [`ImageFeatures::floor`]).
+    pub fn cost(&self, scaled: [f32; 4], speed: f32, floor: f32) -> f32 {
         self.calibrated(self.raw(scaled))
             .max(self.slip_cost(scaled, speed))
-            .max(novelty_floor)
+            .max(floor)
     }
 
     /// λ from the network's λ̃.
@@ -484,10 +484,10 @@ impl CostModel {
         values.chunks_exact(4).map(|c| [c[0], c[1], c[2], c[3]]).collect()
     }
 
-    /// The cost of λ̃ predicted at a history of mean |v| `speed`, with the patch's novelty floor
-    /// ([`CostFunction::cost`]).
-    pub fn cost_of(&self, scaled: [f32; 4], speed: f32, novelty_floor: f32) -> f32 {
-        self.cost.cost(scaled, speed, novelty_floor)
+    /// The cost of λ̃ predicted at a history of mean |v| `speed`, with the patch's floor
+    /// ([`CostFunction::cost`], [`ImageFeatures::floor`]).
+    pub fn cost_of(&self, scaled: [f32; 4], speed: f32, floor: f32) -> f32 {
+        self.cost.cost(scaled, speed, floor)
     }
 
     /// Cost in [0, π/2] of every patch at one velocity history, slip and novelty floor included.

@@ -81,7 +81,7 @@ pub struct TrainerConfig {
     #[serde(default = "default_appearance_neighbours_k")]
     pub appearance_neighbours_k: u32,
     /// The felt-slip memory (`terrapn_costnet::felt_slip`): this many training patches (at most
-    /// half of them the newest that slipped) kept in the weights with the slip cost felt on each,
+    /// half of them the last that slipped, by arrival) kept in the weights with the slip cost felt on each,
     /// a patch costing at least the (1 − `d_error_quantile`) quantile of its `felt_slip_k` nearest
     /// in appearance (0: off, as shipped: no gain measured in the field, `docs/training.md`; nothing
     /// ships while nothing slipped). Absent from older folders: off.

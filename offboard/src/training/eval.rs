@@ -134,7 +134,7 @@ struct Prediction {
     cost: f64,
     /// The cost at its speed bin's reference velocity history (see [`reference_history`]).
     cost_at_bin_speed: f64,
-    /// The cost without the novelty floor: the network's own.
+    /// The cost without the novelty and felt-slip floors: the network's own.
     cost_without_novelty: f64,
     /// |λ̂ − λ| per component, label units.
     abs_err: [f64; 4],
