@@ -5,9 +5,11 @@
 //! scenario's start (jittered, as `eval` does) with the newest weights the robot accepted.
 //!
 //! Its parts: [`seed`] (the job's files copied in, the link set up), [`surfaces`] (each scenario
-//! surface's cost at a trial's start), [`pictures`] (trials by index, cost against version).
+//! surface's cost at a trial's start), [`pictures`] (trials by index, cost against version), [`kept`]
+//! (the weights each trial started on, kept as files).
 //! The figures are a benchmark, not a test: the trainer's speed decides how much it learns per trial.
 
+mod kept;
 mod pictures;
 mod seed;
 mod surfaces;
@@ -41,6 +43,8 @@ pub struct FieldTrial {
     pub labels: AlignerStats,
     /// Each scenario surface's cost and novelty at the trial's start.
     pub surfaces: Vec<SurfaceAtStart>,
+    /// The weights file the trial started on, kept ([`kept`]); `None` beyond the bound.
+    pub kept_weights: Option<std::path::PathBuf>,
 }
 
 #[derive(Debug, Serialize)]
@@ -135,6 +139,7 @@ impl FieldRun<'_> {
             trainer.ensure_running(&out.join("trainer.log"))?;
             let wall_start_s = first.elapsed().as_secs_f64();
             let at_start = link.weights.current();
+            let kept_weights = kept::keep(&out.join(seed::ROBOT_WEIGHTS), out, index);
             let surfaces = at_start
                 .as_ref()
                 .map(|w| scenario_surfaces.score(&w.model))
@@ -160,6 +165,7 @@ impl FieldRun<'_> {
                 labels: trial.label_stats.unwrap_or_default(),
                 metrics: trial.metrics,
                 surfaces,
+                kept_weights,
             };
             eprintln!("[field] {}", progress_line(&record));
             paths.push(trial.path);

@@ -227,6 +227,7 @@ mod tests {
                 median_cost: 1.0,
                 familiar_share: mud_familiar,
             }],
+            kept_weights: None,
         }
     }
 

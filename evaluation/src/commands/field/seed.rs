@@ -3,7 +3,8 @@
 //! the job's shipped weights become the robot's last good weights, and the link uses the job's fleet
 //! (or, for a `--plain-link` job, the development key).
 
-use super::super::demo::fleet::{LinkSetup, ROBOT_WEIGHTS};
+use super::super::demo::fleet::LinkSetup;
+pub use super::super::demo::fleet::ROBOT_WEIGHTS;
 use super::super::demo::trainer;
 use anyhow::Context;
 use std::path::Path;
@@ -89,7 +90,7 @@ fn clear_stale(out: &Path) {
     ] {
         let _ = std::fs::remove_file(out.join(stale));
     }
-    for stale in ["checkpoint", "spool"] {
+    for stale in ["checkpoint", "spool", super::kept::KEPT_DIR] {
         let _ = std::fs::remove_dir_all(out.join(stale));
     }
 }
