@@ -100,30 +100,15 @@ impl NeighbourModel {
     }
 
     /// The model from a weights body's tensors: `Ok(None)` when it carries none, an error naming
-    /// the tensor when one is malformed (wrong shape, non-finite, a std ≤ 0, k or N out of range).
+    /// the tensor when one is malformed (wrong shape, non-finite, a std below [`MIN_STD`], k or N
+    /// out of range).
     pub fn from_tensors(tensors: &[NamedTensor]) -> Result<Option<Self>, String> {
-        let find = |name: &str| tensors.iter().find(|t| t.name == name);
-        let Some(reference_t) = find(NEIGHBOURS_REFERENCE) else {
+        let Some(set) =
+            StandardisedSet::from_tensors(tensors, NEIGHBOURS_REFERENCE, NEIGHBOURS_STANDARDISATION)?
+        else {
             return Ok(None);
         };
-        let get = |name: &str| finite_tensor(tensors, name, NEIGHBOURS_REFERENCE);
-        let d = APPEARANCE_FEATURES as u32;
-        match reference_t.shape.as_slice() {
-            [n, dd] if *dd == d && (1..=MAX_REFERENCE as u32).contains(n) => {}
-            s => {
-                return Err(format!(
-                    "{NEIGHBOURS_REFERENCE} has shape {s:?}, needs [N in 1..={MAX_REFERENCE}, {d}]"
-                ))
-            }
-        }
-        let (_, reference) = get(NEIGHBOURS_REFERENCE)?;
-        let (ss, standardisation) = get(NEIGHBOURS_STANDARDISATION)?;
-        let (ts, threshold) = get(NEIGHBOURS_THRESHOLD)?;
-        if ss != [2, d] || standardisation[APPEARANCE_FEATURES..].iter().any(|s| *s <= 0.0) {
-            return Err(format!(
-                "{NEIGHBOURS_STANDARDISATION}: [2, {d}] (means, then positive stds) needed"
-            ));
-        }
+        let (ts, threshold) = finite_tensor(tensors, NEIGHBOURS_THRESHOLD, NEIGHBOURS_REFERENCE)?;
         let k = threshold.first().copied().unwrap_or(0.0);
         let valid_threshold = ts == [4]
             && k.fract() == 0.0
@@ -135,17 +120,66 @@ impl NeighbourModel {
                 "{NEIGHBOURS_THRESHOLD}: [k in 1..={MAX_K}, familiar, full ≥ familiar, unfamiliar_cost in [0, π/2]] needed, got {threshold:?}"
             ));
         }
-        let row = |c: &[f32]| -> Feature { std::array::from_fn(|i| c[i]) };
         Ok(Some(Self {
-            reference: reference.chunks_exact(APPEARANCE_FEATURES).map(row).collect(),
-            mean: row(&standardisation[..APPEARANCE_FEATURES]),
-            std: row(&standardisation[APPEARANCE_FEATURES..]),
+            reference: set.reference,
+            mean: set.mean,
+            std: set.std,
             k: k as usize,
             threshold: AppearanceThreshold {
                 familiar: threshold[1],
                 full: threshold[2],
                 unfamiliar_cost: threshold[3],
             },
+        }))
+    }
+}
+
+/// Least std a weights file may carry for a statistic: what a fit never goes below.
+/// A smaller one would blow every standardised distance up to infinity, and a lookup would then take
+/// whichever reference patches come first.
+pub const MIN_STD: f32 = 1e-3;
+
+/// A reference set of standardised statistics and its standardisation, as the neighbour model and
+/// the felt-slip memory ([`crate::felt_slip`]) both ship them.
+pub(crate) struct StandardisedSet {
+    pub reference: Vec<Feature>,
+    pub mean: Feature,
+    pub std: Feature,
+}
+
+impl StandardisedSet {
+    /// The set from tensors `reference` [N, D] and `standardisation` [2, D]: `Ok(None)` when the
+    /// reference is absent, an error naming the tensor when either is malformed (N outside
+    /// 1..=[`MAX_REFERENCE`], wrong shape, non-finite, a std below [`MIN_STD`]).
+    pub fn from_tensors(
+        tensors: &[NamedTensor],
+        reference: &str,
+        standardisation: &str,
+    ) -> Result<Option<Self>, String> {
+        let Some(reference_t) = tensors.iter().find(|t| t.name == reference) else {
+            return Ok(None);
+        };
+        let d = APPEARANCE_FEATURES as u32;
+        match reference_t.shape.as_slice() {
+            [n, dd] if *dd == d && (1..=MAX_REFERENCE as u32).contains(n) => {}
+            s => {
+                return Err(format!(
+                    "{reference} has shape {s:?}, needs [N in 1..={MAX_REFERENCE}, {d}]"
+                ))
+            }
+        }
+        let (_, values) = finite_tensor(tensors, reference, reference)?;
+        let (ss, scale) = finite_tensor(tensors, standardisation, reference)?;
+        if ss != [2, d] || scale[APPEARANCE_FEATURES..].iter().any(|s| *s < MIN_STD) {
+            return Err(format!(
+                "{standardisation}: [2, {d}] (means, then stds ≥ {MIN_STD}) needed"
+            ));
+        }
+        let row = |c: &[f32]| -> Feature { std::array::from_fn(|i| c[i]) };
+        Ok(Some(Self {
+            reference: values.chunks_exact(APPEARANCE_FEATURES).map(row).collect(),
+            mean: row(&scale[..APPEARANCE_FEATURES]),
+            std: row(&scale[APPEARANCE_FEATURES..]),
         }))
     }
 }
@@ -178,7 +212,7 @@ pub(crate) fn standardisation(points: &[Feature]) -> (Feature, Feature) {
     let mean: Feature = std::array::from_fn(|d| points.iter().map(|x| x[d]).sum::<f32>() / n);
     let std: Feature = std::array::from_fn(|d| {
         let var = points.iter().map(|x| (x[d] - mean[d]).powi(2)).sum::<f32>() / n;
-        var.sqrt().max(1e-3)
+        var.sqrt().max(MIN_STD)
     });
     (mean, std)
 }
@@ -353,6 +387,11 @@ mod tests {
                 NEIGHBOURS_STANDARDISATION,
                 &[2, d],
                 &[0.0; 2 * APPEARANCE_FEATURES],
+            ),
+            replaced(
+                NEIGHBOURS_STANDARDISATION,
+                &[2, d],
+                &[1e-30; 2 * APPEARANCE_FEATURES],
             ),
             replaced(NEIGHBOURS_REFERENCE, &[1, d + 1], &[0.0; APPEARANCE_FEATURES + 1]),
             replaced(NEIGHBOURS_REFERENCE, &[1, d], &[f32::NAN; APPEARANCE_FEATURES]),

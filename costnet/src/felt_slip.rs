@@ -21,7 +21,7 @@
 //! patches and k ≤ [`MAX_K`].
 
 use crate::appearance::{finite_tensor, APPEARANCE_FEATURES};
-use crate::appearance_neighbours::{k_nearest, standardisation, Feature, MAX_K};
+use crate::appearance_neighbours::{k_nearest, standardisation, Feature, StandardisedSet, MAX_K};
 use rand::seq::SliceRandom;
 use rand::Rng;
 use std::f32::consts::FRAC_PI_2;
@@ -34,12 +34,9 @@ pub const FELT_SLIP_STANDARDISATION: &str = "felt_slip.standardisation";
 pub const FELT_SLIP_VALUES: &str = "felt_slip.values";
 pub const FELT_SLIP_PARAMS: &str = "felt_slip.params";
 
-/// Largest reference set a weights file may carry: it bounds what an untrusted file can make the
-/// robot score (N·D multiply-adds per patch) and hold.
-pub const MAX_REFERENCE: usize = 4096;
-/// Least std a weights file may carry: what [`fit`] never goes below. A smaller one would blow every
-/// standardised distance up to infinity, and the lookup would then take whichever patches come first.
-pub const MIN_STD: f32 = 1e-3;
+/// Largest reference set a weights file may carry: the neighbour model's bound, checked by the
+/// same parser.
+pub use crate::appearance_neighbours::MAX_REFERENCE;
 /// Largest weight a reference patch may carry: far above any replay (a weight is a count of
 /// training samples), and small enough that k of them add up without overflowing.
 pub const MAX_WEIGHT: f32 = 1e9;
@@ -113,35 +110,19 @@ impl FeltSlipMemory {
     }
 
     /// The memory from a weights body's tensors: `Ok(None)` when it carries none, an error naming
-    /// the tensor when one is malformed (wrong shape, non-finite, a std or weight ≤ 0, a cost
-    /// outside [0, π/2], k, N or the quantile out of range).
+    /// the tensor when one is malformed (wrong shape, non-finite, a std below the neighbour
+    /// model's `MIN_STD`, a weight outside (0, [`MAX_WEIGHT`]], a cost outside [0, π/2], k, N or
+    /// the quantile out of range).
     pub fn from_tensors(tensors: &[NamedTensor]) -> Result<Option<Self>, String> {
-        let Some(reference_t) = tensors.iter().find(|t| t.name == FELT_SLIP_REFERENCE) else {
+        let Some(set) =
+            StandardisedSet::from_tensors(tensors, FELT_SLIP_REFERENCE, FELT_SLIP_STANDARDISATION)?
+        else {
             return Ok(None);
         };
         let get = |name: &str| finite_tensor(tensors, name, FELT_SLIP_REFERENCE);
-        let d = APPEARANCE_FEATURES as u32;
-        let n = match reference_t.shape.as_slice() {
-            [n, dd] if *dd == d && (1..=MAX_REFERENCE as u32).contains(n) => *n,
-            s => {
-                return Err(format!(
-                    "{FELT_SLIP_REFERENCE} has shape {s:?}, needs [N in 1..={MAX_REFERENCE}, {d}]"
-                ))
-            }
-        };
-        let (_, reference) = get(FELT_SLIP_REFERENCE)?;
-        let (ss, standardisation) = get(FELT_SLIP_STANDARDISATION)?;
-        if ss != [2, d]
-            || standardisation[APPEARANCE_FEATURES..]
-                .iter()
-                .any(|s| *s < MIN_STD)
-        {
-            return Err(format!(
-                "{FELT_SLIP_STANDARDISATION}: [2, {d}] (means, then stds ≥ {MIN_STD}) needed"
-            ));
-        }
+        let n = set.reference.len();
         let (vs, values) = get(FELT_SLIP_VALUES)?;
-        let valid_values = vs == [n, 2]
+        let valid_values = vs == [n as u32, 2]
             && values
                 .chunks_exact(2)
                 .all(|cw| (0.0..=FRAC_PI_2).contains(&cw[0]) && cw[1] > 0.0 && cw[1] <= MAX_WEIGHT);
@@ -162,11 +143,10 @@ impl FeltSlipMemory {
                 "{FELT_SLIP_PARAMS}: [k in 1..={MAX_K}, quantile in [0, 1]] needed, got {params:?}"
             ));
         }
-        let row = |c: &[f32]| -> Feature { std::array::from_fn(|i| c[i]) };
         Ok(Some(Self {
-            reference: reference.chunks_exact(APPEARANCE_FEATURES).map(row).collect(),
-            mean: row(&standardisation[..APPEARANCE_FEATURES]),
-            std: row(&standardisation[APPEARANCE_FEATURES..]),
+            reference: set.reference,
+            mean: set.mean,
+            std: set.std,
             cost: values.chunks_exact(2).map(|cw| cw[0]).collect(),
             weight: values.chunks_exact(2).map(|cw| cw[1]).collect(),
             k: k as usize,

@@ -59,6 +59,11 @@ pub struct Dataset {
 }
 
 impl Dataset {
+    /// How the samples are split (their held-out blocks).
+    pub fn split(&self) -> &Split {
+        &self.split
+    }
+
     pub fn new(capacity: usize, split: Split, velocity_scale: [f32; 2]) -> Self {
         Self {
             train: VecDeque::new(),

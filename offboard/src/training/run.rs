@@ -353,8 +353,7 @@ impl TrainingRun {
         let published = trainer
             .losses_of(record, &items, self.config.batch_size as usize)
             .ok()?;
-        let block_s = self.config.validation_block_s;
-        let blocks: Vec<i64> = items.iter().map(|i| (i.t / block_s).floor() as i64).collect();
+        let blocks: Vec<i64> = items.iter().map(|i| self.data.split().block_of(i.t)).collect();
         Some(gate::judge(
             candidate,
             &published,

@@ -53,13 +53,19 @@ impl Split {
         ((k + 1) as f64 * f + 0.5).floor() > (k as f64 * f + 0.5).floor()
     }
 
+    /// The block a time `t` (s) falls in: the unit that is held out whole, and that the publication
+    /// gate measures its noise over ([`super::gate`]).
+    pub fn block_of(&self, t: f64) -> i64 {
+        (t / self.block_s).floor() as i64
+    }
+
     /// The role of a sample taken at time `t` (s). A non-finite time trains nothing and validates
     /// nothing.
     pub fn role(&self, t: f64) -> Role {
         if !t.is_finite() || self.block_s.is_nan() || self.block_s <= 0.0 {
             return Role::Guard;
         }
-        let k = (t / self.block_s).floor() as i64;
+        let k = self.block_of(t);
         if self.holds_out(k) {
             return Role::Validation;
         }
