@@ -367,9 +367,15 @@ pub struct ReplayScansArgs {
 pub struct BenchArgs {
     #[arg(long)]
     pub weights: Option<PathBuf>,
-    /// Frames per scenario (5 scenarios).
+    /// Frames per world (the 5 scenarios, or each generated layout).
     #[arg(long, default_value_t = 24)]
     pub frames_per_scenario: usize,
+    /// Render from this many generated layouts instead of scenarios 1–5 (0: the scenarios).
+    #[arg(long, default_value_t = 0)]
+    pub layouts: u32,
+    /// Seed the generated layouts are drawn from.
+    #[arg(long, default_value_t = 1)]
+    pub layout_seed: u64,
     #[arg(long)]
     pub json: bool,
 }

@@ -31,6 +31,11 @@ pub struct PerceptionConfig {
     /// Score a 2n / 4n patch from its centre n×n at the camera's scale (the scale the network was
     /// trained at) instead of the whole box averaged down to n×n as in the paper.
     pub native_scale_crops: bool,
+    /// Non-uniform: a 2n / 4n block is one patch only if no two of its n-cells differ in mean luma
+    /// or chromaticity (0..255 units) by more than this; 0 turns the check off (the paper's rule:
+    /// the weak segmentation alone decides).
+    #[serde(default)]
+    pub patch_colour_step: f64,
 }
 
 impl Validate for PerceptionConfig {
@@ -51,6 +56,7 @@ impl Validate for PerceptionConfig {
             1,
             self.max_gmm_components.max(1).into(),
         )?;
+        c.range("patch_colour_step", self.patch_colour_step, 0.0, 255.0)?;
         c.range_open_low("min_marker_fraction", self.min_marker_fraction, 0.0, 0.5)
     }
 }

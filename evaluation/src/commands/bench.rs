@@ -20,6 +20,7 @@ use terrapn_core::geometry::normalize_angle;
 use terrapn_core::sensors::LaserScan;
 use terrapn_core::stats::quantile;
 use terrapn_evaluation::costmap_fidelity::{Fidelity, FidelityOptions, TruthImage};
+use terrapn_evaluation::layouts::generate::{generate, GeneratorSettings};
 use terrapn_evaluation::oracle;
 use terrapn_robot::CameraGround;
 use terrapn_robot::{weak_seg, CostMapper, Sampling};
@@ -36,20 +37,37 @@ struct Frame {
     truth: TruthImage,
 }
 
-fn frames(config: &ConfigSet, per_scenario: usize, fidelity: &FidelityOptions) -> anyhow::Result<Vec<Frame>> {
+/// The worlds the frames come from: scenarios 1–5, or `layouts` generated ones (drawn from
+/// `layout_seed`), so the maps' fidelity can be measured on ground nobody tuned anything to.
+fn worlds(config: &ConfigSet, args: &BenchArgs) -> anyhow::Result<Vec<WorldConfig>> {
+    if args.layouts == 0 {
+        return terrapn_core::config::ConfigSet::shipped_worlds(&config.dir)
+            .into_iter()
+            .skip(1)
+            .map(|path| Ok(WorldConfig::load(&path, &config.surfaces)?))
+            .collect();
+    }
+    let settings = GeneratorSettings::for_robot(config);
+    (0..args.layouts)
+        .map(|i| Ok(generate(args.layout_seed, i, &settings)?.world))
+        .collect()
+}
+
+fn frames(
+    config: &ConfigSet,
+    worlds: &[WorldConfig],
+    per_world: usize,
+    fidelity: &FidelityOptions,
+) -> anyhow::Result<Vec<Frame>> {
     let mut out = Vec::new();
     let camera = terrapn_core::geometry::CameraModel::from_config(&config.camera);
-    for path in terrapn_core::config::ConfigSet::shipped_worlds(&config.dir)
-        .into_iter()
-        .skip(1)
-    {
-        let world = WorldConfig::load(&path, &config.surfaces)?;
+    for world in worlds {
         let goal = world
             .goal
             .map_or((world.start.x + 10.0, world.start.y), |g| (g.x, g.y));
         let mut sim = Simulator::new(
             config,
-            &world,
+            world,
             SimOptions {
                 seed: 3,
                 render_camera: false,
@@ -59,7 +77,7 @@ fn frames(config: &ConfigSet, per_scenario: usize, fidelity: &FidelityOptions) -
         let true_costs = oracle::surface_costs(&sim.world().surfaces);
         let mut events = Vec::new();
         let mut scan: Option<LaserScan> = None;
-        for k in 0..per_scenario {
+        for k in 0..per_world {
             let pose = sim.truth().pose;
             let dir = normalize_angle((goal.1 - pose.y).atan2(goal.0 - pose.x) - pose.theta);
             let w = (0.8 * dir + 0.3 * (k as f64 * 0.7).sin()).clamp(-0.8, 0.8);
@@ -134,9 +152,15 @@ pub fn run(config_dir: &Path, args: BenchArgs) -> anyhow::Result<()> {
             &terrapn_costnet::examples::costnet_body(1, 1),
         )?),
     };
+    let worlds = worlds(&config, &args)?;
+    let source = if args.layouts == 0 {
+        "scenarios 1–5".to_string()
+    } else {
+        format!("{} generated layouts (seed {})", args.layouts, args.layout_seed)
+    };
     eprintln!(
-        "rendering {} frames from scenarios 1–5 ...",
-        5 * args.frames_per_scenario
+        "rendering {} frames from {source} ...",
+        worlds.len() * args.frames_per_scenario
     );
     let bench = Bench {
         config: &config,
@@ -146,7 +170,7 @@ pub fn run(config_dir: &Path, args: BenchArgs) -> anyhow::Result<()> {
         camera: terrapn_core::geometry::CameraModel::from_config(&config.camera),
         fidelity: FidelityOptions::default(),
     };
-    let frames = frames(&config, args.frames_per_scenario, &bench.fidelity)?;
+    let frames = frames(&config, &worlds, args.frames_per_scenario, &bench.fidelity)?;
     let mut m = measure(&bench, &frames);
     report(&args, &bench, &frames, &mut m)
 }
@@ -291,6 +315,8 @@ fn report(args: &BenchArgs, b: &Bench, frames: &[Frame], m: &mut Measured) -> an
         .collect();
     let report = serde_json::json!({
         "frames": frames.len(),
+        "layouts": args.layouts,
+        "layout_seed": (args.layouts > 0).then_some(args.layout_seed),
         "weights": args.weights.as_ref().map_or("untrained (seeded)".to_string(), |p| p.display().to_string()),
         "weak_seg_ms": median(&mut m.seg),
         "uniform_ms": median(&mut m.uni),

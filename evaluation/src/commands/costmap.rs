@@ -42,6 +42,15 @@ pub fn costmap(config_dir: &Path, args: CostmapArgs) -> anyhow::Result<()> {
     let out = args.out.join("costmap.png");
     pic.save(&out)
         .with_context(|| format!("writing {}", out.display()))?;
+    let regions = map.segmentation.as_ref().map_or(1, |s| s.regions);
+    let seg_out = args.out.join("segmentation.png");
+    picture::segmentation(
+        &image,
+        &map,
+        &format!("{regions} regions, {} patches", map.boxes.len()),
+    )
+    .save(&seg_out)
+    .with_context(|| format!("writing {}", seg_out.display()))?;
     let floor_of = |floors: Option<&Vec<f32>>, i: usize| floors.and_then(|f| f.get(i)).copied();
     let patches: Vec<serde_json::Value> = map
         .boxes
@@ -64,6 +73,8 @@ pub fn costmap(config_dir: &Path, args: CostmapArgs) -> anyhow::Result<()> {
         "sampling": if args.uniform { "uniform" } else { "nonuniform" },
         "patches": patches,
         "picture": out.display().to_string(),
+        "segmentation_picture": seg_out.display().to_string(),
+        "regions": regions,
         "segmentation_ms": map.timings.segmentation_ms,
         "inference_ms": map.timings.inference_ms,
     });

@@ -41,6 +41,8 @@ pub struct CostMapper {
     pub segment_painting: bool,
     /// A 2n / 4n patch is scored from its centre n×n at native scale, not averaged down.
     pub native_scale_crops: bool,
+    /// A block is one patch only if its n-cells agree in colour within this (0: not checked).
+    pub patch_colour_step: f32,
     pub seg: WeakSegParams,
 }
 
@@ -71,6 +73,7 @@ impl CostMapper {
             xi: p.xi,
             segment_painting: p.segment_painting,
             native_scale_crops: p.native_scale_crops,
+            patch_colour_step: p.patch_colour_step as f32,
             seg: WeakSegParams {
                 max_components: p.max_gmm_components as usize,
                 scale: p.segmentation_scale as usize,
@@ -92,9 +95,16 @@ impl CostMapper {
             },
             Sampling::NonUniform => {
                 let seg = weak_seg::segment(image, &self.seg);
+                let colours =
+                    (self.patch_colour_step > 0.0).then(|| sampling::CellColours::new(image, &grid));
+                let purity = sampling::Purity {
+                    seg: &seg,
+                    xi: self.xi,
+                    colours: colours.as_ref().map(|c| (c, self.patch_colour_step)),
+                };
                 Layout {
                     grid,
-                    boxes: sampling::non_uniform(&grid, &seg, self.xi),
+                    boxes: sampling::non_uniform(&grid, &purity),
                     segmentation: Some(seg),
                 }
             }

@@ -36,6 +36,7 @@ fn mapper() -> CostMapper {
         xi: 0.8,
         segment_painting: true,
         native_scale_crops: true,
+        patch_colour_step: 0.0,
         seg: WeakSegParams {
             max_components: 5,
             scale: 8,

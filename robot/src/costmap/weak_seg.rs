@@ -114,16 +114,26 @@ fn channels_downsampled(image: &RgbImage, scale: usize, colour: bool) -> (Vec<Ve
                     }
                 }
             }
-            let [r, g, b] = rgb.map(|c| c as f32 * norm);
-            out[0][y * w + x] = 0.299 * r + 0.587 * g + 0.114 * b;
+            let [luma, r, g] = luma_and_chromaticity(rgb.map(|c| c as f32 * norm));
+            out[0][y * w + x] = luma;
             if colour {
-                let sum = r + g + b + CHROMA_DARK_FLOOR;
-                out[1][y * w + x] = 255.0 * r / sum;
-                out[2][y * w + x] = 255.0 * g / sum;
+                out[1][y * w + x] = r;
+                out[2][y * w + x] = g;
             }
         }
     }
     (out, w, h)
+}
+
+/// A colour as the segmentation sees it: [luma, 255·R/(R+G+B), 255·G/(R+G+B)] (the chromaticity
+/// with [`CHROMA_DARK_FLOOR`] added to the sum), all in 0..255.
+pub fn luma_and_chromaticity([r, g, b]: [f32; 3]) -> [f32; 3] {
+    let sum = r + g + b + CHROMA_DARK_FLOOR;
+    [
+        0.299 * r + 0.587 * g + 0.114 * b,
+        255.0 * r / sum,
+        255.0 * g / sum,
+    ]
 }
 
 /// Added to R+G+B (0..765) before dividing: in near-black pixels chromaticity is sensor noise, and
