@@ -17,17 +17,7 @@ pub fn overlay(frame: &RgbImage, map: &CostMap, caption: &str) -> RgbImage {
             }
         }
     }
-    for b in &map.boxes {
-        let (x0, y0, x1, y1) = map.grid.to_original(b);
-        draw::rect_outline(
-            &mut img,
-            x0 as i64,
-            y0 as i64,
-            (x1 - x0) as i64,
-            (y1 - y0) as i64,
-            Rgb([255, 255, 255]),
-        );
-    }
+    patch_grid(&mut img, map);
     // Legend: the ramp from 0 to π/2.
     let (lx, ly) = (10i64, i64::from(img.height()) - 28);
     for i in 0..150 {
@@ -53,10 +43,17 @@ pub fn segmentation(frame: &RgbImage, map: &CostMap, caption: &str) -> RgbImage 
             }
         }
     }
+    patch_grid(&mut img, map);
+    draw::label(&mut img, 10, 8, caption, 1);
+    img
+}
+
+/// Each patch's outline in white, in original-image pixels.
+fn patch_grid(img: &mut RgbImage, map: &CostMap) {
     for b in &map.boxes {
         let (x0, y0, x1, y1) = map.grid.to_original(b);
         draw::rect_outline(
-            &mut img,
+            img,
             x0 as i64,
             y0 as i64,
             (x1 - x0) as i64,
@@ -64,8 +61,6 @@ pub fn segmentation(frame: &RgbImage, map: &CostMap, caption: &str) -> RgbImage 
             Rgb([255, 255, 255]),
         );
     }
-    draw::label(&mut img, 10, 8, caption, 1);
-    img
 }
 
 /// A distinct colour per region label (golden-angle hues), the same label always the same colour.

@@ -90,8 +90,16 @@ impl CellColours {
         let cells = (grid.cols * grid.rows) as usize;
         let mut sums = vec![[0.0f64; 3]; cells];
         let mut counts = vec![0u32; cells];
+        // The cell of each column and each row once, not a float division per pixel: this runs
+        // on every frame of the 10 Hz loop.
+        let col_of: Vec<Option<u32>> = (0..image.width())
+            .map(|u| grid.cell_of(f64::from(u) + 0.5, 0.0).map(|(c, _)| c))
+            .collect();
+        let row_of: Vec<Option<u32>> = (0..image.height())
+            .map(|v| grid.cell_of(0.0, f64::from(v) + 0.5).map(|(_, r)| r))
+            .collect();
         for (u, v, px) in image.enumerate_pixels() {
-            let Some((c, r)) = grid.cell_of(f64::from(u) + 0.5, f64::from(v) + 0.5) else {
+            let (Some(c), Some(r)) = (col_of[u as usize], row_of[v as usize]) else {
                 continue;
             };
             let i = (r * grid.cols + c) as usize;
@@ -274,6 +282,20 @@ mod tests {
         });
         let spread = CellColours::new(&red, &grid).spread(0, 0, 2);
         assert!((spread - 123.25).abs() < 0.01, "{spread}");
+    }
+
+    #[test]
+    fn each_pixel_counts_in_the_cell_of_its_row_and_column() {
+        // 100 × 100 px, n = 50: four quadrants of grey 10, 20 (top) and 30, 40 (bottom). A grey's
+        // luma is its level (0.299 + 0.587 + 0.114 = 1).
+        let img = RgbImage::from_fn(100, 100, |x, y| {
+            image::Rgb([(10 + 10 * (x / 50) + 20 * (y / 50)) as u8; 3])
+        });
+        let colours = CellColours::new(&img, &Grid::new(100, 100, 50));
+        let luma: Vec<f32> = colours.means.iter().map(|m| m[0]).collect();
+        for (got, want) in luma.iter().zip([10.0, 20.0, 30.0, 40.0]) {
+            assert!((got - want).abs() < 1e-3, "{luma:?}");
+        }
     }
 
     #[test]
