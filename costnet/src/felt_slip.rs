@@ -172,7 +172,7 @@ fn weighted_quantile(pairs: &mut [(f32, f32)], q: f32) -> f32 {
     pairs.last().map_or(0.0, |(v, _)| *v)
 }
 
-/// Draw the memory from training patches in the order they arrived (`costs[i]` is the slip cost
+/// Draw the memory from the patches the robot felt (the trainer passes all of replay's) in the order they arrived (`costs[i]` is the slip cost
 /// of patch i's label, in [0, π/2], [`crate::model::slip_cost`]; `features_of(i)` its statistics,
 /// asked only of the drawn ones). The slipping patches kept are the last to arrive, not the
 /// latest by the robot's clock, which restarts with the robot. A cost that is not finite counts as

@@ -71,6 +71,9 @@ pub struct TrialOptions {
     pub keep_frames: usize,
     /// Record the trial's sensors, commands and cost maps here (MCAP).
     pub record: Option<std::path::PathBuf>,
+    /// The simulated clock at the trial's start (s): 0 for a trial on its own, where the last one's
+    /// ended for a field phase's trials ([`Simulator::with_clock_at`] says why).
+    pub clock_start_s: f64,
 }
 
 pub struct Trial {
@@ -112,9 +115,10 @@ pub fn run_trial(
     let goal = world_cfg
         .goal
         .ok_or_else(|| anyhow::anyhow!("world `{}` has no [goal]: nothing to drive to", world_cfg.name))?;
-    let sim = trial_simulator(config, world_cfg, link.is_some(), opts)?;
+    let sim = trial_simulator(config, world_cfg, link.is_some(), opts)?.with_clock_at(opts.clock_start_s);
     let true_costs = oracle::surface_costs(&sim.world().surfaces);
-    let shared = SimRobot::new(sim, opts.time_limit_s, opts.realtime).shared();
+    let until = sim.time() + opts.time_limit_s;
+    let shared = SimRobot::new(sim, until, opts.realtime).shared();
     let oracle = OracleProvider {
         sim: shared.clone(),
         costs: true_costs.clone(),
@@ -392,6 +396,7 @@ mod tests {
             frame_every: 0,
             keep_frames: 0,
             record: None,
+            clock_start_s: 0.0,
         };
         let trial = run_trial(&config, &world, &source, None, &opts).expect("trial");
         let calls = source.calls.load(Ordering::Relaxed);
@@ -410,5 +415,40 @@ mod tests {
             trial.frames_received
         );
         assert_eq!(trial.frames_mixed, 0);
+    }
+
+    /// A trial whose clock starts at 40 s (a field phase's later trial) drives as one started at 0,
+    /// for its own time limit, not 40 s less: the same path, every point 40 s later.
+    #[test]
+    fn a_trial_on_a_later_clock_drives_the_same_way_for_its_whole_limit() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config");
+        let config = ConfigSet::load(&dir).expect("config");
+        let world =
+            WorldConfig::load(&dir.join("scenarios/scenario-1.toml"), &config.surfaces).expect("world");
+        let drive = |clock_start_s| {
+            let opts = TrialOptions {
+                method: EvalMethod::Dwa,
+                seed: 1,
+                jitter: false,
+                time_limit_s: 4.0,
+                realtime: false,
+                frame_every: 0,
+                keep_frames: 0,
+                record: None,
+                clock_start_s,
+            };
+            run_trial(&config, &world, &FixedModel(None), None, &opts).expect("trial")
+        };
+        let (early, late) = (drive(0.0), drive(40.0));
+        assert!(early.metrics.time_s > 3.5, "{}", early.metrics.time_s);
+        assert!((late.metrics.time_s - early.metrics.time_s).abs() < 1e-6);
+        assert_eq!(early.path.len(), late.path.len());
+        for (a, b) in early.path.iter().zip(&late.path) {
+            assert!((b.t - a.t - 40.0).abs() < 1e-6, "{} → {}", a.t, b.t);
+            assert!(
+                (a.x - b.x).abs() < 1e-9 && (a.y - b.y).abs() < 1e-9,
+                "{a:?} vs {b:?}"
+            );
+        }
     }
 }

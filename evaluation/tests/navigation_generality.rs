@@ -40,6 +40,7 @@ fn oracle_trials(
                 frame_every: 0,
                 keep_frames: 0,
                 record: None,
+                clock_start_s: 0.0,
             };
             let t = run_trial(config, world, &FixedModel(None), None, &opts).expect("trial");
             (

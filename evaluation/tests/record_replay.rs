@@ -29,6 +29,7 @@ fn a_recorded_run_replays_to_the_same_commands() {
         frame_every: 0,
         keep_frames: 0,
         record: Some(log.clone()),
+        clock_start_s: 0.0,
     };
     let source = FixedModel(Some(model.clone()));
     let trial = run_trial(&config, &world, &source, None, &opts).expect("trial");
@@ -82,6 +83,7 @@ fn a_recording_holds_every_sensor_whichever_planner_drives() {
             frame_every: 0,
             keep_frames: 0,
             record: Some(log.clone()),
+            clock_start_s: 0.0,
         };
         run_trial(&config, &world, &FixedModel(None), None, &opts).expect("trial");
         let bytes = std::fs::read(&log).expect("read the recording");

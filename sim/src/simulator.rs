@@ -196,6 +196,21 @@ impl Simulator {
     pub fn time(&self) -> f64 {
         self.truth.t
     }
+
+    /// The simulator with its clock started at `t` s (rounded to a physics tick) instead of 0; call
+    /// it before the first step. Why: a field phase drives one robot through many trials, and a real
+    /// robot's clock does not restart when it is driven back to its start. The trainer holds samples
+    /// out by the time they were taken (whole blocks of it), so trials that each restarted at 0 held
+    /// out the same stretch of every trial: in scenario 3 the robot reaches the mud 15–20 s in, a
+    /// held-out block, and every label of a stuck episode there was held out of training.
+    pub fn with_clock_at(mut self, t: f64) -> Self {
+        self.tick = (t / self.dt).round().max(0.0) as u64;
+        self.truth.t = self.tick as f64 * self.dt;
+        for schedule in &mut self.schedules {
+            schedule.start_at(self.truth.t);
+        }
+        self
+    }
     pub fn physics_dt(&self) -> f64 {
         self.dt
     }

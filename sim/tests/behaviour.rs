@@ -83,6 +83,43 @@ fn same_seed_gives_identical_sensor_streams() {
     assert_ne!(a, run(12), "a different seed must change the noise");
 }
 
+/// A clock started at 100 s shifts every stamp by exactly 100 s and changes nothing else: the same
+/// readings, at the same rates, from the same poses (the field phase starts each trial where the
+/// last one's clock ended).
+#[test]
+fn a_clock_started_later_shifts_every_stamp_and_nothing_else() {
+    let config = config();
+    let world = flat_world("grass", "");
+    let drive = |start: f64| {
+        let mut s = sim(&config, &world, 5).with_clock_at(start);
+        let (mut events, mut all) = (Vec::new(), Vec::new());
+        for _ in 0..30 {
+            s.set_command(0.5, 0.2);
+            s.run_for(0.1, &mut events);
+            all.append(&mut events);
+        }
+        (all, *s.truth())
+    };
+    let (early, early_end) = drive(0.0);
+    let (late, late_end) = drive(100.0);
+    assert!(early.len() > 30, "{} readings in 3 s", early.len());
+    assert_eq!(early.len(), late.len(), "the rates changed with the clock");
+    for (a, b) in early.iter().zip(&late) {
+        assert!(
+            (b.time() - a.time() - 100.0).abs() < 1e-6,
+            "{} → {}",
+            a.time(),
+            b.time()
+        );
+        assert_eq!(std::mem::discriminant(a), std::mem::discriminant(b));
+    }
+    assert!((late_end.t - early_end.t - 100.0).abs() < 1e-6);
+    assert_eq!(
+        (early_end.pose.x, early_end.pose.y),
+        (late_end.pose.x, late_end.pose.y)
+    );
+}
+
 /// Variance of the vibration channels (vertical acceleration, roll and pitch rate) while cruising with
 /// the body (not the wheels) at `body_v`: slip would otherwise lower the speed the ground is crossed at.
 fn vibration_variance(config: &ConfigSet, surface: &str, body_v: f64, window_s: f64) -> f64 {

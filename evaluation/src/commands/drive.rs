@@ -38,6 +38,7 @@ pub fn run(config_dir: &Path, args: RunArgs) -> anyhow::Result<()> {
         frame_every: 0,
         keep_frames: 0,
         record: args.record.clone(),
+        clock_start_s: 0.0,
     };
     let trial = match &args.connect {
         Some(connect) => {
@@ -150,6 +151,7 @@ pub fn trials_with_paths(
                 record: record_dir
                     .as_ref()
                     .map(|d| d.join(format!("{}-{}-{}.mcap", world.name, method.name(), i + 1))),
+                clock_start_s: 0.0,
             };
             let r = run_trial(config, world, &*source as &dyn ModelSource, None, &opts)
                 .map(|t| (t.metrics, t.path));

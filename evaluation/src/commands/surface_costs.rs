@@ -31,6 +31,9 @@ pub struct SurfaceCost {
     /// Each view's novelty floor (rad; > 0: a novelty test, the prototypes' or the appearance
     /// mixture's, called it unfamiliar), in the same order.
     pub view_floors: Vec<f32>,
+    /// Each view's felt-slip floor (rad; > 0: the memory of slip felt on ground that looks like it
+    /// raised it), in the same order.
+    pub view_felt_floors: Vec<f32>,
 }
 
 #[derive(Debug, Serialize)]
@@ -141,6 +144,7 @@ pub fn surface_costs(
                 p10_cost: quantile(costs.clone(), 0.1),
                 view_costs: costs,
                 view_floors: features.novelty_floor.clone(),
+                view_felt_floors: features.felt_slip_floor.clone(),
                 median_novelty_distance: quantile(features.novelty_distance.clone(), 0.5),
                 familiar_share: familiar_share(&features.novelty_distance),
                 novelty_distances: features.novelty_distance,
@@ -321,6 +325,7 @@ mod tests {
                     novelty_distances: vec![ratio],
                     view_costs: vec![0.5],
                     view_floors: vec![if ratio > 1.0 { 0.8 } else { 0.0 }],
+                    view_felt_floors: vec![0.0],
                 };
                 (s.name.clone(), figures)
             })

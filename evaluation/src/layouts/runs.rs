@@ -122,6 +122,7 @@ fn drive(
         frame_every: 0,
         keep_frames: 0,
         record: None,
+        clock_start_s: 0.0,
     };
     let trial = run_trial(config, world, source, None, &opts)
         .map_err(|e| anyhow::anyhow!("{} with {}: {e:#}", world.name, method.name()))?;

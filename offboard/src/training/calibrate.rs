@@ -190,6 +190,7 @@ mod tests {
             yaw_rate: 0.0,
             surface: None,
             t: 0.0,
+            row: 0,
         }
     }
 

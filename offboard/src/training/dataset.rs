@@ -31,6 +31,9 @@ pub struct Item {
     /// When the sample was taken (s, the robot's clock): which held-out block it belongs to, the
     /// unit the publication gate measures its noise over ([`super::gate`]).
     pub t: f64,
+    /// The store's row id: the order the samples arrived in, across the training, held-out and
+    /// guard sets (the robot's clock restarts with the robot, so `t` does not give it).
+    pub row: i64,
 }
 
 /// How the data stands against the start thresholds.
@@ -44,6 +47,9 @@ pub struct Readiness {
 pub struct Dataset {
     pub train: VecDeque<Item>,
     pub val: VecDeque<Item>,
+    /// The samples of the guard bands: trained on by nothing, validated by nothing, and kept only
+    /// for what the robot felt ([`Self::felt`]).
+    pub guard: VecDeque<Item>,
     after_row: i64,
     capacity: usize,
     split: Split,
@@ -68,6 +74,7 @@ impl Dataset {
         Self {
             train: VecDeque::new(),
             val: VecDeque::new(),
+            guard: VecDeque::new(),
             after_row: 0,
             capacity,
             split,
@@ -101,7 +108,7 @@ impl Dataset {
             self.skipped += read.invalid;
             let done = read.samples.len() < 2048;
             self.after_row = read.last_row.max(self.after_row);
-            for (_, stored) in read.samples {
+            for (row, stored) in read.samples {
                 let s = stored.sample;
                 if usize::from(s.patch_size) != PATCH || s.velocities.len() != VELOCITIES {
                     self.skipped += 1;
@@ -119,12 +126,14 @@ impl Dataset {
                     yaw_rate,
                     surface: s.surface,
                     t: s.t,
+                    row,
                 };
                 match self.split.role(s.t) {
                     Role::Validation => self.val.push_back(item),
                     Role::Train => self.train.push_back(item),
                     Role::Guard => {
                         self.guarded += 1;
+                        self.guard.push_back(item);
                         continue;
                     }
                 }
@@ -134,13 +143,19 @@ impl Dataset {
                 break;
             }
         }
+        // The guard bands get the held-out set's room, out of the whole: they hold less than the
+        // held-out share whenever a block's two bands are shorter than the block (3 s against 5 s
+        // as shipped); beyond that their oldest leave first, as in the other two sets.
         let val_cap = ((self.capacity as f64 * self.split.fraction).ceil() as usize).max(1);
-        let train_cap = self.capacity.saturating_sub(val_cap).max(1);
-        while self.train.len() > train_cap {
-            self.train.pop_front();
-        }
-        while self.val.len() > val_cap {
-            self.val.pop_front();
+        let train_cap = self.capacity.saturating_sub(2 * val_cap).max(1);
+        for (set, cap) in [
+            (&mut self.train, train_cap),
+            (&mut self.val, val_cap),
+            (&mut self.guard, val_cap),
+        ] {
+            while set.len() > cap {
+                set.pop_front();
+            }
         }
         // Nothing added, nothing trimmed: the weights still match `train`.
         if let Some(b) = self.balance.filter(|_| added > 0) {
@@ -152,6 +167,17 @@ impl Dataset {
             self.train_weights = b.weights(&cells);
         }
         Ok(added)
+    }
+
+    /// Every sample replay holds, training, held-out and guard alike, in the order they arrived:
+    /// what the robot felt, for the felt-slip memory. Why all of them: the split holds out whole
+    /// blocks of time, and a stuck episode lasts a few seconds, so about a quarter of them would fall
+    /// in a held-out block or its guard bands and never be remembered; the robot would stick in the
+    /// same mud again. The network still trains on the training set alone.
+    pub fn felt(&self) -> Vec<&Item> {
+        let mut all: Vec<&Item> = self.train.iter().chain(&self.val).chain(&self.guard).collect();
+        all.sort_by_key(|i| i.row);
+        all
     }
 
     /// Samples and occupied (v, ω) bins (each holding ≥ 5 samples) against the thresholds.

@@ -219,11 +219,13 @@ const NEIGHBOURS_STREAM: u64 = 0x6e65_6967_6862_6f75;
 /// Mixed into the felt-slip memory's seed.
 const FELT_SLIP_STREAM: u64 = 0x666c_745f_736c_6970;
 
-/// The felt-slip memory over the whole training split (`None` when it is off, the slip term is
-/// off, or nothing slipped): each patch's felt slip cost from its own label and speed, priced by
-/// the same ramp as the network's slip term, looked up at the upper quantile that mirrors the
-/// network's pessimistic d_error quantile. Its draw has a stream of its own, like the
-/// appearance models'.
+/// The felt-slip memory over every sample replay holds, held-out ones too ([`Dataset::felt`] says
+/// why; `None` when it is off, the slip term is off, or nothing slipped): each patch's felt slip
+/// cost from its own label and speed, priced by the same ramp as the network's slip term, looked up
+/// at the upper quantile that mirrors the network's pessimistic d_error quantile. Its draw has a
+/// stream of its own, like the appearance models'. A held-out figure taken with the floors
+/// (`terrapn-trainer eval` on the training store) therefore meets its own slipping samples in the
+/// memory; the unseen drive's figures and the publication gate (the network's own loss) do not.
 fn felt_slip_memory(
     data: &Dataset,
     config: &TrainerConfig,
@@ -233,9 +235,8 @@ fn felt_slip_memory(
     if config.felt_slip_reference == 0 || slip.window_s <= 0.0 {
         return None;
     }
-    // The replay holds the training samples in the order they arrived.
-    let costs: Vec<f32> = data
-        .train
+    let felt = data.felt();
+    let costs: Vec<f32> = felt
         .iter()
         .map(|i| slip_cost(slip, i.label[D_ERROR], i.speed))
         .collect();
@@ -245,7 +246,7 @@ fn felt_slip_memory(
         quantile: (1.0 - config.d_error_quantile) as f32,
     };
     let mut own = ChaCha8Rng::seed_from_u64(config.seed ^ version.rotate_left(32) ^ FELT_SLIP_STREAM);
-    let features_of = |i: usize| appearance_features(&data.train[i].patch, PATCH);
+    let features_of = |i: usize| appearance_features(&felt[i].patch, PATCH);
     felt_slip::fit(&costs, features_of, &fit, &mut own)
 }
 

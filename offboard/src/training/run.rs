@@ -465,7 +465,9 @@ impl TrainingRun {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::training::split::Role;
     use rand::{Rng, SeedableRng};
+    use std::collections::VecDeque;
     use terrapn_protocol::{Sample, SampleBatch};
 
     /// A small simulated dataset: 50×50 crops of three real ground photos, with labels that grow
@@ -647,8 +649,9 @@ mod tests {
 
     /// The felt-slip memory, wired from the store to the robot's cost: with no label slipping the
     /// weights carry none; once every leaves sample is relabelled as ground that lost its travel
-    /// (d_error −0.6 m at its own speed), the next weights price held-out leaves patches, which
-    /// no memory lookup was fitted on, at the slip cost, and concrete at nothing.
+    /// (d_error −0.6 m at its own speed), the next weights price held-out leaves patches, whose own
+    /// labels (not relabelled: free driving) the memory holds too, at the slip cost, and concrete at
+    /// nothing.
     #[test]
     fn ground_felt_slipping_is_priced_by_the_next_weights_and_other_ground_is_not() {
         let (_rng, _dir, mut run) = ready_run_with(TrainerConfig {
@@ -698,6 +701,47 @@ mod tests {
         let share_at_full = |f: &[f32]| f.iter().filter(|c| **c >= 1.5).count() as f32 / f.len() as f32;
         let (leaves, concrete) = (floors("leaves"), floors("concrete"));
         assert!(share_at_full(&leaves) > 0.8, "leaves {leaves:?}");
+        assert!(share_at_full(&concrete) < 0.1, "concrete {concrete:?}");
+    }
+
+    /// A stuck episode lasts seconds, and the split holds out whole blocks of time: here the robot
+    /// met leaves only in the held-out block and its guard band (the training leaves are taken
+    /// out), and slipped on all of them. The next weights still remember it: those leaves patches
+    /// cost the slip, concrete nothing.
+    #[test]
+    fn slip_felt_only_in_held_out_time_is_still_remembered() {
+        let (_rng, _dir, mut run) = ready_run_with(TrainerConfig {
+            felt_slip_reference: 3000,
+            ..config()
+        });
+        run.step().expect("step");
+        let leaves = |i: &&mut Item| i.surface.as_deref() == Some("leaves");
+        let data = &mut run.data;
+        data.train.retain(|i| i.surface.as_deref() != Some("leaves"));
+        for item in data.val.iter_mut().chain(data.guard.iter_mut()).filter(leaves) {
+            item.label[terrapn_protocol::D_ERROR] = -0.6;
+            item.speed = 0.4;
+        }
+        let body = run.publish_body().expect("body");
+        let model = terrapn_costnet::CostModel::from_body(&body).expect("model");
+        assert!(
+            model.felt_slip.is_some(),
+            "no memory of slip felt in held-out time"
+        );
+        let floors = |name: &str, set: &VecDeque<Item>| -> Vec<f32> {
+            let patches: Vec<&[u8]> = set
+                .iter()
+                .filter(|i| i.surface.as_deref() == Some(name))
+                .map(|i| i.patch.as_slice())
+                .collect();
+            assert!(patches.len() >= 10, "{name}: {} patches", patches.len());
+            model.features(&patches).felt_slip_floor
+        };
+        let share_at_full = |f: &[f32]| f.iter().filter(|c| **c >= 1.5).count() as f32 / f.len() as f32;
+        let (held_out, guard) = (floors("leaves", &run.data.val), floors("leaves", &run.data.guard));
+        assert!(share_at_full(&held_out) > 0.8, "held-out leaves {held_out:?}");
+        assert!(share_at_full(&guard) > 0.8, "guard-band leaves {guard:?}");
+        let concrete = floors("concrete", &run.data.train);
         assert!(share_at_full(&concrete) < 0.1, "concrete {concrete:?}");
     }
 
@@ -785,7 +829,43 @@ mod tests {
         let (_rng, _dir, run) = ready_run();
         assert_eq!(run.data.val.len(), 3 * 20);
         assert_eq!(run.data.guarded, 3 * 14);
+        assert_eq!(run.data.guard.len(), 3 * 14);
         assert_eq!(run.data.train.len(), 3 * 86);
+        // What the robot felt is all of them, once each, in the order they arrived.
+        let rows: Vec<i64> = run.data.felt().iter().map(|i| i.row).collect();
+        assert_eq!(rows, (1..=3 * 120).collect::<Vec<i64>>());
+    }
+
+    /// A replay bound of 50 at the test's held-out share 0.2: 10 held-out samples, 10 of the guard
+    /// bands and 30 training ones (50 − 2 · 10), each set keeping its newest (the simulated store's
+    /// 360 samples hold 60, 42 and 258 of them).
+    #[test]
+    fn each_set_of_the_replay_keeps_its_newest_within_its_share_of_the_bound() {
+        let (_rng, dir, run) = ready_run_with(TrainerConfig {
+            max_replay_samples: 50,
+            ..config()
+        });
+        let data = &run.data;
+        assert_eq!((data.val.len(), data.guard.len(), data.train.len()), (10, 10, 30));
+        let split = *data.split();
+        let store = simulated_store(&dir.path().join("again.sqlite"));
+        let read = store.read_since(0, 1000).expect("read");
+        for (set, role) in [
+            (&data.val, Role::Validation),
+            (&data.guard, Role::Guard),
+            (&data.train, Role::Train),
+        ] {
+            let newest: Vec<i64> = read
+                .samples
+                .iter()
+                .filter(|(_, s)| split.role(s.sample.t) == role)
+                .map(|(row, _)| *row)
+                .rev()
+                .take(set.len())
+                .collect();
+            let kept: Vec<i64> = set.iter().rev().map(|i| i.row).collect();
+            assert_eq!(kept, newest, "{role:?}");
+        }
     }
 
     /// With the shipped `velocity_balance = 1` every training sample weighs 1 / (samples in its

@@ -375,6 +375,7 @@ mod tests {
                 yaw_rate: 0.0,
                 surface: None,
                 t: f64::from(k),
+                row: i64::from(k),
             })
             .collect();
         let refs: Vec<&Item> = items.iter().collect();

@@ -34,6 +34,12 @@ impl Schedule {
         }
     }
 
+    /// The first reading falls due at `t` (a clock started there, [`crate::Simulator::with_clock_at`]),
+    /// so the readings keep the phase they have on a clock started at 0.
+    pub fn start_at(&mut self, t: f64) {
+        self.next = t;
+    }
+
     pub fn period(&self) -> f64 {
         self.period
     }

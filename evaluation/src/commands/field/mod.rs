@@ -135,6 +135,9 @@ impl FieldRun<'_> {
         } = *self;
         let first = Instant::now();
         let (mut trials, mut paths) = (Vec::new(), Vec::new());
+        // One robot's clock runs on from trial to trial, as a real robot's does when it is driven
+        // back to its start ([`terrapn_sim::Simulator::with_clock_at`]).
+        let mut clock = 0.0;
         for index in 1..=args.trials {
             trainer.ensure_running(&out.join("trainer.log"))?;
             let wall_start_s = first.elapsed().as_secs_f64();
@@ -153,6 +156,7 @@ impl FieldRun<'_> {
                 frame_every: 0,
                 keep_frames: 0,
                 record: None,
+                clock_start_s: clock,
             };
             let trial = run_trial(config, world, link.weights.as_ref(), Some(link), &opts)
                 .with_context(|| format!("field trial {index}"))?;
@@ -168,6 +172,7 @@ impl FieldRun<'_> {
                 kept_weights,
             };
             eprintln!("[field] {}", progress_line(&record));
+            clock = trial.path.last().map_or(clock + args.time_limit, |p| p.t);
             paths.push(trial.path);
             trials.push(record);
         }

@@ -226,6 +226,7 @@ mod tests {
                 trained: false,
                 median_cost: 1.0,
                 familiar_share: mud_familiar,
+                felt_share: 0.0,
             }],
             kept_weights: None,
         }

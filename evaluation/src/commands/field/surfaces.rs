@@ -19,6 +19,9 @@ pub struct SurfaceAtStart {
     pub median_cost: f32,
     /// Share of its patches no novelty test flags (floor 0).
     pub familiar_share: f32,
+    /// Share of its patches the felt-slip memory puts a floor on (> 0): whether what the robot felt
+    /// reaches this surface at all, apart from what the network learned of it.
+    pub felt_share: f32,
 }
 
 pub struct ScenarioSurfaces {
@@ -61,11 +64,13 @@ impl ScenarioSurfaces {
                 let mut costs = model.costs(&features, &history);
                 costs.sort_by(f32::total_cmp);
                 let familiar = features.novelty_floor.iter().filter(|f| **f <= 0.0).count();
+                let felt = features.felt_slip_floor.iter().filter(|f| **f > 0.0).count();
                 SurfaceAtStart {
                     surface: surface.clone(),
                     trained: *trained,
                     median_cost: costs.get(costs.len() / 2).copied().unwrap_or(f32::NAN),
                     familiar_share: familiar as f32 / features.novelty_floor.len().max(1) as f32,
+                    felt_share: felt as f32 / features.len().max(1) as f32,
                 }
             })
             .collect()
