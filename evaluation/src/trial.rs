@@ -372,12 +372,33 @@ mod tests {
         }
     }
 
-    #[test]
-    fn a_swap_between_every_two_frames_loses_no_frame_and_lands_at_the_next_one() {
+    /// The shipped configuration and scenario 1.
+    fn scenario_1() -> (ConfigSet, WorldConfig) {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config");
         let config = ConfigSet::load(&dir).expect("config");
         let world =
             WorldConfig::load(&dir.join("scenarios/scenario-1.toml"), &config.surfaces).expect("world");
+        (config, world)
+    }
+
+    /// A trial of `method` on no jitter, no pictures and no recording.
+    fn plain(method: EvalMethod, time_limit_s: f64, clock_start_s: f64) -> TrialOptions {
+        TrialOptions {
+            method,
+            seed: 1,
+            jitter: false,
+            time_limit_s,
+            realtime: false,
+            frame_every: 0,
+            keep_frames: 0,
+            record: None,
+            clock_start_s,
+        }
+    }
+
+    #[test]
+    fn a_swap_between_every_two_frames_loses_no_frame_and_lands_at_the_next_one() {
+        let (config, world) = scenario_1();
         let models: Vec<Arc<CostModel>> = (1..=6)
             .map(|v| {
                 Arc::new(CostModel::from_body(&terrapn_costnet::examples::costnet_body(v, v)).expect("model"))
@@ -387,17 +408,7 @@ mod tests {
             models,
             calls: AtomicUsize::new(0),
         };
-        let opts = TrialOptions {
-            method: EvalMethod::Terrapn,
-            seed: 1,
-            jitter: false,
-            time_limit_s: 6.0,
-            realtime: false,
-            frame_every: 0,
-            keep_frames: 0,
-            record: None,
-            clock_start_s: 0.0,
-        };
+        let opts = plain(EvalMethod::Terrapn, 6.0, 0.0);
         let trial = run_trial(&config, &world, &source, None, &opts).expect("trial");
         let calls = source.calls.load(Ordering::Relaxed);
         // Each mapped frame asked for the model afresh (a model held across cycles would miss swaps).
@@ -421,22 +432,9 @@ mod tests {
     /// for its own time limit, not 40 s less: the same path, every point 40 s later.
     #[test]
     fn a_trial_on_a_later_clock_drives_the_same_way_for_its_whole_limit() {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config");
-        let config = ConfigSet::load(&dir).expect("config");
-        let world =
-            WorldConfig::load(&dir.join("scenarios/scenario-1.toml"), &config.surfaces).expect("world");
+        let (config, world) = scenario_1();
         let drive = |clock_start_s| {
-            let opts = TrialOptions {
-                method: EvalMethod::Dwa,
-                seed: 1,
-                jitter: false,
-                time_limit_s: 4.0,
-                realtime: false,
-                frame_every: 0,
-                keep_frames: 0,
-                record: None,
-                clock_start_s,
-            };
+            let opts = plain(EvalMethod::Dwa, 4.0, clock_start_s);
             run_trial(&config, &world, &FixedModel(None), None, &opts).expect("trial")
         };
         let (early, late) = (drive(0.0), drive(40.0));

@@ -80,12 +80,12 @@ pub struct TrainerConfig {
     pub appearance_neighbours: u32,
     #[serde(default = "default_appearance_neighbours_k")]
     pub appearance_neighbours_k: u32,
-    /// The felt-slip memory (`terrapn_costnet::felt_slip`): this many training patches (at most
-    /// half of them the last that slipped, by arrival) kept in the weights with the slip cost felt on each,
-    /// a patch costing at least the (1 − `d_error_quantile`) quantile of its `felt_slip_k` nearest
-    /// in appearance (0: off). `config/trainer.toml` ships 3000: alone it brought no gain in the
-    /// field, because the map's crops missed the mud; with the colour-checked blocks it did
-    /// (`docs/training.md`). Nothing ships while nothing slipped. Absent from older folders: off.
+    /// The felt-slip memory (`terrapn_costnet::felt_slip`): this many patches of replay (training,
+    /// held-out and guard alike; at most half of them the last that slipped, by arrival) kept in the
+    /// weights with the slip cost felt on each, a patch costing at least the (1 − `d_error_quantile`)
+    /// quantile of its `felt_slip_k` nearest in appearance (0: off). `config/trainer.toml` ships
+    /// 3000; its field runs are in `docs/training.md` ("The same stretch of every trial was held
+    /// out"). Nothing ships while nothing slipped. Absent from older folders: off.
     #[serde(default = "default_felt_slip_reference")]
     pub felt_slip_reference: u32,
     #[serde(default = "default_felt_slip_k")]

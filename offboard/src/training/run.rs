@@ -647,6 +647,28 @@ mod tests {
         );
     }
 
+    /// The patches of `surface` in one set of the replay (at least 10 of them).
+    fn patches_of<'a>(set: &'a VecDeque<Item>, surface: &str) -> Vec<&'a [u8]> {
+        let patches: Vec<&[u8]> = set
+            .iter()
+            .filter(|i| i.surface.as_deref() == Some(surface))
+            .map(|i| i.patch.as_slice())
+            .collect();
+        assert!(patches.len() >= 10, "{surface}: {} patches", patches.len());
+        patches
+    }
+
+    /// A label of ground that lost its travel: d_error −0.6 m at 0.4 m/s.
+    fn felt_slipping(item: &mut Item) {
+        item.label[terrapn_protocol::D_ERROR] = -0.6;
+        item.speed = 0.4;
+    }
+
+    /// Share of felt-slip floors at the slip term's full cost (≥ 1.5 rad).
+    fn share_at_full(floors: &[f32]) -> f32 {
+        floors.iter().filter(|c| **c >= 1.5).count() as f32 / floors.len() as f32
+    }
+
     /// The felt-slip memory, wired from the store to the robot's cost: with no label slipping the
     /// weights carry none; once every leaves sample is relabelled as ground that lost its travel
     /// (d_error −0.6 m at its own speed), the next weights price held-out leaves patches, whose own
@@ -671,22 +693,13 @@ mod tests {
             .iter_mut()
             .filter(|i| i.surface.as_deref() == Some("leaves"))
         {
-            item.label[terrapn_protocol::D_ERROR] = -0.6;
-            item.speed = 0.4;
+            felt_slipping(item);
         }
         let body = run.publish_body().expect("body");
         let model = terrapn_costnet::CostModel::from_body(&body).expect("model");
         assert!(model.felt_slip.is_some(), "no memory with leaves slipping");
         let floors = |name: &str| -> Vec<f32> {
-            let patches: Vec<&[u8]> = run
-                .data
-                .val
-                .iter()
-                .filter(|i| i.surface.as_deref() == Some(name))
-                .map(|i| i.patch.as_slice())
-                .collect();
-            assert!(patches.len() >= 10, "{name}: {} held-out patches", patches.len());
-            let features = model.features(&patches);
+            let features = model.features(&patches_of(&run.data.val, name));
             // The cost the robot plans with takes the floor, at any speed (slow here, where the
             // network's own slip term judges nothing).
             let costs = model.costs(&features, &[[0.05, 0.0]; terrapn_costnet::VELOCITIES]);
@@ -698,7 +711,6 @@ mod tests {
             }
             features.felt_slip_floor
         };
-        let share_at_full = |f: &[f32]| f.iter().filter(|c| **c >= 1.5).count() as f32 / f.len() as f32;
         let (leaves, concrete) = (floors("leaves"), floors("concrete"));
         assert!(share_at_full(&leaves) > 0.8, "leaves {leaves:?}");
         assert!(share_at_full(&concrete) < 0.1, "concrete {concrete:?}");
@@ -719,8 +731,7 @@ mod tests {
         let data = &mut run.data;
         data.train.retain(|i| i.surface.as_deref() != Some("leaves"));
         for item in data.val.iter_mut().chain(data.guard.iter_mut()).filter(leaves) {
-            item.label[terrapn_protocol::D_ERROR] = -0.6;
-            item.speed = 0.4;
+            felt_slipping(item);
         }
         let body = run.publish_body().expect("body");
         let model = terrapn_costnet::CostModel::from_body(&body).expect("model");
@@ -728,16 +739,8 @@ mod tests {
             model.felt_slip.is_some(),
             "no memory of slip felt in held-out time"
         );
-        let floors = |name: &str, set: &VecDeque<Item>| -> Vec<f32> {
-            let patches: Vec<&[u8]> = set
-                .iter()
-                .filter(|i| i.surface.as_deref() == Some(name))
-                .map(|i| i.patch.as_slice())
-                .collect();
-            assert!(patches.len() >= 10, "{name}: {} patches", patches.len());
-            model.features(&patches).felt_slip_floor
-        };
-        let share_at_full = |f: &[f32]| f.iter().filter(|c| **c >= 1.5).count() as f32 / f.len() as f32;
+        let floors =
+            |name: &str, set: &VecDeque<Item>| model.features(&patches_of(set, name)).felt_slip_floor;
         let (held_out, guard) = (floors("leaves", &run.data.val), floors("leaves", &run.data.guard));
         assert!(share_at_full(&held_out) > 0.8, "held-out leaves {held_out:?}");
         assert!(share_at_full(&guard) > 0.8, "guard-band leaves {guard:?}");
