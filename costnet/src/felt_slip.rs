@@ -15,7 +15,7 @@
 //!
 //! The reference set is a stratified draw: the last slipping patches to arrive (those whose felt
 //! slip costs anything) up to half of it, the others drawn at random. Each reference patch carries the
-//! number of training patches of its stratum it stands for, so the lookup (a weighted quantile of
+//! number of training patches of its stratum it stands for, so the lookup (a weighted tail mean of
 //! the k nearest) corrects for the stratified draw: the slipping patches, all kept, do not outvote
 //! the free ones around them only because more of them were drawn. Bounded by [`MAX_REFERENCE`]
 //! patches and k ≤ [`MAX_K`].
@@ -55,8 +55,9 @@ pub struct FeltSlipMemory {
     pub weight: Vec<f32>,
     /// Reference patches a lookup takes.
     pub k: usize,
-    /// The quantile of the k nearest patches' felt cost a patch gets (weighted): above 0.5 a patch
-    /// is priced by the worse of what was felt on ground that looks like it.
+    /// Where the tail of the k nearest patches' felt cost begins (by weight): a patch gets the
+    /// mean of the worse `1 − quantile` of it, so above 0.5 it is priced by the worse of what was
+    /// felt on ground that looks like it.
     pub quantile: f32,
 }
 
@@ -70,8 +71,9 @@ pub struct FeltSlipFit {
 }
 
 impl FeltSlipMemory {
-    /// The least cost a patch of these statistics gets: the weighted `quantile` of its k nearest
-    /// reference patches' felt cost (π/2 for statistics that cannot be compared: NaN or infinite).
+    /// The least cost a patch of these statistics gets: the weighted mean of the worse
+    /// `1 − quantile` of its k nearest reference patches' felt cost ([`weighted_tail_mean`]; π/2
+    /// for statistics that cannot be compared: NaN or infinite).
     pub fn floor(&self, x: &Feature) -> f32 {
         let z: Feature = std::array::from_fn(|d| (x[d] - self.mean[d]) / self.std[d]);
         if z.iter().any(|v| !v.is_finite()) {
@@ -81,7 +83,7 @@ impl FeltSlipMemory {
             .into_iter()
             .filter_map(|(_, i)| Some((*self.cost.get(i)?, *self.weight.get(i)?)))
             .collect();
-        weighted_quantile(&mut nearest, self.quantile)
+        weighted_tail_mean(&mut nearest, self.quantile)
     }
 
     /// [`Self::floor`] of every patch of a frame.
@@ -155,21 +157,31 @@ impl FeltSlipMemory {
     }
 }
 
-/// The `q` quantile of (value, weight) pairs: the least value whose cumulative weight, in
-/// ascending order of value, reaches q of the total (0 for none). Summed in f64, so large weights
-/// neither overflow nor swallow the small ones.
-fn weighted_quantile(pairs: &mut [(f32, f32)], q: f32) -> f32 {
-    pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+/// The mean of the worse `1 − q` of (value, weight) pairs, by weight (the conditional value at
+/// risk at level q; the largest value at q = 1, 0 for none). Why a tail mean and not the q quantile
+/// itself: the quantile is all or nothing, so one free neighbour standing for many patches took a
+/// mud patch's floor from the stuck price to 0 (a quarter of its nearest weight slipping or not),
+/// and a surface kept a floor on part of its views only (docs/training.md, "The tail of what was
+/// felt"). The tail mean grows with the share of similar ground that slipped: the whole felt
+/// price once `1 − q` of the nearest weight felt it, that share of the price below.
+/// Summed in f64, so large weights neither overflow nor swallow the small ones.
+fn weighted_tail_mean(pairs: &mut [(f32, f32)], q: f32) -> f32 {
+    pairs.sort_by(|a, b| b.0.total_cmp(&a.0));
     let total: f64 = pairs.iter().map(|(_, w)| f64::from(*w)).sum();
-    let target = f64::from(q) * total * (1.0 - 1e-6);
-    let mut cumulative = 0.0;
+    let tail = f64::from(1.0 - q) * total;
+    if tail.is_nan() || tail <= 0.0 {
+        return pairs.first().map_or(0.0, |(v, _)| *v);
+    }
+    let (mut taken, mut sum) = (0.0, 0.0);
     for (value, weight) in pairs.iter() {
-        cumulative += f64::from(*weight);
-        if cumulative >= target {
-            return *value;
+        let w = f64::from(*weight).min(tail - taken);
+        taken += w;
+        sum += w * f64::from(*value);
+        if taken >= tail {
+            break;
         }
     }
-    pairs.last().map_or(0.0, |(v, _)| *v)
+    (sum / tail) as f32
 }
 
 /// Draw the memory from the patches the robot felt (the trainer passes all of replay's) in the order they arrived (`costs[i]` is the slip cost
@@ -256,30 +268,38 @@ mod tests {
 
     /// Worked by hand: five reference points on one axis, identity standardisation.
     #[test]
-    fn the_floor_is_the_weighted_quantile_of_the_nearest_by_hand() {
+    fn the_floor_is_the_weighted_tail_mean_of_the_nearest_by_hand() {
         // (position, felt cost, weight)
         let m = memory(&m_points(), 3, 0.75);
-        // From 1.0: nearest 1.0, 0.0 and 2.0 → costs {1.0, 0.0, 1.5}, equal weights; cumulative
-        // 1/3, 2/3, 1 against 0.75 → the third, 1.5.
+        let close = |got: f32, want: f32| (got - want).abs() < 1e-6;
+        // From 1.0: nearest 1.0, 0.0 and 2.0 → costs {1.5, 1.0, 0.0}, equal weights; the worse
+        // quarter is 0.75 of the first's weight → 1.5.
         assert_eq!(m.floor(&on_axis(1.0)), 1.5);
-        // At the median the second: 1.0.
-        assert_eq!(memory(&m_points(), 3, 0.5).floor(&on_axis(1.0)), 1.0);
-        // From 10.4: nearest 10, 11, then 2 → {0.2, 0.0, 1.5} → 0.75 of 3 → 1.5.
+        // The worse half, 1.5 of weight: all of 1.5 and half of 1.0 → (1.5 + 0.5) / 1.5.
+        let f = memory(&m_points(), 3, 0.5).floor(&on_axis(1.0));
+        assert!(close(f, 2.0 / 1.5), "{f}");
+        // From 10.4: nearest 10, 11, then 2 → {1.5, 0.2, 0.0} → the worse quarter → 1.5.
         assert_eq!(m.floor(&on_axis(10.4)), 1.5);
-        // The weights: the free patch at 0 standing for 10 patches outweighs the slipping two.
+        // The weights: the free patch at 0 standing for 10 patches, two slipping ones for 1 each.
+        // The worse quarter of 12 is 3: 1.5 + 1.0 + 1 of the free 0 → 2.5 / 3. The quantile
+        // itself would be 0 (the free patch's cumulative 10 / 12 ≥ 0.75).
         let weighted = memory(&[(0.0, 0.0, 10.0), (1.0, 1.0, 1.0), (2.0, 1.5, 1.0)], 3, 0.75);
-        // Cumulative 10/12 ≥ 0.75 at the first value, 0.
-        assert_eq!(weighted.floor(&on_axis(1.0)), 0.0);
+        let f = weighted.floor(&on_axis(1.0));
+        assert!(close(f, 2.5 / 3.0), "{f}");
+        // At quantile 1 the worst felt; at 0 the weighted mean of all, (1 + 1.5) / 12.
+        assert_eq!(memory(&m_points(), 3, 1.0).floor(&on_axis(1.0)), 1.5);
+        let all = memory(&[(0.0, 0.0, 10.0), (1.0, 1.0, 1.0), (2.0, 1.5, 1.0)], 3, 0.0).floor(&on_axis(1.0));
+        assert!(close(all, 2.5 / 12.0), "{all}");
         // NaN or infinite statistics cannot be compared: the most.
         assert_eq!(m.floor(&on_axis(f32::NAN)), FRAC_PI_2);
         assert_eq!(m.floor(&on_axis(f32::INFINITY)), FRAC_PI_2);
-        // A free patch at the largest weight a file may carry outweighs two slipping ones.
+        // A free patch at the largest weight a file may carry all but cancels two slipping ones.
         let heavy = memory(
             &[(0.0, 0.0, MAX_WEIGHT), (1.0, 1.0, 1.0), (2.0, 1.5, 1.0)],
             3,
             0.75,
         );
-        assert_eq!(heavy.floor(&on_axis(1.0)), 0.0);
+        assert!(heavy.floor(&on_axis(1.0)) < 1e-6);
     }
 
     fn m_points() -> Vec<(f32, f32, f32)> {

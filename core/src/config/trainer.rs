@@ -82,10 +82,10 @@ pub struct TrainerConfig {
     pub appearance_neighbours_k: u32,
     /// The felt-slip memory (`terrapn_costnet::felt_slip`): this many patches of replay (training,
     /// held-out and guard alike; at most half of them the last that slipped, by arrival) kept in the
-    /// weights with the slip cost felt on each, a patch costing at least the (1 − `d_error_quantile`)
-    /// quantile of its `felt_slip_k` nearest in appearance (0: off). `config/trainer.toml` ships
-    /// 3000; its field runs are in `docs/training.md` ("The same stretch of every trial was held
-    /// out"). Nothing ships while nothing slipped. Absent from older folders: off.
+    /// weights with the slip cost felt on each, a patch costing at least the mean of the worse
+    /// `d_error_quantile` share of the slip felt on its `felt_slip_k` nearest in appearance (0:
+    /// off). `config/trainer.toml` ships 3000; its field runs are in `docs/training.md` ("The tail
+    /// of what was felt"). Nothing ships while nothing slipped. Absent from older folders: off.
     #[serde(default = "default_felt_slip_reference")]
     pub felt_slip_reference: u32,
     #[serde(default = "default_felt_slip_k")]

@@ -222,7 +222,8 @@ const FELT_SLIP_STREAM: u64 = 0x666c_745f_736c_6970;
 /// The felt-slip memory over every sample replay holds, held-out ones too ([`Dataset::felt`] says
 /// why; `None` when it is off, the slip term is off, or nothing slipped): each patch's felt slip
 /// cost from its own label and speed, priced by the same ramp as the network's slip term, looked up
-/// at the upper quantile that mirrors the network's pessimistic d_error quantile. Its draw has a
+/// as the mean of the worse share of its nearest that mirrors the network's pessimistic d_error
+/// quantile (the worse quarter at `d_error_quantile = 0.25`). Its draw has a
 /// stream of its own, like the appearance models'. A held-out figure taken with the floors
 /// (`terrapn-trainer eval` on the training store) therefore meets its own slipping samples in the
 /// memory; the unseen drive's figures and the publication gate (the network's own loss) do not.
