@@ -669,6 +669,27 @@ mod tests {
         floors.iter().filter(|c| **c >= 1.5).count() as f32 / floors.len() as f32
     }
 
+    /// A ready run with the felt-slip memory on, one step trained.
+    fn run_with_memory() -> (std::sync::MutexGuard<'static, ()>, tempfile::TempDir, TrainingRun) {
+        let (lock, dir, mut run) = ready_run_with(TrainerConfig {
+            felt_slip_reference: 3000,
+            ..config()
+        });
+        run.step().expect("step");
+        (lock, dir, run)
+    }
+
+    /// The robot's cost model from the run's next publication.
+    fn published_model(run: &mut TrainingRun) -> terrapn_costnet::CostModel {
+        let body = run.publish_body().expect("body");
+        terrapn_costnet::CostModel::from_body(&body).expect("model")
+    }
+
+    /// Whether a replay item is of `surface`.
+    fn on(surface: &str) -> impl Fn(&&mut Item) -> bool + '_ {
+        move |i| i.surface.as_deref() == Some(surface)
+    }
+
     /// The felt-slip memory, wired from the store to the robot's cost: with no label slipping the
     /// weights carry none; once every leaves sample is relabelled as ground that lost its travel
     /// (d_error −0.6 m at its own speed), the next weights price held-out leaves patches, whose own
@@ -676,27 +697,15 @@ mod tests {
     /// nothing.
     #[test]
     fn ground_felt_slipping_is_priced_by_the_next_weights_and_other_ground_is_not() {
-        let (_rng, _dir, mut run) = ready_run_with(TrainerConfig {
-            felt_slip_reference: 3000,
-            ..config()
-        });
-        run.step().expect("step");
-        let body = run.publish_body().expect("body");
-        let model = terrapn_costnet::CostModel::from_body(&body).expect("model");
+        let (_rng, _dir, mut run) = run_with_memory();
         assert!(
-            model.felt_slip.is_none(),
+            published_model(&mut run).felt_slip.is_none(),
             "a memory shipped with nothing slipping"
         );
-        for item in run
-            .data
-            .train
-            .iter_mut()
-            .filter(|i| i.surface.as_deref() == Some("leaves"))
-        {
+        for item in run.data.train.iter_mut().filter(on("leaves")) {
             felt_slipping(item);
         }
-        let body = run.publish_body().expect("body");
-        let model = terrapn_costnet::CostModel::from_body(&body).expect("model");
+        let model = published_model(&mut run);
         assert!(model.felt_slip.is_some(), "no memory with leaves slipping");
         let floors = |name: &str| -> Vec<f32> {
             let features = model.features(&patches_of(&run.data.val, name));
@@ -722,19 +731,18 @@ mod tests {
     /// cost the slip, concrete nothing.
     #[test]
     fn slip_felt_only_in_held_out_time_is_still_remembered() {
-        let (_rng, _dir, mut run) = ready_run_with(TrainerConfig {
-            felt_slip_reference: 3000,
-            ..config()
-        });
-        run.step().expect("step");
-        let leaves = |i: &&mut Item| i.surface.as_deref() == Some("leaves");
+        let (_rng, _dir, mut run) = run_with_memory();
         let data = &mut run.data;
         data.train.retain(|i| i.surface.as_deref() != Some("leaves"));
-        for item in data.val.iter_mut().chain(data.guard.iter_mut()).filter(leaves) {
+        for item in data
+            .val
+            .iter_mut()
+            .chain(data.guard.iter_mut())
+            .filter(on("leaves"))
+        {
             felt_slipping(item);
         }
-        let body = run.publish_body().expect("body");
-        let model = terrapn_costnet::CostModel::from_body(&body).expect("model");
+        let model = published_model(&mut run);
         assert!(
             model.felt_slip.is_some(),
             "no memory of slip felt in held-out time"
@@ -746,6 +754,29 @@ mod tests {
         assert!(share_at_full(&guard) > 0.8, "guard-band leaves {guard:?}");
         let concrete = floors("concrete", &run.data.train);
         assert!(share_at_full(&concrete) < 0.1, "concrete {concrete:?}");
+    }
+
+    /// The guard bands alone: leaves met only there (taken out of the training and held-out
+    /// sets), all slipping. The memory holds them (it was drawn without the guard bands before:
+    /// then no memory at all).
+    #[test]
+    fn slip_felt_only_in_a_guard_band_is_still_remembered() {
+        let (_rng, _dir, mut run) = run_with_memory();
+        let data = &mut run.data;
+        data.train.retain(|i| i.surface.as_deref() != Some("leaves"));
+        data.val.retain(|i| i.surface.as_deref() != Some("leaves"));
+        for item in data.guard.iter_mut().filter(on("leaves")) {
+            felt_slipping(item);
+        }
+        let model = published_model(&mut run);
+        assert!(
+            model.felt_slip.is_some(),
+            "no memory of slip felt in a guard band"
+        );
+        let guard = model
+            .features(&patches_of(&run.data.guard, "leaves"))
+            .felt_slip_floor;
+        assert!(share_at_full(&guard) > 0.8, "guard-band leaves {guard:?}");
     }
 
     #[test]
@@ -826,9 +857,10 @@ mod tests {
     /// The simulated store's samples lie at t = 0.0, 0.1, … 11.9 s for each of three surfaces. With
     /// the test config's fraction 0.2 and the shipped 5 s blocks, block 2 ([10 s, 15 s)) is the
     /// first held out (⌊3·0.2 + ½⌋ = 1 > ⌊2·0.2 + ½⌋ = 0): 20 samples a surface. The 1.5 s guard
-    /// before it drops those closer than 1.5 s, 8.6–9.9 s: 14 a surface; the other 86 train.
+    /// before it keeps those closer than 1.5 s, 8.6–9.9 s, out of both sets (14 a surface, kept only
+    /// for what the robot felt); the other 86 train.
     #[test]
-    fn the_replay_holds_out_whole_blocks_and_drops_their_guard() {
+    fn the_replay_holds_out_whole_blocks_and_trains_on_neither_them_nor_their_guard() {
         let (_rng, _dir, run) = ready_run();
         assert_eq!(run.data.val.len(), 3 * 20);
         assert_eq!(run.data.guarded, 3 * 14);
